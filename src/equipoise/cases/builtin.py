@@ -1,0 +1,64 @@
+"""The thesis's validation cases (Choi 2012, Tables 2-1, 2-2 and 3-1).
+
+Uniform rods throughout (centre of mass at L/2, I_c = m L²/12).  Initial
+positions (``--case``): vertical θ1(0) = −π/2, intermediate −π/4,
+horizontal 0; θ2(0) = 0; everything at rest with r = ṙ = 0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..assembly import System, assemble
+from ..equipment.types import SpringMassDamper
+from ..model.builders import planar_chain
+
+INITIAL_ANGLES = {"vertical": -np.pi / 2, "intermediate": -np.pi / 4, "horizontal": 0.0}
+
+# Table 3-1 secondary system (also Table 2-2): m, k, c, r0
+SMD_PARAMETERS = {"mass": 0.2, "k": 1000.0, "c": 30.0, "r0": 0.0}
+
+
+@dataclass(frozen=True, eq=False)
+class Case:
+    name: str
+    description: str
+    system: System
+    x0: np.ndarray
+    t_end: float = 3.0
+    default_variant: str = "intermediate"
+
+
+def _build(name: str, variant: str) -> Case:
+    if variant not in INITIAL_ANGLES:
+        raise KeyError(f"unknown initial position '{variant}'; choose one of {', '.join(INITIAL_ANGLES)}")
+    th1 = INITIAL_ANGLES[variant]
+    if name == "one-link":
+        sysm = assemble(planar_chain([1.0], [1.0], name="one-link"))
+        return Case(name, "one uniform rod pendulum (Table 2-1)", sysm, sysm.initial_state([th1]))
+    if name == "one-link-smd":
+        prim = planar_chain([1.0], [1.0], name="one-link")
+        sysm = assemble(prim, [SpringMassDamper("smd", "tip1", **SMD_PARAMETERS)])
+        return Case(name, "one rod with a spring-mass-damper at its tip (Table 2-2)", sysm,
+                    sysm.initial_state([th1]))
+    if name == "two-link-smd":
+        prim = planar_chain([1.2, 0.9], [1.2, 0.8], name="two-link")
+        sysm = assemble(prim, [SpringMassDamper("smd", "tip2", **SMD_PARAMETERS)])
+        return Case(name, "two rods with a spring-mass-damper at the tip of link 2 (Table 3-1)", sysm,
+                    sysm.initial_state([th1, 0.0]))
+    raise KeyError(f"unknown case '{name}'; built-in cases are {', '.join(CASES)}")
+
+
+CASES = {
+    "one-link": "one uniform rod pendulum (Table 2-1)",
+    "one-link-smd": "one rod with a spring-mass-damper at its tip (Table 2-2)",
+    "two-link-smd": "two rods with a spring-mass-damper at the tip of link 2 (Table 3-1)",
+}
+
+
+def get_case(name: str, variant: str | None = None) -> Case:
+    """Built-in case ``name`` from initial position ``variant`` (default: the thesis's own)."""
+    default = "horizontal" if name.startswith("one-link") else "intermediate"
+    return _build(name, variant or default)

@@ -1,0 +1,126 @@
+"""The equipment interface: one narrow contract that every secondary system meets.
+
+An item of equipment is a small kinematic tree whose base is its attachment
+site (Featherstone's moving base).  A type only has to say what that tree is
+(:meth:`Equipment.subtree`); everything else follows from the one dynamics
+kernel, so the *same* definition serves
+
+1. the monolithic assembly (the subtree is grafted onto the body,
+   :func:`equipoise.assembly.assemble`);
+2. the driven, separate solve (:meth:`Equipment.rhs` from the site's
+   :class:`~equipoise.records.AttachmentKinematics`);
+3. optimization (the same symbolic expressions inside an NLP).
+
+Contract for implementers
+-------------------------
+1. ``name`` and ``site`` identify the item and where it is attached.
+2. :meth:`subtree` returns a :class:`~equipoise.model.Model` whose root joints
+   have ``parent=None``: the base is the site frame (x, y, z of the site).
+   Joint names become coordinates ``<name>.<joint>`` in assembled results.
+3. Passive elements (springs, dampers) are joint springs of the subtree.
+4. :meth:`initial_state` returns ``[q_e; v_e]`` for the default start.
+
+Everything crossing the boundary is the attachment kinematics record (in)
+and the :class:`~equipoise.records.Wrench` on the body (out).
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+
+import casadi as ca
+import numpy as np
+
+from ..dynamics import kernel as K
+from ..model.description import GRAVITY_Y_DOWN, Model
+from ..records import AttachmentKinematics, Wrench
+
+
+class Equipment(ABC):
+    """Base class of every equipment type (see the module docstring for the contract)."""
+
+    kind: str = "equipment"
+
+    def __init__(self, name: str, site: str):
+        self.name = str(name)
+        self.site = str(site)
+        self._trees: dict[tuple, Model] = {}
+
+    def tree(self, gravity=GRAVITY_Y_DOWN) -> Model:
+        """:meth:`subtree`, built once per gravity vector."""
+        key = tuple(float(g) for g in np.asarray(gravity, float).reshape(-1))
+        if key not in self._trees:
+            self._trees[key] = self.subtree(np.array(key))
+        return self._trees[key]
+
+    # -- what a type provides -------------------------------------------------
+    @abstractmethod
+    def subtree(self, gravity=GRAVITY_Y_DOWN) -> Model:
+        """The equipment as a tree whose base is the site frame."""
+
+    def initial_state(self) -> np.ndarray:
+        """Default initial ``[q_e; v_e]``: every coordinate zero, at rest."""
+        return np.zeros(2 * self.nq)
+
+    def parameters(self) -> dict:
+        """Physical parameters, for summaries and reports."""
+        return {}
+
+    # -- what follows from the subtree --------------------------------------
+    @property
+    def nq(self) -> int:
+        return self.tree().nq
+
+    @property
+    def nx(self) -> int:
+        return 2 * self.nq
+
+    @property
+    def coordinate_names(self) -> tuple[str, ...]:
+        """Coordinates as they appear in results: ``<name>.<joint>``."""
+        return tuple(f"{self.name}.{c}" for c in self.tree().coordinate_names)
+
+    def accelerations(self, x_e, kin: AttachmentKinematics, *, gravity=GRAVITY_Y_DOWN):
+        """``a_e``: the equipment's accelerations when its site moves as ``kin``."""
+        tree = self.tree(gravity)
+        n = tree.nq
+        q, v = x_e[:n], x_e[n:]
+        return K.forward_dynamics(tree, q, v, ca.DM.zeros(n, 1), base=K.Base.from_site(kin))
+
+    def rhs(self, x_e, kin: AttachmentKinematics, *, gravity=GRAVITY_Y_DOWN):
+        """Continuous right-hand side ``d/dt [q_e; v_e]`` driven by the site kinematics."""
+        n = self.tree(gravity).nq
+        return ca.vertcat(x_e[n:], self.accelerations(x_e, kin, gravity=gravity))
+
+    def wrench(self, x_e, kin: AttachmentKinematics, *, a_e=None, gravity=GRAVITY_Y_DOWN) -> Wrench:
+        """The wrench the equipment exerts on the body at the site (world axes).
+
+        ``a_e`` defaults to the equipment's own driven accelerations; pass a
+        prescribed one (as the §3.5 driven-primary solve does) to use it.
+        """
+        tree = self.tree(gravity)
+        n = tree.nq
+        q, v = x_e[:n], x_e[n:]
+        base = K.Base.from_site(kin)
+        if a_e is None:
+            a_e = self.accelerations(x_e, kin, gravity=gravity)
+        _, f0 = K.rnea(tree, q, v, a_e, base=base, return_base_force=True)
+        # f0: force of the base (body) on the tree, base coordinates about the site.
+        R = base.R_W0
+        return Wrench(f_W=-ca.mtimes(R, f0[3:6]), n_W=-ca.mtimes(R, f0[0:3]))
+
+    def energy(self, x_e, kin: AttachmentKinematics, *, gravity=GRAVITY_Y_DOWN):
+        """Kinetic, gravitational and spring energy of the equipment (J), absolute."""
+        tree = self.tree(gravity)
+        n = tree.nq
+        base = K.Base.from_site(kin)
+        return K.kinetic_energy(tree, x_e[:n], x_e[n:], base=base) + K.potential_energy(tree, x_e[:n], base=base)
+
+    def dissipation(self, x_e, *, gravity=GRAVITY_Y_DOWN):
+        """Power dissipated in the equipment's dampers (W, ≥ 0)."""
+        tree = self.tree(gravity)
+        return K.dissipated_power(tree, x_e[tree.nq:])
+
+    def __repr__(self) -> str:
+        params = ", ".join(f"{k}={v!r}" for k, v in self.parameters().items())
+        return f"{type(self).__name__}(name={self.name!r}, site={self.site!r}, {params})"

@@ -1,0 +1,140 @@
+"""Simulation drivers for the monolithic system.
+
+Two methods, both running the whole horizon inside CasADi in one call:
+
+* ``"reference"``: the adaptive high-accuracy reference, CVODES (CasADi's
+  ``integrator``) at ``rtol = 1e-10`` by default, sampled on the output grid;
+* an explicit Runge–Kutta tableau (``"rk4"``, ``"rk3"``, ``"heun"``,
+  ``"euler"``) at fixed step ``dt``, applied with ``mapaccum``.
+
+The state is augmented with two quadratures, the dissipated work and the
+input work, so that every run reports its energy balance
+``E(t) - E(0) + W_diss(t) - W_in(t)`` (zero for exact dynamics).
+"""
+
+from __future__ import annotations
+
+import time as _time
+import casadi as ca
+import numpy as np
+
+from .assembly import System
+from .monolithic import SystemFunctions
+from .integrate.steppers import NonFiniteStateError, rk_step_function
+from .integrate.tableau import TABLEAUX
+from .results.trajectory import WRENCH_COMPONENTS, WRENCH_UNITS, Trajectory
+
+METHODS = ("reference", *TABLEAUX)
+
+
+def time_grid(t_end: float, dt: float) -> np.ndarray:
+    """Uniform grid ``0, dt, 2 dt, ..., t_end``; ``t_end`` must be a multiple of ``dt``."""
+    if not (np.isfinite(t_end) and t_end > 0):
+        raise ValueError(f"t_end must be finite and > 0, got {t_end}")
+    if not (np.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt must be finite and > 0, got {dt}")
+    n = int(round(t_end / dt))
+    if n < 1 or abs(n * dt - t_end) > 1e-9 * max(1.0, t_end):
+        raise ValueError(f"t_end = {t_end} is not a whole multiple of dt = {dt}")
+    return dt * np.arange(n + 1)
+
+
+def _augmented(fns: SystemFunctions) -> ca.Function:
+    x, tau = ca.SX.sym("x", fns.system.nx), ca.SX.sym("tau", fns.system.primary.nq)
+    w = ca.SX.sym("w", 2)
+    n, m = fns.system.nq, fns.system.primary.nq
+    xdot = fns.ode(x, tau)
+    _, _, p_diss = fns.energy(x)
+    p_in = ca.dot(tau, x[n:n + m]) if m else 0
+    return ca.Function("ode_aug", [ca.vertcat(x, w), tau], [ca.vertcat(xdot, p_diss, p_in)])
+
+
+def coordinate_units(system: System) -> dict[str, tuple[str, str, str]]:
+    out = {}
+    for j in system.model.coordinate_joints:
+        out[j.name] = ("rad", "rad/s", "rad/s²") if j.kind == "revolute" else ("m", "m/s", "m/s²")
+    return out
+
+
+def trajectory_from_states(system: System, fns: SystemFunctions, t: np.ndarray, X: np.ndarray,
+                           tau: np.ndarray, *, meta: dict | None = None) -> Trajectory:
+    """Build the ``trajectory.csv`` columns from states ``X`` (nx × N) and inputs ``tau`` (m × N)."""
+    N = t.size
+    A, Wr = fns.outputs.map(N)(X, tau)
+    A, Wr = np.asarray(A, float).reshape(system.nq, N), np.asarray(Wr, float).reshape(-1, N)
+    n = system.nq
+    cols, units = {}, {}
+    cu = coordinate_units(system)
+    for i, c in enumerate(system.coordinate_names):
+        for suffix, arr, u in (("", X[i], cu[c][0]), ("_dot", X[n + i], cu[c][1]), ("_ddot", A[i], cu[c][2])):
+            cols[c + suffix] = arr
+            units[c + suffix] = u
+    for k, e in enumerate(system.equipment):
+        for j, (comp, u) in enumerate(zip(WRENCH_COMPONENTS, WRENCH_UNITS)):
+            cols[f"{e.name}.{comp}"] = Wr[6 * k + j]
+            units[f"{e.name}.{comp}"] = u
+    return Trajectory(t, cols, units, dict(meta or {}))
+
+
+def simulate(system: System, x0, *, t_end: float, dt: float, method: str = "reference",
+             tau=None, rtol: float = 1e-10, atol: float = 1e-12,
+             functions: SystemFunctions | None = None) -> Trajectory:
+    """Simulate the assembled ``system`` from ``x0`` over ``[0, t_end]``.
+
+    ``dt`` is the output interval for ``"reference"`` and the step for the
+    fixed-step methods.  ``tau`` is a constant actuator input (primary
+    coordinates, zeros by default).  Returns a :class:`Trajectory` whose
+    ``meta`` holds the options, solver statistics and the energy balance.
+    Raises :class:`NonFiniteStateError` rather than return non-finite states.
+    """
+    if method not in METHODS:
+        raise ValueError(f"unknown method '{method}'; choose one of {', '.join(METHODS)}")
+    fns = functions or SystemFunctions(system)
+    t = time_grid(t_end, dt)
+    x0 = np.asarray(x0, float).reshape(-1)
+    if x0.size != system.nx:
+        raise ValueError(f"x0 has {x0.size} entries, the system has {system.nx} states")
+    if not np.all(np.isfinite(x0)):
+        raise NonFiniteStateError("initial state", 0.0)
+    m = system.primary.nq
+    tau_c = np.zeros(m) if tau is None else np.asarray(tau, float).reshape(m)
+    aug = _augmented(fns)
+    xa0 = np.concatenate([x0, [0.0, 0.0]])
+    stats: dict = {"method": method}
+    wall = _time.perf_counter()
+    if method == "reference":
+        xa, u = ca.SX.sym("xa", aug.size1_in(0)), ca.SX.sym("u", m)
+        opts = {"abstol": atol, "reltol": rtol, "max_num_steps": 10**7}
+        integ = ca.integrator("reference", "cvodes", {"x": xa, "p": u, "ode": aug(xa, u)}, 0.0, t[1:], opts)
+        res = integ(x0=xa0, p=tau_c)
+        XA = np.column_stack([xa0, np.asarray(res["xf"], float)])
+        st = integ.stats()
+        stats.update(solver="cvodes", rtol=rtol, atol=atol,
+                     steps=int(st.get("nsteps", -1)) if "nsteps" in st else None,
+                     rhs_evaluations=int(st["nfevals"]) if "nfevals" in st else None)
+    else:
+        tab = TABLEAUX[method]
+        step = rk_step_function(aug, tab)
+        run = step.mapaccum("run", t.size - 1)
+        XA = np.column_stack([xa0, np.asarray(run(xa0, tau_c, dt), float)])
+        stats.update(solver="explicit-rk", tableau=tab.name, order=tab.order, step=dt, steps=t.size - 1)
+    stats["wall_time_s"] = _time.perf_counter() - wall
+    if not np.all(np.isfinite(XA)):
+        bad = int(np.argmax(~np.all(np.isfinite(XA), axis=0)))
+        raise NonFiniteStateError(f"{method} simulation", float(t[bad]))
+    X, W = XA[:-2], XA[-2:]
+    T, V, _ = (np.asarray(v, float).reshape(-1) for v in fns.energy.map(t.size)(X))
+    E = T + V
+    residual = E - E[0] + W[0] - W[1]
+    scale = max(abs(E[0]), float(np.max(np.abs(T))), 1e-300)
+    energy = {
+        "E0_J": float(E[0]), "E_end_J": float(E[-1]),
+        "dissipated_J": float(W[0, -1]), "input_work_J": float(W[1, -1]),
+        "max_abs_balance_error_J": float(np.max(np.abs(residual))),
+        "max_rel_balance_error": float(np.max(np.abs(residual)) / scale),
+    }
+    meta = {"model": system.model.name, "coordinates": list(system.coordinate_names),
+            "equipment": [{"name": e.name, "type": e.kind, "site": e.site, **e.parameters()} for e in system.equipment],
+            "options": {"t_end": t_end, "dt": dt, "method": method, "tau": tau_c.tolist()},
+            "solver": stats, "energy": energy}
+    return trajectory_from_states(system, fns, t, X, np.tile(tau_c[:, None], (1, t.size)), meta=meta)
