@@ -1,0 +1,68 @@
+"""Shared CLI plumbing: resolving a case or scenario, and turning user errors into messages."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import typer
+from rich.console import Console
+
+from ..assembly import System
+from ..model.description import InvalidModelError
+
+_err = Console(stderr=True)
+
+
+class UserError(Exception):
+    """A mistake in the user's input: reported as one message, no traceback."""
+
+
+@dataclass(frozen=True, eq=False)
+class Target:
+    """What a command runs: a system, its initial state and default horizon."""
+
+    label: str
+    system: System
+    x0: np.ndarray
+    t_end: float
+    dt: float | None
+    case: str | None  # built-in case name, or None for a scenario file
+    variant: str | None
+
+
+def resolve(target: str, variant: str | None) -> Target:
+    """A built-in case name or a scenario YAML path → :class:`Target`."""
+    from ..cases import CASES, get_case
+
+    if target in CASES:
+        try:
+            c = get_case(target, variant)
+        except KeyError as exc:
+            raise UserError(str(exc.args[0])) from None
+        v = variant or c.default_variant if target == "two-link-smd" else (variant or "horizontal")
+        return Target(f"{target} ({v})", c.system, c.x0, c.t_end, None, target, v)
+    path = Path(target)
+    if path.suffix.lower() in (".yaml", ".yml") or path.exists():
+        if not path.exists():
+            raise UserError(f"no such scenario file: {path}")
+        if variant is not None:
+            raise UserError("--case applies to built-in cases only; a scenario file sets its own initial state")
+        from ..model.scenario import load_scenario
+
+        sc = load_scenario(path)
+        return Target(sc.name, sc.system, sc.x0, sc.t_end, sc.dt, None, None)
+    raise UserError(f"unknown case '{target}' (built-in cases: {', '.join(CASES)}) and no such file")
+
+
+def run_guarded(fn) -> None:
+    """Run ``fn``; user-facing errors become one red message and exit status 2."""
+    try:
+        fn()
+    except (UserError, InvalidModelError, FileNotFoundError) as exc:
+        _err.print(f"[red]error:[/red] {exc}")
+        raise typer.Exit(2) from None
+    except ValueError as exc:
+        _err.print(f"[red]error:[/red] {exc}")
+        raise typer.Exit(2) from None
