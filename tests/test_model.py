@@ -1,0 +1,62 @@
+"""Model description: immutability, derived tables and the checks of ``check_model``."""
+
+import numpy as np
+import pytest
+
+from equipoise.model import Body, Inertial, InvalidModelError, Joint, JointSpring, Model, Site, planar_chain
+
+
+def test_planar_chain_uniform_rods():
+    m = planar_chain([1.2, 0.9], [1.2, 0.8])
+    assert m.coordinate_names == ("theta1", "theta2")
+    b = m.bodies[1].inertial
+    assert b.com.tolist() == [0.45, 0.0, 0.0]
+    assert b.I_c[2, 2] == pytest.approx(0.8 * 0.9**2 / 12)
+    assert m.parent == (-1, 0)
+    assert m.site("tip2").p_BS.tolist() == [0.9, 0.0, 0.0]
+
+
+def test_arrays_are_read_only():
+    m = planar_chain([1.0], [1.0])
+    with pytest.raises(ValueError):
+        m.bodies[0].inertial.com[0] = 3.0
+    with pytest.raises(AttributeError):
+        m.name = "other"
+
+
+def _one(**joint):
+    kw = dict(name="j", kind="revolute", parent=None, child="b")
+    kw.update(joint)
+    return Model("m", (Body("b", Inertial(1.0, [0, 0, 0], np.eye(3) * 0.1)),), (Joint(**kw),))
+
+
+@pytest.mark.parametrize(
+    "joint, message",
+    [
+        (dict(axis=[0, 0, 0]), "zero-length axis"),
+        (dict(axis=[0, 0, 2]), "unit length"),
+        (dict(parent="nobody"), "no body 'nobody'"),
+        (dict(spring=JointSpring(k=-1.0)), "spring.k: must be >= 0"),
+        (dict(spring=JointSpring(c=-1.0)), "spring.c: must be >= 0"),
+        (dict(lower=1.0, upper=0.0), "limits"),
+        (dict(p_PJ=[np.nan, 0, 0]), "non-finite"),
+        (dict(R_PJ=np.diag([1.0, 1.0, -1.0])), "not a rotation"),
+    ],
+)
+def test_joint_problems(joint, message):
+    with pytest.raises(InvalidModelError, match=message):
+        _one(**joint)
+
+
+def test_inertia_problems_and_all_listed_at_once():
+    bad_tri = np.diag([1.0, 1.0, 3.0])  # 1 + 1 < 3
+    asym = np.array([[1.0, 0.2, 0], [0, 1.0, 0], [0, 0, 1.0]])
+    bodies = (Body("a", Inertial(1.0, [0, 0, 0], bad_tri)), Body("a", Inertial(-1.0, [0, 0, 0], asym)))
+    joints = (Joint("j", "revolute", None, "a"), Joint("j", "revolute", "a", "a"))
+    with pytest.raises(InvalidModelError) as info:
+        Model("m", bodies, joints, (Site("s", "ghost"),))
+    text = str(info.value)
+    for msg in ("triangle inequality", "not symmetric", "mass: must be >= 0", "duplicate body name",
+                "duplicate joint name", "sites[0].body: no body 'ghost'"):
+        assert msg in text, msg
+    assert len(info.value.problems) >= 6
