@@ -19,6 +19,7 @@ import casadi as ca
 import numpy as np
 
 from .assembly import System
+from .codegen import compiled
 from .monolithic import SystemFunctions
 from .integrate.steppers import NonFiniteStateError, rk_step_function
 from .integrate.tableau import TABLEAUX
@@ -78,7 +79,7 @@ def trajectory_from_states(system: System, fns: SystemFunctions, t: np.ndarray, 
 
 def simulate(system: System, x0, *, t_end: float, dt: float, method: str = "reference",
              tau=None, rtol: float = 1e-10, atol: float = 1e-12,
-             functions: SystemFunctions | None = None) -> Trajectory:
+             functions: SystemFunctions | None = None, compile: bool | None = None) -> Trajectory:
     """Simulate the assembled ``system`` from ``x0`` over ``[0, t_end]``.
 
     ``dt`` is the output interval for ``"reference"`` and the step for the
@@ -86,6 +87,10 @@ def simulate(system: System, x0, *, t_end: float, dt: float, method: str = "refe
     coordinates, zeros by default).  Returns a :class:`Trajectory` whose
     ``meta`` holds the options, solver statistics and the energy balance.
     Raises :class:`NonFiniteStateError` rather than return non-finite states.
+
+    Fixed-step runs apply a compiled step (:func:`equipoise.codegen.compiled`)
+    when a C compiler is present (``compile=None``, the default), the CasADi
+    VM otherwise or with ``compile=False``; both give identical numbers.
     """
     if method not in METHODS:
         raise ValueError(f"unknown method '{method}'; choose one of {', '.join(METHODS)}")
@@ -115,9 +120,12 @@ def simulate(system: System, x0, *, t_end: float, dt: float, method: str = "refe
     else:
         tab = TABLEAUX[method]
         step = rk_step_function(aug, tab)
+        if compile is not False:
+            step = compiled(step)
         run = step.mapaccum("run", t.size - 1)
         XA = np.column_stack([xa0, np.asarray(run(xa0, tau_c, dt), float)])
-        stats.update(solver="explicit-rk", tableau=tab.name, order=tab.order, step=dt, steps=t.size - 1)
+        stats.update(solver="explicit-rk", tableau=tab.name, order=tab.order, step=dt, steps=t.size - 1,
+                     compiled=step.is_a("External"))
     stats["wall_time_s"] = _time.perf_counter() - wall
     if not np.all(np.isfinite(XA)):
         bad = int(np.argmax(~np.all(np.isfinite(XA), axis=0)))
