@@ -109,3 +109,28 @@ def test_simulation_compiled_and_vm_identical(cache):
     assert a.meta["solver"]["compiled"] and not b.meta["solver"]["compiled"]
     for name in a.names:
         np.testing.assert_allclose(a[name], b[name], rtol=1e-12, atol=1e-12)
+
+
+@needs_cc
+def test_generated_loop_equals_vm_loop(cache):
+    """The generated C loop and ``mapaccum`` in the VM run the same steps: identical to 1e-12."""
+    from equipoise.fastrun import make_run
+
+    step = _step()
+    fast, slow = make_run(step), make_run(step, compile=False)
+    assert fast.compiled and not slow.compiled
+    x0 = get_case("two-link-smd", "horizontal").x0
+    np.testing.assert_allclose(fast(x0, [0.0, 0.0], 1e-3, 500), slow(x0, [0.0, 0.0], 1e-3, 500), rtol=1e-12, atol=1e-12)
+    U = np.vstack([np.sin(np.arange(500) * 0.01), np.cos(np.arange(500) * 0.01)])  # a torque per step
+    np.testing.assert_allclose(fast(x0, U, 1e-3, 500), slow(x0, U, 1e-3, 500), rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("compile_", [True, False])
+def test_loop_stops_at_first_non_finite_state(cache, compile_):
+    from equipoise.fastrun import make_run
+    from equipoise.integrate import NonFiniteStateError
+
+    x, u, h = ca.SX.sym("x"), ca.SX.sym("u"), ca.SX.sym("h")
+    run = make_run(ca.Function("grow", [x, u, h], [x * x]), compile=compile_)
+    with pytest.raises(NonFiniteStateError, match=r"t = 4 s"):
+        run([1e20], [0.0], 1.0, 50)  # 1e20 -> 1e40 -> 1e80 -> 1e160 -> inf at step 4

@@ -44,7 +44,8 @@ import casadi as ca
 
 log = logging.getLogger("equipoise.codegen")
 
-DEFAULT_FLAGS = ("-O2", "-fPIC", "-shared", "-fno-math-errno")
+# -Bsymbolic: calls inside a library bind to its own symbols (glibc exports a legacy `step`)
+DEFAULT_FLAGS = ("-O2", "-fPIC", "-shared", "-fno-math-errno", "-Wl,-Bsymbolic")
 
 
 class CacheSecurityError(RuntimeError):
@@ -131,7 +132,8 @@ def cache_key(source: str, compiler: Compiler, flags) -> str:
     return h.hexdigest()
 
 
-def _load_verified(directory: Path, key: str, name: str) -> ca.Function | None:
+def _verified_path(directory: Path, key: str) -> Path | None:
+    """The cached library for ``key`` if, and only if, its recorded hashes match."""
     so, meta = directory / f"{key}.so", directory / f"{key}.json"
     if not (so.is_file() and meta.is_file()):
         return None
@@ -142,7 +144,43 @@ def _load_verified(directory: Path, key: str, name: str) -> ca.Function | None:
     if rec.get("key") != key or rec.get("so_sha256") != _sha256_file(so):
         log.warning("equipoise: ignoring cached kernel %s: its recorded hash does not match; rebuilding", so.name)
         return None
-    return ca.external(name, str(so))
+    return so
+
+
+def build_library(source: str, *, label: str, flags=DEFAULT_FLAGS, directory: Path | None = None,
+                  compiler: Compiler) -> Path:
+    """Compile C ``source`` to a shared library in the private cache (or reuse a verified one)."""
+    d = ensure_private_dir(directory or cache_dir())
+    key = cache_key(source, compiler, flags)
+    hit = _verified_path(d, key)
+    if hit is not None:
+        return hit
+    fd_c, tmp_c = tempfile.mkstemp(prefix=".src-", suffix=".c", dir=d)
+    fd_so, tmp_so = tempfile.mkstemp(prefix=".lib-", suffix=".so", dir=d)
+    os.close(fd_so)
+    try:
+        with os.fdopen(fd_c, "w") as fh:
+            fh.write(source)
+        res = subprocess.run([compiler.path, *flags, tmp_c, "-o", tmp_so, "-lm"], capture_output=True, text=True)
+        if res.returncode != 0:
+            raise CompilationError(f"{compiler.path} failed on generated code for '{label}':\n{res.stderr[-4000:]}")
+        os.chmod(tmp_so, 0o700)
+        digest = _sha256_file(Path(tmp_so))
+        os.replace(tmp_so, d / f"{key}.so")
+        fd_m, tmp_m = tempfile.mkstemp(prefix=".meta-", suffix=".json", dir=d)
+        with os.fdopen(fd_m, "w") as fh:
+            json.dump({"key": key, "so_sha256": digest, "function": label, "compiler": compiler.version,
+                       "flags": list(flags), "casadi": ca.__version__}, fh)
+        os.replace(tmp_m, d / f"{key}.json")
+    finally:
+        for t in (tmp_c, tmp_so):
+            if os.path.exists(t):
+                os.unlink(t)
+    log.debug("equipoise: compiled kernel %s (%s)", label, key[:12])
+    path = _verified_path(d, key)
+    if path is None:  # pragma: no cover - only if the file changed under us
+        raise CacheSecurityError(f"kernel {key}.so changed between compilation and loading")
+    return path
 
 
 def compiled(f: ca.Function, *, flags=DEFAULT_FLAGS, directory: Path | None = None,
@@ -152,38 +190,8 @@ def compiled(f: ca.Function, *, flags=DEFAULT_FLAGS, directory: Path | None = No
     if cc is None:
         _log_fallback_once()
         return f
-    d = ensure_private_dir(directory or cache_dir())
-    src = generate_source(f)
-    key = cache_key(src, cc, flags)
-    hit = _load_verified(d, key, f.name())
-    if hit is not None:
-        return hit
-    fd_c, tmp_c = tempfile.mkstemp(prefix=".src-", suffix=".c", dir=d)
-    fd_so, tmp_so = tempfile.mkstemp(prefix=".lib-", suffix=".so", dir=d)
-    os.close(fd_so)
-    try:
-        with os.fdopen(fd_c, "w") as fh:
-            fh.write(src)
-        res = subprocess.run([cc.path, *flags, tmp_c, "-o", tmp_so, "-lm"], capture_output=True, text=True)
-        if res.returncode != 0:
-            raise CompilationError(f"{cc.path} failed on generated code for '{f.name()}':\n{res.stderr[-4000:]}")
-        os.chmod(tmp_so, 0o700)
-        digest = _sha256_file(Path(tmp_so))
-        os.replace(tmp_so, d / f"{key}.so")
-        fd_m, tmp_m = tempfile.mkstemp(prefix=".meta-", suffix=".json", dir=d)
-        with os.fdopen(fd_m, "w") as fh:
-            json.dump({"key": key, "so_sha256": digest, "function": f.name(), "compiler": cc.version,
-                       "flags": list(flags), "casadi": ca.__version__}, fh)
-        os.replace(tmp_m, d / f"{key}.json")
-    finally:
-        for t in (tmp_c, tmp_so):
-            if os.path.exists(t):
-                os.unlink(t)
-    log.debug("equipoise: compiled kernel %s (%s)", f.name(), key[:12])
-    loaded = _load_verified(d, key, f.name())
-    if loaded is None:  # pragma: no cover - only if the file changed under us
-        raise CacheSecurityError(f"kernel {key}.so changed between compilation and loading")
-    return loaded
+    path = build_library(generate_source(f), label=f.name(), flags=flags, directory=directory, compiler=cc)
+    return ca.external(f.name(), str(path))
 
 
 _fallback_logged = False

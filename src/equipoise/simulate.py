@@ -5,7 +5,7 @@ Two methods, both running the whole horizon inside CasADi in one call:
 * ``"reference"``: the adaptive high-accuracy reference, CVODES (CasADi's
   ``integrator``) at ``rtol = 1e-10`` by default, sampled on the output grid;
 * an explicit Runge–Kutta tableau (``"rk4"``, ``"rk3"``, ``"heun"``,
-  ``"euler"``) at fixed step ``dt``, applied with ``mapaccum``.
+  ``"euler"``) at fixed step ``dt``, one generated C loop over the compiled step (``mapaccum`` in the VM without a compiler).
 
 The state is augmented with two quadratures, the dissipated work and the
 input work, so that every run reports its energy balance
@@ -19,7 +19,7 @@ import casadi as ca
 import numpy as np
 
 from .assembly import System
-from .codegen import compiled
+from .fastrun import make_run
 from .monolithic import SystemFunctions
 from .integrate.steppers import NonFiniteStateError, rk_step_function
 from .integrate.tableau import TABLEAUX
@@ -88,9 +88,10 @@ def simulate(system: System, x0, *, t_end: float, dt: float, method: str = "refe
     ``meta`` holds the options, solver statistics and the energy balance.
     Raises :class:`NonFiniteStateError` rather than return non-finite states.
 
-    Fixed-step runs apply a compiled step (:func:`equipoise.codegen.compiled`)
-    when a C compiler is present (``compile=None``, the default), the CasADi
-    VM otherwise or with ``compile=False``; both give identical numbers.
+    Fixed-step runs are one generated C loop over the compiled step
+    (:mod:`equipoise.fastrun`) when a C compiler is present (``compile=None``,
+    the default), CasADi's ``mapaccum`` in the VM otherwise or with
+    ``compile=False``; both give identical numbers.
     """
     if method not in METHODS:
         raise ValueError(f"unknown method '{method}'; choose one of {', '.join(METHODS)}")
@@ -119,13 +120,10 @@ def simulate(system: System, x0, *, t_end: float, dt: float, method: str = "refe
                      rhs_evaluations=int(st["nfevals"]) if "nfevals" in st else None)
     else:
         tab = TABLEAUX[method]
-        step = rk_step_function(aug, tab)
-        if compile is not False:
-            step = compiled(step)
-        run = step.mapaccum("run", t.size - 1)
-        XA = np.column_stack([xa0, np.asarray(run(xa0, tau_c, dt), float)])
+        run = make_run(rk_step_function(aug, tab), compile=compile)
+        XA = np.column_stack([xa0, run(xa0, tau_c, dt, t.size - 1, where=f"{tab.name} simulation")])
         stats.update(solver="explicit-rk", tableau=tab.name, order=tab.order, step=dt, steps=t.size - 1,
-                     compiled=step.is_a("External"))
+                     compiled=run.compiled)
     stats["wall_time_s"] = _time.perf_counter() - wall
     if not np.all(np.isfinite(XA)):
         bad = int(np.argmax(~np.all(np.isfinite(XA), axis=0)))
