@@ -89,9 +89,33 @@ def motion_subspace(joint: Joint) -> ca.DM:
     return ca.DM(np.r_[0.0, 0.0, 0.0, a])
 
 
-def _body_inertia(model: Model, i: int) -> ca.DM:
+def _body_inertia(model: Model, i: int):
+    """Spatial inertia of body ``i``; a symbolic mass override scales it (uniform density)."""
     b = model.bodies[i].inertial
-    return ca.DM(sp.spatial_inertia(b.mass, b.com, b.I_c))
+    I6 = ca.DM(sp.spatial_inertia(b.mass, b.com, b.I_c))
+    m = model.overrides.get(("mass", model.bodies[i].name))
+    if m is None:
+        return I6
+    if b.mass > 0:
+        return I6 * (m / b.mass)
+    return ca.DM(sp.spatial_inertia(1.0, b.com, np.zeros((3, 3)))) * m + ca.DM(sp.spatial_inertia(0.0, b.com, b.I_c))
+
+
+def _mass(model: Model, i: int):
+    return model.overrides.get(("mass", model.bodies[i].name), model.bodies[i].inertial.mass)
+
+
+def _spring(model: Model, i: int):
+    """``(k, c, q0)`` of joint ``i`` (symbolic overrides applied), or ``None`` without a spring."""
+    j = model.joints[i]
+    k = model.overrides.get(("k", j.name))
+    c = model.overrides.get(("c", j.name))
+    if j.spring is None and k is None and c is None:
+        return None
+    base = j.spring
+    return (base.k if k is None and base else (0.0 if k is None else k),
+            base.c if c is None and base else (0.0 if c is None else c),
+            base.q0 if base else 0.0)
 
 
 def _qi(model, vec, i):
@@ -249,10 +273,11 @@ def passive_forces(model: Model, q, v):
         if not j.nq:
             continue
         k = model.v_index[i]
-        if j.spring is None:
+        sp_ = _spring(model, i)
+        if sp_ is None:
             out.append(0 * q[k])
         else:
-            out.append(-j.spring.k * (q[k] - j.spring.q0) - j.spring.c * v[k])
+            out.append(-sp_[0] * (q[k] - sp_[2]) - sp_[1] * v[k])
     return ca.vertcat(*out) if out else ca.DM.zeros(0, 1)
 
 
@@ -370,10 +395,11 @@ def potential_energy(model: Model, q, *, base: Base | None = None):
     V = 0
     for i, b in enumerate(model.bodies):
         p_com = fk.p_WB[i] + ca.mtimes(fk.R_WB[i], ca.DM(b.inertial.com.reshape(3, 1)))
-        V = V - b.inertial.mass * ca.dot(g, p_com)
+        V = V - _mass(model, i) * ca.dot(g, p_com)
     for i, j in enumerate(model.joints):
-        if j.nq and j.spring is not None and j.spring.k:
-            V = V + 0.5 * j.spring.k * (q[model.v_index[i]] - j.spring.q0) ** 2
+        sp_ = _spring(model, i) if j.nq else None
+        if sp_ is not None:
+            V = V + 0.5 * sp_[0] * (q[model.v_index[i]] - sp_[2]) ** 2
     return V
 
 
@@ -381,6 +407,7 @@ def dissipated_power(model: Model, v):
     """Power dissipated by the joint dampers, ``Σ c v²`` (W, ≥ 0)."""
     P = 0
     for i, j in enumerate(model.joints):
-        if j.nq and j.spring is not None and j.spring.c:
-            P = P + j.spring.c * v[model.v_index[i]] ** 2
+        sp_ = _spring(model, i) if j.nq else None
+        if sp_ is not None:
+            P = P + sp_[1] * v[model.v_index[i]] ** 2
     return P

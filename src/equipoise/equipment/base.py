@@ -66,6 +66,10 @@ class Equipment(ABC):
         """Physical parameters, for summaries and reports."""
         return {}
 
+    def parameter_paths(self) -> dict[str, tuple[str, str]]:
+        """Parameters that batches may vary symbolically: name -> (``"mass"|"k"|"c"``, subtree element)."""
+        return {}
+
     # -- what follows from the subtree --------------------------------------
     @property
     def nq(self) -> int:

@@ -71,6 +71,9 @@ class SpringMassDamper(Equipment):
     def parameters(self) -> dict:
         return {"mass": self.mass, "k": self.k, "c": self.c, "r0": self.r0, "axis": self.axis.tolist()}
 
+    def parameter_paths(self) -> dict[str, tuple[str, str]]:
+        return {"mass": ("mass", "mass"), "k": ("k", "r"), "c": ("c", "r")}
+
 
 class PointMassSpring(Equipment):
     """Point mass on a 2D (``x, y``) or 3D (``x, y, z``) spring-damper in the site frame.
@@ -112,6 +115,13 @@ class PointMassSpring(Equipment):
     def parameters(self) -> dict:
         return {"mass": self.mass, "k": self.k.tolist(), "c": self.c.tolist(), "dims": self.dims,
                 "rest": self.rest.tolist()}
+
+    def parameter_paths(self) -> dict[str, tuple[str, str]]:
+        out = {"mass": ("mass", "mass")}
+        for lab in "xyz"[: self.dims]:
+            out[f"k_{lab}"] = ("k", lab)
+            out[f"c_{lab}"] = ("c", lab)
+        return out
 
 
 class Pendulum(Equipment):
@@ -166,6 +176,12 @@ class Pendulum(Equipment):
                 "direction": self.direction.tolist(), "k_hinge": self.k_hinge, "c_hinge": self.c_hinge,
                 "phi0": self.phi0, "elastic": self.elastic, "k_rod": self.k_rod, "c_rod": self.c_rod}
 
+    def parameter_paths(self) -> dict[str, tuple[str, str]]:
+        out = {"mass": ("mass", "bob"), "k_hinge": ("k", "phi"), "c_hinge": ("c", "phi")}
+        if self.elastic:
+            out.update(k_rod=("k", "s"), c_rod=("c", "s"))
+        return out
+
 
 class RigidPayload(Equipment):
     """Mass ``mass`` with centre ``com`` and inertia ``I_c`` (site frame) fixed to the site."""
@@ -185,3 +201,6 @@ class RigidPayload(Equipment):
 
     def parameters(self) -> dict:
         return {"mass": self.mass, "com": self.com.tolist(), "I_c": self.I_c.tolist()}
+
+    def parameter_paths(self) -> dict[str, tuple[str, str]]:
+        return {"mass": ("mass", "payload")}

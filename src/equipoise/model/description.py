@@ -21,8 +21,9 @@ Conventions
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Literal
+from dataclasses import dataclass, field, replace
+from types import MappingProxyType
+from typing import Literal, Mapping
 
 import numpy as np
 
@@ -51,7 +52,7 @@ def _frozen_array(x, name: str, shape) -> np.ndarray:
     return _vec3(x, name) if shape == (3,) else _mat3(x, name)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Inertial:
     """Mass properties of a body in its own frame.
 
@@ -69,7 +70,7 @@ class Inertial:
         object.__setattr__(self, "I_c", _mat3(self.I_c, "I_c"))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class JointSpring:
     """Passive spring-damper on a joint coordinate.
 
@@ -81,7 +82,7 @@ class JointSpring:
     q0: float = 0.0
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Joint:
     """A joint between ``parent`` (a body name, or ``None`` for the base) and ``child``."""
 
@@ -110,13 +111,13 @@ class Joint:
         return 0 if self.kind == "fixed" else 1
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Body:
     name: str
     inertial: Inertial
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Site:
     """A named point (with orientation ``R_BS``) fixed on ``body``."""
 
@@ -142,7 +143,7 @@ class InvalidModelError(ValueError):
         super().__init__(f"{head}{n} problem{'s' if n != 1 else ''} in model description:\n{lines}")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Model:
     """A kinematic tree: bodies, one joint per body, sites and gravity.
 
@@ -156,12 +157,14 @@ class Model:
     joints: tuple[Joint, ...]
     sites: tuple[Site, ...] = ()
     gravity: np.ndarray = field(default_factory=lambda: np.array(GRAVITY_Y_DOWN))
+    overrides: Mapping[tuple[str, str], object] = field(default_factory=dict)
 
     def __post_init__(self):
         object.__setattr__(self, "bodies", tuple(self.bodies))
         object.__setattr__(self, "joints", tuple(self.joints))
         object.__setattr__(self, "sites", tuple(self.sites))
         object.__setattr__(self, "gravity", _vec3(self.gravity, "gravity"))
+        object.__setattr__(self, "overrides", MappingProxyType(dict(self.overrides)))
         problems = check_model(self)
         if problems:
             raise InvalidModelError(problems, source=f"model '{self.name}'")
@@ -219,6 +222,22 @@ class Model:
             if s.name == name:
                 return s
         raise KeyError(f"model '{self.name}' has no site '{name}'")
+
+    def with_symbolic(self, overrides: Mapping[tuple[str, str], object]) -> "Model":
+        """A copy whose kernel expressions use symbolic parameters (Pinocchio's ``cast``).
+
+        Keys are ``("mass", body)``, ``("k", joint)`` or ``("c", joint)``; values are
+        CasADi symbols or expressions.  A body's mass override scales its whole
+        spatial inertia (uniform density; centre of mass fixed).  The numeric
+        values stay in the description and are what validation checks.
+        """
+        bodies = {b.name for b in self.bodies}
+        joints = {j.name for j in self.joints}
+        for kind, name in overrides:
+            ok = (kind == "mass" and name in bodies) or (kind in ("k", "c") and name in joints)
+            if not ok:
+                raise KeyError(f"model '{self.name}': cannot override {kind!r} of {name!r}")
+        return replace(self, overrides={**self.overrides, **overrides})
 
     def total_mass(self) -> float:
         return float(sum(b.inertial.mass for b in self.bodies))

@@ -1,0 +1,52 @@
+"""Batches of parameter variants: one compiled step, many variants.
+
+Independent reference: each variant rebuilt as its own numeric model and
+simulated by the ordinary driver.  Same method and step, so agreement is to
+round-off (1e-12).
+"""
+
+import numpy as np
+import pytest
+from equipoise import Pendulum, SpringMassDamper, assemble, planar_chain, simulate
+from equipoise.batch import evaluate_batch, parametric_ode, simulate_batch
+from equipoise.cases import get_case
+
+
+def test_variants_equal_rebuilt_models():
+    c = get_case("two-link-smd", "horizontal")
+    var = {"smd.k": [200.0, 1000.0, 5000.0], "smd.c": [1.0, 30.0, 10.0], "smd.mass": [0.1, 0.2, 1.5]}
+    res = simulate_batch(c.system, variants=var, t_end=0.5, dt=1e-3, x0=c.x0, threads=2)
+    for b in range(3):
+        s = assemble(c.system.primary, [SpringMassDamper("smd", "tip2", mass=var["smd.mass"][b],
+                                                         k=var["smd.k"][b], c=var["smd.c"][b])])
+        tr = simulate(s, c.x0, t_end=0.5, dt=1e-3, method="rk4")
+        for name in ("theta1", "theta2", "smd.r"):
+            np.testing.assert_allclose(res.coordinate(name)[b], tr[name], rtol=1e-12, atol=1e-12)
+
+
+def test_pendulum_and_initial_states_per_variant():
+    arm = planar_chain([1.0], [1.0])
+    system = assemble(arm, [Pendulum("p", "tip1", mass=0.5, length=0.4, c_hinge=0.1)])
+    X0 = np.array([[0.1, 0.0, 0.0, 0.0], [0.2, 0.3, 0.0, 0.0]])
+    res = simulate_batch(system, variants={"p.mass": [0.5, 2.0]}, x0=X0, t_end=0.2, dt=1e-3)
+    s2 = assemble(arm, [Pendulum("p", "tip1", mass=2.0, length=0.4, c_hinge=0.1)])
+    tr = simulate(s2, X0[1], t_end=0.2, dt=1e-3, method="rk4")
+    np.testing.assert_allclose(res.coordinate("p.phi")[1], tr["p.phi"], rtol=1e-12, atol=1e-12)
+
+
+def test_unknown_parameter_is_a_clear_error():
+    c = get_case("two-link-smd")
+    with pytest.raises(KeyError, match="can vary mass, k, c"):
+        parametric_ode(c.system, ["smd.length"])
+    with pytest.raises(KeyError, match="no equipment 'pack'"):
+        parametric_ode(c.system, ["pack.k"])
+
+
+def test_evaluate_batch_maps_over_columns():
+    c = get_case("two-link-smd", "intermediate")
+    ode = parametric_ode(c.system, ["smd.k"])
+    X = np.random.default_rng(0).normal(size=(6, 40))
+    U = np.vstack([np.zeros((2, 40)), np.linspace(100, 2000, 40)])
+    out = evaluate_batch(ode, X, U)
+    for j in (0, 17, 39):
+        np.testing.assert_allclose(out[:, j], np.asarray(ode(X[:, j], U[:, j])).ravel(), rtol=1e-14)
