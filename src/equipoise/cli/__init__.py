@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
-from typing import Optional
+from typing import List, Optional
 
 import typer
 from rich.console import Console
@@ -57,6 +57,18 @@ def demo_cmd(out: Path = typer.Option(Path("out/demo"), "--out", help="output fo
     from .simulate_cmd import run_demo
 
     run_guarded(lambda: run_demo(out=out, console=console))
+
+
+@app.command("bench")
+def bench_cmd(
+    names: Optional[List[str]] = typer.Argument(None, help="benchmarks to run (default: all)"),
+    quick: bool = typer.Option(False, "--quick", help="smaller sizes and fewer repeats (a smoke run)"),
+    out: Optional[Path] = typer.Option(None, "--out", help="also write DIR/benchmarks.json"),
+) -> None:
+    """Run performance benchmarks: medians over repeats, peers measured in the same run."""
+    from .bench_cmd import run_bench
+
+    run_guarded(lambda: run_bench(list(names or []), quick=quick, out=out, console=console))
 
 
 def main() -> None:  # console-script entry point

@@ -1,0 +1,55 @@
+"""Benchmark plumbing: medians over repeats, and a table with ratios to a peer run in the same process."""
+
+from __future__ import annotations
+
+import statistics
+import time
+from dataclasses import dataclass, field
+
+from rich.console import Console
+from rich.table import Table
+
+
+def median_time(fn, *, repeats: int = 7, warmup: int = 1) -> float:
+    """Median wall time of ``fn()`` in seconds over ``repeats`` runs, after ``warmup`` runs."""
+    for _ in range(warmup):
+        fn()
+    ts = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t)
+    return statistics.median(ts)
+
+
+@dataclass
+class BenchTable:
+    """Rows of a benchmark report; ``target`` is the stated goal, ``met`` is decided by the caller."""
+
+    title: str
+    columns: list[str]
+    rows: list[list] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+
+    def add(self, *row) -> None:
+        self.rows.append(list(row))
+
+    def render(self, console: Console | None = None) -> None:
+        console = console or Console()
+        t = Table(title=self.title)
+        for c in self.columns:
+            t.add_column(c, justify="right")
+        for r in self.rows:
+            t.add_row(*[_fmt(x) for x in r])
+        console.print(t)
+        for n in self.notes:
+            console.print(f"  {n}")
+
+    def as_dict(self) -> dict:
+        return {"title": self.title, "columns": self.columns, "rows": self.rows, "notes": self.notes}
+
+
+def _fmt(x) -> str:
+    if isinstance(x, float):
+        return f"{x:.4g}"
+    return str(x)
