@@ -7,11 +7,12 @@ unaligned revolute/prismatic axes, fixed joints (merged into the parent's
 inertia), inertias about the centre of mass, gravity, site wrenches, a moving
 base, site Jacobians and site kinematics.
 
-Tolerance: 1e-9 relative to the scale of each quantity.  Both sides are
-double-precision O(N) recursions, so the differences are rounding, ~1e-14
-relative for CRBA, RNEA, kinematics and Jacobians; ABA's result carries the
-conditioning of M (up to ~1e4 on these trees), which still leaves five orders
-of margin.  A wrong sign, axis, placement or frame gives errors of order one.
+Tolerance: 1e-9 relative to the scale of each quantity (1e-8 for the
+derivatives).  Both sides are double-precision O(N) recursions, so the
+differences are rounding: ~1e-15 relative for CRBA, RNEA, kinematics and
+Jacobians; ABA's result carries the conditioning of M (up to ~4e2 on these
+trees), measured ≤ 5e-14, so more than four orders of margin.  A wrong sign,
+axis, placement or frame gives errors of order one.
 """
 
 from __future__ import annotations
@@ -89,8 +90,7 @@ class KernelFns:
         n, ns = self.model.nv, len(self.model.sites)
         q, v, a = (ca.SX.sym(s, n) for s in "qva")
         w = ca.SX.sym("w", 6 * ns)
-        wrenches = {s.name: Wrench.from_vector(w[6 * k:6 * k + 6]) for k, s in enumerate(self.model.sites)}
-        return q, v, a, w, wrenches
+        return q, v, a, w, _site_wrenches(self.model, w)
 
     @cached_property
     def dynamics(self) -> ca.Function:
@@ -128,6 +128,17 @@ def _state(model, seed: int):
     return (rng.uniform(-np.pi, np.pi, n), rng.normal(size=n), rng.normal(size=n), rng.normal(size=6 * ns))
 
 
+def _setup(name: str, seed: int, *, free_base: bool = False):
+    """The kernel's Functions, the export, fresh Pinocchio data and a random state for one model."""
+    f, model = FNS[name], MODELS[name]
+    ex = f.ex_free if free_base else f.ex
+    return f, model, ex, ex.model, ex.model.createData(), _state(model, seed)
+
+
+def _site_wrenches(model, w):
+    return {s.name: Wrench.from_vector(w[6 * k:6 * k + 6]) for k, s in enumerate(model.sites)}
+
+
 def _sym_matrix(M):
     """Pinocchio's CRBA fills the upper triangle only."""
     M = np.asarray(M)
@@ -137,10 +148,7 @@ def _sym_matrix(M):
 @pytest.mark.parametrize("seed", range(3))
 @pytest.mark.parametrize("name", MODELS)
 def test_mass_matrix_rnea_aba_energy(name, seed):
-    f, model = FNS[name], MODELS[name]
-    ex, pm = f.ex, f.ex.model
-    data = pm.createData()
-    q, v, a, w = _state(model, seed)
+    f, model, ex, pm, data, (q, v, a, w) = _setup(name, seed)
     M, tau, acc, tau_w, acc_w, T, V = (np.asarray(x, float) for x in f.dynamics(q, v, a, w))
     qp, vp, ap = ex.q_to_pin(q), ex.v_to_pin(v), ex.v_to_pin(a)
     idx = ex.v_index
@@ -149,7 +157,7 @@ def test_mass_matrix_rnea_aba_energy(name, seed):
     # aba's third argument is tau: reuse the random a as an applied force
     assert_close(acc.ravel(), ex.v_from_pin(pin.aba(pm, data, qp, vp, ap)), "ABA qdd")
     pin.forwardKinematics(pm, data, qp, vp)
-    fext = ex.fext(data, {s.name: Wrench.from_vector(w[6 * k:6 * k + 6]) for k, s in enumerate(model.sites)})
+    fext = ex.fext(data, _site_wrenches(model, w))
     assert_close(tau_w.ravel(), ex.v_from_pin(pin.rnea(pm, data, qp, vp, ap, fext)), "RNEA tau with site wrenches")
     assert_close(acc_w.ravel(), ex.v_from_pin(pin.aba(pm, data, qp, vp, ap, fext)), "ABA qdd with site wrenches")
     assert_close(T, pin.computeKineticEnergy(pm, data, qp, vp), "kinetic energy")
@@ -166,10 +174,7 @@ def test_mass_matrix_rnea_aba_energy(name, seed):
 @pytest.mark.parametrize("seed", range(2))
 @pytest.mark.parametrize("name", MODELS)
 def test_site_kinematics_and_jacobians(name, seed):
-    f, model = FNS[name], MODELS[name]
-    ex, pm = f.ex, f.ex.model
-    data = pm.createData()
-    q, v, a, _ = _state(model, seed)
+    f, model, ex, pm, data, (q, v, a, _) = _setup(name, seed)
     qp = ex.q_to_pin(q)
     pin.forwardKinematics(pm, data, qp, ex.v_to_pin(v), ex.v_to_pin(a))
     pin.updateFramePlacements(pm, data)
@@ -202,9 +207,7 @@ def test_moving_base_against_free_flyer(name):
     is checked too.  The free flyer's generalized force is the spatial force the
     base transmits to the tree (local frame, ``[f; n]``).
     """
-    f, model = FNS[name], MODELS[name]
-    ex = f.ex_free
-    pm, data = ex.model, ex.model.createData()
+    f, model, ex, pm, data, _ = _setup(name, 0, free_base=True)
     rng = np.random.default_rng(5)
     X_W0 = pin.SE3(random_rotation(rng), rng.normal(size=3))
     vb, ab = rng.normal(size=6), rng.normal(size=6)
@@ -216,7 +219,7 @@ def test_moving_base_against_free_flyer(name):
         vel, acc = pin.getVelocity(pm, data, 1, LWA), pin.getClassicalAcceleration(pm, data, 1, LWA)
         kin = AttachmentKinematics(X_W0.translation, X_W0.rotation, vel.linear, vel.angular, acc.linear, acc.angular)
         tau, f0, qdd, T = (np.asarray(x, float).ravel() for x in f.moving_base(q, v, a, w, kin.to_vector()))
-        fext = ex.fext(data, {s.name: Wrench.from_vector(w[6 * k:6 * k + 6]) for k, s in enumerate(model.sites)})
+        fext = ex.fext(data, _site_wrenches(model, w))
         tau_p = pin.rnea(pm, data, qp, vp, ap, fext)
         assert_close(tau, ex.v_from_pin(tau_p), "moving-base RNEA tau")
         assert_close(f0, np.r_[tau_p[3:6], tau_p[0:3]], "force of the base on the tree")
@@ -229,14 +232,11 @@ def test_moving_base_against_free_flyer(name):
 @pytest.mark.parametrize("name", ["random7-seed3", "fixed-chains", "equipment"])
 def test_casadi_derivatives_against_pinocchio(name):
     """CasADi's AD of the kernel against Pinocchio's analytical RNEA and ABA derivatives."""
-    f, model = FNS[name], MODELS[name]
-    ex, pm = f.ex, f.ex.model
-    data = pm.createData()
+    f, model, ex, pm, data, (q, v, a, _) = _setup(name, 0)
     qs, vs, as_, _, _ = f._sym
     exprs = [K.rnea(model, qs, vs, as_), K.aba(model, qs, vs, as_)]
     jac = ca.Function("dyn_jacobians", [qs, vs, as_], [ca.jacobian(e, x) for e in exprs for x in (qs, vs)]
                       + [ca.jacobian(exprs[1], as_)])
-    q, v, a, _ = _state(model, 0)
     dtau_dq, dtau_dv, dqdd_dq, dqdd_dv, dqdd_dtau = (np.asarray(x, float) for x in jac(q, v, a))
     qp, vp, ap = ex.q_to_pin(q), ex.v_to_pin(v), ex.v_to_pin(a)
     idx = np.ix_(ex.v_index, ex.v_index)
@@ -256,3 +256,12 @@ def test_export_orders_coordinates_by_name():
     pin_names = [ex.model.names[j] for j in range(1, ex.model.njoints)]
     assert pin_names == ["j0", "j2", "j4", "j1", "j3"]
     assert [pin_names[k] for k in ex.v_index] == list(model.coordinate_names)
+
+
+def test_export_refuses_a_joint_named_like_pinocchios_universe():
+    from dataclasses import replace
+
+    model = random_tree(np.random.default_rng(10), 2, kinds=["revolute"] * 2)
+    bad = replace(model, joints=(replace(model.joints[0], name="universe"), model.joints[1]))
+    with pytest.raises(ValueError, match="reserved"):
+        to_pinocchio(bad)
