@@ -147,6 +147,13 @@ def _verified_path(directory: Path, key: str) -> Path | None:
     return so
 
 
+def lookup_library(source: str, *, flags=DEFAULT_FLAGS, directory: Path | None = None,
+                   compiler: Compiler) -> Path | None:
+    """The verified cached library of ``source``, or ``None`` when it is not built (compiles nothing)."""
+    d = ensure_private_dir(directory or cache_dir())
+    return _verified_path(d, cache_key(source, compiler, flags))
+
+
 def build_library(source: str, *, label: str, flags=DEFAULT_FLAGS, directory: Path | None = None,
                   compiler: Compiler) -> Path:
     """Compile C ``source`` to a shared library in the private cache (or reuse a verified one)."""
