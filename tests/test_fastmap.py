@@ -1,4 +1,4 @@
-"""Column-wise generated C loops (equipoise.fastmap).
+"""Column-wise generated C loops (equipoise.fastmap) and their use in simulate.
 
 CasADi's own ``Function.map`` in the VM is the independent reference: the
 generated loop must give the same numbers (1e-12; in practice identical,
@@ -9,10 +9,11 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from equipoise import fastmap
+from equipoise import fastmap, fastrun
 from equipoise.cases import get_case
 from equipoise.codegen import find_compiler
 from equipoise.monolithic import SystemFunctions
+from equipoise.simulate import simulate
 
 needs_cc = pytest.mark.skipif(find_compiler() is None, reason="no C compiler on this machine")
 
@@ -59,3 +60,25 @@ def test_mismatched_columns_are_refused():
         m(np.zeros((1, 3)), np.zeros((1, 4)))
     with pytest.raises(ValueError, match="takes 2 inputs"):
         m(np.zeros((1, 3)))
+
+
+@needs_cc
+def test_repeated_simulate_generates_nothing(cache, monkeypatch):
+    c = get_case("two-link-smd")
+    fns = SystemFunctions(c.system)
+    first = simulate(c.system, c.x0, t_end=0.05, dt=1e-3, method="rk4", functions=fns)
+    calls = []
+    for mod in (fastmap, fastrun):
+        real = mod.generate_source
+        monkeypatch.setattr(mod, "generate_source", lambda f, real=real: calls.append(f.name()) or real(f))
+    again = simulate(c.system, c.x0, t_end=0.05, dt=1e-3, method="rk4", functions=fns)
+    assert calls == []
+    for k in first.columns:
+        np.testing.assert_array_equal(first.columns[k], again.columns[k])
+    # a fresh SystemFunctions compiles again (from the cache) and gives the same numbers
+    fresh = simulate(c.system, c.x0, t_end=0.05, dt=1e-3, method="rk4")
+    assert calls
+    vm = simulate(c.system, c.x0, t_end=0.05, dt=1e-3, method="rk4", compile=False)
+    for k in first.columns:
+        np.testing.assert_array_equal(first.columns[k], fresh.columns[k])
+        np.testing.assert_allclose(first.columns[k], vm.columns[k], rtol=1e-12, atol=1e-12)

@@ -15,10 +15,13 @@ input work, so that every run reports its energy balance
 from __future__ import annotations
 
 import time as _time
+import weakref
+
 import casadi as ca
 import numpy as np
 
 from .assembly import System
+from .fastmap import make_map
 from .fastrun import make_run
 from .monolithic import SystemFunctions
 from .integrate.steppers import NonFiniteStateError, rk_step_function
@@ -50,6 +53,23 @@ def _augmented(fns: SystemFunctions) -> ca.Function:
     return ca.Function("ode_aug", [ca.vertcat(x, w), tau], [ca.vertcat(xdot, p_diss, p_in)])
 
 
+# compiled runs and column maps per SystemFunctions (immutable, so they never go stale): a repeated
+# simulate() generates and hashes nothing
+_COMPILED: "weakref.WeakKeyDictionary[SystemFunctions, dict]" = weakref.WeakKeyDictionary()
+
+
+def _compiled(fns: SystemFunctions, key, build):
+    per = _COMPILED.setdefault(fns, {})
+    if key not in per:
+        per[key] = build()
+    return per[key]
+
+
+def _columns(fns: SystemFunctions, name: str, *args, compile: bool | None = None) -> list[np.ndarray]:
+    """``fns.<name>`` on every column of ``args``: one generated C loop (CasADi ``map`` without a compiler)."""
+    return _compiled(fns, ("map", name, compile), lambda: make_map(getattr(fns, name), compile=compile))(*args)
+
+
 def coordinate_units(system: System) -> dict[str, tuple[str, str, str]]:
     out = {}
     for j in system.model.coordinate_joints:
@@ -58,10 +78,10 @@ def coordinate_units(system: System) -> dict[str, tuple[str, str, str]]:
 
 
 def trajectory_from_states(system: System, fns: SystemFunctions, t: np.ndarray, X: np.ndarray,
-                           tau: np.ndarray, *, meta: dict | None = None) -> Trajectory:
+                           tau: np.ndarray, *, meta: dict | None = None, compile: bool | None = None) -> Trajectory:
     """Build the ``trajectory.csv`` columns from states ``X`` (nx × N) and inputs ``tau`` (m × N)."""
     N = t.size
-    A, Wr = fns.outputs.map(N)(X, tau)
+    A, Wr = _columns(fns, "outputs", X, tau, compile=compile)
     A, Wr = np.asarray(A, float).reshape(system.nq, N), np.asarray(Wr, float).reshape(-1, N)
     n = system.nq
     cols, units = {}, {}
@@ -91,7 +111,11 @@ def simulate(system: System, x0, *, t_end: float, dt: float, method: str = "refe
     Fixed-step runs are one generated C loop over the compiled step
     (:mod:`equipoise.fastrun`) when a C compiler is present (``compile=None``,
     the default), CasADi's ``mapaccum`` in the VM otherwise or with
-    ``compile=False``; both give identical numbers.
+    ``compile=False``; both give identical numbers.  The output columns
+    (accelerations, wrenches) and the energy are evaluated over the whole grid
+    by one generated C loop each (:mod:`equipoise.fastmap`).  Compiled runs
+    and loops are kept per ``functions`` object: pass the same
+    :class:`SystemFunctions` to repeated calls and they generate nothing.
     """
     if method not in METHODS:
         raise ValueError(f"unknown method '{method}'; choose one of {', '.join(METHODS)}")
@@ -104,7 +128,7 @@ def simulate(system: System, x0, *, t_end: float, dt: float, method: str = "refe
         raise NonFiniteStateError("initial state", 0.0)
     m = system.primary.nq
     tau_c = np.zeros(m) if tau is None else np.asarray(tau, float).reshape(m)
-    aug = _augmented(fns)
+    aug = _compiled(fns, "ode_aug", lambda: _augmented(fns))
     xa0 = np.concatenate([x0, [0.0, 0.0]])
     stats: dict = {"method": method}
     wall = _time.perf_counter()
@@ -120,7 +144,7 @@ def simulate(system: System, x0, *, t_end: float, dt: float, method: str = "refe
                      rhs_evaluations=int(st["nfevals"]) if "nfevals" in st else None)
     else:
         tab = TABLEAUX[method]
-        run = make_run(rk_step_function(aug, tab), compile=compile)
+        run = _compiled(fns, ("run", method, compile), lambda: make_run(rk_step_function(aug, tab), compile=compile))
         XA = np.column_stack([xa0, run(xa0, tau_c, dt, t.size - 1, where=f"{tab.name} simulation")])
         stats.update(solver="explicit-rk", tableau=tab.name, order=tab.order, step=dt, steps=t.size - 1,
                      compiled=run.compiled)
@@ -129,7 +153,7 @@ def simulate(system: System, x0, *, t_end: float, dt: float, method: str = "refe
         bad = int(np.argmax(~np.all(np.isfinite(XA), axis=0)))
         raise NonFiniteStateError(f"{method} simulation", float(t[bad]))
     X, W = XA[:-2], XA[-2:]
-    T, V, _ = (np.asarray(v, float).reshape(-1) for v in fns.energy.map(t.size)(X))
+    T, V, _ = (v.reshape(-1) for v in _columns(fns, "energy", X, compile=compile))
     E = T + V
     residual = E - E[0] + W[0] - W[1]
     scale = max(abs(E[0]), float(np.max(np.abs(T))), 1e-300)
@@ -143,4 +167,5 @@ def simulate(system: System, x0, *, t_end: float, dt: float, method: str = "refe
             "equipment": [{"name": e.name, "type": e.kind, "site": e.site, **e.parameters()} for e in system.equipment],
             "options": {"t_end": t_end, "dt": dt, "method": method, "tau": tau_c.tolist()},
             "solver": stats, "energy": energy}
-    return trajectory_from_states(system, fns, t, X, np.tile(tau_c[:, None], (1, t.size)), meta=meta)
+    return trajectory_from_states(system, fns, t, X, np.tile(tau_c[:, None], (1, t.size)), meta=meta,
+                                  compile=compile)
