@@ -10,6 +10,8 @@ from __future__ import annotations
 import importlib
 
 BENCHMARKS = {
+    "dynamics": "equipoise.bench.dynamics",
+    "rollout": "equipoise.bench.rollout",
     "batch": "equipoise.bench.batch",
 }
 

@@ -7,6 +7,7 @@ import time
 from dataclasses import dataclass, field
 
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 
@@ -20,6 +21,24 @@ def median_time(fn, *, repeats: int = 7, warmup: int = 1) -> float:
         fn()
         ts.append(time.perf_counter() - t)
     return statistics.median(ts)
+
+
+def median_times(*fns, repeats: int = 7, warmup: int = 1) -> list[float]:
+    """Median wall time of each of ``fns`` in seconds, interleaved: each round runs every function once.
+
+    Peers timed this way see the same machine load, so their ratio holds
+    even when the load changes during the run (a shared machine).
+    """
+    for _ in range(warmup):
+        for fn in fns:
+            fn()
+    ts: list[list[float]] = [[] for _ in fns]
+    for _ in range(repeats):
+        for fn, out in zip(fns, ts):
+            t = time.perf_counter()
+            fn()
+            out.append(time.perf_counter() - t)
+    return [statistics.median(t) for t in ts]
 
 
 @dataclass
@@ -36,14 +55,14 @@ class BenchTable:
 
     def render(self, console: Console | None = None) -> None:
         console = console or Console()
-        t = Table(title=self.title)
-        for c in self.columns:
-            t.add_column(c, justify="right")
+        t = Table(title=escape(self.title))
+        for c in self.columns:  # plain text: "[s]" in a header is not markup
+            t.add_column(escape(c), justify="right")
         for r in self.rows:
-            t.add_row(*[_fmt(x) for x in r])
+            t.add_row(*[escape(_fmt(x)) for x in r])
         console.print(t)
         for n in self.notes:
-            console.print(f"  {n}")
+            console.print(f"  {escape(n)}")
 
     def as_dict(self) -> dict:
         return {"title": self.title, "columns": self.columns, "rows": self.rows, "notes": self.notes}

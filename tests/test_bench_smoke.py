@@ -1,0 +1,86 @@
+"""Smoke tests of benchmarks 1 (dynamics) and 2 (rollout): quick runs, well-formed tables, agreement.
+
+Nothing here asserts a timing: the benchmarks report speed, the tests
+check that they run and that what they compare agrees.  The Pinocchio C++
+loop of benchmark 1 takes one and a half to three minutes to compile, so
+these tests never build it: with ``build_peer=False`` that peer runs only
+when a previous ``equipoise bench dynamics`` left it in the kernel cache,
+and the test of its column is skipped, saying so, otherwise.  Everything
+else (equipoise's generated loops, Pinocchio from Python, MuJoCo) always
+runs.
+"""
+
+import json
+import math
+
+import pytest
+
+from equipoise.bench import dynamics, rollout
+from equipoise.cli import app
+from equipoise.codegen import find_compiler
+
+pytestmark = pytest.mark.skipif(find_compiler() is None, reason="no C compiler: the benchmarks measure compiled code")
+
+# Both sides evaluate the same exact recursive algorithms (ABA, RNEA) on the same model in double
+# precision; their results differ by round-off of O(N) operations (measured ~1e-15 relative for N <= 8).
+DYNAMICS_REL_TOL = 1e-12
+
+
+def _well_formed(table) -> dict:
+    assert table.title and table.rows
+    assert all(len(r) == len(table.columns) for r in table.rows), "every row fills every column"
+    json.dumps(table.as_dict())  # what `equipoise bench --out` writes
+    return {c: i for i, c in enumerate(table.columns)}
+
+
+def _positive(x) -> bool:
+    return isinstance(x, float) and math.isfinite(x) and x > 0
+
+
+@pytest.fixture(scope="module")
+def dynamics_table():
+    return dynamics.run(quick=True, build_peer=False)
+
+
+def test_dynamics_quick_table_and_agreement(dynamics_table):
+    t = dynamics_table
+    col = _well_formed(t)
+    assert len(t.rows) == 2 * len(dynamics.benchmark_models(quick=True))  # fd/aba and id/rnea per model
+    for r in t.rows:
+        for c in ("equipoise C loop [µs]", "CasADi from Python [µs]", "Pinocchio from Python [µs]", "C [kB]"):
+            assert _positive(r[col[c]]), (r[col["model"]], c, r[col[c]])
+        assert r[col["max rel. diff"]] <= DYNAMICS_REL_TOL, (r[col["model"]], r[col["call"]])
+    assert any("scaling exponent of equipoise fd" in n for n in t.notes)
+
+
+def test_dynamics_pinocchio_cpp_peer(dynamics_table):
+    t = dynamics_table
+    if any("C++ loop: skipped" in n for n in t.notes):
+        pytest.skip("Pinocchio C++ loop not in the kernel cache (its build takes 1.5-3 min); "
+                    "`equipoise bench dynamics` builds it once")
+    col = _well_formed(t)
+    for r in t.rows:
+        assert _positive(r[col["Pinocchio C++ loop [µs]"]]) and _positive(r[col["ratio"]])
+        # the row's diff covers the C++ loop too when it ran
+        assert r[col["max rel. diff"]] <= DYNAMICS_REL_TOL
+
+
+def test_rollout_quick_table_and_agreement():
+    t = rollout.run(quick=True)
+    col = _well_formed(t)
+    assert len(t.rows) >= 3  # equipoise states, simulate, mujoco.rollout (+ mj_step C loop when it builds)
+    for r in t.rows:
+        assert _positive(r[col["wall [ms]"]])
+        # RK4 at dt = 1e-4 over 0.1 s: truncation error ~1e-12 against CVODES at 1e-12 (measured 3e-13)
+        assert r[col["final |Δx|∞ vs reference"]] <= 1e-9
+        # the same RK4 on the same ODE: round-off and MuJoCo's 1e-15 inertia floor (measured ~1e-15)
+        assert r[col["final |Δx|∞ vs MuJoCo"]] <= 1e-11
+
+
+def test_bench_cli_writes_json(tmp_path):
+    from typer.testing import CliRunner
+
+    res = CliRunner().invoke(app, ["bench", "rollout", "--quick", "--out", str(tmp_path)])
+    assert res.exit_code == 0, res.output
+    data = json.loads((tmp_path / "benchmarks.json").read_text())
+    assert set(data) == {"rollout"} and data["rollout"]["rows"]
