@@ -43,20 +43,40 @@ def simulate_cmd(
     dt: Optional[float] = typer.Option(None, "--dt", help="output interval (reference) or step (fixed-step) [s]; default 0.001"),
     method: str = typer.Option("reference", "--method", help="reference (adaptive CVODES), rk4, rk3, heun or euler"),
     out: Path = typer.Option(Path("out/simulate"), "--out", help="output folder"),
+    animation: bool = typer.Option(True, "--animation/--no-animation", help="write animation.gif"),
 ) -> None:
-    """Simulate a case or scenario; write trajectory.csv, summary.json and plots to --out."""
+    """Simulate a case or scenario; write trajectory.csv/.h5/.sto, coordinates.mot, summary.json, plots,
+    animation.gif and report.html to --out."""
     from .simulate_cmd import run_simulate
 
     run_guarded(lambda: run_simulate(resolve(target, case), t_end=t_end, dt=dt, method=method, out=out,
-                                     console=console))
+                                     console=console, animation=animation))
 
 
 @app.command("demo")
-def demo_cmd(out: Path = typer.Option(Path("out/demo"), "--out", help="output folder")) -> None:
-    """The two-link + spring-mass-damper case from all three initial positions (monolithic reference, 3 s)."""
+def demo_cmd(out: Path = typer.Option(Path("out/demo"), "--out", help="output folder"),
+             animation: bool = typer.Option(True, "--animation/--no-animation", help="write animation.gif")) -> None:
+    """The two-link + spring-mass-damper case from all three initial positions (monolithic reference, 3 s);
+    prints the paths of the reports."""
     from .simulate_cmd import run_demo
 
-    run_guarded(lambda: run_demo(out=out, console=console))
+    run_guarded(lambda: run_demo(out=out, console=console, animation=animation))
+
+
+@app.command("animate")
+def animate_cmd(
+    run_dir: Path = typer.Argument(..., metavar="DIR", help="a run folder written by simulate or demo"),
+    out: Optional[Path] = typer.Option(None, "--out", help="output file (default: DIR/animation.<format>)"),
+    reference: Optional[Path] = typer.Option(None, "--reference", help="another run folder, drawn as a ghost"),
+    fps: int = typer.Option(25, "--fps", min=1, help="frames per second"),
+    speed: float = typer.Option(1.0, "--speed", help="simulated seconds per second of animation"),
+    fmt: str = typer.Option("gif", "--format", help="gif (Pillow) or mp4 (needs ffmpeg)"),
+) -> None:
+    """Animate a saved run: the mechanism as rods, its equipment as a mass on its spring."""
+    from .animate_cmd import run_animate
+
+    run_guarded(lambda: run_animate(run_dir, out=out, reference=reference, fps=fps, speed=speed, fmt=fmt,
+                                    console=console))
 
 
 def main() -> None:  # console-script entry point

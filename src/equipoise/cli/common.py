@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -30,6 +31,15 @@ class Target:
     dt: float | None
     case: str | None  # built-in case name, or None for a scenario file
     variant: str | None
+    source: Path | None = None  # the scenario file, or None for a built-in case
+
+    def record(self) -> dict:
+        """What rebuilds this target later (``summary.json``'s ``target``; see :func:`resolve_record`)."""
+        if self.source is None:
+            return {"label": self.label, "case": self.case, "variant": self.variant}
+        path = self.source.resolve()
+        return {"label": self.label, "case": None, "variant": None, "scenario": str(path),
+                "scenario_sha256": hashlib.sha256(path.read_bytes()).hexdigest()}
 
 
 def resolve(target: str, variant: str | None) -> Target:
@@ -52,8 +62,28 @@ def resolve(target: str, variant: str | None) -> Target:
         from ..model.scenario import load_scenario
 
         sc = load_scenario(path)
-        return Target(sc.name, sc.system, sc.x0, sc.t_end, sc.dt, None, None)
+        return Target(sc.name, sc.system, sc.x0, sc.t_end, sc.dt, None, None, path)
     raise UserError(f"unknown case '{target}' (built-in cases: {', '.join(CASES)}) and no such file")
+
+
+def resolve_record(record: dict) -> Target:
+    """The :class:`Target` that a :meth:`Target.record` describes.
+
+    A scenario file must still be where it was and hold the same bytes (same
+    SHA-256), or the model rebuilt would not be the one that ran.
+    """
+    if record.get("case"):
+        return resolve(record["case"], record.get("variant"))
+    scenario = record.get("scenario")
+    if not scenario:
+        raise UserError("the run does not say what it ran (no target case or scenario in summary.json)")
+    path = Path(scenario)
+    if not path.exists():
+        raise UserError(f"the run's scenario file {path} no longer exists")
+    digest = hashlib.sha256(path.read_bytes()).hexdigest()
+    if record.get("scenario_sha256") not in (None, digest):
+        raise UserError(f"the scenario file {path} has changed since the run; run it again")
+    return resolve(str(path), None)
 
 
 def run_guarded(fn) -> None:

@@ -8,28 +8,21 @@ from rich.console import Console
 from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from ..cases import INITIAL_ANGLES, get_case
-from ..results.plots import plot_coordinates, plot_wrenches, save_figure
-from ..results.trajectory import Trajectory, write_json
+from ..cases import INITIAL_ANGLES
+from ..results.plots import plot_overlay
+from ..results.report import Image, Links, Section, Table as ReportTable, Text, write_report
+from ..results.rundir import write_run
+from ..results.trajectory import Trajectory
 from ..simulate import METHODS, simulate
-from .common import Target, UserError
+from .common import Target, UserError, resolve
 
 DEFAULT_DT = 1e-3
 
-
-def write_run(traj: Trajectory, out: Path, *, extra: dict | None = None) -> dict[str, Path]:
-    """``trajectory.csv``, ``summary.json`` and PNG plots of one run, written atomically."""
-    out.mkdir(parents=True, exist_ok=True)
-    files = {"trajectory": traj.to_csv(out / "trajectory.csv")}
-    summary = {"status": traj.status, **traj.meta, "final_state": traj.final(), **(extra or {})}
-    files["summary"] = write_json(out / "summary.json", summary)
-    files["coordinates_png"] = save_figure(plot_coordinates(traj), out / "coordinates.png")
-    if any(n.endswith(".Fx") for n in traj.names):
-        files["wrenches_png"] = save_figure(plot_wrenches(traj), out / "equipment_loads.png")
-    return files
+__all__ = ["DEFAULT_DT", "run_demo", "run_simulate", "write_run"]
 
 
-def run_simulate(target: Target, *, t_end, dt, method: str, out: Path, console: Console) -> Trajectory:
+def run_simulate(target: Target, *, t_end, dt, method: str, out: Path, console: Console,
+                 animation: bool = True) -> Trajectory:
     if method not in METHODS:
         raise UserError(f"unknown --method '{method}'; choose one of {', '.join(METHODS)}")
     t_end = target.t_end if t_end is None else t_end
@@ -38,27 +31,53 @@ def run_simulate(target: Target, *, t_end, dt, method: str, out: Path, console: 
                   transient=True) as prog:
         prog.add_task(f"simulating {target.label} ({method}, {t_end} s)", total=None)
         traj = simulate(target.system, target.x0, t_end=t_end, dt=dt, method=method)
-    traj.meta["target"] = {"label": target.label, "case": target.case, "variant": target.variant}
-    files = write_run(traj, out)
+    traj.meta["target"] = target.record()
+    files = write_run(traj, out, system=target.system, animation=animation)
     e = traj.meta["energy"]
     console.print(f"[green]{target.label}[/green]: {len(traj)} samples, energy balance error "
-                  f"{e['max_abs_balance_error_J']:.2e} J; wrote {files['trajectory'].parent}/")
+                  f"{e['max_abs_balance_error_J']:.2e} J; wrote {files['trajectory_csv'].parent}/")
+    console.print(f"report: {files['report']}")
     return traj
 
 
-def run_demo(*, out: Path, console: Console) -> None:
+DEMO_COLUMNS = ("case", "θ1(3 s) [rad]", "θ2(3 s) [rad]", "max |r| [m]", "max |F| [N]", "energy error [J]",
+                "wall [s]")
+
+
+def run_demo(*, out: Path, console: Console, animation: bool = True) -> list[Path]:
+    """Simulate the three initial positions; write each run's folder and report, and an overview report."""
     table = Table(title="two-link + spring-mass-damper, monolithic reference, 3 s")
-    for col in ("case", "θ1(3 s) [rad]", "θ2(3 s) [rad]", "max |r| [m]", "max |F| [N]", "energy error [J]", "wall [s]"):
+    for col in DEMO_COLUMNS:
         table.add_column(col, justify="right")
+    rows, runs, reports = [], {}, []
     for variant in INITIAL_ANGLES:
-        c = get_case("two-link-smd", variant)
-        traj = simulate(c.system, c.x0, t_end=c.t_end, dt=DEFAULT_DT)
-        traj.meta["target"] = {"label": f"two-link-smd ({variant})", "case": "two-link-smd", "variant": variant}
-        write_run(traj, out / variant)
+        target = resolve("two-link-smd", variant)
+        traj = simulate(target.system, target.x0, t_end=target.t_end, dt=DEFAULT_DT)
+        traj.meta["target"] = target.record()
+        files = write_run(traj, out / variant, system=target.system, animation=animation)
+        reports.append(files["report"])
+        runs[variant] = traj
         F = (traj["smd.Fx"] ** 2 + traj["smd.Fy"] ** 2) ** 0.5
-        table.add_row(variant, f"{traj['theta1'][-1]:+.6f}", f"{traj['theta2'][-1]:+.6f}",
-                      f"{abs(traj['smd.r']).max():.3e}", f"{F.max():.4f}",
-                      f"{traj.meta['energy']['max_abs_balance_error_J']:.1e}",
-                      f"{traj.meta['solver']['wall_time_s']:.3f}")
+        row = [variant, float(traj["theta1"][-1]), float(traj["theta2"][-1]), float(abs(traj["smd.r"]).max()),
+               float(F.max()), traj.meta["energy"]["max_abs_balance_error_J"], traj.meta["solver"]["wall_time_s"]]
+        rows.append(row)
+        table.add_row(variant, f"{row[1]:+.6f}", f"{row[2]:+.6f}", f"{row[3]:.3e}", f"{row[4]:.4f}",
+                      f"{row[5]:.1e}", f"{row[6]:.3f}")
     console.print(table)
-    console.print(f"results: {out}/<case>/trajectory.csv, summary.json, *.png")
+    overview = write_report(out, "demo: two-link + spring-mass-damper from three initial positions", [
+        Section("What was run", [Text(
+            "The thesis's two-link arm carrying a spring-mass-damper at the tip of link 2 (Table 3-1), "
+            "released from rest at θ1(0) = −π/2 (vertical), −π/4 (intermediate) and 0 (horizontal), "
+            "θ2(0) = 0; monolithic reference (CVODES, rtol 1e-10), 3 s, output every 1 ms.")]),
+        Section("Key numbers", [ReportTable(DEMO_COLUMNS, rows, "final angles, largest loads, energy balance")]),
+        Section("Figures", [Image(plot_overlay(runs, ["theta1", "theta2", "smd.r"],
+                                               title="the three initial positions"),
+                                  "coordinates of the three runs")]),
+        Section("Runs", [Links({f"{v}: report": Path(v) / "report.html" for v in INITIAL_ANGLES},
+                               "each run's own report, data files and animation")]),
+    ])
+    console.print(f"results: {out}/<case>/trajectory.csv, trajectory.h5, .sto, .mot, summary.json, *.png, "
+                  f"{'animation.gif, ' if animation else ''}report.html")
+    for p in [overview, *reports]:
+        console.print(f"report: {p}")
+    return [overview, *reports]

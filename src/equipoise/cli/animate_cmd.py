@@ -1,0 +1,42 @@
+"""``equipoise animate DIR``: an animation from any saved run folder.
+
+The model is rebuilt from ``summary.json``'s ``target`` (a built-in case and
+its initial position, or a scenario file checked by its SHA-256; see
+:mod:`equipoise.results.rundir`), the coordinates come from the run's
+``trajectory.h5`` (or ``trajectory.csv``).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from rich.console import Console
+
+from ..results.animation import animate
+from ..results.rundir import load_run, read_summary
+from .common import UserError, resolve_record
+
+FORMATS = ("gif", "mp4")
+
+
+def run_animate(run_dir: Path, *, out: Path | None, reference: Path | None, fps: int, speed: float,
+                fmt: str, console: Console) -> Path:
+    if fmt not in FORMATS:
+        raise UserError(f"unknown --format '{fmt}'; choose gif or mp4")
+    summary = read_summary(run_dir)
+    if not summary.get("target"):
+        raise UserError(f"{run_dir}/summary.json does not say what was run (no 'target'): cannot rebuild the model")
+    target = resolve_record(summary["target"])
+    traj = load_run(run_dir)
+    recorded = traj.meta.get("coordinates")
+    if recorded is not None and list(recorded) != list(target.system.coordinate_names):
+        raise UserError(f"the rebuilt model's coordinates {list(target.system.coordinate_names)} are not the "
+                        f"run's {recorded}")
+    ref = load_run(reference) if reference is not None else None
+    path = out if out is not None else run_dir / f"animation.{fmt}"
+    try:
+        animate(target.system, traj, path, reference=ref, fps=fps, speed=speed, title=target.label)
+    except RuntimeError as exc:  # no ffmpeg for MP4
+        raise UserError(str(exc)) from None
+    console.print(f"[green]{target.label}[/green]: wrote {path}")
+    return path
