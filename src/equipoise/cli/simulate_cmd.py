@@ -35,8 +35,8 @@ def run_simulate(target: Target, *, t_end, dt, method: str, out: Path, console: 
     files = write_run(traj, out, system=target.system, animation=animation)
     e = traj.meta["energy"]
     console.print(f"[green]{target.label}[/green]: {len(traj)} samples, energy balance error "
-                  f"{e['max_abs_balance_error_J']:.2e} J; wrote {files['trajectory_csv'].parent}/")
-    console.print(f"report: {files['report']}")
+                  f"{e['max_abs_balance_error_J']:.2e} J; wrote {files['trajectory'].parent}/")
+    console.print(f"report: {files['report']}", soft_wrap=True, highlight=False)
     return traj
 
 
@@ -79,5 +79,5 @@ def run_demo(*, out: Path, console: Console, animation: bool = True) -> list[Pat
     console.print(f"results: {out}/<case>/trajectory.csv, trajectory.h5, .sto, .mot, summary.json, *.png, "
                   f"{'animation.gif, ' if animation else ''}report.html")
     for p in [overview, *reports]:
-        console.print(f"report: {p}")
+        console.print(f"report: {p}", soft_wrap=True, highlight=False)
     return [overview, *reports]

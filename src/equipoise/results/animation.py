@@ -197,6 +197,16 @@ def _nice_factor(x: float) -> float:
     return 1.0
 
 
+def _auto_exaggeration(system: System, traj: Trajectory, times: np.ndarray, rest: float) -> float:
+    """A round factor that makes the largest spring displacement about a third of the drawn rest length."""
+    disp = 0.0
+    for item in system.equipment:
+        if item.kind in SPRING_KINDS:
+            s = sample(traj, times, list(item.coordinate_names))
+            disp = max(disp, float(np.max(np.linalg.norm(np.vstack(list(s.values())), axis=0))))
+    return _nice_factor(rest / (3 * disp)) if disp > 0 else 1.0
+
+
 def animate(system: System, traj: Trajectory, path: str | Path, *, reference: Trajectory | None = None,
             fps: int = 25, speed: float = 1.0, plane: str | None = None, exaggerate: float | None = None,
             dpi: int = 80, title: str | None = None, label: str = "equipoise") -> Path:
@@ -229,12 +239,7 @@ def animate(system: System, traj: Trajectory, path: str | Path, *, reference: Tr
     size = float(max((hi - lo).max(), 1e-3))
     rest = 0.12 * size
     if exaggerate is None:
-        disp = 0.0
-        for item in system.equipment:
-            if item.kind in SPRING_KINDS:
-                s = sample(traj, times, [c for c in item.coordinate_names])
-                disp = max(disp, float(np.max(np.linalg.norm(np.vstack(list(s.values())), axis=0))))
-        exaggerate = _nice_factor(rest / (3 * disp)) if disp > 0 else 1.0
+        exaggerate = _auto_exaggeration(system, traj, times, rest)
     scene = _scene(system, pts, layout, pl, rest_length=rest, exaggerate=exaggerate)
     ghost = None if ghost_pts is None else _scene(system, ghost_pts, layout, pl, rest_length=rest,
                                                   exaggerate=exaggerate)
@@ -248,8 +253,8 @@ def animate(system: System, traj: Trajectory, path: str | Path, *, reference: Tr
     ax.grid(alpha=0.25)
     ax.set_title(title or traj.meta.get("model", "mechanism"), fontsize=10)
     colour = color_for(label)
-    artists = _artists(ax, scene, colour=colour, alpha=1.0, lw=4.0)
-    ghost_artists = _artists(ax, ghost, colour="0.5", alpha=0.35, lw=5.0) if ghost else None
+    artists = _artists(ax, scene, colour=colour, ghost=False)
+    ghost_artists = _artists(ax, ghost, colour="0.5", ghost=True) if ghost else None
     clock = ax.text(0.02, 0.97, "", transform=ax.transAxes, va="top", fontsize=9)
     handles = [Line2D([], [], color=colour, lw=3, label=label)]
     if ghost:
@@ -307,15 +312,17 @@ def _all(art: dict) -> list:
     return out
 
 
-def _artists(ax, scene: _Scene, *, colour, alpha: float, lw: float) -> dict:
+def _artists(ax, scene: _Scene, *, colour, ghost: bool) -> dict:
+    alpha, lw = (0.35, 5.0) if ghost else (1.0, 4.0)
+    mass_colour, coil_colour = (colour, colour) if ghost else ("#c0392b", "0.25")
     rods = [ax.plot([], [], "-", color=colour, lw=lw, alpha=alpha, solid_capstyle="round")[0] for _ in scene.rods]
     joints = ax.plot([], [], "o", color="white", mec=colour, ms=6, alpha=alpha, zorder=3)[0]
-    springs = [(ax.plot([], [], "-", color="0.25" if alpha == 1 else colour, lw=1.2, alpha=alpha)[0],
-                ax.plot([], [], "o", color="#c0392b" if alpha == 1 else colour, ms=6 + 10 * m ** (1 / 3),
-                        alpha=alpha, zorder=4)[0]) for _, _, _, m in scene.springs]
+    springs = [(ax.plot([], [], "-", color=coil_colour, lw=1.2, alpha=alpha)[0],
+                ax.plot([], [], "o", color=mass_colour, ms=6 + 10 * m ** (1 / 3), alpha=alpha, zorder=4)[0])
+               for _, _, _, m in scene.springs]
     lines = [ax.plot([], [], "-", color=colour, lw=1.5, alpha=alpha)[0] for _ in scene.lines]
-    blobs = [ax.plot([], [], mk, color="#c0392b" if alpha == 1 else colour, ms=6 + 10 * m ** (1 / 3),
-                     alpha=alpha, zorder=4)[0] for _, m, mk in scene.blobs]
+    blobs = [ax.plot([], [], mk, color=mass_colour, ms=6 + 10 * m ** (1 / 3), alpha=alpha, zorder=4)[0]
+             for _, m, mk in scene.blobs]
     return {"rods": rods, "joints": joints, "springs": springs, "lines": lines, "blobs": blobs}
 
 

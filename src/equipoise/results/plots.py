@@ -69,8 +69,7 @@ def _unit(name: str, *trajs: Trajectory | None) -> str:
 
 def _finish(fig, axes, title: str, xlabel: str = "time [s]"):
     axes[-1].set_xlabel(xlabel)
-    handles, labels = axes[0].get_legend_handles_labels()
-    if handles:
+    if axes[0].get_legend_handles_labels()[0]:
         axes[0].legend(loc="best", fontsize=8)
     if title:
         fig.suptitle(title)

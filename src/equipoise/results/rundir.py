@@ -46,7 +46,7 @@ def write_run(traj: Trajectory, out: str | Path, *, system=None, reference: Traj
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     files: dict[str, Path] = {
-        "trajectory_csv": traj.to_csv(out / "trajectory.csv"),
+        "trajectory": traj.to_csv(out / "trajectory.csv"),
         "trajectory_h5": traj.save(out / "trajectory.h5"),
         "trajectory_sto": traj.save(out / "trajectory.sto"),
     }
@@ -64,7 +64,7 @@ def write_run(traj: Trajectory, out: str | Path, *, system=None, reference: Traj
         files["animation"] = animate(system, traj, out / ANIMATION, reference=reference,
                                      title=title or traj.meta.get("target", {}).get("label"))
     summary = {"status": traj.status, **traj.meta, "units": traj.units, "final_state": traj.final(),
-               **dict(extra or {}), "files": sorted([p.name for p in files.values()] + ["report.html"])}
+               **dict(extra or {}), "files": sorted([p.name for p in files.values()] + ["summary.json", "report.html"])}
     files["summary"] = write_json(out / "summary.json", summary)
     files["report"] = write_report(out, title or run_title(traj), run_sections(traj, files, extra=extra),
                                    subtitle=f"status: {traj.status}")
@@ -110,7 +110,8 @@ def run_sections(traj: Trajectory, files: Mapping[str, Path], *, extra: Mapping 
         numbers.append(Table(("equipment", "type", "max |F| [N]", "max |M| [N·m]"), loads,
                              "largest reaction on the body"))
     if "energy" in m:
-        numbers.append(KeyValues(m["energy"], "energy balance E(t) − E(0) + W_diss − W_in (zero for exact dynamics)"))
+        numbers.append(KeyValues(m["energy"],
+                                 "energy balance E(t) − E(0) + W_diss − W_in (zero for exact dynamics)"))
     sections.append(Section("Key numbers", numbers))
     captions = {"coordinates_png": "coordinates and rates against time",
                 "wrenches_png": "the equipment's wrench on the body (world axes, moment about the site)",
