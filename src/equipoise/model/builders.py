@@ -43,6 +43,27 @@ def planar_chain(
     Sites ``tip<i>`` sit at each link's tip, aligned with the link.
     ``point_mass=True`` drops ``I_c`` (the thesis's one-link reading of (2.5)).
     """
+    bodies, joints, sites = planar_chain_parts(
+        lengths, masses, joint_names=joint_names, body_names=body_names, point_mass=point_mass,
+        lower=lower, upper=upper, damping=damping)
+    return Model(name, bodies, joints, sites, gravity=np.asarray(gravity, float))
+
+
+def planar_chain_parts(
+    lengths: Sequence[float],
+    masses: Sequence[float],
+    *,
+    joint_names: Sequence[str] | None = None,
+    body_names: Sequence[str] | None = None,
+    point_mass: bool = False,
+    lower: float = -np.inf,
+    upper: float = np.inf,
+    damping: Sequence[float] | None = None,
+) -> tuple[tuple[Body, ...], tuple[Joint, ...], tuple[Site, ...]]:
+    """The bodies, joints and sites of :func:`planar_chain`, not yet checked as a :class:`Model`.
+
+    For callers that validate a description before building it (scenario files).
+    """
     n = len(lengths)
     if len(masses) != n:
         raise ValueError(f"planar_chain: {n} lengths but {len(masses)} masses")
@@ -67,4 +88,4 @@ def planar_chain(
             )
         )
         sites.append(Site(f"tip{i + 1}", bn[i], [L, 0, 0]))
-    return Model(name, tuple(bodies), tuple(joints), tuple(sites), gravity=np.asarray(gravity, float))
+    return tuple(bodies), tuple(joints), tuple(sites)
