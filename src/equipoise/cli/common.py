@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import typer
 from rich.console import Console
+from rich.markup import escape
 
 from ..assembly import System
 from ..model.description import InvalidModelError
@@ -61,8 +62,8 @@ def run_guarded(fn) -> None:
     try:
         fn()
     except (UserError, InvalidModelError, FileNotFoundError) as exc:
-        _err.print(f"[red]error:[/red] {exc}")
+        _err.print(f"[red]error:[/red] {escape(str(exc))}")
         raise typer.Exit(2) from None
     except ValueError as exc:
-        _err.print(f"[red]error:[/red] {exc}")
+        _err.print(f"[red]error:[/red] {escape(str(exc))}")
         raise typer.Exit(2) from None
