@@ -357,6 +357,24 @@ def test_unknown_keys_with_a_hint(keys, typo, hint):
     expect(d, f"{path}.{typo}" if path else typo, f"unknown key '{typo}' (did you mean '{hint}'?)")
 
 
+def test_unknown_key_hint_by_meaning():
+    expect(edit(chain_doc(), ("equipment", 0, "damping"), 3.0), "equipment[0].damping",
+           "unknown key 'damping' (did you mean 'c'?)")
+
+
+def test_an_item_with_a_schema_error_is_still_checked():
+    """Its site and its coordinates are checked, beside the schema's complaint about another key."""
+    d = edit(chain_doc(), ("equipment", 0, "site"), "tip3")
+    d["equipment"][0]["c"] = float("nan")
+    d["initial_state"]["q"]["smd.x"] = 0.01
+    d["model"]["planar_chain"]["masses"][1] = -0.8
+    p = problems_of(d)
+    assert has(p, "equipment[0].c", "non-finite number nan") and has(p, "equipment[0].site", "no site 'tip3'")
+    assert has(p, 'initial_state.q["smd.x"]', "no coordinate 'smd.x'; the coordinates are theta1, theta2, smd.r")
+    assert has(p, "model.planar_chain.masses[1]", "must be > 0, got -0.8")
+    assert len(p) == 4  # and not the rod inertia that follows from the negative mass
+
+
 def test_missing_required_keys():
     d = tree_doc()
     del d["horizon"], d["model"]["bodies"][0]["mass"], d["equipment"][2]["length"]
@@ -430,6 +448,14 @@ def test_yaml_syntax_error_gives_the_line(tmp_path):
     text = "name: x\nmodel:\n  planar_chain: {lengths: [1, 2}\n"
     p = problems_of(text, tmp_path)
     assert len(p) == 1 and p[0].startswith(f"{tmp_path / 'scenario.yaml'}:3:") and "YAML syntax error" in p[0]
+
+
+def test_python_tags_are_refused_not_run(tmp_path):
+    """safe_load only: a tag that would construct a Python object is an error, and nothing runs."""
+    marker = tmp_path / "ran"
+    text = f"name: !!python/object/apply:pathlib.Path.touch [!!python/object/apply:pathlib.Path ['{marker}']]\n"
+    p = problems_of(text, tmp_path)
+    assert len(p) == 1 and "YAML tag refused" in p[0] and "python/object" in p[0] and not marker.exists()
 
 
 @pytest.mark.parametrize("text, fragment", [("", "got nothing (null)"), ("- 1\n- 2\n", "got a list"),

@@ -79,7 +79,9 @@ def _from_text(text: str, *, source: str, default_name: str) -> Scenario:
         where = f"{source}:{mark.line + 1}:{mark.column + 1}" if mark else source
         what, context = getattr(exc, "problem", None) or str(exc), getattr(exc, "context", None)
         what += f" ({context})" if context else ""
-        raise InvalidModelError([f"{where}: YAML syntax error: {what}"], source=source) from None
+        kind = "YAML tag refused (plain YAML only: safe_load)" if isinstance(exc, yaml.constructor.ConstructorError) \
+            else "YAML syntax error"
+        raise InvalidModelError([f"{where}: {kind}: {what}"], source=source) from None
     lines: dict[tuple, int] = {}
     early: list[tuple[tuple, str]] = []
     if root is not None:
@@ -142,27 +144,28 @@ def _describe(x) -> str:
 
 def _keys_at(loc: tuple, raw) -> set[str]:
     """The keys the schema allows in the mapping at ``loc`` of the raw document."""
-    cls, node = ScenarioDocument, raw
+    found, node = [ScenarioDocument], raw
     for part in loc:
         ok = isinstance(node, dict) or (isinstance(node, list) and isinstance(part, int) and part < len(node))
         node = node[part] if ok and (isinstance(node, list) or part in node) else None
         if isinstance(part, int):
             continue
-        f = cls.model_fields.get(part) if cls else None
+        f = found[0].model_fields.get(part) if len(found) == 1 else None
         found, stack = [], [f.annotation] if f else []
-        while stack:
+        while stack:  # the spec classes inside the field's type (through tuples, unions, Optional)
             a = stack.pop()
             if isinstance(a, type) and issubclass(a, BaseModel):
                 found.append(a)
             else:
                 stack.extend(get_args(a))
-        if len(found) > 1:  # the equipment union: the item's type says which
-            found = [EQUIPMENT_TYPES[node["type"]]] if isinstance(node, dict) and node.get("type") in \
-                EQUIPMENT_TYPES else []
-        cls = found[0] if len(found) == 1 else None
-        if cls is None:
-            return field_names()
-    return set(cls.model_fields)
+    if len(found) > 1:  # the equipment union: the item's type says which
+        found = [EQUIPMENT_TYPES[node["type"]]] if isinstance(node, dict) and node.get("type") in EQUIPMENT_TYPES \
+            else []
+    return set(found[0].model_fields) if len(found) == 1 else field_names()
+
+
+_SYNONYMS = {"damping": "c", "stiffness": "k", "spring_constant": "k", "rest_length": "r0", "parent_body": "parent",
+             "position": "pos", "types": "type", "kind": "type", "m": "mass", "T": "t_end", "duration": "t_end"}
 
 
 def _pydantic_problem(err: dict, raw) -> tuple[tuple, str]:
@@ -171,7 +174,9 @@ def _pydantic_problem(err: dict, raw) -> tuple[tuple, str]:
     if t == "missing":
         msg = "missing required key"
     elif t == "extra_forbidden":
-        near = difflib.get_close_matches(str(loc[-1]), _keys_at(loc[:-1], raw), n=1, cutoff=0.6)
+        allowed = _keys_at(loc[:-1], raw)
+        near = [_SYNONYMS[loc[-1]]] if _SYNONYMS.get(loc[-1]) in allowed else \
+            difflib.get_close_matches(str(loc[-1]), allowed, n=1, cutoff=0.6)
         msg = f"unknown key '{loc[-1]}'" + (f" (did you mean '{near[0]}'?)" if near else "")
     elif t == "finite_number":
         msg = f"non-finite number {x}"

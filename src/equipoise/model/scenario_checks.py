@@ -24,12 +24,11 @@ from pydantic import TypeAdapter, ValidationError
 
 from .builders import planar_chain_parts
 from .description import GRAVITY_Y_DOWN, Body, Inertial, Joint, JointSpring, Site, check_model
-from .schema import (CONFIG, EQUIPMENT_TYPES, AnyEquipment, BodySpec, HorizonSpec, InitialSpec, JointSpec,
+from .schema import (CONFIG, EQUIPMENT_TYPES, BodySpec, HorizonSpec, InitialSpec, JointSpec,
                      PlanarChainSpec, SiteSpec, Spec, Vec3)
 
 Problems = list[tuple[tuple, str]]
 WORLD = "world"
-_EQUIPMENT = TypeAdapter(AnyEquipment)
 _VEC3 = TypeAdapter(Vec3, config=CONFIG)
 _PLACEHOLDERS = (1.0, "_", (), False, {})
 
@@ -158,7 +157,7 @@ def _check_model(m: dict, p: Problems) -> _Draft | None:
     if m.get("planar_chain") is None and not has_tree:
         p.append((("model",), "needs a planar_chain, or bodies and joints"))
         return None
-    draft = _planar(m["planar_chain"], p) if m.get("planar_chain") is not None else _tree(m, p)
+    draft = _planar(m["planar_chain"]) if m.get("planar_chain") is not None else _tree(m, p)
     if draft is None:
         return None
     _add_sites(m, draft, p)
@@ -187,7 +186,7 @@ def _renamed(base: tuple, renames: dict[str, tuple]) -> Callable[[list[str]], tu
     return lambda fields: base + (renames.get(fields[0], (fields[0],)) + tuple(fields[1:]) if fields else ())
 
 
-def _planar(raw, p: Problems) -> _Draft | None:
+def _planar(raw) -> _Draft | None:
     base = ("model", "planar_chain")
     pc = _try(PlanarChainSpec, raw)
     if pc is None:
@@ -201,8 +200,9 @@ def _planar(raw, p: Problems) -> _Draft | None:
                                                damping=pc.damping)
     d = _Draft(list(bodies), list(joints), list(sites), body_names=set(bn), coords=list(jn))
     for k in range(pc.n):
-        d.where[("bodies", k)] = lambda f, k=k: base + {"mass": ("masses", k), "name": ("body_names", k)}.get(
-            f[0] if f else "", ("lengths", k))
+        d.where[("bodies", k)] = lambda f, k=k: base + {  # a rod's inertia follows its mass's sign
+            "mass": ("masses", k), "inertia": ("masses", k), "name": ("body_names", k)}.get(f[0] if f else "",
+                                                                                             ("lengths", k))
         d.where[("joints", k)] = lambda f, k=k: base + {"name": ("joint_names", k), "spring": ("damping", k),
                                                         "limits": ("limits",)}.get(f[0] if f else "", ())
         d.where[("sites", k)] = lambda f: base
@@ -217,61 +217,23 @@ def _tree(m: dict, p: Problems) -> _Draft:
     js = [_try(JointSpec, j) for j in jraw]
     complete = bok and jok and None not in bs and None not in js
     d = _Draft(body_names={n for n in map(_raw_name, braw) if n})
-    first: dict[str, int] = {}
-    for i, b in enumerate(bs):
-        if b is None:
-            continue
-        if b.name == WORLD:
-            p.append((("model", "bodies", i, "name"), f"'{WORLD}' is reserved for the base"))
-        elif b.name in first:
-            p.append((("model", "bodies", i, "name"), f"duplicate body name '{b.name}' "
-                                                      f"(also model.bodies[{first[b.name]}])"))
-        else:
-            first[b.name] = i
-    hang: dict[str, int] = {}
-    kids: dict[str, list[int]] = {}
-    known = f"; the bodies are {_listing(sorted(d.body_names))}"
-    for i, j in enumerate(js):
-        if j is None:
-            continue
-        if j.child not in d.body_names:
-            p.append((("model", "joints", i, "child"), f"no body '{j.child}'{known}"))
-        if j.parent != WORLD and j.parent not in d.body_names:
-            p.append((("model", "joints", i, "parent"), f"no body '{j.parent}' (use '{WORLD}' for the base){known}"))
-        if j.parent == j.child:
-            p.append((("model", "joints", i, "parent"), f"joint '{j.name}' connects body '{j.child}' to itself"))
-        elif j.child in hang:
-            p.append((("model", "joints", i, "child"), f"body '{j.child}' already hangs from joint "
-                                                       f"'{js[hang[j.child]].name}' (model.joints[{hang[j.child]}])"))
-        else:
-            hang[j.child] = i
-            kids.setdefault(j.parent, []).append(i)
+    first = _unique_bodies(bs, p)
+    hang, kids = _links(js, d.body_names, p)
+    order = _tree_order(js, first, kids)
     if complete:
+        on_tree = {js[ji].child for _, ji in order}
         for name, i in first.items():
+            chain = _loop(name, hang, js)
             if name not in hang:
                 p.append((("model", "bodies", i), f"body '{name}' has no joint (add a joint with child: {name})"))
-    # Parents before children, otherwise in document order (a document written parents-first keeps
-    # its order, so check_model's positions are the document's): each body hangs from one joint.
-    order, ready = [], list(kids.get(WORLD, []))
-    heapq.heapify(ready)
-    while ready:
-        ji = heapq.heappop(ready)
-        if js[ji].child in first:
-            order.append((first[js[ji].child], ji))
-            for k in kids.get(js[ji].child, []):
-                heapq.heappush(ready, k)
-    if complete:
-        placed = {js[ji].child for _, ji in order}
-        for name in first:
-            chain = _loop(name, hang, js)
-            if name not in placed and chain:
+            elif name not in on_tree and chain:
                 p.append((("model", "joints", hang[name], "parent"),
                           f"body '{name}' does not hang from {WORLD}: its parents loop ({' -> '.join(chain)})"))
     # Joints off the tree (their parent missing, their child taken) are checked as roots, with a
     # stand-in body where theirs is missing: their axis, origin and spring get check_model's checks too.
-    placed = {ji for _, ji in order}
+    used = {ji for _, ji in order}
     extra = [(first[j.child] if hang.get(j.child) == ji and j.child in first else None, ji)
-             for ji, j in enumerate(js) if j is not None and ji not in placed]
+             for ji, j in enumerate(js) if j is not None and ji not in used]
     for k, (bi, ji) in enumerate(order + extra):
         j = _joint(js[ji])
         if k >= len(order):
@@ -289,6 +251,61 @@ def _tree(m: dict, p: Problems) -> _Draft:
     d.complete = complete and len(order) == len(bs) and not extra
     d.coords = [j.name for j in d.joints if j.nq] if d.complete else None
     return d
+
+
+def _unique_bodies(bs: list, p: Problems) -> dict[str, int]:
+    """Index of each valid body by name (the first, when a name is given twice)."""
+    first: dict[str, int] = {}
+    for i, b in enumerate(bs):
+        if b is None:
+            continue
+        if b.name == WORLD:
+            p.append((("model", "bodies", i, "name"), f"'{WORLD}' is reserved for the base"))
+        elif b.name in first:
+            p.append((("model", "bodies", i, "name"),
+                      f"duplicate body name '{b.name}' (also model.bodies[{first[b.name]}])"))
+        else:
+            first[b.name] = i
+    return first
+
+
+def _links(js: list, body_names: set[str], p: Problems) -> tuple[dict[str, int], dict[str, list[int]]]:
+    """``(joint of each child body, joints under each parent)``, checking the references."""
+    hang: dict[str, int] = {}
+    kids: dict[str, list[int]] = {}
+    known = f"; the bodies are {_listing(sorted(body_names))}"
+    for i, j in enumerate(js):
+        if j is None:
+            continue
+        key = ("model", "joints", i)
+        if j.child not in body_names:
+            p.append((key + ("child",), f"no body '{j.child}'{known}"))
+        if j.parent != WORLD and j.parent not in body_names:
+            p.append((key + ("parent",), f"no body '{j.parent}' (use '{WORLD}' for the base){known}"))
+        if j.parent == j.child:
+            p.append((key + ("parent",), f"joint '{j.name}' connects body '{j.child}' to itself"))
+        elif j.child in hang:
+            p.append((key + ("child",), f"body '{j.child}' already hangs from joint '{js[hang[j.child]].name}' "
+                                        f"(model.joints[{hang[j.child]}])"))
+        else:
+            hang[j.child] = i
+            kids.setdefault(j.parent, []).append(i)
+    return hang, kids
+
+
+def _tree_order(js: list, first: dict[str, int], kids: dict[str, list[int]]) -> list[tuple[int, int]]:
+    """``(body index, joint index)`` from the base: parents before children, otherwise in document
+    order (so a document written parents-first keeps its order, and check_model's positions are the
+    document's).  Each body hangs from one joint, so each is reached once."""
+    order, ready = [], list(kids.get(WORLD, []))
+    heapq.heapify(ready)
+    while ready:
+        ji = heapq.heappop(ready)
+        if js[ji].child in first:
+            order.append((first[js[ji].child], ji))
+            for k in kids.get(js[ji].child, []):
+                heapq.heappush(ready, k)
+    return order
 
 
 def _loop(name: str, hang: dict, js) -> list[str]:
@@ -332,22 +349,27 @@ def _add_sites(m: dict, d: _Draft, p: Problems) -> None:
 
 # --- equipment and the initial state -------------------------------------------------------------
 def _check_equipment(raw, d: _Draft | None, p: Problems) -> tuple[list, set[str]]:
-    """``(valid specs with their index, names of the items that failed the schema)``."""
+    """``(items with their index, names of the items whose coordinates are unknown)``.
+
+    An item that fails the schema is still checked, its bad fields ``None`` (:func:`salvage`).
+    """
     items = raw if isinstance(raw, list) else []
     specs, failed, first = [], set(), {}
     sites = {s.name: s.body for s in d.sites} if d is not None else {}
     for i, item in enumerate(items):
-        e = _try(_EQUIPMENT, item)
+        kind = item.get("type") if isinstance(item, dict) else None
+        e = salvage(EQUIPMENT_TYPES[kind], item) if kind in EQUIPMENT_TYPES else None
         name = _raw_name(item)
         if name is not None:
             if name in first:
                 p.append((("equipment", i, "name"), f"duplicate equipment name '{name}' (also equipment[{first[name]}])"))
             first.setdefault(name, i)
-        if e is None:
+        if e is None or e.name is None or e.coordinates() is None:
             failed |= {name} if name else set()
-            continue
-        specs.append((i, e))
-        if d is not None and d.sites_known and e.site not in sites and e.site not in d.site_names:
+        else:
+            specs.append((i, e))
+        if e is not None and e.site is not None and d is not None and d.sites_known and \
+                e.site not in sites and e.site not in d.site_names:
             p.append((("equipment", i, "site"), _no_site(e.site, sites)))
     return specs, failed
 

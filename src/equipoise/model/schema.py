@@ -6,8 +6,11 @@ Pydantic checks the *form* only: types, shapes, required and unknown keys
 must be > 0, a stiffness >= 0, an axis non-zero) are each spec's
 ``problems()``, which returns ``(key path, message)`` pairs relative to the
 item; checks across items (names, references, the tree, the initial state)
-are in :mod:`equipoise.model.scenario`, which also reuses
+are in :mod:`equipoise.model.scenario_checks`, which also reuses
 :func:`equipoise.model.description.check_model` for the built-in model checks.
+
+Names (of bodies, joints, sites, equipment) are non-empty and contain no
+``.``, which separates an item from its coordinates (``smd.r``).
 
 Every spec is frozen.  Numbers are SI (m, kg, kg·m², rad, N/m, N·s/m, N·m/rad, s).
 """
@@ -280,8 +283,8 @@ class EquipmentSpec(Spec):
     site: Name
     initial: InitialSpec | None = None
 
-    def coordinates(self) -> tuple[str, ...]:
-        """The item's own coordinate names (the joints of its subtree)."""
+    def coordinates(self) -> tuple[str, ...] | None:
+        """The item's own coordinate names (the joints of its subtree); ``None`` if not known."""
         return ()
 
     def parameters(self) -> dict:
@@ -325,8 +328,8 @@ class PointMassSpringSpec(EquipmentSpec):
     dims: Literal[2, 3] = 3
     rest: Vec3 = ZERO3
 
-    def coordinates(self) -> tuple[str, ...]:
-        return tuple("xyz"[: self.dims])
+    def coordinates(self) -> tuple[str, ...] | None:
+        return None if self.dims is None else tuple("xyz"[: self.dims])
 
     def problems(self) -> list[Problem]:
         p = self._rates("k", "c")
@@ -351,8 +354,8 @@ class PendulumSpec(EquipmentSpec):
     k_rod: Number = 0.0
     c_rod: Number = 0.0
 
-    def coordinates(self) -> tuple[str, ...]:
-        return ("phi", "s") if self.elastic else ("phi",)
+    def coordinates(self) -> tuple[str, ...] | None:
+        return None if self.elastic is None else ("phi", "s") if self.elastic else ("phi",)
 
     def problems(self) -> list[Problem]:
         p = self._rates("k_hinge", "c_hinge", "k_rod", "c_rod") + positive(self.length, "length")
