@@ -100,6 +100,9 @@ def test_every_example_loads(path):
     sc = load_scenario(path)
     assert sc.x0.shape == (sc.system.nx,) and sc.t_end > 0
     assert sc.source == path and sc.document.horizon.t_end == sc.t_end
+    again = scenario_from_dict(sc.document.model_dump(mode="json"))  # the validated document is a scenario
+    assert again.document == sc.document and np.array_equal(again.x0, sc.x0)
+    assert again.system.coordinate_names == sc.system.coordinate_names
 
 
 def test_two_link_example_is_the_builtin_case_exactly():
