@@ -116,7 +116,9 @@ def test_two_link_example_is_the_builtin_case_exactly():
         assert ba.inertial.mass == bb.inertial.mass
         assert np.array_equal(ba.inertial.com, bb.inertial.com) and np.array_equal(ba.inertial.I_c, bb.inertial.I_c)
     for ja, jb in zip(a.joints, b.joints):
-        assert (ja.name, ja.kind, ja.parent, ja.child, ja.spring) == (jb.name, jb.kind, jb.parent, jb.child, jb.spring)
+        assert (ja.name, ja.kind, ja.parent, ja.child) == (jb.name, jb.kind, jb.parent, jb.child)
+        spring = (lambda s: None if s is None else (s.k, s.c, s.q0))
+        assert spring(ja.spring) == spring(jb.spring) and (ja.lower, ja.upper) == (jb.lower, jb.upper)
         assert all(np.array_equal(getattr(ja, k), getattr(jb, k)) for k in ("axis", "p_PJ", "R_PJ"))
     assert np.array_equal(a.gravity, b.gravity)
     for method in ("reference", "rk4"):
