@@ -1,0 +1,390 @@
+"""MuJoCo cross-check of the monolithic reference (issues 2 and 3).
+
+The same :class:`~equipoise.model.Model` (an assembled ``System.model``, with
+its equipment grafted on) is exported to MJCF by
+:mod:`equipoise.export.mujoco` and run by MuJoCo, whose kinematics, mass
+matrix (CRB), bias forces (RNE) and integrator are its own.  Two kinds of
+check:
+
+* **instantaneous** (sharp, cheap): at random states and inputs, MuJoCo's
+  ``qacc`` (``mj_forward``) against equipoise's forward dynamics, plus the
+  mass matrix, the energies, the site poses and the equipment wrenches
+  (MuJoCo ``cfrc_int``) against ``SystemFunctions.outputs``;
+* **trajectories**: MuJoCo RK4 at a fixed step against
+  ``simulate(..., method="reference")`` (CVODES, rtol 1e-10).
+
+Tolerances
+----------
+* Accelerations ``1e-9 · max(1, |a|)``: both sides are direct O(n) / O(n²)
+  evaluations in double precision (round-off ~1e-13 on these sizes); the
+  mass and inertia floor of the export (1e-12, see the export's docstring)
+  changes accelerations by ~1e-12.  Measured: ≤ 1e-11 (docs/validation-mujoco.md).
+* Trajectories ``1e-6`` rad and ``1e-7`` m (the issue's figures), velocities
+  ``1e-5`` rad/s and m/s (the position bound times the fastest frequency,
+  ~70 rad/s for the thesis's spring-mass-damper).  MuJoCo's step is
+  ``1e-4`` s with RK4: the local error scales as ``(ω h)^5`` with
+  ``ω h ≤ 0.01`` here, so halving the step changes the result by < 1e-11
+  (measured), leaving the CVODES reference tolerance as the largest error
+  (~1e-10 rad over 3 s), while a 3 s run stays ~0.3 s.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+mujoco = pytest.importorskip("mujoco")
+
+import xml.etree.ElementTree as ET  # noqa: E402
+
+import casadi as ca  # noqa: E402
+
+from equipoise import (Body, Inertial, Joint, JointSpring, Model, Pendulum, PointMassSpring,  # noqa: E402
+                       RigidPayload, Site, SpringMassDamper, assemble, planar_chain, simulate)
+from equipoise.cases import get_case  # noqa: E402
+from equipoise.dynamics import kernel as K  # noqa: E402
+from equipoise.export.mujoco import (MJ_MINVAL, load, quat_from_matrix, simulate_mujoco,  # noqa: E402
+                                     state_map, subtree_wrench, to_mjcf)
+from equipoise.monolithic import SystemFunctions  # noqa: E402
+
+ACC_RTOL = 1e-10
+POS_TOL = {"rad": 1e-6, "m": 1e-7}
+VEL_TOL = {"rad/s": 1e-5, "m/s": 1e-5}
+MJ_STEP = 1e-4
+
+
+# -- models ---------------------------------------------------------------------------------
+
+def _rot(axis, angle) -> np.ndarray:
+    a = np.asarray(axis, float) / np.linalg.norm(axis)
+    Kx = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+    return np.eye(3) + np.sin(angle) * Kx + (1 - np.cos(angle)) * Kx @ Kx
+
+
+def _inertia(principal, axis, angle) -> np.ndarray:
+    R = _rot(axis, angle)
+    return R @ np.diag(principal) @ R.T
+
+
+def spatial_arm() -> Model:
+    """A 4-body 3D arm: tilted joint frames, axes off z, one prismatic joint, full inertias.
+
+    Gravity is tilted too, so that no axis of the world is special.  Every
+    link carries two sites with non-trivial placements and orientations.
+    """
+    bodies = (
+        Body("base", Inertial(1.5, [0.2, 0.03, -0.02], _inertia([0.02, 0.05, 0.06], [1, 2, 3], 0.4))),
+        Body("upper", Inertial(1.1, [0.3, -0.02, 0.05], _inertia([0.01, 0.04, 0.045], [0, 1, 1], 0.7))),
+        Body("slider", Inertial(0.7, [0.1, 0.02, 0.0], _inertia([0.004, 0.006, 0.008], [1, 0, 1], -0.3))),
+        Body("fore", Inertial(0.6, [0.25, 0.01, -0.03], _inertia([0.003, 0.02, 0.021], [3, -1, 2], 1.1))),
+    )
+    joints = (
+        Joint("q_base", "revolute", None, "base", axis=[0, 0, 1], R_PJ=_rot([1, 0, 0], 0.3)),
+        Joint("q_upper", "revolute", "base", "upper", axis=[0.0, 0.6, 0.8], p_PJ=[0.4, 0.05, 0.0],
+              R_PJ=_rot([0, 0, 1], -0.5), spring=JointSpring(k=3.0, c=0.05, q0=0.2)),
+        Joint("q_slide", "prismatic", "upper", "slider", axis=[1, 0, 0], p_PJ=[0.6, 0.0, 0.02],
+              R_PJ=_rot([0, 1, 0], 0.2), spring=JointSpring(k=150.0, c=1.5, q0=0.05)),
+        Joint("q_fore", "revolute", "slider", "fore", axis=[1, 0, 0], p_PJ=[0.2, 0.0, 0.0],
+              R_PJ=_rot([1, 1, 0], 0.9)),
+    )
+    sites = (
+        Site("s_base", "base", [0.35, 0.1, -0.05], _rot([0, 1, 2], 0.6)),
+        Site("s_upper", "upper", [0.5, -0.04, 0.06], _rot([1, -1, 0], 1.0)),
+        Site("s_upper2", "upper", [0.2, 0.05, -0.03], _rot([0, 0, 1], 2.0)),
+        Site("s_slider", "slider", [0.15, 0.03, 0.02], _rot([2, 1, 0], -0.8)),
+        Site("s_fore", "fore", [0.45, 0.0, 0.02], _rot([1, 2, 2], 0.5)),
+        Site("s_fore2", "fore", [0.3, -0.05, 0.0], _rot([0, 1, 0], -1.2)),
+    )
+    return Model("spatial-arm", bodies, joints, sites, gravity=[1.0, -9.5, 2.0])
+
+
+def every_equipment():
+    """One item of each type (PointMassSpring in 2D and 3D, Pendulum rigid and elastic)."""
+    return [
+        SpringMassDamper("smd", "s_upper", mass=0.25, k=400.0, c=3.0, r0=0.05, axis=[0.3, 0.4, 0.866]),
+        PointMassSpring("pms2", "s_slider", mass=0.15, k=[200.0, 300.0], c=[2.0, 3.0], dims=2,
+                        rest=[0.05, -0.02, 0.01]),
+        PointMassSpring("pms3", "s_fore", mass=0.1, k=[300.0, 250.0, 400.0], c=[1.0, 2.0, 3.0],
+                        rest=[0.02, 0.03, -0.04]),
+        Pendulum("pend", "s_base", mass=0.3, length=0.25, axis=[0, 1, 1], direction=[1, 0, 0.5],
+                 k_hinge=2.0, c_hinge=0.1, phi0=0.2),
+        Pendulum("epend", "s_fore2", mass=0.2, length=0.2, axis=[1, 0, 0.3], direction=[0, 1, 0],
+                 c_hinge=0.05, elastic=True, k_rod=500.0, c_rod=2.0),
+        RigidPayload("payload", "s_upper2", mass=0.4, com=[0.03, -0.02, 0.05],
+                     I_c=_inertia([0.002, 0.003, 0.004], [1, 1, 1], 0.5)),
+    ]
+
+
+EQUIPMENT = {e.name: e for e in every_equipment()}
+
+
+def planar_four_link():
+    """A 4-link planar chain with a spring-mass-damper on link 2 and a pendulum on link 4."""
+    prim = planar_chain([0.5, 0.4, 0.35, 0.3], [1.0, 0.8, 0.6, 0.4], name="four-link",
+                        damping=[0.05, 0.02, 0.0, 0.01])
+    return assemble(prim, [
+        SpringMassDamper("smd", "tip2", mass=0.2, k=1000.0, c=30.0),
+        Pendulum("pend", "tip4", mass=0.15, length=0.2, c_hinge=0.01),
+    ])
+
+
+# -- an independent MuJoCo build of the equipment -------------------------------------------
+
+def _quat(R) -> np.ndarray:
+    q = np.empty(4)
+    mujoco.mju_mat2Quat(q, np.ascontiguousarray(R, float).reshape(9))
+    return q
+
+
+def _text(x) -> str:
+    return " ".join(repr(float(v)) for v in np.ravel(x))
+
+
+def _mj_inertial(body, mass, com=(0.0, 0.0, 0.0), I_c=None):
+    """A point mass gets MuJoCo's least inertia (mjMINVAL); anything else its full inertia."""
+    if I_c is None:
+        ET.SubElement(body, "inertial", pos=_text(com), mass=_text(mass), diaginertia=_text([MJ_MINVAL] * 3))
+    else:
+        I = np.asarray(I_c, float)
+        ET.SubElement(body, "inertial", pos=_text(com), mass=_text(mass),
+                      fullinertia=_text([I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]))
+
+
+def _mj_joint(body, name, kind, axis, k=0.0, c=0.0, ref=0.0):
+    ET.SubElement(body, "joint", name=name, type=kind, axis=_text(axis), stiffness=_text(k),
+                  damping=_text(c), springref=_text(ref))
+
+
+def _mj_equipment(frame, e) -> str:
+    """Item ``e`` written in MJCF from its parameters alone (not from ``e.subtree()``); returns its body."""
+    body = ET.SubElement(frame, "body", name=f"{e.name}.body")
+    if isinstance(e, SpringMassDamper):
+        _mj_joint(body, f"{e.name}.r", "slide", e.axis, e.k, e.c, e.r0)
+        _mj_inertial(body, e.mass)
+    elif isinstance(e, PointMassSpring):
+        # one body, dims slide joints along the site axes, offset by the rest position
+        frame.remove(body)
+        body = ET.SubElement(ET.SubElement(frame, "frame", pos=_text(e.rest)), "body", name=f"{e.name}.body")
+        for i, lab in enumerate("xyz"[: e.dims]):
+            _mj_joint(body, f"{e.name}.{lab}", "slide", np.eye(3)[i], e.k[i], e.c[i])
+        _mj_inertial(body, e.mass)
+    elif isinstance(e, Pendulum):
+        # hinge, then (elastic) a slide along the rotated rod: the bob is at R(phi) (L + s) d
+        _mj_joint(body, f"{e.name}.phi", "hinge", e.axis, e.k_hinge, e.c_hinge, e.phi0)
+        if e.elastic:
+            _mj_joint(body, f"{e.name}.s", "slide", e.direction, e.k_rod, e.c_rod)
+        _mj_inertial(body, e.mass, e.length * e.direction)
+    elif isinstance(e, RigidPayload):
+        _mj_inertial(body, e.mass, e.com, e.I_c if np.linalg.eigvalsh(e.I_c)[0] >= 1e-14 else None)
+    else:
+        raise TypeError(f"no MuJoCo build for {type(e).__name__}")
+    return body.get("name")
+
+
+def independent_build(system):
+    """The primary exported, each item written by hand and grafted at its site by MuJoCo's frames.
+
+    This does not use ``assemble`` or ``Equipment.subtree``: MuJoCo composes the
+    site placement, and the equipment's joints come from its parameters.
+    Returns ``(MjModel, {item: [root bodies]})``.
+    """
+    root = ET.fromstring(to_mjcf(system.primary, timestep=MJ_STEP))
+    bodies = {b.get("name"): b for b in root.iter("body")}
+    roots = {}
+    for e in system.equipment:
+        site = system.primary.site(e.site)
+        frame = ET.SubElement(bodies[site.body], "frame", pos=_text(site.p_BS), quat=_text(_quat(site.R_BS)))
+        roots[e.name] = [_mj_equipment(frame, e)]
+    return mujoco.MjModel.from_xml_string(ET.tostring(root, encoding="unicode")), roots
+
+
+def exported_build(system):
+    """``to_mjcf`` of the assembled tree; ``(MjModel, {item: [root bodies]})``."""
+    roots = {}
+    for e in system.equipment:
+        prefix = e.name + "."
+        roots[e.name] = [j.child for j in system.model.joints
+                         if j.child.startswith(prefix) and not (j.parent or "").startswith(prefix)]
+    return load(system.model, timestep=MJ_STEP), roots
+
+
+BUILDS = {"exported": exported_build, "independent": independent_build}
+
+
+# -- comparisons ----------------------------------------------------------------------------
+
+def random_states(system, rng, count):
+    """``count`` pairs (x, tau): revolute angles in [-π, π], prismatic offsets in ±5 cm,
+    velocities ~N(0, 1) (rad/s) and ~N(0, 0.3) (m/s), primary inputs ~N(0, 2)."""
+    out = []
+    rev = np.array([j.kind == "revolute" for j in system.model.coordinate_joints])
+    for _ in range(count):
+        q = np.where(rev, rng.uniform(-np.pi, np.pi, rev.size), rng.uniform(-0.05, 0.05, rev.size))
+        v = np.where(rev, rng.normal(0, 1.0, rev.size), rng.normal(0, 0.3, rev.size))
+        out.append((np.concatenate([q, v]), rng.normal(0, 2.0, system.primary.nq)))
+    return out
+
+
+def instantaneous_errors(system, build, *, seed, count=5):
+    """Largest differences MuJoCo vs equipoise at random states (accelerations and wrenches
+    relative to ``max(1, |value|)``, the rest absolute)."""
+    fns = SystemFunctions(system)
+    model = system.model
+    m, roots = build(system)
+    d = mujoco.MjData(m)
+    smap = state_map(model, m)
+    n = model.nq
+    qs = ca.SX.sym("q", n)
+    crba = ca.Function("M", [qs], [K.crba(model, qs)])
+    M_mj = np.zeros((n, n))
+    err = dict(acc=0.0, wrench=0.0, mass_matrix=0.0, energy=0.0, site_pos=0.0, site_rot=0.0)
+    for x, tau in random_states(system, np.random.default_rng(seed), count):
+        d.qpos[:], d.qvel[:] = smap.to_mujoco(x)
+        d.qfrc_applied[:] = smap.forces_to_mujoco(np.r_[tau, np.zeros(n - tau.size)])
+        mujoco.mj_forward(m, d)
+        mujoco.mj_rnePostConstraint(m, d)
+        a_eq, wr_eq = (o.full().ravel() for o in fns.outputs(x, tau))
+        a_mj = smap.velocities_from_mujoco(d.qacc)
+        err["acc"] = max(err["acc"], float(np.max(np.abs(a_mj - a_eq) / np.maximum(1.0, np.abs(a_eq)))))
+        mujoco.mj_fullM(m, d, M_mj)
+        P = smap.dof_adr
+        err["mass_matrix"] = max(err["mass_matrix"], float(np.max(np.abs(M_mj[np.ix_(P, P)] - crba(x[:n]).full()))))
+        T, V, _ = (float(o) for o in fns.energy(x))
+        err["energy"] = max(err["energy"], abs(float(d.energy[1]) - T), abs(float(d.energy[0]) - V))
+        for s in model.sites:
+            kin = K.site_kinematics(model, s.name, ca.DM(x[:n]))
+            sid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, s.name)
+            err["site_pos"] = max(err["site_pos"], float(np.max(np.abs(d.site_xpos[sid] - kin.p_WS.full().ravel()))))
+            err["site_rot"] = max(err["site_rot"], float(np.max(np.abs(
+                d.site_xmat[sid].reshape(3, 3) - kin.R_WS.full()))))
+        for k, e in enumerate(system.equipment):
+            sid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, e.site)
+            w_mj = subtree_wrench(m, d, roots[e.name], d.site_xpos[sid])
+            w_eq = wr_eq[6 * k:6 * k + 6]
+            err["wrench"] = max(err["wrench"], float(np.max(np.abs(w_mj - w_eq) / np.maximum(1.0, np.abs(w_eq)))))
+    return err
+
+
+def trajectory_errors(system, x0, *, t_end, dt=0.01, tau=None, build=independent_build):
+    """Max |MuJoCo - reference| per column over the run, with the column's unit."""
+    ref = simulate(system, x0, t_end=t_end, dt=dt, tau=tau)
+    m, _ = build(system)
+    tau_full = None if tau is None else np.r_[tau, np.zeros(system.nq - system.primary.nq)]
+    mj = simulate_mujoco(m, state_map(system.model, m), x0, t_end=t_end, dt=dt, tau=tau_full)
+    assert np.allclose(mj.time, ref.time, rtol=0, atol=1e-12)
+    return {c: (float(np.max(np.abs(mj[c] - ref[c]))), mj.units[c]) for c in mj.names}
+
+
+def assert_trajectories_agree(errors):
+    bad = {c: e for c, (e, u) in errors.items() if e > {**POS_TOL, **VEL_TOL}[u]}
+    assert not bad, f"MuJoCo and the reference disagree: {bad}"
+
+
+# -- the export itself ---------------------------------------------------------------------
+
+def test_quaternion_round_trip():
+    """``quat_from_matrix`` against MuJoCo's own ``mju_quat2Mat`` on random rotations (incl. near π)."""
+    rng = np.random.default_rng(0)
+    for angle in [*rng.uniform(-np.pi, np.pi, 20), np.pi, np.pi - 1e-9, 0.0]:
+        R = _rot(rng.normal(size=3), angle)
+        back = np.empty(9)
+        mujoco.mju_quat2Mat(back, quat_from_matrix(R))
+        assert np.max(np.abs(back.reshape(3, 3) - R)) < 1e-14
+
+
+def test_state_map_pairs_coordinates_by_name():
+    """MuJoCo orders joints depth-first, equipoise by body: the map must undo the difference."""
+    system = planar_four_link()
+    m = load(system.model)
+    smap = state_map(system.model, m)
+    names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, i) for i in range(m.njnt)]
+    assert names != list(system.coordinate_names)  # the orders really differ here
+    x = np.arange(2.0 * system.nq)
+    qpos, qvel = smap.to_mujoco(x)
+    for i, c in enumerate(system.coordinate_names):
+        assert qpos[names.index(c)] == x[i] and qvel[names.index(c)] == x[system.nq + i]
+    assert np.array_equal(smap.from_mujoco(qpos, qvel), x)
+
+
+def test_floor_is_reported_and_only_where_needed():
+    """Point masses and thin rods are floored (and named in the MJCF); full inertias are untouched."""
+    system = assemble(spatial_arm(), [EQUIPMENT["smd"]])
+    text = to_mjcf(system.model)
+    comment = text.split("-->")[0]
+    assert "smd.mass" in comment and "upper" not in comment
+    m = load(system.model)
+    b = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "upper")
+    assert np.allclose(np.sort(m.body_inertia[b]), [0.01, 0.04, 0.045], rtol=1e-14, atol=0)
+
+
+def test_residual_is_the_floor():
+    """The remaining acceleration difference is the export's inertia floor: it scales with it."""
+    system = assemble(spatial_arm(), every_equipment())
+    def coarse(sysm):
+        return load(sysm.model, timestep=MJ_STEP, min_inertia=1e-12), exported_build(sysm)[1]
+    fine = instantaneous_errors(system, exported_build, seed=4, count=2)["acc"]
+    assert instantaneous_errors(system, coarse, seed=4, count=2)["acc"] > 100 * fine
+
+
+# -- instantaneous dynamics ------------------------------------------------------------------
+
+def _assert_instantaneous(err):
+    assert err["acc"] < ACC_RTOL, err
+    assert err["wrench"] < ACC_RTOL, err
+    assert err["mass_matrix"] < 1e-12, err   # kg·m²: round-off on O(1) entries, plus the 1e-15 floor
+    assert err["energy"] < 1e-11, err        # J
+    assert err["site_pos"] < 1e-13 and err["site_rot"] < 1e-13, err
+
+
+@pytest.mark.parametrize("build", list(BUILDS))
+@pytest.mark.parametrize("variant", ["vertical", "intermediate", "horizontal"])
+def test_two_link_smd_accelerations(variant, build):
+    _assert_instantaneous(instantaneous_errors(get_case("two-link-smd", variant).system, BUILDS[build], seed=1))
+
+
+@pytest.mark.parametrize("build", list(BUILDS))
+def test_every_equipment_type_at_once_accelerations(build):
+    """All six items on the 3D arm in one assembly: coupled accelerations and each wrench."""
+    _assert_instantaneous(instantaneous_errors(assemble(spatial_arm(), every_equipment()), BUILDS[build], seed=2))
+
+
+@pytest.mark.parametrize("build", list(BUILDS))
+def test_four_link_accelerations(build):
+    _assert_instantaneous(instantaneous_errors(planar_four_link(), BUILDS[build], seed=3))
+
+
+# -- trajectories (the independent build) -----------------------------------------------------
+
+@pytest.mark.parametrize("variant", ["vertical", "intermediate", "horizontal"])
+def test_two_link_smd_trajectory(variant):
+    case = get_case("two-link-smd", variant)
+    assert_trajectories_agree(trajectory_errors(case.system, case.x0, t_end=3.0))
+
+
+def test_four_link_two_items_trajectory():
+    """Equipment on two links, joint damping and a constant actuator input, 3 s."""
+    system = planar_four_link()
+    x0 = system.initial_state([-0.6, 0.4, -0.3, 0.5])
+    assert_trajectories_agree(trajectory_errors(system, x0, t_end=3.0, tau=[0.5, -0.2, 0.1, 0.05]))
+
+
+def moving_start(system, seed):
+    """Angles ±0.5 rad and rates ±0.5 rad/s, offsets ±2 cm and rates ±5 cm/s, uniform, seeded."""
+    rng = np.random.default_rng(seed)
+    rev = np.array([j.kind == "revolute" for j in system.model.coordinate_joints])
+    q0 = np.where(rev, 0.5, 0.02) * rng.uniform(-1, 1, rev.size)
+    v0 = np.where(rev, 0.5, 0.05) * rng.uniform(-1, 1, rev.size)
+    return np.r_[q0, v0]
+
+
+@pytest.mark.parametrize("item", list(EQUIPMENT))
+def test_each_equipment_type_trajectory(item):
+    """Each type alone on the 3D arm, from a moving start with the equipment displaced, 1 s."""
+    system = assemble(spatial_arm(), [EQUIPMENT[item]])
+    seed = 10 + list(EQUIPMENT).index(item)
+    assert_trajectories_agree(trajectory_errors(system, moving_start(system, seed), t_end=1.0))
+
+
+def test_every_equipment_type_at_once_trajectory():
+    system = assemble(spatial_arm(), every_equipment())
+    assert_trajectories_agree(trajectory_errors(system, moving_start(system, 20), t_end=1.0))
