@@ -13,19 +13,30 @@ check:
 * **trajectories**: MuJoCo RK4 at a fixed step against
   ``simulate(..., method="reference")`` (CVODES, rtol 1e-10).
 
-Tolerances
-----------
-* Accelerations ``1e-9 · max(1, |a|)``: both sides are direct O(n) / O(n²)
-  evaluations in double precision (round-off ~1e-13 on these sizes); the
-  mass and inertia floor of the export (1e-12, see the export's docstring)
-  changes accelerations by ~1e-12.  Measured: ≤ 1e-11 (docs/validation-mujoco.md).
+Two MuJoCo builds of each system: ``exported`` is :func:`to_mjcf` of the
+assembled tree; ``independent`` exports only the primary and writes every
+item of equipment in MJCF from its parameters (not from ``subtree()``),
+grafted at its site by MuJoCo's own ``<frame>`` composition, so that the
+subtree definitions and :func:`~equipoise.assembly.assemble` are checked too.
+
+Tolerances (measured figures in docs/validation-mujoco.md;
+``python tests/validation/test_mujoco.py`` prints them)
+----------------------------------------------------------------------
+* Accelerations and wrenches ``1e-10 · max(1, |value|)``: both sides are
+  direct evaluations in double precision (round-off ~1e-14 here); the
+  export's inertia floor (mjMINVAL = 1e-15 on point masses, massless bodies
+  and thin rods) changes them by ≤ 5e-12, in proportion to the floor
+  (:func:`test_residual_is_the_floor`).  Measured ≤ 4.5e-12.
+* Mass matrix 1e-12 kg·m², energies 1e-11 J, site poses 1e-13: round-off
+  plus the floor (measured ≤ 2e-14, ≤ 1e-13, ≤ 1.1e-15).
 * Trajectories ``1e-6`` rad and ``1e-7`` m (the issue's figures), velocities
   ``1e-5`` rad/s and m/s (the position bound times the fastest frequency,
-  ~70 rad/s for the thesis's spring-mass-damper).  MuJoCo's step is
-  ``1e-4`` s with RK4: the local error scales as ``(ω h)^5`` with
-  ``ω h ≤ 0.01`` here, so halving the step changes the result by < 1e-11
-  (measured), leaving the CVODES reference tolerance as the largest error
-  (~1e-10 rad over 3 s), while a 3 s run stays ~0.3 s.
+  ~70 rad/s for the thesis's spring-mass-damper).  MuJoCo steps RK4 at
+  ``1e-4`` s: with ``ω h ≤ 0.01`` its error is far below the reference's,
+  halving the step changes the result by < 1e-12; a 3 s run takes ~0.2 s.
+  What is left is the CVODES reference tolerance (rtol 1e-10), amplified by
+  the motion's sensitivity: worst 1.4e-8 rad (two-link horizontal), falling
+  30-100× at rtol 1e-12.
 """
 
 from __future__ import annotations
@@ -181,14 +192,14 @@ def _mj_equipment(frame, e) -> str:
     return body.get("name")
 
 
-def independent_build(system):
+def independent_build(system, *, timestep=MJ_STEP):
     """The primary exported, each item written by hand and grafted at its site by MuJoCo's frames.
 
     This does not use ``assemble`` or ``Equipment.subtree``: MuJoCo composes the
     site placement, and the equipment's joints come from its parameters.
     Returns ``(MjModel, {item: [root bodies]})``.
     """
-    root = ET.fromstring(to_mjcf(system.primary, timestep=MJ_STEP))
+    root = ET.fromstring(to_mjcf(system.primary, timestep=timestep))
     bodies = {b.get("name"): b for b in root.iter("body")}
     roots = {}
     for e in system.equipment:
@@ -265,9 +276,9 @@ def instantaneous_errors(system, build, *, seed, count=5):
     return err
 
 
-def trajectory_errors(system, x0, *, t_end, dt=0.01, tau=None, build=independent_build):
+def trajectory_errors(system, x0, *, t_end, dt=0.01, tau=None, build=independent_build, rtol=1e-10):
     """Max |MuJoCo - reference| per column over the run, with the column's unit."""
-    ref = simulate(system, x0, t_end=t_end, dt=dt, tau=tau)
+    ref = simulate(system, x0, t_end=t_end, dt=dt, tau=tau, rtol=rtol, atol=rtol * 1e-2)
     m, _ = build(system)
     tau_full = None if tau is None else np.r_[tau, np.zeros(system.nq - system.primary.nq)]
     mj = simulate_mujoco(m, state_map(system.model, m), x0, t_end=t_end, dt=dt, tau=tau_full)
@@ -317,9 +328,22 @@ def test_floor_is_reported_and_only_where_needed():
     assert np.allclose(np.sort(m.body_inertia[b]), [0.01, 0.04, 0.045], rtol=1e-14, atol=0)
 
 
+def test_export_refuses_what_mujoco_cannot_take():
+    model = planar_chain([1.0], [1.0])
+    with pytest.raises(ValueError, match="integrator"):
+        to_mjcf(model, integrator="rk4")
+    with pytest.raises(ValueError, match="mjMINVAL"):
+        to_mjcf(model, min_inertia=1e-16)
+    with pytest.raises(ValueError, match="world"):
+        to_mjcf(planar_chain([1.0], [1.0], body_names=["world"]))
+    with pytest.raises(ValueError, match="theta2"):
+        state_map(planar_chain([1.0, 1.0], [1.0, 1.0]), load(model))
+
+
 def test_residual_is_the_floor():
     """The remaining acceleration difference is the export's inertia floor: it scales with it."""
     system = assemble(spatial_arm(), every_equipment())
+
     def coarse(sysm):
         return load(sysm.model, timestep=MJ_STEP, min_inertia=1e-12), exported_build(sysm)[1]
     fine = instantaneous_errors(system, exported_build, seed=4, count=2)["acc"]
@@ -337,9 +361,9 @@ def _assert_instantaneous(err):
 
 
 @pytest.mark.parametrize("build", list(BUILDS))
-@pytest.mark.parametrize("variant", ["vertical", "intermediate", "horizontal"])
-def test_two_link_smd_accelerations(variant, build):
-    _assert_instantaneous(instantaneous_errors(get_case("two-link-smd", variant).system, BUILDS[build], seed=1))
+def test_two_link_smd_accelerations(build):
+    """The thesis's model (the three variants differ only in the initial state)."""
+    _assert_instantaneous(instantaneous_errors(get_case("two-link-smd").system, BUILDS[build], seed=1))
 
 
 @pytest.mark.parametrize("build", list(BUILDS))
@@ -388,3 +412,64 @@ def test_each_equipment_type_trajectory(item):
 def test_every_equipment_type_at_once_trajectory():
     system = assemble(spatial_arm(), every_equipment())
     assert_trajectories_agree(trajectory_errors(system, moving_start(system, 20), t_end=1.0))
+
+
+# -- the figures in docs/validation-mujoco.md: `PYTHONPATH=src python tests/validation/test_mujoco.py` --
+
+def _trajectory_cases():
+    for v in ("vertical", "intermediate", "horizontal"):
+        case = get_case("two-link-smd", v)
+        yield f"two-link-smd {v}", case.system, case.x0, 3.0, None
+    system = planar_four_link()
+    yield "four-link smd+pendulum", system, system.initial_state([-0.6, 0.4, -0.3, 0.5]), 3.0, [0.5, -0.2, 0.1, 0.05]
+    for i, item in enumerate(EQUIPMENT):
+        system = assemble(spatial_arm(), [EQUIPMENT[item]])
+        yield f"3D arm + {item}", system, moving_start(system, 10 + i), 1.0, None
+    system = assemble(spatial_arm(), every_equipment())
+    yield "3D arm + all six", system, moving_start(system, 20), 1.0, None
+
+
+def _worst(errors, units):
+    return max((e for e, u in errors.values() if u in units), default=0.0)
+
+
+def print_figures():
+    print("| case | t_end | Δangle (rad) | Δlength (m) | Δrate (rad/s, m/s) | Δangle, Δlength vs rtol 1e-12 |")
+    print("|---|---|---|---|---|---|")
+    for name, system, x0, t_end, tau in _trajectory_cases():
+        e = trajectory_errors(system, x0, t_end=t_end, tau=tau)
+        f = trajectory_errors(system, x0, t_end=t_end, tau=tau, rtol=1e-12)
+        print(f"| {name} | {t_end:g} s | {_worst(e, {'rad'}):.1e} | {_worst(e, {'m'}):.1e} | "
+              f"{_worst(e, {'rad/s', 'm/s'}):.1e} | {_worst(f, {'rad'}):.1e}, {_worst(f, {'m'}):.1e} |")
+    print("\n| model | build | acc | wrench | mass matrix | energy | site pose |")
+    print("|---|---|---|---|---|---|---|")
+    models = [("two-link-smd", get_case("two-link-smd").system),("four-link", planar_four_link()), ("3D arm + all six", assemble(spatial_arm(), every_equipment()))]
+    for name, system in models:
+        for b, build in BUILDS.items():
+            e = instantaneous_errors(system, build, seed=1, count=20)
+            print(f"| {name} | {b} | {e['acc']:.1e} | {e['wrench']:.1e} | {e['mass_matrix']:.1e} | "
+                  f"{e['energy']:.1e} | {max(e['site_pos'], e['site_rot']):.1e} |")
+
+    print("\n| case | MuJoCo step 1e-4 vs 5e-5: Δangle (rad), Δlength (m) |")
+    print("|---|---|")
+    for name, system, x0, t_end, tau in _trajectory_cases():
+        runs = []
+        for h in (MJ_STEP, MJ_STEP / 2):
+            m, _ = independent_build(system, timestep=h)
+            tau_full = None if tau is None else np.r_[tau, np.zeros(system.nq - system.primary.nq)]
+            runs.append(simulate_mujoco(m, state_map(system.model, m), x0, t_end=t_end, dt=0.01, tau=tau_full))
+        d = {c: (float(np.max(np.abs(runs[0][c] - runs[1][c]))), runs[0].units[c]) for c in runs[0].names}
+        print(f"| {name} | {_worst(d, {'rad'}):.1e}, {_worst(d, {'m'}):.1e} |")
+    print("\n| inertia floor | acc, four-link | acc, 3D arm + all six |")
+    print("|---|---|---|")
+    for floor in (1e-15, 1e-14, 1e-13, 1e-12, 1e-11, 1e-10):
+        def build(sysm):
+            return load(sysm.model, timestep=MJ_STEP, min_inertia=floor), exported_build(sysm)[1]
+        a = [instantaneous_errors(sysm, build, seed=1, count=20)["acc"]
+             for sysm in (planar_four_link(), assemble(spatial_arm(), every_equipment()))]
+        print(f"| {floor:.0e} | {a[0]:.1e} | {a[1]:.1e} |")
+
+
+
+if __name__ == "__main__":
+    print_figures()
