@@ -37,7 +37,7 @@ principal axes' ``quat`` (so the tighter ``fullinertia`` bound does not
 apply); every other body keeps its exact ``fullinertia``, and the MJCF
 carries a comment naming each body so changed.  The default floor is
 ``mjMINVAL`` itself, the least MuJoCo accepts.  Its effect is of the order
-of the floor over the smallest inertia it is added to: measured ≤ 1e-12
+of the floor over the smallest inertia it is added to: measured ≤ 5e-12
 relative in accelerations on the test models, whereas a floor of 1e-12
 (as with ``fullinertia`` plus a margin) already changes them by ~1e-9
 (``docs/validation-mujoco.md``).
@@ -176,16 +176,17 @@ def to_mjcf(model: Model, *, timestep: float = 1e-4, integrator: str = "RK4",
                       quat=_nums(quat_from_matrix(s.R_BS)))
     if regularized:
         root.insert(0, ET.Comment(f" mass and principal inertia raised to {min_inertia!r} on: "
-                                  + ", ".join(regularized) + " "))
+                                  + ", ".join(regularized).replace("--", "- -") + " "))
     ET.indent(root)
     return ET.tostring(root, encoding="unicode") + "\n"
 
 
-def load(model: Model, **options):
-    """The compiled ``mujoco.MjModel`` of ``model`` (``options`` as for :func:`to_mjcf`)."""
+def load(model: Model, *, timestep: float = 1e-4, integrator: str = "RK4", min_inertia: float = MIN_INERTIA):
+    """The compiled ``mujoco.MjModel`` of ``model`` (options as for :func:`to_mjcf`)."""
     import mujoco
 
-    return mujoco.MjModel.from_xml_string(to_mjcf(model, **options))
+    text = to_mjcf(model, timestep=timestep, integrator=integrator, min_inertia=min_inertia)
+    return mujoco.MjModel.from_xml_string(text)
 
 
 @dataclass(frozen=True)
