@@ -336,6 +336,8 @@ def test_export_refuses_what_mujoco_cannot_take():
         to_mjcf(model, min_inertia=1e-16)
     with pytest.raises(ValueError, match="world"):
         to_mjcf(planar_chain([1.0], [1.0], body_names=["world"]))
+    with pytest.raises(ValueError, match="symbolic"):
+        to_mjcf(model.with_symbolic({("mass", "link1"): ca.SX.sym("m")}))
     with pytest.raises(ValueError, match="theta2"):
         state_map(planar_chain([1.0, 1.0], [1.0, 1.0]), load(model))
 

@@ -135,6 +135,9 @@ def to_mjcf(model: Model, *, timestep: float = 1e-4, integrator: str = "RK4",
         raise ValueError(f"timestep must be finite and > 0, got {timestep}")
     if not (np.isfinite(min_inertia) and min_inertia >= MJ_MINVAL):
         raise ValueError(f"min_inertia must be >= mjMINVAL = {MJ_MINVAL}, got {min_inertia}")
+    if model.overrides:
+        raise ValueError(f"model '{model.name}' has symbolic overrides {sorted(model.overrides)}; "
+                         "export the numeric model")
     if any(b.name == "world" for b in model.bodies):
         raise ValueError(f"model '{model.name}': a body may not be named 'world' in MuJoCo")
 
