@@ -73,3 +73,11 @@ def test_divergence_is_raised_not_returned():
     x0[1] = 0.01
     with pytest.raises(NonFiniteStateError):
         simulate(sysm, x0, t_end=20.0, dt=0.01, method="euler")
+
+
+def test_reference_that_cannot_finish_raises_typed_error():
+    from equipoise.simulate import IntegrationError
+
+    c = get_case("two-link-smd", "horizontal")
+    with pytest.raises(IntegrationError, match="CV_TOO_MUCH_WORK"):
+        simulate(c.system, c.x0, t_end=1.0, dt=1e-2, max_steps_per_output=2)

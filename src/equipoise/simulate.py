@@ -28,6 +28,10 @@ from .results.trajectory import WRENCH_COMPONENTS, WRENCH_UNITS, Trajectory
 METHODS = ("reference", *TABLEAUX)
 
 
+class IntegrationError(RuntimeError):
+    """The adaptive reference integrator could not complete the run."""
+
+
 def time_grid(t_end: float, dt: float) -> np.ndarray:
     """Uniform grid ``0, dt, 2 dt, ..., t_end``; ``t_end`` must be a multiple of ``dt``."""
     if not (np.isfinite(t_end) and t_end > 0):
@@ -79,7 +83,8 @@ def trajectory_from_states(system: System, fns: SystemFunctions, t: np.ndarray, 
 
 def simulate(system: System, x0, *, t_end: float, dt: float, method: str = "reference",
              tau=None, rtol: float = 1e-10, atol: float = 1e-12,
-             functions: SystemFunctions | None = None, compile: bool | None = None) -> Trajectory:
+             functions: SystemFunctions | None = None, compile: bool | None = None,
+             max_steps_per_output: int = 50_000) -> Trajectory:
     """Simulate the assembled ``system`` from ``x0`` over ``[0, t_end]``.
 
     ``dt`` is the output interval for ``"reference"`` and the step for the
@@ -110,9 +115,16 @@ def simulate(system: System, x0, *, t_end: float, dt: float, method: str = "refe
     wall = _time.perf_counter()
     if method == "reference":
         xa, u = ca.SX.sym("xa", aug.size1_in(0)), ca.SX.sym("u", m)
-        opts = {"abstol": atol, "reltol": rtol, "max_num_steps": 10**7}
+        # max_num_steps bounds the internal steps between two output samples: a healthy run
+        # needs a few dozen; a run that needs 50,000 is stiff or broken, and is reported.
+        opts = {"abstol": atol, "reltol": rtol, "max_num_steps": max_steps_per_output}
         integ = ca.integrator("reference", "cvodes", {"x": xa, "p": u, "ode": aug(xa, u)}, 0.0, t[1:], opts)
-        res = integ(x0=xa0, p=tau_c)
+        try:
+            res = integ(x0=xa0, p=tau_c)
+        except RuntimeError as exc:
+            raise IntegrationError(f"reference integrator (CVODES, rtol={rtol}) failed: "
+                                   f"{str(exc).strip().splitlines()[-1]}; the model may be very stiff, "
+                                   "or raise max_steps_per_output") from None
         XA = np.column_stack([xa0, np.asarray(res["xf"], float)])
         st = integ.stats()
         stats.update(solver="cvodes", rtol=rtol, atol=atol,

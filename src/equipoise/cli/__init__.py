@@ -39,8 +39,8 @@ def cases_cmd() -> None:
 def simulate_cmd(
     target: str = typer.Argument(..., metavar="CASE_OR_YAML", help="a built-in case name or a scenario YAML file"),
     case: Optional[str] = typer.Option(None, "--case", help="initial position: vertical, intermediate or horizontal"),
-    t_end: Optional[float] = typer.Option(None, "--t-end", help="horizon [s] (default: the case's, 3 s)"),
-    dt: Optional[float] = typer.Option(None, "--dt", help="output interval (reference) or step (fixed-step) [s]; default 0.001"),
+    t_end: Optional[float] = typer.Option(None, "--t-end", help="horizon in s (default: the case's, 3 s)"),
+    dt: Optional[float] = typer.Option(None, "--dt", help="output interval (reference) or step (fixed-step) in s; default 0.001"),
     method: str = typer.Option("reference", "--method", help="reference (adaptive CVODES), rk4, rk3, heun or euler"),
     out: Path = typer.Option(Path("out/simulate"), "--out", help="output folder"),
     animation: bool = typer.Option(True, "--animation/--no-animation", help="write animation.gif"),

@@ -12,7 +12,9 @@ from rich.console import Console
 from rich.markup import escape
 
 from ..assembly import System
+from ..integrate.steppers import NonFiniteStateError
 from ..model.description import InvalidModelError
+from ..simulate import IntegrationError
 
 _err = Console(stderr=True)
 
@@ -97,3 +99,6 @@ def run_guarded(fn) -> None:
     except ValueError as exc:
         _err.print(f"[red]error:[/red] {escape(str(exc))}")
         raise typer.Exit(2) from None
+    except (NonFiniteStateError, IntegrationError) as exc:  # the run failed: nothing written as a result
+        _err.print(f"[red]run failed:[/red] {escape(str(exc))}")
+        raise typer.Exit(1) from None
