@@ -59,6 +59,11 @@ def demo_cmd(out: Path = typer.Option(Path("out/demo"), "--out", help="output fo
     run_guarded(lambda: run_demo(out=out, console=console))
 
 
+from .study_cmd import study_app  # noqa: E402  (light: heavy imports happen inside the commands)
+
+app.add_typer(study_app, name="study")
+
+
 def main() -> None:  # console-script entry point
     try:
         app()

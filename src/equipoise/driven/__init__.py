@@ -1,0 +1,19 @@
+"""Driven solves: one subsystem stepped against the other's prescribed motion.
+
+* :func:`drive_secondary` (§3.4): the equipment driven by a given primary
+  motion, with the thesis's ``"frozen"`` closed form or an ``"integrated"``
+  Runge–Kutta method whose stages see the interpolated kinematics;
+* :func:`drive_primary` (§3.5): the body alone, loaded by the wrenches a given
+  equipment motion implies (body accelerations and wrench solved together).
+
+Prescribed motion is a :class:`SampledMotion` (``q, q̇, q̈`` samples, quintic
+Hermite in between).  Every run is one CasADi call (``mapaccum``).
+"""
+
+from .closed_form import smd_transition
+from .motion import SampledMotion
+from .primary import drive_primary, prescribed_load_function
+from .secondary import SOLVERS, UnsupportedEquipmentError, drive_equipment, drive_secondary, frozen_coefficients
+
+__all__ = ["SOLVERS", "SampledMotion", "UnsupportedEquipmentError", "drive_equipment", "drive_primary",
+           "drive_secondary", "frozen_coefficients", "prescribed_load_function", "smd_transition"]

@@ -1,0 +1,137 @@
+"""The body driven by a prescribed equipment motion (the thesis's §3.5).
+
+The equipment's motion is given (samples of ``q_e, q̇_e, q̈_e`` for every item,
+:class:`SampledMotion`); the body alone is integrated, loaded with the
+wrenches that motion implies.
+
+The wrench depends on the body's own acceleration
+-------------------------------------------------
+An item's wrench on the body is ``W = w(x_e, K, a_e)``: RNEA of the item's
+subtree on its moving base, with the prescribed ``a_e``.  It depends on the
+site's acceleration ``[a; alpha]`` inside ``K`` (the item's inertia rides on the
+body), and the site's acceleration depends on ``W`` (the body is loaded by
+it): a feedthrough.  Both relations are affine, exactly:
+
+* the body: ``[a; alpha] = acc0 + G W`` with ``(K0, G) =
+  PrimarySubsystem.coupling(x_p, tau)`` (``G = J M⁻¹ Jᵀ``);
+* the item: ``w(K) = w(K0) + D ([a; alpha] − acc0)`` with
+  ``D = ∂w/∂[a; alpha]`` at the *prescribed* ``a_e`` (not the item's driven
+  feedthrough of ``EquipmentSubsystem.feedthrough``, where ``a_e`` moves with
+  the site).
+
+So each evaluation solves ``(I − D G) W = w(K0)`` (6E × 6E, ``D`` block
+diagonal) and then the body's accelerations ``PrimarySubsystem.ode(x_p, tau,
+W)``.  ``I − D G`` is invertible: ``−D`` is the items' spatial inertia at their
+sites (positive semi-definite) and ``G`` is positive semi-definite.  This is
+the exact simultaneous solution, not a lagged one; the alternative, solving
+the body's equations of motion with the wrench as a linear residual in q̈,
+gives the same answer at more cost.
+
+The body is integrated with an explicit Runge–Kutta method (RK4 by default)
+whose stages see the equipment motion at the stage times, interpolated by
+quintic Hermite (:mod:`.motion`), so the method keeps its order.  The whole
+run is one ``mapaccum`` call.
+"""
+
+from __future__ import annotations
+
+import time as _time
+
+import casadi as ca
+import numpy as np
+
+from ..assembly import System
+from ..integrate.staged import rk_staged_step_function, stage_nodes
+from ..integrate.steppers import NonFiniteStateError
+from ..integrate.tableau import RK4, ButcherTableau
+from ..records import KIN_SIZE, WRENCH_SIZE, AttachmentKinematics
+from ..results.trajectory import WRENCH_COMPONENTS, WRENCH_UNITS, Trajectory
+from ..simulate import coordinate_units
+from ..subsystems import ACC_SLICE, PrimarySubsystem
+from .motion import SampledMotion
+from .secondary import stage_inputs
+
+
+def _equipment_names(system: System) -> tuple[str, ...]:
+    return tuple(c for e in system.equipment for c in e.coordinate_names)
+
+
+def prescribed_load_function(system: System, tau=None) -> ca.Function:
+    """``f(x_p, u) -> (xdot_p, W)`` with ``u = [q_e; v_e; a_e]`` of every item (see the module docstring).
+
+    ``tau`` is a constant actuator input (primary coordinates; zeros by default).
+    """
+    P = PrimarySubsystem.of(system)
+    g = tuple(float(x) for x in system.primary.gravity)
+    m = system.primary.nq
+    ne = sum(e.nq for e in system.equipment)
+    tau = ca.DM.zeros(m, 1) if tau is None else ca.DM(np.asarray(tau, float).reshape(m, 1))
+    x, u = ca.SX.sym("x_p", 2 * m), ca.SX.sym("u", 3 * ne)
+    qe, ve, ae = u[:ne], u[ne:2 * ne], u[2 * ne:]
+    K0, G = P.coupling(x, tau)
+    W0, D = [], []
+    start = 0
+    for k, e in enumerate(system.equipment):
+        sl = slice(start, start + e.nq)
+        start += e.nq
+        Kk = ca.SX.sym("K", KIN_SIZE)
+        w = e.wrench(ca.vertcat(qe[sl], ve[sl]), AttachmentKinematics.from_vector(Kk), a_e=ae[sl],
+                     gravity=g).to_vector()
+        Dk = ca.jacobian(w, Kk[ACC_SLICE])  # exact: w is affine in the site acceleration
+        K0k = K0[KIN_SIZE * k:KIN_SIZE * (k + 1)]
+        W0.append(ca.substitute(w, Kk, K0k))
+        D.append(ca.substitute(Dk, Kk, K0k))
+    E = len(system.equipment)
+    if E:
+        W = ca.solve(ca.DM.eye(WRENCH_SIZE * E) - ca.mtimes(ca.diagcat(*D), G), ca.vertcat(*W0))
+    else:
+        W = ca.SX.zeros(0, 1)
+    return ca.Function("prescribed_load", [x, u], [P.ode(x, tau, W), W], ["x", "u"], ["xdot", "W"])
+
+
+def drive_primary(system: System, motion: SampledMotion, *, x0, tau=None,
+                  tableau: ButcherTableau = RK4) -> Trajectory:
+    """The body of ``system`` from ``x0`` (its ``[q; v]``), loaded by the prescribed equipment ``motion`` (§3.5).
+
+    ``motion`` holds every item's coordinates (in system order, named
+    ``<item>.<coord>``) on the output grid; ``x0`` is the body's initial
+    state, or an assembled state from which the body's part is taken.
+    Returns the body's columns (``c, c_dot, c_ddot``) and each item's wrench
+    on the body, named as in ``trajectory.csv``.
+    """
+    names = _equipment_names(system)
+    if tuple(motion.names) != names:
+        raise ValueError(f"motion has coordinates {list(motion.names)}; the equipment has {list(names)}")
+    m = system.primary.nq
+    x0 = np.asarray(x0, float).reshape(-1)
+    if x0.size == system.nx:  # an assembled state: keep the body's part
+        x0 = np.r_[x0[:m], x0[system.nq:system.nq + m]]
+    if x0.size != 2 * m or not np.all(np.isfinite(x0)):
+        raise ValueError(f"x0 must be the body's {2 * m} finite states (or the system's {system.nx})")
+    t = motion.time
+    h = np.diff(t)
+    f = prescribed_load_function(system, tau)
+    samples = np.vstack([motion.q, motion.v, motion.a])
+    interior = {c: np.vstack(motion.at_fraction(c)) for c in stage_nodes(tableau) if 0.0 < c < 1.0}
+    xs, us = f.sx_in()
+    ode = ca.Function("ode", [xs, us], [f(xs, us)[0]], ["x", "u"], ["xdot"])
+    wall = _time.perf_counter()
+    run = rk_staged_step_function(ode, tableau).mapaccum("run", h.size)
+    X = np.column_stack([x0, np.asarray(run(x0, stage_inputs(tableau, samples, interior, "equipment motion"),
+                                            h[None, :]), float)])
+    wall = _time.perf_counter() - wall
+    if not np.all(np.isfinite(X)):
+        bad = int(np.argmax(~np.all(np.isfinite(X), axis=0)))
+        raise NonFiniteStateError(f"driven primary ({tableau.name})", float(t[bad]))
+    Xd, W = (np.asarray(v, float) for v in f.map(t.size)(X, samples))
+    cols, units = {}, {}
+    cu = coordinate_units(system)
+    for i, c in enumerate(system.primary.coordinate_names):
+        for suffix, arr, u in (("", X[i], cu[c][0]), ("_dot", X[m + i], cu[c][1]), ("_ddot", Xd[m + i], cu[c][2])):
+            cols[c + suffix], units[c + suffix] = arr, u
+    W = W.reshape(-1, t.size)
+    for k, e in enumerate(system.equipment):
+        for j, (comp, u) in enumerate(zip(WRENCH_COMPONENTS, WRENCH_UNITS)):
+            cols[f"{e.name}.{comp}"], units[f"{e.name}.{comp}"] = W[WRENCH_SIZE * k + j], u
+    meta = {"driven": "primary", "tableau": tableau.name, "steps": int(h.size), "wall_time_s": wall}
+    return Trajectory(t, cols, units, meta)

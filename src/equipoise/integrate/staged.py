@@ -1,0 +1,49 @@
+"""Runge–Kutta steps whose input is given at every stage time, not held.
+
+:func:`~equipoise.integrate.steppers.rk_step_function` holds the input ``u``
+over a step.  When ``u`` is a prescribed, time-varying signal (the attachment
+kinematics driving an item of equipment, or the equipment motion loading the
+body), holding it costs the method its order: the stages see ``u(t)``
+instead of ``u(t + c_i h)``, an ``O(h)`` error.  Here the step takes ``u`` at
+each of the tableau's distinct nodes ``c`` (sorted), stacked:
+
+    step(x, U, h) -> x_next,    U = [u(t + c_1 h); u(t + c_2 h); ...]
+
+so the method keeps its order as long as the stage inputs are accurate to
+``O(h^p)``.  Whole runs apply the step with ``mapaccum``.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+
+from .tableau import RK4, ButcherTableau
+
+
+def stage_nodes(tableau: ButcherTableau) -> tuple[float, ...]:
+    """The tableau's distinct nodes, sorted (RK4: ``(0, 0.5, 1)``)."""
+    return tuple(sorted({float(c) for c in tableau.c}))
+
+
+def rk_staged_step_function(ode: ca.Function, tableau: ButcherTableau = RK4, *,
+                            name: str = "staged_step") -> ca.Function:
+    """``step(x, U, h)``: one explicit RK step of ``ode(x, u)`` with ``u`` given at each node (see module)."""
+    nx, nu = ode.size1_in(0), ode.size1_in(1)
+    nodes = stage_nodes(tableau)
+    x = ca.SX.sym("x", nx)
+    U = ca.SX.sym("U", nu * len(nodes))
+    h = ca.SX.sym("h")
+    k = []
+    for i in range(tableau.stages):
+        xi = x
+        for j in range(i):
+            if tableau.A[i, j]:
+                xi = xi + h * tableau.A[i, j] * k[j]
+        m = nodes.index(float(tableau.c[i]))
+        k.append(ode(xi, U[nu * m:nu * (m + 1)]))
+    xn = x
+    for i, bi in enumerate(tableau.b):
+        if bi:
+            xn = xn + h * bi * k[i]
+    return ca.Function(name, [x, U, h], [xn], ["x", "U", "h"], ["x_next"])
+
