@@ -112,6 +112,7 @@ _TARGET = typer.Argument(..., metavar="CASE_OR_YAML", help="a built-in case name
 _CASE = typer.Option(None, "--case", help="initial position: vertical, intermediate or horizontal")
 _T_END = typer.Option(None, "--t-end", help="horizon in seconds (default: the case's, 3 s)")
 _RTOL = typer.Option(None, "--rtol", help="reference (CVODES) relative tolerance (default 1e-14; atol = rtol/100)")
+_PLOTS = typer.Option(True, "--plots/--no-plots", help="write the overlay and convergence figures")
 
 
 def _print_result(res, files) -> None:
@@ -127,10 +128,11 @@ def _print_result(res, files) -> None:
             table.add_row(q, *(f"{res.error(dt, s, q)['max_abs_error']:.3e}" for dt in res.meta["dts"]),
                           "–" if p is None else f"{p:.2f}")
         console.print(table)
-    console.print(f"wrote {files['errors']}, orders.csv, summary.json and figures to {files['errors'].parent}/")
+    what = "orders.csv, summary.json and figures" if "convergence" in files else "orders.csv and summary.json"
+    console.print(f"wrote {files['errors']}, {what} to {files['errors'].parent}/")
 
 
-def _run(kind: str, target: str, case, dt, solver, t_end, rtol, out: Path) -> None:
+def _run(kind: str, target: str, case, dt, solver, t_end, rtol, out: Path, plots: bool) -> None:
     from ..studies import DEFAULT_DTS, PRIMARY_SOLVERS, SECONDARY_SOLVERS, study_primary, study_secondary, write_study
     from ..studies.driven import REFERENCE_RTOL
     from .common import resolve
@@ -143,7 +145,7 @@ def _run(kind: str, target: str, case, dt, solver, t_end, rtol, out: Path) -> No
         res = study_secondary(tgt.system, tgt.x0, solvers=[s.value for s in solver] or SECONDARY_SOLVERS, **kw)
     else:
         res = study_primary(tgt.system, tgt.x0, solvers=[s.value for s in solver] or PRIMARY_SOLVERS, **kw)
-    _print_result(res, write_study(res, out))
+    _print_result(res, write_study(res, out, plots=plots))
 
 
 @study_app.command("secondary")
@@ -156,9 +158,10 @@ def secondary_cmd(
     t_end: Optional[float] = _T_END,
     rtol: Optional[float] = _RTOL,
     out: Path = typer.Option(Path("out/study-secondary"), "--out", help="output folder"),
+    plots: bool = _PLOTS,
 ) -> None:
     """§3.4: the equipment driven by the reference's primary motion; errors.csv, orders.csv and figures."""
-    run_guarded(lambda: _run("secondary", target, case, dt, solver or [], t_end, rtol, out))
+    run_guarded(lambda: _run("secondary", target, case, dt, solver or [], t_end, rtol, out, plots))
 
 
 @study_app.command("primary")
@@ -171,6 +174,7 @@ def primary_cmd(
     t_end: Optional[float] = _T_END,
     rtol: Optional[float] = _RTOL,
     out: Path = typer.Option(Path("out/study-primary"), "--out", help="output folder"),
+    plots: bool = _PLOTS,
 ) -> None:
     """§3.5: the body driven by the reference's equipment motion; errors.csv, orders.csv and figures."""
-    run_guarded(lambda: _run("primary", target, case, dt, solver or [], t_end, rtol, out))
+    run_guarded(lambda: _run("primary", target, case, dt, solver or [], t_end, rtol, out, plots))

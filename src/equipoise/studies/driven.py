@@ -197,8 +197,9 @@ def _csv_text(rows: Sequence[dict], columns: Sequence[str]) -> str:
     return buf.getvalue()
 
 
-def write_study(result: StudyResult, out: str | Path) -> dict[str, Path]:
-    """``errors.csv``, ``orders.csv``, ``summary.json``, one overlay figure per step and the convergence figure."""
+def write_study(result: StudyResult, out: str | Path, *, plots: bool = True) -> dict[str, Path]:
+    """``errors.csv``, ``orders.csv``, ``summary.json`` and (``plots``) one overlay figure per step
+    (``<kind>_dt<dt>.png``) and the convergence figure (``convergence.png``)."""
     from .figures import plot_error_vs_step, plot_overlay
     from ..results.plots import save_figure
 
@@ -209,6 +210,8 @@ def write_study(result: StudyResult, out: str | Path) -> dict[str, Path]:
                                          _csv_text(result.orders, ("solver", "quantity", "fitted_order")))}
     files["summary"] = write_json(out / "summary.json", {"status": result.status, **result.meta,
                                                          "orders": result.orders})
+    if not plots:
+        return files
     for dt, ref in result.references.items():
         runs = {s: tr for (d, s), tr in result.runs.items() if d == dt}
         files[f"overlay_{dt:g}"] = save_figure(

@@ -1,0 +1,99 @@
+"""The §3.4/§3.5 studies and the ``equipoise study`` command line.
+
+Short horizons and steps keep this fast; the measured orders are checked loosely here (the tight
+order checks are in test_driven_secondary/primary).  Files are checked for their column contract.
+"""
+
+import csv
+
+import numpy as np
+import pytest
+from typer.main import get_command
+from typer.testing import CliRunner
+
+from equipoise.cases import get_case
+from equipoise.cli import app
+from equipoise.cli.study_cmd import expand_multi_values
+from equipoise.studies import error_rows, fit_orders, study_primary, study_secondary, write_study
+from equipoise.results import Trajectory
+
+runner = CliRunner()
+
+
+def _rows(path):
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def test_error_rows_and_fitted_order_on_known_data():
+    """Errors e = C dt^p are fitted back to p exactly; max and RMS follow their definitions."""
+    t = np.linspace(0.0, 1.0, 5)
+    ref = Trajectory(t, {"x": np.zeros(5)})
+    res = Trajectory(t, {"x": np.array([0.0, 3.0, -4.0, 0.0, 0.0])})
+    (row,) = error_rows(ref, res, ["x"], dt=0.25, solver="s")
+    assert row["max_abs_error"] == 4.0 and row["rms_error"] == pytest.approx(np.sqrt(25 / 5))
+    rows = [{"dt": d, "solver": "s", "quantity": "x", "max_abs_error": 7 * d**3, "rms_error": 0.0}
+            for d in (0.1, 0.05, 0.025)]
+    (o,) = fit_orders(rows)
+    assert o["fitted_order"] == pytest.approx(3.0, abs=1e-12)
+    assert o["orders_between_steps"] == pytest.approx([3.0, 3.0], abs=1e-12)
+
+
+def test_study_secondary_writes_errors_in_the_trajectory_column_names(tmp_path):
+    c = get_case("two-link-smd", "horizontal")
+    res = study_secondary(c.system, c.x0, t_end=0.6, dts=[0.004, 0.002], label="horizontal")
+    assert res.quantities == ("smd.r", "smd.r_dot", "smd.r_ddot", "smd.Fx", "smd.Fy", "smd.Mz")
+    # frozen first order, integrated fourth (loose bounds on two steps of a short run)
+    assert 0.8 < res.order("frozen", "smd.r") < 1.3
+    assert res.order("integrated", "smd.r") > 3.3
+    files = write_study(res, tmp_path)
+    rows = _rows(files["errors"])
+    assert list(rows[0]) == ["dt", "solver", "quantity", "max_abs_error", "rms_error"]
+    assert len(rows) == 2 * 2 * 6
+    assert {r["quantity"] for r in rows} == set(res.quantities)
+    for name in ("orders.csv", "summary.json", "convergence.png", "secondary_dt0.004.png", "secondary_dt0.002.png"):
+        assert (tmp_path / name).stat().st_size > 0
+
+
+def test_study_primary_defaults_to_every_method():
+    c = get_case("two-link-smd", "intermediate")
+    res = study_primary(c.system, c.x0, t_end=0.5, dts=[0.01, 0.005])
+    assert res.meta["solvers"] == ["euler", "heun", "rk3", "rk4"]
+    assert res.quantities[:3] == ("theta1", "theta1_dot", "theta1_ddot")
+    for s, p in (("heun", 2), ("rk3", 3), ("rk4", 4)):
+        assert abs(res.order(s, "theta1") - p) < 0.4, s
+
+
+def test_list_values_after_one_flag_expand_like_repeated_flags():
+    sec = get_command(app).commands["study"].commands["secondary"]
+    args = ["two-link-smd", "--dt", "0.01", "0.001", "--solver", "frozen", "integrated", "--out", "x"]
+    assert expand_multi_values(sec, args) == ["two-link-smd", "--dt", "0.01", "--dt", "0.001", "--solver",
+                                              "frozen", "--solver", "integrated", "--out", "x"]
+    # a positional after the list is not swallowed; '=' forms and repeated flags pass through
+    assert expand_multi_values(sec, ["--dt=0.01", "0.02", "two-link-smd"]) == ["--dt=0.01", "--dt", "0.02",
+                                                                               "two-link-smd"]
+    assert expand_multi_values(sec, ["--solver", "frozen", "two-link-smd"]) == ["--solver", "frozen",
+                                                                                "two-link-smd"]
+
+
+def test_cli_study_secondary_both_spellings(tmp_path):
+    listed = runner.invoke(app, ["study", "secondary", "two-link-smd", "--case", "horizontal", "--t-end", "0.3",
+                                 "--dt", "0.01", "0.005", "--solver", "frozen", "integrated",
+                                 "--out", str(tmp_path / "a")])
+    assert listed.exit_code == 0, listed.output
+    repeated = runner.invoke(app, ["study", "secondary", "two-link-smd", "--case", "horizontal", "--t-end", "0.3",
+                                   "--dt", "0.01", "--dt", "0.005", "--no-plots", "--out", str(tmp_path / "b")])
+    assert repeated.exit_code == 0, repeated.output
+    a, b = _rows(tmp_path / "a" / "errors.csv"), _rows(tmp_path / "b" / "errors.csv")
+    assert a == b and len(a) == 2 * 2 * 6
+    assert "smd.r_ddot" in listed.output and (tmp_path / "a" / "convergence.png").exists()
+    assert not (tmp_path / "b" / "convergence.png").exists()
+
+
+def test_cli_study_errors_are_messages(tmp_path):
+    bad = runner.invoke(app, ["study", "secondary", "two-link-smd", "--dt", "-0.01", "--out", str(tmp_path)])
+    assert bad.exit_code == 2 and "must be finite and > 0" in bad.output
+    bad = runner.invoke(app, ["study", "primary", "two-link-smd", "--solver", "frozen", "--out", str(tmp_path)])
+    assert bad.exit_code != 0
+    bad = runner.invoke(app, ["study", "secondary", "no-such-case", "--out", str(tmp_path)])
+    assert bad.exit_code == 2 and "unknown case" in bad.output
