@@ -31,24 +31,28 @@ class NonFiniteStateError(FloatingPointError):
         super().__init__(f"{where}: non-finite state at t = {t:.6g} s; reduce the step or check the model")
 
 
-def rk_step_function(ode: ca.Function, tableau: ButcherTableau = RK4, *, name: str = "step") -> ca.Function:
-    """``step(x, u, h)``: one explicit RK step of ``ode(x, u)`` with ``u`` held."""
-    nx = ode.size1_in(0)
-    nu = ode.size1_in(1)
-    x = ca.SX.sym("x", nx)
-    u = ca.SX.sym("u", nu)
-    h = ca.SX.sym("h")
+def explicit_rk(stage_rhs, x, h, tableau: ButcherTableau):
+    """``x_next`` of one explicit RK step from ``x``; ``stage_rhs(i, x_i)`` is the derivative at stage ``i``."""
     k = []
     for i in range(tableau.stages):
         xi = x
         for j in range(i):
             if tableau.A[i, j]:
                 xi = xi + h * tableau.A[i, j] * k[j]
-        k.append(ode(xi, u))
+        k.append(stage_rhs(i, xi))
     xn = x
     for i, bi in enumerate(tableau.b):
         if bi:
             xn = xn + h * bi * k[i]
+    return xn
+
+
+def rk_step_function(ode: ca.Function, tableau: ButcherTableau = RK4, *, name: str = "step") -> ca.Function:
+    """``step(x, u, h)``: one explicit RK step of ``ode(x, u)`` with ``u`` held."""
+    x = ca.SX.sym("x", ode.size1_in(0))
+    u = ca.SX.sym("u", ode.size1_in(1))
+    h = ca.SX.sym("h")
+    xn = explicit_rk(lambda i, xi: ode(xi, u), x, h, tableau)
     return ca.Function(name, [x, u, h], [xn], ["x", "u", "h"], ["x_next"])
 
 
