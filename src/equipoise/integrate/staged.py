@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import casadi as ca
 
+from .steppers import explicit_rk
 from .tableau import RK4, ButcherTableau
 
 
@@ -33,17 +34,7 @@ def rk_staged_step_function(ode: ca.Function, tableau: ButcherTableau = RK4, *,
     x = ca.SX.sym("x", nx)
     U = ca.SX.sym("U", nu * len(nodes))
     h = ca.SX.sym("h")
-    k = []
-    for i in range(tableau.stages):
-        xi = x
-        for j in range(i):
-            if tableau.A[i, j]:
-                xi = xi + h * tableau.A[i, j] * k[j]
-        m = nodes.index(float(tableau.c[i]))
-        k.append(ode(xi, U[nu * m:nu * (m + 1)]))
-    xn = x
-    for i, bi in enumerate(tableau.b):
-        if bi:
-            xn = xn + h * bi * k[i]
+    slots = [nodes.index(float(c)) for c in tableau.c]  # stage i reads the input at its node
+    xn = explicit_rk(lambda i, xi: ode(xi, U[nu * slots[i]:nu * (slots[i] + 1)]), x, h, tableau)
     return ca.Function(name, [x, U, h], [xn], ["x", "U", "h"], ["x_next"])
 
