@@ -97,3 +97,15 @@ def test_cli_study_errors_are_messages(tmp_path):
     assert bad.exit_code != 0
     bad = runner.invoke(app, ["study", "secondary", "no-such-case", "--out", str(tmp_path)])
     assert bad.exit_code == 2 and "unknown case" in bad.output
+
+
+def test_study_secondary_with_other_equipment_defaults_to_integrated():
+    from equipoise import Pendulum, assemble, planar_chain
+
+    system = assemble(planar_chain([0.7, 0.5], [1.0, 0.8]), [Pendulum("pend", "tip2", mass=0.4, length=0.3)])
+    x0 = system.initial_state([-0.3, 0.4])
+    res = study_secondary(system, x0, t_end=0.2, dts=[0.01, 0.005])
+    assert res.meta["solvers"] == ["integrated"]
+    assert res.order("integrated", "pend.phi") > 3.3
+    with pytest.raises(ValueError, match="spring-mass-damper only"):
+        study_secondary(system, x0, t_end=0.2, dts=[0.01], solvers=["frozen"])

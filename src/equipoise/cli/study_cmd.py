@@ -133,7 +133,7 @@ def _print_result(res, files) -> None:
 
 
 def _run(kind: str, target: str, case, dt, solver, t_end, rtol, out: Path, plots: bool) -> None:
-    from ..studies import DEFAULT_DTS, PRIMARY_SOLVERS, SECONDARY_SOLVERS, study_primary, study_secondary, write_study
+    from ..studies import DEFAULT_DTS, PRIMARY_SOLVERS, study_primary, study_secondary, write_study
     from ..studies.driven import REFERENCE_RTOL
     from .common import resolve
 
@@ -142,7 +142,7 @@ def _run(kind: str, target: str, case, dt, solver, t_end, rtol, out: Path, plots
     kw = dict(t_end=tgt.t_end if t_end is None else t_end, dts=dt or DEFAULT_DTS, rtol=rtol, atol=rtol / 100,
               label=tgt.label)
     if kind == "secondary":
-        res = study_secondary(tgt.system, tgt.x0, solvers=[s.value for s in solver] or SECONDARY_SOLVERS, **kw)
+        res = study_secondary(tgt.system, tgt.x0, solvers=[s.value for s in solver] or None, **kw)
     else:
         res = study_primary(tgt.system, tgt.x0, solvers=[s.value for s in solver] or PRIMARY_SOLVERS, **kw)
     _print_result(res, write_study(res, out, plots=plots))
@@ -154,7 +154,8 @@ def secondary_cmd(
     case: Optional[str] = _CASE,
     dt: Optional[List[float]] = typer.Option(None, "--dt", help=_DT_HELP),
     solver: Optional[List[SecondarySolver]] = typer.Option(
-        None, "--solver", help="frozen (the thesis's closed form) and/or integrated (RK4); default both"),
+        None, "--solver", help="frozen (the thesis's closed form, spring-mass-dampers only) and/or integrated (RK4); "
+             "default both, or integrated alone when other equipment is attached"),
     t_end: Optional[float] = _T_END,
     rtol: Optional[float] = _RTOL,
     out: Path = typer.Option(Path("out/study-secondary"), "--out", help="output folder"),

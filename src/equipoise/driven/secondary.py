@@ -48,7 +48,7 @@ exact one at ``t_i``.
 from __future__ import annotations
 
 import time as _time
-from typing import Mapping, Sequence
+from typing import Mapping
 
 import casadi as ca
 import numpy as np
@@ -225,7 +225,6 @@ def drive_secondary(system: System, motion: SampledMotion, *, solver: str = "int
     if solver == "frozen":
         for s in subs:
             frozen_smd_step(s)  # raises a clear error for other types, before any work
-    N = motion.time.size - 1
     samples = np.vstack([motion.q, motion.v, motion.a])
     interior = {}
     if solver == "integrated":

@@ -37,6 +37,7 @@ from ..driven.motion import SampledMotion
 from ..driven.primary import drive_primary
 from ..driven.secondary import SOLVERS as SECONDARY_SOLVERS
 from ..driven.secondary import drive_secondary
+from ..equipment.types import SpringMassDamper
 from ..integrate.tableau import TABLEAUX
 from ..results.atomic import atomic_write_text
 from ..results.trajectory import WRENCH_COMPONENTS, Trajectory, write_json
@@ -151,9 +152,16 @@ def _run_study(kind, label, system, refs, solvers, quantities, solve) -> StudyRe
 
 
 def study_secondary(system: System, x0, *, t_end: float = 3.0, dts: Sequence[float] = DEFAULT_DTS,
-                    solvers: Sequence[str] = SECONDARY_SOLVERS, rtol: float = REFERENCE_RTOL,
+                    solvers: Sequence[str] | None = None, rtol: float = REFERENCE_RTOL,
                     atol: float = REFERENCE_ATOL, label: str = "") -> StudyResult:
-    """§3.4: the equipment driven by the reference's primary motion (see the module docstring)."""
+    """§3.4: the equipment driven by the reference's primary motion (see the module docstring).
+
+    ``solvers`` defaults to both where every item is a spring-mass-damper, else ``("integrated",)``
+    (the frozen closed form exists for the SMD only; asking for it otherwise raises).
+    """
+    if solvers is None:
+        all_smd = all(isinstance(e, SpringMassDamper) for e in system.equipment)
+        solvers = SECONDARY_SOLVERS if all_smd else ("integrated",)
     dts, solvers = _check(dts, solvers, SECONDARY_SOLVERS, "secondary")
     refs = _references(system, x0, t_end, dts, rtol, atol)
     quantities = _coordinate_quantities(c for e in system.equipment for c in e.coordinate_names)
