@@ -91,6 +91,11 @@ def bench_cmd(
     run_guarded(lambda: run_bench(list(names or []), quick=quick, out=out, console=console))
 
 
+from .study_cmd import study_app  # noqa: E402  (light: heavy imports happen inside the commands)
+
+app.add_typer(study_app, name="study")
+
+
 def main() -> None:  # console-script entry point
     try:
         app()
