@@ -39,24 +39,44 @@ def cases_cmd() -> None:
 def simulate_cmd(
     target: str = typer.Argument(..., metavar="CASE_OR_YAML", help="a built-in case name or a scenario YAML file"),
     case: Optional[str] = typer.Option(None, "--case", help="initial position: vertical, intermediate or horizontal"),
-    t_end: Optional[float] = typer.Option(None, "--t-end", help="horizon [s] (default: the case's, 3 s)"),
-    dt: Optional[float] = typer.Option(None, "--dt", help="output interval (reference) or step (fixed-step) [s]; default 0.001"),
+    t_end: Optional[float] = typer.Option(None, "--t-end", help="horizon in s (default: the case's, 3 s)"),
+    dt: Optional[float] = typer.Option(None, "--dt", help="output interval (reference) or step (fixed-step) in s; default 0.001"),
     method: str = typer.Option("reference", "--method", help="reference (adaptive CVODES), rk4, rk3, heun or euler"),
     out: Path = typer.Option(Path("out/simulate"), "--out", help="output folder"),
+    animation: bool = typer.Option(True, "--animation/--no-animation", help="write animation.gif"),
 ) -> None:
-    """Simulate a case or scenario; write trajectory.csv, summary.json and plots to --out."""
+    """Simulate a case or scenario; write trajectory.csv/.h5/.sto, coordinates.mot, summary.json, plots,
+    animation.gif and report.html to --out."""
     from .simulate_cmd import run_simulate
 
     run_guarded(lambda: run_simulate(resolve(target, case), t_end=t_end, dt=dt, method=method, out=out,
-                                     console=console))
+                                     console=console, animation=animation))
 
 
 @app.command("demo")
-def demo_cmd(out: Path = typer.Option(Path("out/demo"), "--out", help="output folder")) -> None:
-    """The two-link + spring-mass-damper case from all three initial positions (monolithic reference, 3 s)."""
+def demo_cmd(out: Path = typer.Option(Path("out/demo"), "--out", help="output folder"),
+             animation: bool = typer.Option(True, "--animation/--no-animation", help="write animation.gif")) -> None:
+    """The two-link + spring-mass-damper case from all three initial positions (monolithic reference, 3 s);
+    prints the paths of the reports."""
     from .simulate_cmd import run_demo
 
-    run_guarded(lambda: run_demo(out=out, console=console))
+    run_guarded(lambda: run_demo(out=out, console=console, animation=animation))
+
+
+@app.command("animate")
+def animate_cmd(
+    run_dir: Path = typer.Argument(..., metavar="DIR", help="a run folder written by simulate or demo"),
+    out: Optional[Path] = typer.Option(None, "--out", help="output file (default: DIR/animation.<format>)"),
+    reference: Optional[Path] = typer.Option(None, "--reference", help="another run folder, drawn as a ghost"),
+    fps: int = typer.Option(25, "--fps", min=1, help="frames per second"),
+    speed: float = typer.Option(1.0, "--speed", help="simulated seconds per second of animation"),
+    fmt: str = typer.Option("gif", "--format", help="gif (Pillow) or mp4 (needs ffmpeg)"),
+) -> None:
+    """Animate a saved run: the mechanism as rods, its equipment as a mass on its spring."""
+    from .animate_cmd import run_animate
+
+    run_guarded(lambda: run_animate(run_dir, out=out, reference=reference, fps=fps, speed=speed, fmt=fmt,
+                                    console=console))
 
 
 @app.command("bench")
@@ -69,6 +89,11 @@ def bench_cmd(
     from .bench_cmd import run_bench
 
     run_guarded(lambda: run_bench(list(names or []), quick=quick, out=out, console=console))
+
+
+from .study_cmd import study_app  # noqa: E402  (light: heavy imports happen inside the commands)
+
+app.add_typer(study_app, name="study")
 
 
 def main() -> None:  # console-script entry point
