@@ -70,7 +70,7 @@ def test_rollout_quick_table_and_agreement():
     col = _well_formed(t)
     assert len(t.rows) >= 3  # equipoise states, simulate, mujoco.rollout (+ mj_step C loop when it builds)
     for r in t.rows:
-        assert _positive(r[col["wall [ms]"]])
+        assert _positive(r[col["time [ms]"]])
         # RK4 at dt = 1e-4 over 0.1 s: truncation error ~1e-12 against CVODES at 1e-12 (measured 3e-13)
         assert r[col["final |Δx|∞ vs reference"]] <= 1e-9
         # the same RK4 on the same ODE: round-off and MuJoCo's 1e-15 inertia floor (measured ~1e-15)

@@ -23,11 +23,13 @@ def median_time(fn, *, repeats: int = 7, warmup: int = 1) -> float:
     return statistics.median(ts)
 
 
-def median_times(*fns, repeats: int = 7, warmup: int = 1) -> list[float]:
-    """Median wall time of each of ``fns`` in seconds, interleaved: each round runs every function once.
+def median_times(*fns, repeats: int = 7, warmup: int = 1, clock=time.perf_counter) -> list[float]:
+    """Median time of each of ``fns`` in seconds, interleaved: each round runs every function once.
 
     Peers timed this way see the same machine load, so their ratio holds
-    even when the load changes during the run (a shared machine).
+    even when the load changes during the run.  ``clock=time.process_time``
+    (CPU time of this process) suits single-threaded work on a shared
+    machine: time the scheduler gives to other processes is not counted.
     """
     for _ in range(warmup):
         for fn in fns:
@@ -35,9 +37,9 @@ def median_times(*fns, repeats: int = 7, warmup: int = 1) -> list[float]:
     ts: list[list[float]] = [[] for _ in fns]
     for _ in range(repeats):
         for fn, out in zip(fns, ts):
-            t = time.perf_counter()
+            t = clock()
             fn()
-            out.append(time.perf_counter() - t)
+            out.append(clock() - t)
     return [statistics.median(t) for t in ts]
 
 

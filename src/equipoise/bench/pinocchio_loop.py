@@ -218,8 +218,8 @@ class PinocchioLoop:
         def arr(x):
             return np.ascontiguousarray(np.asarray(x, float).reshape(-1))
 
-        keep = [arr(pin_model.gravity.linear)]
-        h = lib.eqpin_new(keep[0].ctypes.data_as(dptr))
+        gravity = arr(pin_model.gravity.linear)
+        h = lib.eqpin_new(gravity.ctypes.data_as(dptr))
         loaded = LoadedModel(self, h, pin_model.nv, [arr(a) for a in (k, c, q0)])
         for i in range(1, pin_model.njoints):
             jm = pin_model.joints[i]

@@ -17,10 +17,13 @@ dt = 1e-4 (30,000 steps) on both sides:
 Accuracy: each final state against the adaptive reference
 (``method="reference"``, CVODES at rtol = atol = 1e-12), and the two against
 each other.  Target: ≥ 15× faster than ``mujoco.rollout`` at equal or better
-final-state accuracy.
+final-state accuracy.  Times are medians of this process's CPU time over
+rounds in which all runs alternate (robust to other work on a shared machine).
 """
 
 from __future__ import annotations
+
+import time
 
 import numpy as np
 
@@ -31,11 +34,12 @@ from ..monolithic import SystemFunctions
 from ..simulate import simulate
 from .common import BenchTable, median_times
 from .mujoco_loop import mj_step_loop
-from .mujoco_model import mujoco_thesis_model
+from .mujoco_model import benchmark_model
 
 TARGET_RATIO = 15.0
 T_END, DT = 3.0, 1e-4
-COLUMNS = ["run", "steps", "wall [ms]", "µs/step", "speed-up vs mujoco.rollout", "final |Δx|∞ vs reference",
+REPEATS = 11
+COLUMNS = ["run", "steps", "time [ms]", "µs/step", "speed-up vs mujoco.rollout", "final |Δx|∞ vs reference",
            "final |Δx|∞ vs MuJoCo", "target", "met"]
 
 
@@ -45,7 +49,7 @@ def run(*, quick: bool = False) -> BenchTable:
     from mujoco import rollout
 
     t_end = 0.1 if quick else T_END
-    repeats = 1 if quick else 11
+    repeats = 1 if quick else REPEATS
     case = get_case("two-link-smd")
     system, x0 = case.system, case.x0
     n = int(round(t_end / DT))
@@ -60,7 +64,7 @@ def run(*, quick: bool = False) -> BenchTable:
     sim = simulate(system, x0, t_end=t_end, dt=DT, method="rk4", functions=fns)  # compiles once
     x_sim = _final(sim, system)
 
-    mj = mujoco_thesis_model(system.model, timestep=DT)
+    mj = benchmark_model(system.model, timestep=DT)
     data = mujoco.MjData(mj.model)
     state0 = mj.initial_state(data, x0)
     out = np.empty((1, n, state0.size))
@@ -74,7 +78,7 @@ def run(*, quick: bool = False) -> BenchTable:
              lambda: rollout.rollout(mj.model, data, state0[None], nstep=n, state=out)]
     if loop is not None:
         timed.append(loop)
-    t_states, t_sim, t_mj, *rest = median_times(*timed, repeats=repeats)
+    t_states, t_sim, t_mj, *rest = median_times(*timed, repeats=repeats, clock=time.process_time)
     t_loop = rest[0] if rest else None
 
     runs = {"eq": x_eq, "sim": x_sim, "mj": x_mj, "loop": x_loop}
@@ -96,6 +100,7 @@ def run(*, quick: bool = False) -> BenchTable:
     table.notes.append(f"simulate adds the energy quadratures and, over {n + 1} samples, accelerations, wrenches "
                        f"and the energy balance (each one generated C loop): {t_sim / t_states:.2f}× the states-only run")
     table.notes.append(f"MuJoCo {mujoco.__version__}: {mj.note}")
+    table.notes.append(f"times: medians of CPU time over {repeats} interleaved rounds")
     return table
 
 
@@ -111,7 +116,7 @@ def _mj_step_loop(mj, data, state0, n: int):
     def run() -> np.ndarray:
         mujoco.mj_setState(mj.model, data, state0, spec)
         steps(mj.model, data, n)
-        return np.concatenate([data.qpos[mj.qpos_adr], data.qvel[mj.dof_adr]])
+        return mj.state_from_data(data)
 
     return run
 
