@@ -26,6 +26,7 @@ machine neither counts nor skews the ratio.
 
 from __future__ import annotations
 
+import logging
 import time
 
 import casadi as ca
@@ -40,11 +41,14 @@ from ..model.description import Model
 from . import pinocchio_loop
 from .common import BenchTable, median_times
 
+log = logging.getLogger("equipoise.bench")
+
 TARGET_RATIO = 5.0
 CHAIN_SIZES = (2, 8, 32, 128)
 FIT_FROM = 8
 REPEATS = 11
-LINEAR_EXPONENT_MAX = 1.1  # "linear in N": fitted exponent of the instruction count (O(N), not O(N²))
+LINEAR_EXPONENT_MAX = 1.1  # "linear in N": slope of the instruction count between the two largest chains
+JUDGE_FROM = 32
 COLUMNS = ["model", "nv", "call", "equipoise C loop [µs]", "Pinocchio C++ loop [µs]", "ratio",
            "CasADi from Python [µs]", "Pinocchio from Python [µs]", "max rel. diff", "instructions", "C [kB]",
            "build [s]", "target", "met"]
@@ -192,6 +196,8 @@ def _peer(build_peer: bool):
         if not build_peer and not was_cached:
             return None, ("Pinocchio C++ loop: skipped (not built yet; `equipoise bench dynamics` builds it once, "
                           "1.5-3 min on two cores)")
+        if not was_cached:
+            log.warning("equipoise bench: compiling the Pinocchio C++ loop once (1.5-3 min; cached afterwards)")
         t0 = time.perf_counter()
         loop = pinocchio_loop.build()
         how = "cached build" if was_cached else f"built now in {time.perf_counter() - t0:.0f} s (cached for later runs)"
@@ -209,8 +215,11 @@ def _scaling_notes(scaling: dict[str, list[tuple[int, float]]]) -> list[str]:
     """Log-log slope against N of each time and instruction count (chains with N >= 8 when there are two).
 
     "Linear in N" is judged on the generated instruction count, the
-    algorithm's cost; the times also carry the machine's caches (straight-line
-    code of N = 128 exceeds the L1 instruction cache) and its noise.
+    algorithm's cost, between the two largest chains (the asymptotic slope;
+    small chains are cheaper per link, their base's motion has structural
+    zeros), and only when the largest has N >= 32.  The times also carry the
+    machine's caches (straight-line code of N = 128 exceeds the L1
+    instruction cache) and its noise.
     """
     out = []
     for name, pts in scaling.items():
@@ -219,7 +228,13 @@ def _scaling_notes(scaling: dict[str, list[tuple[int, float]]]) -> list[str]:
         if len(pts) < 2:
             continue
         e = _fit_exponent([n for n, _ in pts], [t for _, t in pts])
-        verdict = f" (linear: {'yes' if e <= LINEAR_EXPONENT_MAX else 'no'})" if name.endswith("instructions") else ""
-        what = name if name.endswith("instructions") else f"{name} time"
-        out.append(f"scaling exponent of {what} in N (log-log fit, N = {pts[0][0]}..{pts[-1][0]}): {e:.2f}{verdict}")
+        line = f"scaling exponent of {name if name.endswith('instructions') else name + ' time'} in N " \
+               f"(log-log fit, N = {pts[0][0]}..{pts[-1][0]}): {e:.2f}"
+        if name.endswith("instructions"):
+            (n1, c1), (n2, c2) = pts[-2:]
+            tail = float(np.log(c2 / c1) / np.log(n2 / n1))
+            verdict = (f"linear: {'yes' if tail <= LINEAR_EXPONENT_MAX else 'no'}" if n2 >= JUDGE_FROM
+                       else f"linearity judged only with N >= {JUDGE_FROM}")
+            line += f"; N = {n1}..{n2}: {tail:.2f} ({verdict})"
+        out.append(line)
     return out
