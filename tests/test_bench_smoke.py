@@ -39,6 +39,7 @@ def _positive(x) -> bool:
 
 @pytest.fixture(scope="module")
 def dynamics_table():
+    pytest.importorskip("pinocchio", reason="benchmark 1 compares with Pinocchio (pip install pin)")
     return dynamics.run(quick=True, build_peer=False)
 
 
@@ -66,6 +67,7 @@ def test_dynamics_pinocchio_cpp_peer(dynamics_table):
 
 
 def test_rollout_quick_table_and_agreement():
+    pytest.importorskip("mujoco", reason="benchmark 2 compares with MuJoCo")
     t = rollout.run(quick=True)
     col = _well_formed(t)
     assert len(t.rows) >= 3  # equipoise states, simulate, mujoco.rollout (+ mj_step C loop when it builds)
@@ -80,6 +82,7 @@ def test_rollout_quick_table_and_agreement():
 def test_bench_cli_writes_json(tmp_path):
     from typer.testing import CliRunner
 
+    pytest.importorskip("mujoco", reason="benchmark 2 compares with MuJoCo")
     res = CliRunner().invoke(app, ["bench", "rollout", "--quick", "--out", str(tmp_path)])
     assert res.exit_code == 0, res.output
     data = json.loads((tmp_path / "benchmarks.json").read_text())
