@@ -96,6 +96,11 @@ from .study_cmd import study_app  # noqa: E402  (light: heavy imports happen ins
 app.add_typer(study_app, name="study")
 
 
+from .predict_cmd import register as _register_predict  # noqa: E402
+
+_register_predict(app, console)
+
+
 def main() -> None:  # console-script entry point
     try:
         app()

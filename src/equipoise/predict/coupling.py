@@ -13,7 +13,9 @@ the one kernel (:func:`equipoise.dynamics.kernel.inverse_dynamics`).
 
 :class:`Staggered` (the thesis's Fig. 4-1)
     Only the body is in the NLP, loaded by a *fixed* history of equipment
-    wrenches ``W(t_j)`` (NLP parameters): ``tau = ID(body, q, v, a; W)``.
+    wrenches ``W(t_j)`` (NLP parameters): ``tau = ID(body, q, v, a; W)``;
+    or, exchanging states, ``W = wrench(x_e(t_j), kinematics(q, v, a))``
+    from a fixed history of equipment states.
     Between NLP solves the equipment is re-simulated on the predicted
     kinematics and the wrench history updated (:mod:`.staggered`).  The
     fixed point is in general not the coupled optimum: the optimiser never
@@ -34,6 +36,7 @@ from ..records import WRENCH_SIZE
 from ..subsystems import _site_wrenches
 
 RELAXATIONS = ("none", "fixed", "aitken")
+EXCHANGES = ("wrench", "state")
 
 
 @dataclass(frozen=True)
@@ -54,7 +57,13 @@ class Staggered:
     grows past ``divergence_factor`` times its first value or at each of the
     last ``growth_window`` iterations, or an inner solve fails, and :class:`~equipoise.predict.result.CouplingStalledError` after
     ``max_iterations``.  ``substeps`` (even) RK4 steps per sample interval
-    re-simulate the equipment.
+    re-simulate the equipment.  ``initial_wrench``: ``"zero"`` (the thesis's
+    first iteration) or ``"guess"`` (the equipment re-simulated on the initial
+    guess's motion, e.g. a warm start from a simultaneous solution).
+    ``exchange``: ``"wrench"`` (the thesis: the body is loaded by a fixed
+    wrench history) or ``"state"`` (the body sees a fixed equipment-state
+    history and computes the wrench with its own accelerations; see
+    :mod:`.staggered`).
     """
 
     relaxation: str = "aitken"
@@ -64,6 +73,8 @@ class Staggered:
     divergence_factor: float = 1e3
     growth_window: int = 6
     substeps: int = 4
+    initial_wrench: str = "zero"
+    exchange: str = "wrench"
     name = "staggered"
 
     def __post_init__(self):
@@ -82,6 +93,10 @@ class Staggered:
             problems.append(f"growth_window must be an integer >= 2, got {self.growth_window}")
         if int(self.substeps) != self.substeps or self.substeps < 2 or self.substeps % 2:
             problems.append(f"substeps must be an even integer >= 2, got {self.substeps}")
+        if self.exchange not in EXCHANGES:
+            problems.append(f"exchange must be one of {', '.join(EXCHANGES)}, got '{self.exchange}'")
+        if self.initial_wrench not in ("zero", "guess"):
+            problems.append(f"initial_wrench must be 'zero' or 'guess', got '{self.initial_wrench}'")
         if problems:
             raise ValueError("staggered coupling: " + "; ".join(problems))
 
@@ -118,9 +133,21 @@ def point_dynamics(system: System, coupling: Coupling) -> PointDynamics:
         return PointDynamics(system.nq, m, 0, fn)
     sites = tuple(e.site for e in system.equipment)
     primary = system.primary
+    if coupling.exchange == "wrench":
+        def fn(q, v, a, p):
+            wr = _site_wrenches(sites, p) if sites else None
+            return K.inverse_dynamics(primary, q, v, a, wrenches=wr), ca.SX(0, 1)
+
+        return PointDynamics(m, m, WRENCH_SIZE * len(sites), fn)
+    gravity = tuple(float(g) for g in primary.gravity)
 
     def fn(q, v, a, p):
-        wr = _site_wrenches(sites, p) if sites else None
+        W, o = [], 0
+        for e in system.equipment:
+            kin = K.site_kinematics(primary, e.site, q, v, a)
+            W.append(e.wrench(p[o:o + e.nx], kin, gravity=gravity).to_vector())
+            o += e.nx
+        wr = _site_wrenches(sites, ca.vertcat(*W)) if sites else None
         return K.inverse_dynamics(primary, q, v, a, wrenches=wr), ca.SX(0, 1)
 
-    return PointDynamics(m, m, WRENCH_SIZE * len(sites), fn)
+    return PointDynamics(m, m, sum(e.nx for e in system.equipment), fn)

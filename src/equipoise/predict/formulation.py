@@ -15,7 +15,7 @@ Constraint vector ``g`` (the order IPOPT sees)::
                                    with torques from inverse dynamics (B-splines),
                                    [ID_equipment (= 0); tau (within the torque limits)] ]
 
-Parameters per sample ``p_j = [W_j (6E, staggered only); objective parameters]``.
+Parameters per sample ``p_j = [Z_j (staggered only: wrenches 6E or equipment states); objective parameters]``.
 Simple bounds: joint limits on the coordinates (at nodes, or on the B-spline
 control points) and torque limits on torque variables.
 """
@@ -171,15 +171,12 @@ class Formulation:
         blocks = [o.parameters(pr.coordinates, pr.rotational, self.grid.times) for o in pr.objectives]
         return np.vstack(blocks) if blocks else np.zeros((0, self.grid.times.size))
 
-    def parameters(self, W: np.ndarray | None = None) -> np.ndarray:
-        """The NLP parameter vector; ``W`` (``6E × S``) are the staggered wrenches at the samples."""
+    def parameters(self, Z: np.ndarray | None = None) -> np.ndarray:
+        """The NLP parameter vector; ``Z`` is staggered coupling's exchanged history at the samples."""
         S = self.grid.times.size
         nd = self.dynamics.n_param
-        if nd:
-            W = np.asarray(W, float).reshape(nd, S)
-        else:
-            W = np.zeros((0, S))
-        return np.vstack([W, self.objective_parameters]).T.reshape(-1)
+        Z = np.asarray(Z, float).reshape(nd, S) if nd else np.zeros((0, S))
+        return np.vstack([Z, self.objective_parameters]).T.reshape(-1)
 
     # -- evaluation of a solution ---------------------------------------------------------
     def samples(self, w) -> np.ndarray:

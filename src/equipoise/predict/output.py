@@ -33,7 +33,7 @@ def solution_trajectory(form: Formulation, w, W, resim, times) -> Trajectory:
     else:
         qe, ve, ae, Wr = resim.at(times)
         Q, V, A = np.vstack([q, qe]), np.vstack([v, ve]), np.vstack([a, ae])
-        p_dyn = Wr
+        p_dyn = Wr if form.coupling.exchange == "wrench" else resim.states_at(times)
     if tau is None:
         nc = form.sizes.nc
         tau = np.asarray(form.torque_function.map(N)(Q[:nc], V[:nc], A[:nc], p_dyn), float).reshape(-1, N)

@@ -242,6 +242,17 @@ class PredictionProblem:
         return out
 
 
+def equipment_state_from(system: System, x0) -> dict[str, EquipmentState]:
+    """Each item's state inside an assembled ``x0 = [q; v]``."""
+    x0 = np.asarray(x0, float)
+    n = system.nq
+    out = {}
+    for e in system.equipment:
+        s = system.equipment_slice(e.name)
+        out[e.name] = EquipmentState(tuple(x0[s]), tuple(x0[n + s.start:n + s.stop]))
+    return out
+
+
 def static_equilibrium(system: System, q_primary: Sequence[float], *, tol: float = 1e-12) -> dict[str, np.ndarray]:
     """Every item at rest in static equilibrium with the body held at ``q_primary`` (Newton's method).
 

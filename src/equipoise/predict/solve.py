@@ -209,10 +209,10 @@ def _solve_once(form: Formulation, solver: NLPSolver, w0, warm, on_coupling) -> 
         return _Outcome(sol, nlp_iterations=sol.iterations, coupling_iterations=0,
                         wall_time_s=time.perf_counter() - t0)
     resim = EquipmentResimulation(form.problem.system, form.coupling.substeps)
-    res = run_staggered(form.coupling, lambda w, W, wm: solver.solve(w, form.parameters(W), warm=wm),
-                        form.grid.unpack, form.grid.times, resim, form.problem.equipment_x0(),
-                        form.dynamics.n_param, w0, on_iteration=on_coupling)
-    return _Outcome(res.solution, res.W, res.resim, res.residuals, res.omegas, res.nlp_iterations,
+    res = run_staggered(form.coupling, lambda w, Z, wm: solver.solve(w, form.parameters(Z), warm=wm),
+                        form.grid.unpack, form.grid.times, resim, form.problem.equipment_x0(), w0,
+                        on_iteration=on_coupling)
+    return _Outcome(res.solution, res.Z, res.resim, res.residuals, res.omegas, res.nlp_iterations,
                     len(res.residuals), time.perf_counter() - t0)
 
 

@@ -1,24 +1,38 @@
-"""The staggered scheme (thesis Fig. 4-1): fixed wrench history, re-simulated equipment, update.
+"""The staggered scheme (thesis Fig. 4-1): a fixed equipment history, re-simulation, update.
 
-Iteration ``k`` (``W_0 = 0``, as the thesis starts, "assuming zero force"):
+The body's NLP sees the equipment only through an exchanged history ``Z`` at
+the samples (NLP parameters):
 
-1. solve the body's NLP with the wrench history ``W_k`` at the samples
-   (warm-started from iteration ``k − 1``);
+* ``exchange="wrench"`` (the thesis): ``Z`` is the wrench on the body; the
+  NLP loads the body with it as a prescribed force;
+* ``exchange="state"``: ``Z`` is the equipment's state ``[q_e; v_e]``; the
+  NLP computes the wrench from it *and the body's own accelerations* at each
+  sample, so the equipment's instantaneous inertial reaction (its
+  feedthrough ``∂W/∂a``, the "added mass") is implicit in the body's solve
+  and only the equipment's dynamic response is lagged.
+
+Iteration ``k``, from ``Z_0`` = zero wrench / the equipment held at its
+initial state (``initial_wrench="zero"``, as the thesis starts, "assuming
+zero force"), or the equipment re-simulated on the initial guess's motion
+(``"guess"``):
+
+1. solve the body's NLP with ``Z_k`` (warm-started from iteration ``k − 1``);
 2. re-simulate every item of equipment on the predicted body kinematics from
    its initial state (:class:`EquipmentResimulation`: one ``mapaccum`` call,
    RK4 with ``substeps`` steps per sample interval, the body's kinematics at
    the stage times from the transcription's interpolant);
-3. ``W̃_k`` is the wrench of the re-simulated equipment at the samples and
-   ``r_k = W̃_k − W_k`` the residual; stop when
-   ``max|r_k| ≤ tol · max(1, max|W̃_k|)``;
-4. ``W_k+1 = W_k + ω_k r_k`` with ``ω = 1`` (none), ``ω`` (fixed) or
+3. ``Z̃_k`` is the re-simulated history at the samples and
+   ``r_k = Z̃_k − Z_k`` the residual; stop when
+   ``max|r_k| ≤ tol · max(1, max|Z̃_k|)``;
+4. ``Z_k+1 = Z_k + ω_k r_k`` with ``ω = 1`` (none), ``ω`` (fixed) or
    Aitken's ``ω_k = −ω_k−1 r_k−1ᵀ (r_k − r_k−1) / |r_k − r_k−1|²``.
 
 A residual beyond ``divergence_factor · max|r_1|``, one that has grown at
 each of the last ``growth_window`` iterations, or an inner solve that fails
 after the first iteration, raises
 :class:`~equipoise.predict.result.CouplingDivergedError`; running out of
-iterations raises :class:`~equipoise.predict.result.CouplingStalledError`.
+iterations, or a residual that stays within 0.1 % for ``growth_window``
+iterations, raises :class:`~equipoise.predict.result.CouplingStalledError`.
 Both carry the residual history.
 """
 
@@ -49,6 +63,16 @@ class Resimulated:
     A: np.ndarray       # a_e of every item (Σ nq_e × len(t))
     W: np.ndarray       # wrenches on the body (6E × len(t))
     slices: tuple       # per item: (q rows, v rows) in X, a rows in A
+
+    def states_at(self, times) -> np.ndarray:
+        """Every item's ``[q_e; v_e]`` (stacked as in ``X``) at ``times``."""
+        q, v, _, _ = self.at(times)
+        rows, oq = [], 0
+        for sq, _, _ in self.slices:
+            nq = sq.stop - sq.start
+            rows += [q[oq:oq + nq], v[oq:oq + nq]]
+            oq += nq
+        return np.vstack(rows) if rows else np.zeros((0, np.size(times)))
 
     def at(self, times) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``(q_e, v_e, a_e, W)`` at ``times``: exact on the step grid, cubic Hermite between."""
@@ -132,37 +156,62 @@ class EquipmentResimulation:
         return Resimulated(t_fine[0::2], X, A, W.reshape(-1, n_steps + 1), tuple(slices))
 
 
+def interface_of(rs: Resimulated, exchange: str, substeps: int) -> np.ndarray:
+    """The exchanged history at the samples: wrenches (6E × S) or equipment states (Σ nx_e × S)."""
+    return (rs.W if exchange == "wrench" else rs.X)[:, ::substeps]
+
+
 @dataclass
 class StaggeredOutcome:
     solution: object            # the last inner solution (solve.RawSolution)
     resim: Resimulated
-    W: np.ndarray               # the wrench history the last NLP used (6E × S)
+    Z: np.ndarray               # the exchanged history the last NLP used (wrenches or states × S)
     residuals: list[float]
     omegas: list[float]
     nlp_iterations: int
 
 
+def _check(coupling: Staggered, residuals: list[float], k: int, omegas) -> None:
+    """Raise when the residual history shows divergence or a stall."""
+    res, n = residuals[-1], coupling.growth_window
+    last = residuals[-(n + 1):]
+    growing = len(last) == n + 1 and all(b > a for a, b in zip(last[:-1], last[1:])) and last[-1] > 1.01 * last[0]
+    if not np.isfinite(res) or res > coupling.divergence_factor * residuals[0] or growing:
+        why = f"growing for {n} iterations" if growing else f"first {residuals[0]:.3e}"
+        raise CouplingDivergedError(f"staggered coupling diverged: residual {res:.3e} after {k} iterations ({why})",
+                                    residuals, omegas)
+    last = residuals[-n:]
+    if len(last) == n and max(last) - min(last) <= 1e-3 * max(last):
+        raise CouplingStalledError(f"staggered coupling stalled: the residual stayed at {res:.3e} "
+                                   f"(within 0.1 %) for {n} iterations", residuals, omegas)
+
+
 def run_staggered(coupling: Staggered, solve_inner: Callable, unpack: Callable, sample_times: np.ndarray,
-                  resim: EquipmentResimulation, x0: dict[str, np.ndarray], n_wrench: int,
-                  w0: np.ndarray, *, on_iteration: Callable | None = None) -> StaggeredOutcome:
+                  resim: EquipmentResimulation, x0: dict[str, np.ndarray], w0: np.ndarray, *,
+                  on_iteration: Callable | None = None) -> StaggeredOutcome:
     """The iteration of the module docstring.
 
-    ``solve_inner(w0, W, warm) -> RawSolution`` solves the body's NLP for a
-    wrench history; ``unpack(w) -> Interpolant`` gives its motion.
+    ``solve_inner(w0, Z, warm) -> RawSolution`` solves the body's NLP for an
+    exchanged history ``Z``; ``unpack(w) -> Interpolant`` gives its motion.
     """
-    S = sample_times.size
-    W = np.zeros((n_wrench, S))
+    S, sub, ex = sample_times.size, resim.substeps, coupling.exchange
+    if coupling.initial_wrench == "guess":
+        Z = interface_of(resim.run(unpack(w0), sample_times, x0), ex, sub)
+    elif ex == "wrench":
+        Z = np.zeros((6 * len(resim.items), S))
+    else:  # the equipment held at its initial state
+        Z = np.tile(np.concatenate([x0[it.equipment.name] for it in resim.items])[:, None], (1, S))
     residuals, omegas = [], []
     omega, r_prev = coupling.omega if coupling.relaxation != "none" else 1.0, None
-    iters, warm, sol = 0, None, None
+    iters, warm = 0, None
     for k in range(1, coupling.max_iterations + 1):
         try:
-            sol = solve_inner(w0, W, warm)
+            sol = solve_inner(w0, Z, warm)
         except SolverFailedError as exc:
             if k == 1:
                 raise
             raise CouplingDivergedError(f"staggered coupling: the body's NLP failed at iteration {k} "
-                                        f"('{exc.return_status}') as the wrench history ran away", residuals,
+                                        f"('{exc.return_status}') as the iterates ran away", residuals,
                                         omegas, cause=exc) from exc
         iters += sol.iterations
         try:
@@ -170,31 +219,24 @@ def run_staggered(coupling: Staggered, solve_inner: Callable, unpack: Callable, 
         except FloatingPointError as exc:
             raise CouplingDivergedError(f"staggered coupling: {exc} at iteration {k}", residuals, omegas,
                                         cause=exc) from exc
-        W_new = rs.W[:, ::resim.substeps]
-        r = W_new - W
+        Z_new = interface_of(rs, ex, sub)
+        r = Z_new - Z
         res = float(np.max(np.abs(r))) if r.size else 0.0
         residuals.append(res)
         if on_iteration is not None:
             on_iteration(k, res, omega, sol)
-        if res <= coupling.tol * max(1.0, float(np.max(np.abs(W_new))) if W_new.size else 1.0):
+        if res <= coupling.tol * max(1.0, float(np.max(np.abs(Z_new))) if Z_new.size else 1.0):
             omegas.append(omega)
-            return StaggeredOutcome(sol, rs, W, residuals, omegas, iters)
-        growing = len(residuals) > coupling.growth_window and all(
-            b > a for a, b in zip(residuals[-coupling.growth_window - 1:-1], residuals[-coupling.growth_window:]))
-        if not np.isfinite(res) or res > coupling.divergence_factor * residuals[0] or growing:
-            raise CouplingDivergedError(f"staggered coupling diverged: residual {res:.3e} after {k} iterations "
-                                        f"(first {residuals[0]:.3e}"
-                                        + (f", growing for {coupling.growth_window} iterations)" if growing else ")"),
-                                        residuals, omegas)
+            return StaggeredOutcome(sol, rs, Z, residuals, omegas, iters)
+        _check(coupling, residuals, k, omegas)
         if coupling.relaxation == "aitken" and r_prev is not None:
             dr = (r - r_prev).reshape(-1)
-            denom = float(dr @ dr)
-            if denom == 0.0:
+            if not float(dr @ dr) > 0.0:
                 raise CouplingStalledError(f"staggered coupling stalled: the residual stopped changing at "
-                                           f"iteration {k} ({res:.3e})", residuals, omegas)
-            omega = -omega * float(r_prev.reshape(-1) @ dr) / denom
+                                           f"iteration {k}", residuals, omegas)
+            omega = -omega * float(r_prev.reshape(-1) @ dr) / float(dr @ dr)
         omegas.append(omega)
-        W = W + omega * r
+        Z = Z + omega * r
         r_prev = r
         w0, warm = sol.w, sol
     raise CouplingStalledError(f"staggered coupling did not converge in {coupling.max_iterations} iterations "

@@ -29,7 +29,7 @@ from ..results.trajectory import Trajectory
 from ..simulate import simulate
 from .mocap import MotionData
 from .objectives import Effort, Tracking
-from .problem import EquipmentState, PredictionProblem, StateTarget
+from .problem import PredictionProblem, StateTarget, equipment_state_from
 
 HORIZON = 0.9
 WAYPOINT_TIMES = (0.3, 0.5, 0.9)
@@ -48,15 +48,6 @@ def _at(traj: Trajectory, name: str, t: float) -> float:
     return float(traj[name][i])
 
 
-def _equipment_start(system: System, x0) -> dict[str, EquipmentState]:
-    n = system.nq
-    out = {}
-    for e in system.equipment:
-        s = system.equipment_slice(e.name)
-        out[e.name] = EquipmentState(tuple(x0[s]), tuple(x0[n + s.start:n + s.stop]))
-    return out
-
-
 def free_fall_problem(system: System, x0, reference: Trajectory, *, variant: str | None = None,
                       objective: str = "effort", horizon: float = HORIZON) -> PredictionProblem:
     """The free-fall recovery problem of the module docstring, from ``reference``."""
@@ -65,7 +56,7 @@ def free_fall_problem(system: System, x0, reference: Trajectory, *, variant: str
     x0 = np.asarray(x0, float)
     n = system.nq
     start = StateTarget(0.0, dict(zip(names, x0[:m])), dict(zip(names, x0[n:n + m])))
-    eq0 = _equipment_start(system, x0)
+    eq0 = equipment_state_from(system, x0)
     if objective == "track":
         data = MotionData(reference.time, {c: reference[c] for c in names}, False, "monolithic reference")
         return PredictionProblem(system, horizon, (Tracking(data, tuple(names)),), initial=start,

@@ -1,0 +1,260 @@
+"""``equipoise predict`` and ``equipoise predict-sweep``.
+
+``predict`` solves a prediction problem file, or builds a task on a built-in
+case or scenario: ``free-fall`` (start state and waypoints from the
+monolithic free fall; ``--objective track`` follows the reference, or
+``--track FILE``) or ``lift``.  It writes ``solution.csv`` (the
+``trajectory.csv`` columns plus ``tau_<joint>``), ``summary.json`` (the
+result's statistics and, where a reference exists, the maximum deviations
+from it) and plots of prediction against reference (the thesis's Figures
+5-2 to 5-11: θ, θ̇, r, ṙ and the reaction force).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from .common import Target, UserError, resolve
+
+DEFAULT_NODES = {"hermite-simpson": 180, "trapezoidal": 180, "bspline": 180}
+
+
+def _transcription(kind: str, nodes: int | None, control_points: int | None):
+    from ..predict import TRANSCRIPTIONS, BSpline
+
+    if kind not in TRANSCRIPTIONS:
+        raise UserError(f"unknown --transcription '{kind}'; choose one of {', '.join(TRANSCRIPTIONS)}")
+    n = nodes or DEFAULT_NODES[kind]
+    if kind == "bspline":
+        return BSpline(control_points=control_points or max(4, n // 4 + 3), intervals=n)
+    if control_points is not None:
+        raise UserError("--control-points applies to --transcription bspline only")
+    return TRANSCRIPTIONS[kind](intervals=n)
+
+
+def _coupling(kind: str, relaxation: str | None, exchange: str | None, omega: float | None):
+    from ..predict import Simultaneous, Staggered
+
+    if kind == "simultaneous":
+        if relaxation or exchange or omega is not None:
+            raise UserError("--relaxation, --exchange and --omega apply to --coupling staggered only")
+        return Simultaneous()
+    if kind != "staggered":
+        raise UserError(f"unknown --coupling '{kind}'; choose simultaneous or staggered")
+    opts = {k: v for k, v in (("relaxation", relaxation), ("exchange", exchange), ("omega", omega)) if v is not None}
+    return Staggered(**opts)
+
+
+def _task(target: Target, task: str, objective: str, track: Path | None):
+    """``(problem, start state for the reference, or None)`` for a case or scenario."""
+    from ..predict import Tracking, read_motion
+    from ..predict.tasks import TASKS, free_fall_problem, lift_problem, reference_free_fall
+
+    if task not in TASKS:
+        raise UserError(f"unknown --task '{task}'; choose one of {', '.join(TASKS)}")
+    if objective not in ("effort", "track"):
+        raise UserError(f"unknown --objective '{objective}'; choose effort or track")
+    if task == "lift":
+        if objective != "effort" or track is not None:
+            raise UserError("the lift task minimises effort; --objective track and --track apply to free-fall")
+        return lift_problem(target.system), None
+    ref = reference_free_fall(target.system, target.x0)  # 1 ms samples: the waypoints
+    problem = free_fall_problem(target.system, target.x0, ref, variant=target.variant, objective=objective)
+    if track is not None:
+        if objective != "track":
+            raise UserError("--track FILE needs --objective track")
+        from dataclasses import replace
+
+        problem = replace(problem, objectives=(Tracking(read_motion(track), problem.coordinates),),
+                          name=f"follow-mocap ({track.name})")
+    return problem, target.x0
+
+
+def _plots(traj, ref, out: Path) -> list[Path]:
+    from ..results.plots import plot_columns, save_figure
+
+    runs = {"prediction": traj}
+    coords = traj.meta.get("coordinates", [])
+    body = [c for c in coords if "." not in c]
+    equip = [c for c in coords if "." in c]
+    files = [save_figure(plot_columns(runs, body, reference=ref, title="joint angles"), out / "theta.png"),
+             save_figure(plot_columns(runs, [c + "_dot" for c in body], reference=ref, title="joint rates"),
+                         out / "theta_dot.png"),
+             save_figure(plot_columns(runs, [f"tau_{c}" for c in body], title="joint torques"), out / "tau.png")]
+    if equip:
+        files.append(save_figure(plot_columns(runs, [n for c in equip for n in (c, c + "_dot")], reference=ref,
+                                              title="equipment"), out / "equipment.png"))
+        forces = [n for n in traj.names if n.rsplit(".", 1)[-1] in ("Fx", "Fy", "Fz")
+                  and float(np.max(np.abs(traj[n]))) > 1e-12]
+        files.append(save_figure(plot_columns(runs, forces, reference=ref, title="reaction force on the body"),
+                                 out / "reaction_force.png"))
+    return files
+
+
+class _Display:
+    """Rich progress: IPOPT iterations on one status line, one line per staggered iteration."""
+
+    def __init__(self, console: Console, status):
+        self.console, self.status, self.coupling_k = console, status, 0
+
+    def ipopt(self, k, f, viol):
+        self.status.update(f"IPOPT iteration {k:3d}   objective {f:.6e}   violation {viol:.1e}"
+                           + (f"   (staggered iteration {self.coupling_k + 1})" if self.coupling_k else ""))
+
+    def coupling(self, k, res, omega, sol):
+        self.coupling_k = k
+        self.console.print(f"  staggered {k:3d}: residual {res:.3e}  ω {omega:+.3f}  "
+                           f"IPOPT {sol.iterations} iterations, objective {sol.objective:.6e}")
+
+
+def run_predict(target_arg: str, *, case, task, transcription, nodes, control_points, coupling, relaxation,
+                exchange, omega, objective, track, starts, out: Path, console: Console) -> dict:
+    from ..predict import predict
+    from ..predict.spec import is_prediction_file, load_prediction
+    from ..predict.tasks import deviations
+    from ..results.trajectory import write_json
+    from ..simulate import simulate
+
+    x0_ref = None
+    if Path(target_arg).suffix.lower() in (".yaml", ".yml") and Path(target_arg).exists() \
+            and is_prediction_file(target_arg):
+        spec = load_prediction(target_arg)
+        problem = spec.problem
+        tr = _transcription(transcription, nodes, control_points) if (transcription or nodes) else spec.transcription
+        cp = _coupling(coupling, relaxation, exchange, omega) if coupling else spec.coupling
+        starts = starts or spec.starts
+        label = problem.name
+    else:
+        target = resolve(target_arg, case)
+        problem, x0_ref = _task(target, task, objective, track)
+        tr = _transcription(transcription or "hermite-simpson", nodes, control_points)
+        cp = _coupling(coupling or "simultaneous", relaxation, exchange, omega)
+        label = f"{target.label}: {problem.name}"
+    console.print(f"[bold]{label}[/bold] — {tr.name} ({tr.intervals} intervals), {cp.name} coupling")
+    with console.status("building the NLP") as status:
+        disp = _Display(console, status)
+        result = predict(problem, transcription=tr, coupling=cp, starts=starts or 1,
+                         on_iteration=disp.ipopt, on_coupling=disp.coupling if cp.name == "staggered" else None)
+    traj = result.trajectory
+    summary = {"problem": problem.name, **result.summary()}
+    ref = None
+    if x0_ref is not None:  # the reference on the prediction's own grid
+        ref = simulate(problem.system, x0_ref, t_end=problem.horizon, dt=traj.time[1] - traj.time[0])
+        summary["deviations_from_reference"] = deviations(traj, ref)
+    out.mkdir(parents=True, exist_ok=True)
+    traj.to_csv(out / "solution.csv")
+    write_json(out / "summary.json", _finite(summary))
+    _plots(traj, ref, out)
+    _report(console, result, summary, out)
+    return summary
+
+
+def _finite(obj):
+    """JSON-safe: NaN and infinities become None."""
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite(v) for v in obj]
+    if isinstance(obj, float) and not np.isfinite(obj):
+        return None
+    return obj
+
+
+def _report(console: Console, result, summary: dict, out: Path) -> None:
+    table = Table(title=f"{summary['problem']}: {result.status} ({result.return_status})")
+    table.add_column("quantity")
+    table.add_column("value", justify="right")
+    rows = [("objective", f"{result.objective:.6e}"), ("constraint violation", f"{result.constraint_violation:.1e}"),
+            ("NLP iterations", str(result.iterations)), ("coupling iterations", str(result.coupling_iterations)),
+            ("solve wall time (s)", f"{result.wall_time_s:.3f}"), ("build time (s)", f"{result.build_time_s:.3f}")]
+    for k, v in summary.get("deviations_from_reference", {}).items():
+        rows.append((k, f"{v:.2e}"))
+    for r in rows:
+        table.add_row(*r)
+    console.print(table)
+    if len(result.starts) > 1:
+        console.print("starts: " + ", ".join(f"#{s.index} {s.status} J={s.objective:.6g}{' (best)' if s.best else ''}"
+                                             for s in result.starts))
+    console.print(f"wrote {out}/solution.csv, summary.json and plots")
+
+
+def run_sweep(*, masses, stiffnesses, nodes: int, starts: int, omega: float, out: Path, console: Console) -> list:
+    from ..predict.study import lift_sweep
+    from ..results.atomic import atomic_write_text
+    from ..results.trajectory import write_json
+
+    table = Table(title=f"lift task, Hermite–Simpson {nodes} intervals: simultaneous vs staggered")
+    for col in ("mass (kg)", "k (N/m)", "coupling", "outcome", "effort", "gap", "iterations", "wall (s)"):
+        table.add_column(col, justify="right")
+
+    def show(row):
+        console.print(f"  m={row.mass:g} k={row.k:g} {row.coupling:28s} {row.outcome:22s} "
+                      f"J={row.objective:.4f} gap={row.gap:+.4f} it={row.coupling_iterations}")
+        table.add_row(f"{row.mass:g}", f"{row.k:g}", row.coupling, row.outcome, f"{row.objective:.4f}",
+                      f"{row.gap:+.4f}", str(row.coupling_iterations or row.iterations), f"{row.wall_time_s:.2f}")
+
+    rows = lift_sweep(masses, stiffnesses, intervals=nodes, starts=starts, omega=omega, on_row=show)
+    out.mkdir(parents=True, exist_ok=True)
+    write_json(out / "sweep.json", _finite([r.to_dict() for r in rows]))
+    keys = list(rows[0].to_dict()) if rows else []
+    atomic_write_text(out / "sweep.csv", "\n".join([",".join(keys)] + [",".join(
+        f'"{v}"' if isinstance(v, str) else repr(v) for v in r.to_dict().values()) for r in rows]) + "\n")
+    console.print(table)
+    console.print(f"wrote {out}/sweep.json and sweep.csv")
+    return rows
+
+
+def register(app, console: Console) -> None:
+    """Add ``predict`` and ``predict-sweep`` to the typer ``app`` (imports stay lazy)."""
+    from .common import run_guarded
+
+    @app.command("predict")
+    def predict_cmd(
+        target: str = typer.Argument(..., metavar="CASE_OR_YAML",
+                                     help="a built-in case, a scenario YAML, or a prediction problem YAML"),
+        case: Optional[str] = typer.Option(None, "--case", help="initial position: vertical, intermediate or horizontal"),
+        task: str = typer.Option("free-fall", "--task", help="free-fall (recover the monolithic free fall) or lift"),
+        transcription: Optional[str] = typer.Option(None, "--transcription",
+                                                    help="hermite-simpson (default), trapezoidal or bspline"),
+        nodes: Optional[int] = typer.Option(None, "--nodes", help="intervals of the grid (default 180)"),
+        control_points: Optional[int] = typer.Option(None, "--control-points",
+                                                     help="B-spline control points per joint (default nodes/4 + 3)"),
+        coupling: Optional[str] = typer.Option(None, "--coupling", help="simultaneous (default) or staggered"),
+        relaxation: Optional[str] = typer.Option(None, "--relaxation", help="staggered: none, fixed or aitken (default)"),
+        exchange: Optional[str] = typer.Option(None, "--exchange", help="staggered: wrench (default, the thesis) or state"),
+        omega: Optional[float] = typer.Option(None, "--omega", help="staggered: relaxation factor (default 0.5)"),
+        objective: str = typer.Option("effort", "--objective", help="free-fall: effort or track (follow-mocap)"),
+        track: Optional[Path] = typer.Option(None, "--track", help="motion to track (.csv, .sto, .mot) for --objective track"),
+        starts: Optional[int] = typer.Option(None, "--starts", help="number of starts (the best is kept)"),
+        out: Path = typer.Option(Path("out/predict"), "--out", help="output folder"),
+    ) -> None:
+        """Predict a motion by optimization; write solution.csv, summary.json and plots to --out."""
+        run_guarded(lambda: run_predict(target, case=case, task=task, transcription=transcription, nodes=nodes,
+                                        control_points=control_points, coupling=coupling, relaxation=relaxation,
+                                        exchange=exchange, omega=omega, objective=objective, track=track,
+                                        starts=starts, out=out, console=console))
+
+    @app.command("predict-sweep")
+    def predict_sweep_cmd(
+        masses: str = typer.Option("0.2,0.5,1,1.5,2", "--masses", help="equipment masses [kg], comma-separated"),
+        stiffnesses: str = typer.Option("1e2,1e3,1e4", "--stiffness", help="spring stiffnesses [N/m], comma-separated"),
+        nodes: int = typer.Option(100, "--nodes", help="Hermite–Simpson intervals"),
+        starts: int = typer.Option(4, "--starts", help="starts of each simultaneous solve"),
+        omega: float = typer.Option(0.5, "--omega", help="relaxation factor (fixed) / first factor (Aitken)"),
+        out: Path = typer.Option(Path("out/predict-sweep"), "--out", help="output folder"),
+    ) -> None:
+        """Lift task: simultaneous vs staggered (each exchange and relaxation) over equipment mass and stiffness."""
+        def parse(text):
+            try:
+                return [float(x) for x in text.split(",") if x.strip()]
+            except ValueError:
+                raise UserError(f"not a comma-separated list of numbers: '{text}'") from None
+
+        run_guarded(lambda: run_sweep(masses=parse(masses), stiffnesses=parse(stiffnesses), nodes=nodes,
+                                      starts=starts, omega=omega, out=out, console=console))
