@@ -32,7 +32,12 @@ def _transcription(kind: str, nodes: int | None, control_points: int | None):
         raise UserError(f"unknown --transcription '{kind}'; choose one of {', '.join(TRANSCRIPTIONS)}")
     n = nodes or DEFAULT_NODES[kind]
     if kind == "bspline":
-        return BSpline(control_points=control_points or max(4, n // 4 + 3), intervals=n)
+        if control_points is None:  # about one knot span per 4 intervals, knots on sample nodes
+            spans = max(1, n // 4)
+            while n % spans:
+                spans -= 1
+            control_points = spans + 3
+        return BSpline(control_points=control_points, intervals=n)
     if control_points is not None:
         raise UserError("--control-points applies to --transcription bspline only")
     return TRANSCRIPTIONS[kind](intervals=n)
@@ -71,7 +76,8 @@ def _task(target: Target, task: str, objective: str, track: Path | None):
             raise UserError("--track FILE needs --objective track")
         from dataclasses import replace
 
-        problem = replace(problem, objectives=(Tracking(read_motion(track), problem.coordinates),),
+        problem = replace(problem, objectives=(Tracking(read_motion(track), problem.coordinates),
+                                               *problem.objectives[1:]),
                           name=f"follow-mocap ({track.name})")
     return problem, target.x0
 
@@ -224,7 +230,7 @@ def register(app, console: Console) -> None:
                                                     help="hermite-simpson (default), trapezoidal or bspline"),
         nodes: Optional[int] = typer.Option(None, "--nodes", help="intervals of the grid (default 180)"),
         control_points: Optional[int] = typer.Option(None, "--control-points",
-                                                     help="B-spline control points per joint (default nodes/4 + 3)"),
+                                                     help="B-spline control points per joint (default about nodes/4 + 3; nodes must be a multiple of control points - 3)"),
         coupling: Optional[str] = typer.Option(None, "--coupling", help="simultaneous (default) or staggered"),
         relaxation: Optional[str] = typer.Option(None, "--relaxation", help="staggered: none, fixed or aitken (default)"),
         exchange: Optional[str] = typer.Option(None, "--exchange", help="staggered: wrench (default, the thesis) or state"),

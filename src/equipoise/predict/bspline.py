@@ -23,6 +23,12 @@ Decision vector::
          z_0, ..., z_N,                     equipment nodes [q_e, v_e, a_e] (3 n_equipment each)
          m_0, ..., m_{N-1}]                 equipment midpoint accelerations (n_equipment each)
 
+The knots are uniform and fall on sample nodes (``intervals`` must be a
+multiple of ``control_points − 3``): each sample interval then holds one
+polynomial piece, so the quadrature is exact whenever the integrand is a
+polynomial of degree ≤ 3 there (as for a linear system's effort) and never
+rewards a spline for hiding a kink between samples.
+
 Joint limits bound the control points: by the convex-hull property of
 B-splines the whole profile then stays within them (a sufficient condition).
 """
@@ -151,7 +157,7 @@ class BSplineGrid(Grid):
 class BSpline(Transcription):
     """Cubic B-spline joint profiles with ``control_points`` per coordinate, sampled on ``intervals``."""
 
-    control_points: int = 24
+    control_points: int = 33
     intervals: int = 90
     name = "bspline"
     torques_are_variables = False
@@ -161,6 +167,10 @@ class BSpline(Transcription):
         _positive_int(self.control_points, "bspline control_points")
         if self.control_points < 4:
             raise ValueError(f"a cubic B-spline needs at least 4 control points, got {self.control_points}")
+        if self.intervals % (self.control_points - 3):
+            raise ValueError(f"bspline: intervals ({self.intervals}) must be a multiple of the knot spans "
+                             f"(control_points - 3 = {self.control_points - 3}), so that every knot is a sample "
+                             "and Simpson's rule sees one polynomial piece per interval")
 
     def grid(self, horizon: float, sizes: Sizes) -> BSplineGrid:
         return BSplineGrid(horizon, sizes, self.control_points, self.intervals)

@@ -126,9 +126,12 @@ def point_dynamics(system: System, coupling: Coupling) -> PointDynamics:
     if isinstance(coupling, Simultaneous):
         model = system.model
 
+        n = system.nq
+
         def fn(q, v, a, p):
             tau = K.inverse_dynamics(model, q, v, a)
-            return tau[:m], tau[m:]
+            # explicit row ranges: CasADi slices a 1×1 matrix's x[1:] as 1×0, not 0×1
+            return tau[0:m], (tau[m:n] if n > m else ca.SX(0, 1))
 
         return PointDynamics(system.nq, m, 0, fn)
     sites = tuple(e.site for e in system.equipment)

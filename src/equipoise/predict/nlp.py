@@ -207,8 +207,8 @@ class StructuredNLP:
         """``(w, p, f, g)`` as MX, for nlpsol (and for the automatic-derivative check)."""
         w, p = self._symbols
         Rm, Lm = self.point.map(self.S)(self._Y(w), self._P(p))
-        f = ca.mtimes(Lm, ca.DM(self.c))
-        g = ca.vertcat(ca.mtimes(to_dm(self.A), w), ca.vec(Rm))
+        f = ca.densify(ca.mtimes(Lm, ca.DM(self.c)))
+        g = ca.densify(ca.vertcat(ca.mtimes(to_dm(self.A), w), ca.vec(Rm)))
         return w, p, f, g
 
     @cached_property

@@ -8,7 +8,11 @@ thesis took them from SimMechanics: ``q`` at 0.3, 0.5 and 0.9 s and ``q̇`` at
 The free fall meets every constraint with zero torque, so it is the unique
 minimum-effort motion: prediction must recover it.  ``objective="track"``
 follows the reference motion instead (follow-mocap, §5.3.3) from the start
-state alone.
+state alone, with a small effort term (weight :data:`TRACK_EFFORT_WEIGHT`)
+as regularisation: tracking alone is ill-posed in direct collocation (a
+zig-zag of the accelerations between samples is nearly invisible in θ and
+grows without bound), and since the free fall has zero torque the effort
+term does not bias the recovered motion.
 
 Lift (``lift_problem``): from hanging (``θ1 = −π/2, θ2 = 0``) to horizontal
 (``θ = 0``), at rest at both ends, in 0.9 s, at minimum effort, carrying the
@@ -34,6 +38,7 @@ from .problem import PredictionProblem, StateTarget, equipment_state_from
 HORIZON = 0.9
 WAYPOINT_TIMES = (0.3, 0.5, 0.9)
 TASKS = ("free-fall", "lift")
+TRACK_EFFORT_WEIGHT = 1e-6  # (rad² s) per (N²·m²·s): regularisation of follow-mocap
 
 
 def reference_free_fall(system: System, x0, *, horizon: float = HORIZON, dt: float = 1e-3) -> Trajectory:
@@ -59,7 +64,8 @@ def free_fall_problem(system: System, x0, reference: Trajectory, *, variant: str
     eq0 = equipment_state_from(system, x0)
     if objective == "track":
         data = MotionData(reference.time, {c: reference[c] for c in names}, False, "monolithic reference")
-        return PredictionProblem(system, horizon, (Tracking(data, tuple(names)),), initial=start,
+        objectives = (Tracking(data, tuple(names)), Effort(weight=TRACK_EFFORT_WEIGHT))
+        return PredictionProblem(system, horizon, objectives, initial=start,
                                  equipment_initial=eq0, name=f"follow-mocap ({variant or system.model.name})")
     if objective != "effort":
         raise ValueError(f"objective must be 'effort' or 'track', got '{objective}'")
