@@ -1,0 +1,61 @@
+"""``equipoise predict`` and ``predict-sweep`` end to end, on small grids."""
+
+import json
+
+from typer.testing import CliRunner
+
+from equipoise.cli import app
+from equipoise.results import Trajectory
+
+runner = CliRunner()
+
+
+def test_predict_free_fall_writes_solution_summary_and_plots(tmp_path):
+    out = tmp_path / "ff"
+    res = runner.invoke(app, ["predict", "two-link-smd", "--case", "vertical", "--nodes", "30", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    summary = json.loads((out / "summary.json").read_text())
+    for key in ("status", "objective", "constraint_violation", "iterations", "wall_time_s"):
+        assert key in summary
+    assert summary["status"] == "success"
+    dev = summary["deviations_from_reference"]
+    assert dev["max_abs_theta_error_rad"] < 1e-9 and dev["max_abs_tau_Nm"] < 1e-9  # vertical: rest
+    sol = Trajectory.from_csv(out / "solution.csv")
+    for col in ("theta1", "theta1_dot", "theta1_ddot", "smd.r", "smd.r_dot", "smd.Fx", "smd.Mz",
+                "tau_theta1", "tau_theta2"):
+        assert col in sol
+    assert len(sol) == 61
+    for png in ("theta.png", "theta_dot.png", "equipment.png", "reaction_force.png", "tau.png"):
+        assert (out / png).stat().st_size > 1000
+
+
+def test_predict_problem_file_and_staggered(tmp_path):
+    f = tmp_path / "lift.yaml"
+    f.write_text("system: {case: two-link-smd}\nhorizon: 0.9\nobjectives: [{kind: effort}]\n"
+                 "constraints:\n  initial: {q: {theta1: -1.5707963267948966, theta2: 0.0},"
+                 " v: {theta1: 0.0, theta2: 0.0}}\n"
+                 "  final: {q: {theta1: 0.0, theta2: 0.0}, v: {theta1: 0.0, theta2: 0.0}}\n"
+                 "  equipment_initial: equilibrium\ntranscription: {kind: hermite-simpson, intervals: 20}\n")
+    out = tmp_path / "lift"
+    res = runner.invoke(app, ["predict", str(f), "--coupling", "staggered", "--exchange", "state", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["coupling"] == "staggered" and summary["coupling_iterations"] >= 2
+    assert "deviations_from_reference" not in summary
+
+
+def test_user_errors_exit_2(tmp_path):
+    res = runner.invoke(app, ["predict", "two-link-smd", "--transcription", "spline", "--out", str(tmp_path)])
+    assert res.exit_code == 2 and "spline" in res.output
+    res = runner.invoke(app, ["predict", "two-link-smd", "--task", "lift", "--objective", "track"])
+    assert res.exit_code == 2
+
+
+def test_predict_sweep_small(tmp_path):
+    res = runner.invoke(app, ["predict-sweep", "--masses", "0.2", "--stiffness", "1e3", "--nodes", "20",
+                              "--starts", "2", "--out", str(tmp_path)])
+    assert res.exit_code == 0, res.output
+    rows = json.loads((tmp_path / "sweep.json").read_text())
+    assert len(rows) == 1 + 2 * 3 and rows[0]["coupling"] == "simultaneous" and rows[0]["converged"]
+    assert {r["coupling"] for r in rows[1:]} == {f"staggered/{e}/{r}" for e in ("wrench", "state")
+                                                 for r in ("none", "fixed", "aitken")}
