@@ -17,6 +17,7 @@ from typing import Optional
 
 import numpy as np
 import typer
+from rich import box
 from rich.console import Console
 from rich.table import Table
 
@@ -190,20 +191,21 @@ def _report(console: Console, result, summary: dict, out: Path) -> None:
     console.print(f"wrote {out}/solution.csv, summary.json and plots")
 
 
+def _cell(row) -> str:
+    """``+gap/iterations`` for a converged staggered run, ``div/k`` or ``stall/k`` for a failed one."""
+    if row.converged:
+        return f"{row.gap:+.2f}/{row.coupling_iterations}" if row.coupling != "simultaneous" else f"{row.objective:.2f}"
+    short = {"CouplingDivergedError": "div", "CouplingStalledError": "stall"}.get(row.outcome, row.outcome)
+    return f"{short}/{row.coupling_iterations}"
+
+
 def run_sweep(*, masses, stiffnesses, nodes: int, starts: int, omega: float, out: Path, console: Console) -> list:
     from ..predict.study import lift_sweep
     from ..results.atomic import atomic_write_text
     from ..results.trajectory import write_json
 
-    table = Table(title=f"lift task, Hermite–Simpson {nodes} intervals: simultaneous vs staggered")
-    for col in ("mass (kg)", "k (N/m)", "coupling", "outcome", "effort", "gap", "iterations", "wall (s)"):
-        table.add_column(col, justify="right")
-
     def show(row):
-        console.print(f"  m={row.mass:g} k={row.k:g} {row.coupling:28s} {row.outcome:22s} "
-                      f"J={row.objective:.4f} gap={row.gap:+.4f} it={row.coupling_iterations}")
-        table.add_row(f"{row.mass:g}", f"{row.k:g}", row.coupling, row.outcome, f"{row.objective:.4f}",
-                      f"{row.gap:+.4f}", str(row.coupling_iterations or row.iterations), f"{row.wall_time_s:.2f}")
+        console.print(f"  m = {row.mass:g} kg, k = {row.k:g} N/m: {row.coupling:24s} {_cell(row)}")
 
     rows = lift_sweep(masses, stiffnesses, intervals=nodes, starts=starts, omega=omega, on_row=show)
     out.mkdir(parents=True, exist_ok=True)
@@ -211,7 +213,18 @@ def run_sweep(*, masses, stiffnesses, nodes: int, starts: int, omega: float, out
     keys = list(rows[0].to_dict()) if rows else []
     atomic_write_text(out / "sweep.csv", "\n".join([",".join(keys)] + [",".join(
         f'"{v}"' if isinstance(v, str) else repr(v) for v in r.to_dict().values()) for r in rows]) + "\n")
-    console.print(table)
+    schemes = list(dict.fromkeys(r.coupling for r in rows if r.coupling != "simultaneous"))
+    table = Table(title=f"lift, Hermite–Simpson {nodes}", box=box.SIMPLE, padding=(0, 1),
+                  caption="sim: simultaneous effort; W/X: staggered exchanging wrenches/states, "
+                          "cells: effort gap/coupling iterations, or div(erged)/stall(ed) after k")
+    short = {"staggered/wrench/": "W ", "staggered/state/": "X "}
+    labels = [next((v + sc[len(k):] for k, v in short.items() if sc.startswith(k)), sc) for sc in schemes]
+    for col in ("m, k", "sim", *labels):
+        table.add_column(col, justify="right")
+    for key in dict.fromkeys((r.mass, r.k) for r in rows):
+        cells = {r.coupling: _cell(r) for r in rows if (r.mass, r.k) == key}
+        table.add_row(f"{key[0]:g}, {key[1]:g}", cells.get("simultaneous", ""), *[cells.get(sc, "") for sc in schemes])
+    console.print(table, width=max(console.width, 112))
     console.print(f"wrote {out}/sweep.json and sweep.csv")
     return rows
 
