@@ -224,7 +224,7 @@ def run_sweep(*, masses, stiffnesses, nodes: int, starts: int, omega: float, out
     for key in dict.fromkeys((r.mass, r.k) for r in rows):
         cells = {r.coupling: _cell(r) for r in rows if (r.mass, r.k) == key}
         table.add_row(f"{key[0]:g}, {key[1]:g}", cells.get("simultaneous", ""), *[cells.get(sc, "") for sc in schemes])
-    console.print(table, width=max(console.width, 112))
+    Console(width=max(console.width, 112), file=console.file).print(table)  # wider than a pipe's 80 columns
     console.print(f"wrote {out}/sweep.json and sweep.csv")
     return rows
 
