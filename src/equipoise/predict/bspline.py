@@ -42,7 +42,7 @@ import scipy.sparse as sps
 from scipy.interpolate import BSpline as _SciBSpline
 
 from .collocation import HermiteSimpsonGrid, _positive_int
-from .transcription import Grid, GuessFunction, Interpolant, Sizes, Transcription, Triplets
+from .transcription import Grid, GuessFunction, Interpolant, Sizes, Transcription, Triplets, simpson_weights
 
 
 def clamped_knots(horizon: float, n_control: int, degree: int = 3) -> np.ndarray:
@@ -67,10 +67,7 @@ class BSplineGrid(Grid):
         self.nw = self.n_spline + (self.eq.nw if self.eq else 0)
         self.h = self.horizon / N
         self.times = 0.5 * self.h * np.arange(2 * N + 1)
-        self.weights = np.zeros(2 * N + 1)
-        self.weights[0:-1:2] += self.h / 6
-        self.weights[2::2] += self.h / 6
-        self.weights[1::2] = 4 * self.h / 6
+        self.weights = simpson_weights(N, self.h)
         ny, S = self.ny, self.times.size
         P = Triplets()
         for b in range(3):

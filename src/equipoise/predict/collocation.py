@@ -39,8 +39,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sps
 
-from .transcription import Grid, GuessFunction, Interpolant, Sizes, Transcription, Triplets, hermite, \
-    hermite_coefficients
+from .transcription import (Grid, GuessFunction, Interpolant, Sizes, Transcription, Triplets, hermite,
+                            hermite_coefficients, simpson_weights)
 
 
 def _positive_int(n, what: str) -> int:
@@ -103,10 +103,7 @@ class HermiteSimpsonGrid(_NodeGrid):
         self.nm = nc + nt
         self.nw = self.nz * (N + 1) + self.nm * N
         self.times = 0.5 * h * np.arange(2 * N + 1)
-        self.weights = np.zeros(2 * N + 1)
-        self.weights[0:-1:2] += h / 6
-        self.weights[2::2] += h / 6
-        self.weights[1::2] = 4 * h / 6
+        self.weights = simpson_weights(N, self.h)
         ny = self.ny
         P, D = Triplets(), Triplets()
         for k in range(N + 1):

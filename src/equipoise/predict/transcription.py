@@ -72,6 +72,15 @@ class Triplets:
         return sps.csr_matrix((self.v, (self.r, self.c)), shape=shape)
 
 
+def simpson_weights(N: int, h: float) -> np.ndarray:
+    """Composite Simpson weights on nodes and midpoints in time order (``2N + 1`` samples)."""
+    c = np.zeros(2 * N + 1)
+    c[0:-1:2] += h / 6
+    c[2::2] += h / 6
+    c[1::2] = 4 * h / 6
+    return c
+
+
 def hermite(t_nodes: np.ndarray, Y: np.ndarray, dY: np.ndarray, times: np.ndarray):
     """Cubic Hermite interpolation of rows ``Y`` with slopes ``dY`` (both ``n × len(t_nodes)``).
 
