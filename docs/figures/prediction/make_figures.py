@@ -12,7 +12,7 @@ from equipoise.cases import get_case  # noqa: E402
 from equipoise.predict import (BSpline, CouplingError, HermiteSimpson, Simultaneous, Staggered,  # noqa: E402
                                Trapezoidal, predict)
 from equipoise.predict.tasks import lift_problem, reference_free_fall, thesis_free_fall  # noqa: E402
-from equipoise.results.plots import plot_columns, save_figure  # noqa: E402
+from equipoise.results.plots import plot_overlay, save_figure  # noqa: E402
 
 HERE = Path(__file__).parent
 
@@ -29,7 +29,7 @@ def free_fall():
         errs[label] = (r.trajectory.time, np.abs(r.trajectory["theta1"] - ref["theta1"]),
                        np.abs(r.trajectory["smd.r"] - ref["smd.r"]))
     hs = {"prediction (hermite-simpson 180)": runs["hermite-simpson 180"]}
-    save_figure(plot_columns(hs, ["theta1", "theta2", "smd.r", "smd.r_dot", "smd.Fx", "smd.Fy"], reference=ref,
+    save_figure(plot_overlay(hs, ["theta1", "theta2", "smd.r", "smd.r_dot", "smd.Fx", "smd.Fy"], reference=ref,
                              title="free fall from horizontal: prediction vs monolithic reference"),
                 HERE / "free_fall_horizontal.png", dpi=80)
     fig, axes = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
@@ -58,7 +58,7 @@ def lift():
     runs = {f"simultaneous, best (J = {best.objective:.1f})": best.trajectory,
             f"simultaneous, other minimum (J = {other.objective:.1f})": other.trajectory,
             f"staggered state/aitken (J = {stag.objective:.1f})": stag.trajectory}
-    save_figure(plot_columns(runs, ["theta1", "theta2", "tau_theta1", "tau_theta2", "smd.r"],
+    save_figure(plot_overlay(runs, ["theta1", "theta2", "tau_theta1", "tau_theta2", "smd.r"],
                              title="lift from hanging to horizontal in 0.9 s, minimum effort"),
                 HERE / "lift.png", dpi=80)
 

@@ -84,22 +84,22 @@ def _task(target: Target, task: str, objective: str, track: Path | None):
 
 
 def _plots(traj, ref, out: Path) -> list[Path]:
-    from ..results.plots import plot_columns, save_figure
+    from ..results.plots import plot_overlay, plot_torques, save_figure
 
     runs = {"prediction": traj}
     coords = traj.meta.get("coordinates", [])
     body = [c for c in coords if "." not in c]
     equip = [c for c in coords if "." in c]
-    files = [save_figure(plot_columns(runs, body, reference=ref, title="joint angles"), out / "theta.png"),
-             save_figure(plot_columns(runs, [c + "_dot" for c in body], reference=ref, title="joint rates"),
+    files = [save_figure(plot_overlay(runs, body, reference=ref, title="joint angles"), out / "theta.png"),
+             save_figure(plot_overlay(runs, [c + "_dot" for c in body], reference=ref, title="joint rates"),
                          out / "theta_dot.png"),
-             save_figure(plot_columns(runs, [f"tau_{c}" for c in body], title="joint torques"), out / "tau.png")]
+             save_figure(plot_torques(runs), out / "tau.png")]
     if equip:
-        files.append(save_figure(plot_columns(runs, [n for c in equip for n in (c, c + "_dot")], reference=ref,
+        files.append(save_figure(plot_overlay(runs, [n for c in equip for n in (c, c + "_dot")], reference=ref,
                                               title="equipment"), out / "equipment.png"))
         forces = [n for n in traj.names if n.rsplit(".", 1)[-1] in ("Fx", "Fy", "Fz")
                   and float(np.max(np.abs(traj[n]))) > 1e-12]
-        files.append(save_figure(plot_columns(runs, forces, reference=ref, title="reaction force on the body"),
+        files.append(save_figure(plot_overlay(runs, forces, reference=ref, title="reaction force on the body"),
                                  out / "reaction_force.png"))
     return files
 

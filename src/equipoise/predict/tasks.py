@@ -29,6 +29,7 @@ from ..assembly import System, assemble
 from ..cases import INITIAL_ANGLES, get_case
 from ..cases.builtin import SMD_PARAMETERS
 from ..equipment.types import SpringMassDamper
+from ..results.compare import compare
 from ..results.trajectory import Trajectory
 from ..simulate import simulate
 from .mocap import MotionData
@@ -109,30 +110,27 @@ def lift_problem(system: System | None = None, *, horizon: float = HORIZON) -> P
 
 
 def deviations(pred: Trajectory, ref: Trajectory) -> dict[str, float]:
-    """Maximum deviations of a prediction from a reference sampled at the same times.
+    """Maximum deviations of a prediction from a reference, on the prediction's grid.
 
+    Built on :func:`equipoise.results.compare.compare` (the reference is taken
+    as is where the times coincide, else interpolated by a cubic spline).
     Keys: ``max_abs_theta_error_rad`` and ``max_abs_theta_dot_error_rad_s``
     (body coordinates), ``max_abs_<coord>_error`` and ``..._dot_error`` for
     every equipment coordinate, ``max_abs_force_error_N`` (equipment force
     components), ``max_abs_tau_Nm`` (the prediction's torques).
     """
-    if ref.time.size != pred.time.size or not np.allclose(ref.time, pred.time, rtol=0, atol=1e-9):
-        raise ValueError("deviations: the reference must be sampled at the prediction's times")
     coords = pred.meta.get("coordinates") or [n for n in pred.names if n + "_dot" in pred.columns]
-
-    def dev(c):
-        return float(np.max(np.abs(pred[c] - ref[c])))
-
     body = [c for c in coords if "." not in c]
-    out = {"max_abs_theta_error_rad": max((dev(c) for c in body), default=0.0),
-           "max_abs_theta_dot_error_rad_s": max((dev(c + "_dot") for c in body), default=0.0)}
-    for c in coords:
-        if "." in c:
-            out[f"max_abs_{c}_error"] = dev(c)
-            out[f"max_abs_{c}_dot_error"] = dev(c + "_dot")
+    equip = [c for c in coords if "." in c]
     forces = [n for n in pred.names if n.rsplit(".", 1)[-1] in ("Fx", "Fy", "Fz") and n in ref]
+    names = body + [c + "_dot" for c in body] + [n for c in equip for n in (c, c + "_dot")] + forces
+    err = {e.quantity: e.max_abs_error for e in compare(pred, ref, names)}
+    out = {"max_abs_theta_error_rad": max((err[c] for c in body), default=0.0),
+           "max_abs_theta_dot_error_rad_s": max((err[c + "_dot"] for c in body), default=0.0)}
+    for c in equip:
+        out[f"max_abs_{c}_error"], out[f"max_abs_{c}_dot_error"] = err[c], err[c + "_dot"]
     if forces:
-        out["max_abs_force_error_N"] = max(dev(f) for f in forces)
+        out["max_abs_force_error_N"] = max(err[f] for f in forces)
     taus = [n for n in pred.names if n.startswith("tau_")]
     out["max_abs_tau_Nm"] = max((float(np.max(np.abs(pred[n]))) for n in taus), default=0.0)
     return out
