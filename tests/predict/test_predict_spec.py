@@ -118,3 +118,11 @@ def test_static_equilibrium_of_the_hanging_spring_mass_damper():
     for m, k in ((0.2, 1e3), (2.0, 1e2)):
         x = static_equilibrium(lift_system(mass=m, k=k), [-np.pi / 2, 0.0])["smd"]
         np.testing.assert_allclose(x, [m * 9.81 / k, 0.0], atol=1e-13)
+
+
+def test_the_example_problem_file_loads():
+    from pathlib import Path
+
+    spec = load_prediction(Path(__file__).resolve().parents[2] / "examples" / "predictions" / "lift.yaml")
+    assert spec.problem.name == "lift" and spec.starts == 4
+    assert spec.problem.system.model.nq == 3 and list(spec.problem.tau_limits()) == [60.0, 40.0]
