@@ -87,3 +87,15 @@ def test_bench_cli_writes_json(tmp_path):
     assert res.exit_code == 0, res.output
     data = json.loads((tmp_path / "benchmarks.json").read_text())
     assert set(data) == {"rollout"} and data["rollout"]["rows"]
+
+
+def test_prediction_quick_table():
+    """Benchmark 5 in quick mode: the free fall it times is recovered and the lift succeeds (no timing asserted)."""
+    from equipoise.bench import run_benchmark
+
+    t = run_benchmark("prediction", quick=True)
+    rows = {r[0]: r for r in t.rows}
+    ff = rows["free fall (horizontal)"]
+    assert ff[3] == "success" and ff[7] < 1e-5 and ff[8] < 1e-3
+    assert rows["lift"][3] == "success"
+    assert any("target" in n for n in t.notes)

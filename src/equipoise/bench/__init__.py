@@ -13,6 +13,7 @@ BENCHMARKS = {
     "dynamics": "equipoise.bench.dynamics",
     "rollout": "equipoise.bench.rollout",
     "batch": "equipoise.bench.batch",
+    "prediction": "equipoise.bench.prediction",
 }
 
 

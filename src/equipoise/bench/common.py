@@ -57,6 +57,8 @@ class BenchTable:
 
     def render(self, console: Console | None = None) -> None:
         console = console or Console()
+        if console.width < 150 and not console.is_terminal:  # files and pipes: no folding of wide tables
+            console = Console(width=150, file=console.file)
         t = Table(title=escape(self.title))
         for c in self.columns:  # plain text: "[s]" in a header is not markup
             t.add_column(escape(c), justify="right")
