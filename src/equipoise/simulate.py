@@ -57,10 +57,15 @@ def coordinate_units(system: System) -> dict[str, tuple[str, str, str]]:
 
 
 def trajectory_from_states(system: System, fns: SystemFunctions, t: np.ndarray, X: np.ndarray,
-                           tau: np.ndarray, *, meta: dict | None = None) -> Trajectory:
-    """Build the ``trajectory.csv`` columns from states ``X`` (nx × N) and inputs ``tau`` (m × N)."""
+                           tau: np.ndarray, *, meta: dict | None = None, outputs=None) -> Trajectory:
+    """Build the ``trajectory.csv`` columns from states ``X`` (nx × N) and inputs ``tau`` (m × N).
+
+    ``outputs = (A, W)`` (accelerations nq × N, wrenches 6E × N) replaces the
+    monolithic outputs, for producers that computed their own (a
+    co-simulation reports the wrenches it exchanged).
+    """
     N = t.size
-    A, Wr = fns.outputs.map(N)(X, tau)
+    A, Wr = fns.outputs.map(N)(X, tau) if outputs is None else outputs
     A, Wr = np.asarray(A, float).reshape(system.nq, N), np.asarray(Wr, float).reshape(-1, N)
     n = system.nq
     cols, units = {}, {}
