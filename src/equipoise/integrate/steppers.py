@@ -31,25 +31,35 @@ class NonFiniteStateError(FloatingPointError):
         super().__init__(f"{where}: non-finite state at t = {t:.6g} s; reduce the step or check the model")
 
 
-def rk_step_function(ode: ca.Function, tableau: ButcherTableau = RK4, *, name: str = "step") -> ca.Function:
-    """``step(x, u, h)``: one explicit RK step of ``ode(x, u)`` with ``u`` held."""
-    nx = ode.size1_in(0)
-    nu = ode.size1_in(1)
-    x = ca.SX.sym("x", nx)
-    u = ca.SX.sym("u", nu)
-    h = ca.SX.sym("h")
+def rk_step_expr(ode, tableau: ButcherTableau, x, u, h):
+    """One explicit RK step of ``ode(x, u)`` as an expression.
+
+    ``u`` is the input held over the step, or a callable ``u(c)`` that gives
+    the input at stage node ``c`` (a fraction of the step): a driver whose
+    input varies over the step (a co-simulation's interpolated records)
+    passes it without changing the method.
+    """
+    at = u if callable(u) else (lambda c: u)
     k = []
     for i in range(tableau.stages):
         xi = x
         for j in range(i):
             if tableau.A[i, j]:
                 xi = xi + h * tableau.A[i, j] * k[j]
-        k.append(ode(xi, u))
+        k.append(ode(xi, at(float(tableau.c[i]))))
     xn = x
     for i, bi in enumerate(tableau.b):
         if bi:
             xn = xn + h * bi * k[i]
-    return ca.Function(name, [x, u, h], [xn], ["x", "u", "h"], ["x_next"])
+    return xn
+
+
+def rk_step_function(ode: ca.Function, tableau: ButcherTableau = RK4, *, name: str = "step") -> ca.Function:
+    """``step(x, u, h)``: one explicit RK step of ``ode(x, u)`` with ``u`` held."""
+    x = ca.SX.sym("x", ode.size1_in(0))
+    u = ca.SX.sym("u", ode.size1_in(1))
+    h = ca.SX.sym("h")
+    return ca.Function(name, [x, u, h], [rk_step_expr(ode, tableau, x, u, h)], ["x", "u", "h"], ["x_next"])
 
 
 class FixedStepper:
