@@ -1,0 +1,98 @@
+"""Typed co-simulation failures, and the diagnosis of their likely cause.
+
+A co-simulation that diverges never returns its states: the master raises
+
+* :class:`CouplingDivergedError` when a state becomes non-finite, or the
+  energy balance or the interface residual blows up;
+* :class:`CouplingNotConvergedError` when an iterative scheme's final
+  residual misses its tolerance;
+
+both naming the scheme, the macro step, its time, the likely cause and a
+suggestion.  :func:`diagnose` finds the cause:
+
+1. the added-mass ratio ``ρ = ρ(−D G)`` of the algebraic loop against the
+   scheme's :meth:`~.schemes.CouplingScheme.loop_bound` (no step size helps);
+2. a subsystem stepper beyond its own stability limit (``|λ| h`` of its
+   Jacobian against the tableau's real-axis limit; sub-stepping helps);
+3. otherwise the explicit coupling of a stiff interface (a smaller macro
+   step, or ``implicit``).
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from ..records import KIN_SIZE
+
+# |λ h| extent of explicit RK stability regions on the negative real axis, by order
+RK_REAL_LIMIT = {1: 2.0, 2: 2.0, 3: 2.51, 4: 2.79}
+
+
+class CouplingError(RuntimeError):
+    """A co-simulation failed; ``scheme``, ``macro_step``, ``t``, ``cause``, ``suggestion`` say how."""
+
+    kind = "failed"
+
+    def __init__(self, scheme: str, macro_step: int, t: float, cause: str, suggestion: str):
+        self.scheme, self.macro_step, self.t = scheme, int(macro_step), float(t)
+        self.cause, self.suggestion = cause, suggestion
+        super().__init__(f"co-simulation ({scheme}) {self.kind} at macro step {self.macro_step} "
+                         f"(t = {self.t:.6g} s): {cause}. Suggestion: {suggestion}")
+
+
+class CouplingDivergedError(CouplingError):
+    """Non-finite states, or an energy or residual blow-up."""
+
+    kind = "diverged"
+
+
+class CouplingNotConvergedError(CouplingError):
+    """An iterative scheme's final residual missed its tolerance."""
+
+    kind = "did not converge"
+
+
+def loop_ratio(part, z_plant, tau) -> float:
+    """``ρ(−D G)`` at a plant state: the added-mass ratio of the algebraic loop (0: no feedthrough)."""
+    x_p, x_e = part.split(np.asarray(z_plant, float).ravel())
+    K0, G = part.primary.coupling(x_p, tau)
+    K0 = np.asarray(K0, float).ravel()
+    D = np.zeros((part.nW, part.nW))
+    for i, (it, x) in enumerate(zip(part.items, x_e)):
+        D[6 * i:6 * i + 6, 6 * i:6 * i + 6] = np.asarray(it.feedthrough(x, K0[KIN_SIZE * i:KIN_SIZE * (i + 1)]))
+    return float(np.max(np.abs(np.linalg.eigvals(D @ np.asarray(G, float)))))
+
+
+def _stepper_ratio(ode, fixed, x, h: float) -> float:
+    """``max |λ| h`` of ``∂ode(x, *fixed)/∂x`` at ``x``: where a subsystem's sub-step ``h`` sits."""
+    xs = ca.SX.sym("x", ode.size1_in(0))
+    J = np.asarray(ca.Function("J", [xs], [ca.jacobian(ode(xs, *fixed), xs)])(x), float)
+    return float(np.max(np.abs(np.linalg.eigvals(J)))) * h if J.size else 0.0
+
+
+def diagnose(part, scheme, z_plants, W, K, tau, H) -> tuple[str, str]:
+    """``(cause, suggestion)`` from plant states ``z_plants`` (the initial one, then the last finite one)
+    and the last finite records ``W``, ``K``."""
+    bound = scheme.loop_bound()
+    for zp, when in zip(z_plants, ("at t0", "at the last finite state")):
+        rho = loop_ratio(part, zp, tau)
+        if rho >= bound:
+            return (f"the algebraic loop is unstable: the added-mass ratio ρ(−DG) = {rho:.3g} {when} exceeds "
+                    f"{bound:.3g}, the bound of {scheme.label}'s lagged loop, at any macro step",
+                    "use --scheme implicit (solves the loop with G and D) or iterate with aitken relaxation")
+    x_p, x_e = part.split(np.asarray(z_plants[-1], float).ravel())
+    lim_p = RK_REAL_LIMIT.get(part.primary_method.tableau.order, 2.0)
+    lim_e = RK_REAL_LIMIT.get(part.equipment_method.tableau.order, 2.0)
+    r_p = _stepper_ratio(part.primary.ode, (tau, W), x_p, H / part.primary_method.substeps)
+    if r_p > lim_p:
+        return (f"the body's own stepper is unstable (|λ| h = {r_p:.3g} > {lim_p})",
+                "reduce --dt or give the body more sub-steps")
+    for i, (it, x) in enumerate(zip(part.items, x_e)):
+        r_e = _stepper_ratio(it.ode, (K[KIN_SIZE * i:KIN_SIZE * (i + 1)],), x, H / part.equipment_method.substeps)
+        if r_e > lim_e:
+            return (f"the stepper of '{it.equipment.name}' is unstable (|λ| h = {r_e:.3g} > {lim_e})",
+                    "increase --substeps (equipment internal steps per macro step) or reduce --dt")
+    return (f"the explicit coupling of a stiff interface is unstable at H = {H:g} s (added-mass ratio "
+            f"ρ = {rho:.3g}, within {scheme.label}'s bound {bound:.3g})",
+            "reduce --dt (e.g. by 4x) or use --scheme implicit")

@@ -1,0 +1,190 @@
+"""What a co-simulation master sees of the subsystems: steppers over polynomial inputs.
+
+A :class:`Partition` splits an assembled :class:`~equipoise.assembly.System`
+into the body (:class:`~equipoise.subsystems.PrimarySubsystem`) and one
+:class:`~equipoise.subsystems.EquipmentSubsystem` per item.  Each subsystem
+keeps its *own* stepper — an explicit Runge–Kutta tableau and a number of
+internal sub-steps per macro step — and sees only its input record as a
+polynomial in time over the macro step:
+
+* the body: the stacked wrenches ``W(σ)`` (6E);
+* item ``i``: its site's kinematics ``K_i(σ)`` (24);
+
+with ``σ = (t − T_n)/H`` and the polynomial given by its values at nodes
+``σ_j`` (Lagrange form, :func:`lagrange_weights`).  Nodes ``0, −1, −2, …``
+are past communication points, node ``1`` is the end of the macro step.
+Each RK stage of a subsystem's tableau
+(:func:`~equipoise.integrate.rk_step_expr`) reads its input at its own stage
+time; each subsystem is augmented with its energy quadratures.
+
+Plant part of the master's packed state ``z`` (history follows, see
+:mod:`.schemes`)::
+
+    z = [ x_p (2 m) | w_diss_p, w_in_p | x_e1 (nx_1), w_diss_1 | x_e2 ... | history ]
+
+``w_diss`` is the work dissipated by the subsystem's dampers (J) and
+``w_in`` the actuator work ``∫ τ·v dt`` (J): they make every run's energy
+balance checkable.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cache, cached_property
+
+import casadi as ca
+import numpy as np
+
+from ..assembly import System
+from ..dynamics import kernel as Kern
+from ..integrate.steppers import rk_step_expr
+from ..integrate.tableau import RK4, ButcherTableau
+from ..records import KIN_SIZE, WRENCH_SIZE
+from ..subsystems import ACC_SLICE, EquipmentSubsystem, PrimarySubsystem
+
+
+def lagrange_weights(nodes, sigma):
+    """Lagrange basis ``ℓ_j(σ)`` on the distinct ``nodes`` (numbers), as a column (SX or float)."""
+    nodes = [float(s) for s in nodes]
+    if len(set(nodes)) != len(nodes):
+        raise ValueError(f"interpolation nodes must be distinct, got {nodes}")
+    out = []
+    for j, sj in enumerate(nodes):
+        w = 1
+        for i, si in enumerate(nodes):
+            if i != j:
+                w = w * (sigma - si) / (sj - si)
+        out.append(w)
+    return ca.vertcat(*out) if isinstance(sigma, (ca.SX, ca.MX)) else np.array(out, float)
+
+
+@dataclass(frozen=True)
+class SubsystemMethod:
+    """How one subsystem is stepped: a tableau and ``substeps`` internal steps per macro step."""
+
+    tableau: ButcherTableau = RK4
+    substeps: int = 1
+
+    def __post_init__(self):
+        if int(self.substeps) != self.substeps or self.substeps < 1:
+            raise ValueError(f"substeps must be an integer >= 1, got {self.substeps}")
+
+
+def _substepped(ode, method: SubsystemMethod, y, U, nodes, H):
+    """``method.substeps`` RK steps of ``ode(y, u)`` over ``[0, H]``, ``u(σ) = U ℓ(σ)`` at every stage.
+
+    The stage times ``σ = (j + c_i)/substeps`` are numbers, so the Lagrange
+    weights are constants (a stage at a node reads that node's record as is).
+    """
+    s, h, cache_u = method.substeps, H / method.substeps, {}
+
+    def u_at(sigma):
+        if sigma not in cache_u:
+            cache_u[sigma] = ca.mtimes(U, ca.DM(lagrange_weights(nodes, sigma)))
+        return cache_u[sigma]
+
+    for j in range(s):  # the step's own sub-steps: a short, fixed unroll inside the step Function
+        y = rk_step_expr(ode, method.tableau, y, lambda c, j=j: u_at((j + c) / s), h)
+    return y
+
+
+class Partition:
+    """The body and its items as separately stepped subsystems (see the module docstring)."""
+
+    def __init__(self, system: System, *, primary: SubsystemMethod = SubsystemMethod(),
+                 equipment: SubsystemMethod = SubsystemMethod()):
+        if not system.equipment:
+            raise ValueError("co-simulation needs at least one item of equipment")
+        self.system = system
+        self.primary = PrimarySubsystem.of(system)
+        self.items = tuple(EquipmentSubsystem.of(system, e.name) for e in system.equipment)
+        self.primary_method = primary
+        self.equipment_method = equipment
+        self.m = system.primary.nq
+        self.E = len(self.items)
+        # plant layout inside z
+        self.xp_slice = slice(0, 2 * self.m)
+        self.wp_slice = slice(2 * self.m, 2 * self.m + 2)
+        off, slices = 2 * self.m + 2, []
+        for it in self.items:
+            slices.append((slice(off, off + it.nx), off + it.nx))  # (x_e, index of w_diss)
+            off += it.nx + 1
+        self.item_slices = tuple(slices)
+        self.n_plant = off
+
+    # -- sizes -----------------------------------------------------------------
+    @property
+    def nW(self) -> int:
+        return WRENCH_SIZE * self.E
+
+    @property
+    def nK(self) -> int:
+        return KIN_SIZE * self.E
+
+    @cached_property
+    def acc_selector(self) -> ca.DM:
+        """``S`` (24E × 6E): puts stacked site accelerations into the acceleration slots of ``K``."""
+        S = np.zeros((self.nK, self.nW))
+        for k in range(self.E):
+            for j in range(6):
+                S[KIN_SIZE * k + ACC_SLICE.start + j, WRENCH_SIZE * k + j] = 1.0
+        return ca.DM(S)
+
+    # -- steppers over polynomial inputs ---------------------------------------
+    @cache
+    def primary_step(self, nodes: tuple[float, ...]) -> ca.Function:
+        """``(xa_p [x_p; w_diss; w_in], W_nodes (6E × len(nodes)), tau, H) -> xa_p`` after one macro step."""
+        m, nn = self.m, len(nodes)
+        xa, Wn = ca.SX.sym("xa_p", 2 * m + 2), ca.SX.sym("W_nodes", self.nW * nn)
+        tau, H = ca.SX.sym("tau", m), ca.SX.sym("H")
+        model = self.system.primary
+
+        def ode(y, W):
+            v = y[m:2 * m]
+            return ca.vertcat(self.primary.ode(y[:2 * m], tau, W), Kern.dissipated_power(model, v),
+                              ca.dot(tau, v) if m else 0)
+
+        out = _substepped(ode, self.primary_method, xa, ca.reshape(Wn, self.nW, nn), nodes, H)
+        return ca.Function("primary_step", [xa, Wn, tau, H], [out])
+
+    @cache
+    def item_step(self, i: int, nodes: tuple[float, ...]) -> ca.Function:
+        """``(xa_e [x_e; w_diss], K_nodes (24 × len(nodes)), H) -> xa_e`` for item ``i``."""
+        it, nn = self.items[i], len(nodes)
+        xa, Kn, H = ca.SX.sym("xa_e", it.nx + 1), ca.SX.sym("K_nodes", KIN_SIZE * nn), ca.SX.sym("H")
+
+        def ode(y, Kv):
+            x = y[:it.nx]
+            return ca.vertcat(it.ode(x, Kv), it.equipment.dissipation(x, gravity=it.gravity))
+
+        out = _substepped(ode, self.equipment_method, xa, ca.reshape(Kn, KIN_SIZE, nn), nodes, H)
+        return ca.Function(f"{it.equipment.name}_step", [xa, Kn, H], [out])
+
+    # -- packing -----------------------------------------------------------------
+    def plant_state(self, x0) -> np.ndarray:
+        """Packed plant part of ``z`` from an assembled state ``[q; v]`` (quadratures zero)."""
+        q_p, v_p, parts = self.system.split_state(np.asarray(x0, float).reshape(-1))
+        out = [q_p, v_p, [0.0, 0.0]]
+        for xe in parts:
+            out += [xe, [0.0]]
+        return np.concatenate([np.asarray(a, float).reshape(-1) for a in out])
+
+    def split(self, zp):
+        """``(x_p, [x_e ...])`` from the plant part of ``z`` (NumPy or CasADi, columns kept)."""
+        return zp[self.xp_slice], [zp[s] for s, _ in self.item_slices]
+
+    def assembled_states(self, Zp: np.ndarray) -> np.ndarray:
+        """Assembled states ``[q; v]`` (nx × N) from plant columns ``Zp``."""
+        m, sysm = self.m, self.system
+        X = np.zeros((sysm.nx, Zp.shape[1]))
+        X[:m], X[sysm.nq:sysm.nq + m] = Zp[:m], Zp[m:2 * m]
+        for e, it, (s, _) in zip(sysm.equipment, self.items, self.item_slices):
+            c = sysm.equipment_slice(e.name)
+            xe = Zp[s]
+            X[c], X[sysm.nq + c.start:sysm.nq + c.stop] = xe[:e.nq], xe[e.nq:]
+        return X
+
+    def quadratures(self, Zp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Dissipated work (all subsystems) and actuator work along the run (J)."""
+        w_diss = Zp[self.wp_slice.start] + sum(Zp[j] for _, j in self.item_slices)
+        return w_diss, Zp[self.wp_slice.start + 1]

@@ -1,0 +1,263 @@
+"""The co-simulation master: a whole run in one CasADi call, or step by step.
+
+:func:`cosimulate` runs a horizon as ``startup steps`` (at most the scheme's
+degree, ≤ 3 Function calls) followed by ONE ``mapaccum`` call of the
+scheme's macro-step Function — no Python per macro step.  :class:`CosimMaster`
+offers the same Functions through ``init``/``step``/``snapshot``/``restore``
+for drivers and tests (one Function call per macro step: ~30 µs each, so not
+for long runs).
+
+Both start from a consistent exchange at ``t0`` (:func:`initial_exchange`):
+the algebraic loop ``W = wrench(x_e, kin(x_p, W))`` converged by Aitken's
+fixed-point iteration, using only ``kin`` and ``wrench``.
+
+Safety: a run whose states become non-finite, whose energy balance error
+exceeds :data:`ENERGY_BLOWUP` × its energy scale (``max(|E0|, max T,
+max |V − V0|)``), or whose interface residual exceeds :data:`RESIDUAL_BLOWUP`
+× its wrench scale (the larger of the initial wrench and the equipment's
+weight: a loop blow-up grows the exchanged wrench itself, so the scale must
+not follow it) raises
+:class:`~.errors.CouplingDivergedError`; an iterative scheme that misses its
+tolerance raises :class:`~.errors.CouplingNotConvergedError`.  Results are
+never returned with NaN in them.
+"""
+
+from __future__ import annotations
+
+import time as _time
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from ..assembly import System
+from ..monolithic import SystemFunctions
+from ..records import KIN_SIZE
+from ..results.trajectory import Trajectory
+from ..simulate import time_grid, trajectory_from_states
+from .errors import CouplingDivergedError, CouplingNotConvergedError, diagnose
+from .interface import Partition, SubsystemMethod
+from .schemes import CouplingScheme
+
+ENERGY_BLOWUP = 0.5       # |energy balance error| / energy scale of the run
+RESIDUAL_BLOWUP = 1000.0  # |interface residual| / wrench scale (initial wrench, or the equipment's weight)
+
+
+def initial_exchange(part: Partition, x0, tau, *, scheme: str = "initial exchange", max_iterations: int = 200,
+                     rtol: float = 1e-13):
+    """Consistent records ``(W0, K0)`` at ``t0``: the loop solved by Aitken-relaxed fixed-point iteration."""
+    x_p, x_e = part.split(part.plant_state(x0))
+    W, omega, r_prev = np.zeros(part.nW), 0.5, None
+    for _ in range(max_iterations):
+        K = np.asarray(part.primary.kin(x_p, tau, W), float).ravel()
+        Wn = np.concatenate([np.asarray(it.wrench(x, K[KIN_SIZE * i:KIN_SIZE * (i + 1)]), float).ravel()
+                             for i, (it, x) in enumerate(zip(part.items, x_e))])
+        r = Wn - W
+        if not np.all(np.isfinite(r)):
+            break
+        if np.max(np.abs(r)) <= rtol * (1.0 + np.max(np.abs(Wn))):
+            return Wn, np.asarray(part.primary.kin(x_p, tau, Wn), float).ravel()
+        if r_prev is not None:
+            dr = r - r_prev
+            if dr @ dr > 0:
+                omega = -omega * (r_prev @ dr) / (dr @ dr)
+        W, r_prev = W + omega * r, r
+    raise CouplingNotConvergedError(scheme, 0, 0.0, f"the initial exchange did not converge in {max_iterations} "
+                                    "Aitken iterations", "check the initial state and the equipment parameters")
+
+
+@dataclass(frozen=True, eq=False)
+class CosimResult:
+    """A co-simulation run: the ``trajectory`` (same columns as a monolithic run) and per-step ``steps``.
+
+    ``steps`` columns, one value per communication point: ``interface_residual``
+    (max |W' − W_end| of the final pass, N or N·m), ``energy_balance_error``
+    (J, ``E − E0 + W_diss − W_in``) and ``energy_error_increment`` (J, its
+    change over the macro step ending there).
+    """
+
+    trajectory: Trajectory
+    steps: Trajectory
+
+
+def _fail(cls, part, scheme, Z, n, t, tau, H, why: str, *, report: int | None = None):
+    """Raise ``cls`` for macro step ``n``, diagnosed at ``Z``'s first column and its last finite one before ``n``."""
+    good = [j for j in range(min(n, Z.shape[1] - 1), -1, -1) if np.all(np.isfinite(Z[:, j]))]
+    cols = [scheme.unpack(part, Z[:, j:j + 1]) for j in (0, good[0] if good else 0)]
+    cause, suggestion = diagnose(part, scheme, [c[0].ravel() for c in cols], cols[-1][1].ravel(),
+                                 cols[-1][2].ravel(), tau, H)
+    raise cls(scheme.label, n if report is None else report, t, f"{why}; likely cause: {cause}", suggestion)
+
+
+def _first(mask) -> int | None:
+    idx = np.flatnonzero(mask)
+    return int(idx[0]) if idx.size else None
+
+
+def _wrench_scale(part, W0) -> float:
+    weight = sum(b.inertial.mass for it in part.items for b in it.equipment.tree(it.gravity).bodies)
+    return max(float(np.max(np.abs(W0))), weight * float(np.linalg.norm(part.system.primary.gravity)), 1e-300)
+
+
+def check_run(part, scheme, fns, t, Z, diag, tau, H):
+    """Raise on divergence or non-convergence; else return ``(X, energy residual, energy dict)``."""
+    bad = _first(~np.all(np.isfinite(Z), axis=0) | ~np.all(np.isfinite(np.c_[np.zeros((2, 1)), diag]), axis=0))
+    if bad is not None:
+        _fail(CouplingDivergedError, part, scheme, Z, bad, t[bad], tau, H, "a state became non-finite")
+    zp, Wn, _ = scheme.unpack(part, Z)
+    X = part.assembled_states(zp)
+    T, V, _ = (np.asarray(v, float).ravel() for v in fns.energy.map(t.size)(X))
+    w_diss, w_in = part.quadratures(zp)
+    E = T + V
+    res = E - E[0] + w_diss - w_in
+    scale = max(abs(E[0]), float(np.max(T)), float(np.max(np.abs(V - V[0]))), 1e-300)
+    r, wscale = diag[0], _wrench_scale(part, Wn[:, 0])
+    checks = [(np.abs(res) > ENERGY_BLOWUP * scale, CouplingDivergedError,
+               lambda n: f"the energy balance error blew up ({res[n]:.3g} J against an energy scale of {scale:.3g} J)"),
+              (np.r_[False, r > RESIDUAL_BLOWUP * wscale], CouplingDivergedError,
+               lambda n: f"the interface residual blew up ({r[n - 1]:.3g} against a wrench scale of {wscale:.3g})")]
+    if scheme.tol is not None:
+        rtol, atol = scheme.tol
+        checks.append((np.r_[False, r > atol + rtol * diag[1]], CouplingNotConvergedError,
+                       lambda n: f"the final residual {r[n - 1]:.3g} misses the tolerance "
+                                 f"{atol + rtol * diag[1, n - 1]:.3g} after {scheme.passes} passes"))
+    hits = [(n, cls, why) for mask, cls, why in checks if (n := _first(mask)) is not None]
+    if hits:
+        n, cls, why = min(hits, key=lambda h: h[0])
+        _fail(cls, part, scheme, Z, n, t[n], tau, H, why(n))
+    energy = {"E0_J": float(E[0]), "E_end_J": float(E[-1]), "dissipated_J": float(w_diss[-1]),
+              "input_work_J": float(w_in[-1]), "max_abs_balance_error_J": float(np.max(np.abs(res))),
+              "max_rel_balance_error": float(np.max(np.abs(res)) / scale)}
+    return X, res, energy
+
+
+def _outputs(part, scheme, Z, tau):
+    """Accelerations (nq × N) and the exchanged wrenches (6E × N) at the communication points."""
+    zp, Wn, Kn = scheme.unpack(part, Z)
+    sysm, m, N = part.system, part.m, Z.shape[1]
+    x_p, x_e = part.split(zp)
+    A = np.zeros((sysm.nq, N))
+    A[:m] = np.asarray(part.primary.ode.map(N)(x_p, tau, Wn), float)[m:]
+    for i, (e, it) in enumerate(zip(sysm.equipment, part.items)):
+        if e.nq:
+            xd = np.asarray(it.ode.map(N)(x_e[i], Kn[KIN_SIZE * i:KIN_SIZE * (i + 1)]), float)
+            A[sysm.equipment_slice(e.name)] = xd[e.nq:]
+    return A, Wn
+
+
+def cosimulate(system: System, x0, *, t_end: float, dt: float, scheme: CouplingScheme, tau=None,
+               primary: SubsystemMethod = SubsystemMethod(), equipment: SubsystemMethod = SubsystemMethod(),
+               partition: Partition | None = None, functions: SystemFunctions | None = None) -> CosimResult:
+    """Co-simulate ``system`` from ``x0`` over ``[0, t_end]`` with macro step ``dt``, in one CasADi call.
+
+    Each subsystem is stepped by its own method (``primary``/``equipment``:
+    tableau and sub-steps); pass a ``partition`` to reuse compiled Functions
+    across runs of one system.  Raises :class:`~.errors.CouplingDivergedError`
+    or :class:`~.errors.CouplingNotConvergedError` rather than return a bad run.
+    """
+    part = partition or Partition(system, primary=primary, equipment=equipment)
+    if part.system is not system:
+        raise ValueError("partition was built for another system")
+    fns = functions or SystemFunctions(system)
+    t = time_grid(t_end, dt)
+    N = t.size - 1
+    x0 = np.asarray(x0, float).reshape(-1)
+    if x0.size != system.nx or not np.all(np.isfinite(x0)):
+        raise ValueError(f"x0 must be {system.nx} finite values")
+    tau_c = np.zeros(part.m) if tau is None else np.asarray(tau, float).reshape(part.m)
+    W0, K0 = initial_exchange(part, x0, tau_c, scheme=scheme.label)
+    z = scheme.initial_state(part, x0, W0, K0)
+    steps = [scheme.macro_step(part, s) for s in range(min(scheme.degree, N))]
+    n_run = N - len(steps)
+    run = scheme.macro_step(part).mapaccum("run", n_run) if n_run else None
+    wall = _time.perf_counter()
+    cols, diags = [z[:, None]], []
+    for f in steps:  # at most `degree` startup calls
+        zn, dg = f(cols[-1], tau_c, dt)
+        cols.append(np.asarray(zn, float))
+        diags.append(np.asarray(dg, float))
+    if run is not None:
+        Zr, Dr = run(cols[-1], tau_c, dt)
+        cols.append(np.asarray(Zr, float))
+        diags.append(np.asarray(Dr, float))
+    wall = _time.perf_counter() - wall
+    Z, diag = np.hstack(cols), np.hstack(diags)
+    X, res, energy = check_run(part, scheme, fns, t, Z, diag, tau_c, dt)
+    A, Wn = _outputs(part, scheme, Z, tau_c)
+    solver = {"method": "cosim", "scheme": scheme.label, "order": scheme.order, "needs": list(scheme.needs),
+              "passes_per_step": scheme.passes, "macro_step": dt, "macro_steps": N,
+              "primary": {"tableau": part.primary_method.tableau.name, "substeps": part.primary_method.substeps},
+              "equipment": {"tableau": part.equipment_method.tableau.name,
+                            "substeps": part.equipment_method.substeps},
+              "wall_time_s": wall, "wall_per_macro_step_us": 1e6 * wall / max(N, 1)}
+    inc = np.r_[0.0, np.diff(res)]
+    r = np.r_[0.0, diag[0]]
+    coupling = {"interface_residual": {"max": float(r.max()), "mean": float(r[1:].mean()) if N else 0.0,
+                                       "final": float(r[-1])},
+                "energy_error_per_step": {"max_abs_J": float(np.max(np.abs(inc))),
+                                          "mean_abs_J": float(np.mean(np.abs(inc[1:]))) if N else 0.0},
+                "energy_balance_error": {"max_abs_J": energy["max_abs_balance_error_J"], "final_J": float(res[-1])}}
+    meta = {"model": system.model.name, "coordinates": list(system.coordinate_names),
+            "equipment": [{"name": e.name, "type": e.kind, "site": e.site, **e.parameters()} for e in system.equipment],
+            "options": {"t_end": t_end, "dt": dt, "method": "cosim", "scheme": scheme.name,
+                        "scheme_options": scheme.options(), "tau": tau_c.tolist()},
+            "solver": solver, "energy": energy, "coupling": coupling}
+    traj = trajectory_from_states(system, fns, t, X, np.tile(tau_c[:, None], (1, t.size)), meta=meta,
+                                  outputs=(A, Wn))
+    per_step = Trajectory(t, {"interface_residual": r, "energy_balance_error": res, "energy_error_increment": inc},
+                          {"interface_residual": "N", "energy_balance_error": "J", "energy_error_increment": "J"},
+                          {"scheme": scheme.label})
+    return CosimResult(traj, per_step)
+
+
+class CosimMaster:
+    """``init``/``step``/``snapshot``/``restore`` over the scheme's macro-step Functions.
+
+    1. ``init(t0, x0)`` makes the consistent initial exchange and packs ``z``.
+    2. ``step()`` advances one macro step (one Function call) and returns the
+       assembled state; a non-finite state raises
+       :class:`~.errors.CouplingDivergedError`; nothing is reset.
+    3. ``snapshot()``/``restore(s)`` save and roll back the master's state.
+    """
+
+    def __init__(self, system: System, scheme: CouplingScheme, *, dt: float, tau=None,
+                 primary: SubsystemMethod = SubsystemMethod(), equipment: SubsystemMethod = SubsystemMethod()):
+        if not (np.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt must be finite and > 0, got {dt}")
+        self.part = Partition(system, primary=primary, equipment=equipment)
+        self.scheme, self.H = scheme, float(dt)
+        self.tau = np.zeros(self.part.m) if tau is None else np.asarray(tau, float).reshape(self.part.m)
+        self.t, self.n, self.z, self.residual = 0.0, 0, None, 0.0
+
+    def init(self, t0: float, x0) -> np.ndarray:
+        W0, K0 = initial_exchange(self.part, x0, self.tau, scheme=self.scheme.label)
+        self.t, self.n, self.residual = float(t0), 0, 0.0
+        self.z = self.scheme.initial_state(self.part, x0, W0, K0)
+        return self.x
+
+    def step(self) -> np.ndarray:
+        f = self.scheme.macro_step(self.part, self.n if self.n < self.scheme.degree else None)
+        zn, dg = f(self.z, self.tau, self.H)
+        zn, dg = np.asarray(zn, float).ravel(), np.asarray(dg, float).ravel()
+        if not (np.all(np.isfinite(zn)) and np.all(np.isfinite(dg))):
+            _fail(CouplingDivergedError, self.part, self.scheme, np.c_[self.z, zn], 1, self.t + self.H, self.tau,
+                  self.H, "a state became non-finite", report=self.n + 1)
+        self.z, self.n, self.t, self.residual = zn, self.n + 1, self.t + self.H, float(dg[0])
+        return self.x
+
+    @property
+    def x(self) -> np.ndarray:
+        """The assembled state ``[q; v]`` now."""
+        return self.part.assembled_states(self.z[:self.part.n_plant, None])[:, 0]
+
+    @property
+    def records(self) -> tuple[np.ndarray, np.ndarray]:
+        """The records ``(W, K)`` exchanged at the current communication point."""
+        _, W, K = self.scheme.unpack(self.part, self.z[:, None])
+        return W[:, 0], K[:, 0]
+
+    def snapshot(self):
+        return self.t, self.n, self.z.copy()
+
+    def restore(self, snap) -> None:
+        self.t, self.n, self.z = snap[0], snap[1], snap[2].copy()
