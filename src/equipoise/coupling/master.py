@@ -1,8 +1,8 @@
 """The co-simulation master: a whole run in one CasADi call, or step by step.
 
-:func:`cosimulate` runs a horizon as ``startup steps`` (at most the scheme's
-degree, ≤ 3 Function calls) followed by ONE ``mapaccum`` call of the
-scheme's macro-step Function — no Python per macro step.  :class:`CosimMaster`
+:func:`cosimulate` runs a horizon as two CasADi calls: the scheme's startup
+block (its first ``degree`` steps, solved together) and ONE ``mapaccum`` call
+of its macro-step Function — no Python per macro step.  :class:`CosimMaster`
 offers the same Functions through ``init``/``step``/``snapshot``/``restore``
 for drivers and tests (one Function call per macro step: ~30 µs each, so not
 for long runs).
@@ -167,17 +167,18 @@ def cosimulate(system: System, x0, *, t_end: float, dt: float, scheme: CouplingS
     tau_c = np.zeros(part.m) if tau is None else np.asarray(tau, float).reshape(part.m)
     W0, K0 = initial_exchange(part, x0, tau_c, scheme=scheme.label)
     z = scheme.initial_state(part, x0, W0, K0)
-    steps = [scheme.macro_step(part, s) for s in range(min(scheme.degree, N))]
-    n_run = N - len(steps)
+    n_b = min(scheme.degree, N)
+    block = scheme.startup_block(part, n_b) if n_b else None
+    n_run = N - n_b
     run = scheme.macro_step(part).mapaccum("run", n_run) if n_run else None
     wall = _time.perf_counter()
     cols, diags = [z[:, None]], []
-    for f in steps:  # at most `degree` startup calls
-        zn, dg = f(cols[-1], tau_c, dt)
-        cols.append(np.asarray(zn, float))
-        diags.append(np.asarray(dg, float))
+    if block is not None:  # the first `degree` steps: one call
+        Zb, Db = block(z, tau_c, dt)
+        cols.append(np.asarray(Zb, float))
+        diags.append(np.asarray(Db, float))
     if run is not None:
-        Zr, Dr = run(cols[-1], tau_c, dt)
+        Zr, Dr = run(cols[-1][:, -1], tau_c, dt)
         cols.append(np.asarray(Zr, float))
         diags.append(np.asarray(Dr, float))
     wall = _time.perf_counter() - wall
@@ -227,18 +228,23 @@ class CosimMaster:
         self.part = Partition(system, primary=primary, equipment=equipment)
         self.scheme, self.H = scheme, float(dt)
         self.tau = np.zeros(self.part.m) if tau is None else np.asarray(tau, float).reshape(self.part.m)
-        self.t, self.n, self.z, self.residual = 0.0, 0, None, 0.0
+        self.t, self.n, self.z, self.residual, self._ahead = 0.0, 0, None, 0.0, []
 
     def init(self, t0: float, x0) -> np.ndarray:
         W0, K0 = initial_exchange(self.part, x0, self.tau, scheme=self.scheme.label)
-        self.t, self.n, self.residual = float(t0), 0, 0.0
+        self.t, self.n, self.residual, self._ahead = float(t0), 0, 0.0, []
         self.z = self.scheme.initial_state(self.part, x0, W0, K0)
         return self.x
 
     def step(self) -> np.ndarray:
-        f = self.scheme.macro_step(self.part, self.n if self.n < self.scheme.degree else None)
-        zn, dg = f(self.z, self.tau, self.H)
-        zn, dg = np.asarray(zn, float).ravel(), np.asarray(dg, float).ravel()
+        if self.n == 0 and self.scheme.degree:  # the startup block yields the first `degree` steps at once
+            Z, D = self.scheme.startup_block(self.part, self.scheme.degree)(self.z, self.tau, self.H)
+            self._ahead = list(zip(np.asarray(Z, float).T, np.asarray(D, float).T))
+        if self._ahead:
+            zn, dg = self._ahead.pop(0)
+        else:
+            zn, dg = self.scheme.macro_step(self.part)(self.z, self.tau, self.H)
+            zn, dg = np.asarray(zn, float).ravel(), np.asarray(dg, float).ravel()
         if not (np.all(np.isfinite(zn)) and np.all(np.isfinite(dg))):
             _fail(CouplingDivergedError, self.part, self.scheme, np.c_[self.z, zn], 1, self.t + self.H, self.tau,
                   self.H, "a state became non-finite", report=self.n + 1)
@@ -257,7 +263,7 @@ class CosimMaster:
         return W[:, 0], K[:, 0]
 
     def snapshot(self):
-        return self.t, self.n, self.z.copy()
+        return self.t, self.n, self.z.copy(), list(self._ahead)
 
     def restore(self, snap) -> None:
-        self.t, self.n, self.z = snap[0], snap[1], snap[2].copy()
+        self.t, self.n, self.z, self._ahead = snap[0], snap[1], snap[2].copy(), list(snap[3])

@@ -26,10 +26,11 @@ the last ``depth = p + 1`` exchanged records, newest first::
 and the macro step is ONE ``casadi.Function`` ``(z, tau, H) -> (z_next,
 diag)``, ``diag = [max|r|, max|W'|]``, run over a whole horizon with
 ``mapaccum`` (see :mod:`.master`).  A scheme of degree ``p`` lacks history
-for its first ``p`` steps; those *startup* steps interpolate through the
-available nodes and node ``1`` and iterate ``STARTUP_PASSES`` times with the
-scheme's own update (plain fixed-point for the explicit schemes), so the
-start costs no order.
+for its first ``p`` steps: :meth:`CouplingScheme.startup_block` solves them
+together, as one Function whose subsystems follow ONE degree-``p``
+polynomial through the nodes ``T_0 … T_p`` (the unknown ``W_1 … W_p``
+iterated ``STARTUP_PASSES`` times or more with the scheme's own update;
+plain fixed point for the explicit schemes), so the start costs no order.
 """
 
 from __future__ import annotations
@@ -44,7 +45,7 @@ import numpy as np
 from ..records import KIN_SIZE, WRENCH_SIZE
 from .interface import Partition, lagrange_weights
 
-STARTUP_PASSES = 3
+STARTUP_PASSES = 4
 ORDERINGS = ("jacobi", "gauss-seidel")
 
 
@@ -70,9 +71,9 @@ class CouplingScheme(ABC):
        effective inverse inertia ``G = J M⁻¹ Jᵀ``) and ``feedthrough`` (the
        item's ``D = ∂W/∂[a; alpha]``).
     2. ``degree`` p of the exchanged-signal polynomials; the master keeps
-       ``depth = p + 1`` past records and calls ``p`` startup steps first.
+       ``depth = p + 1`` past records and starts with :meth:`startup_block`.
     3. :meth:`plan` gives the node sets and the number of passes of a
-       regular step (``startup=None``) and of startup step ``s < p``.
+       regular step; the startup block follows from ``degree``.
     4. Hooks, all symbolic (SX) and free of Python state:
        :meth:`_primary_output` (step 2 of the module docstring),
        :meth:`_equipment_output` (step 4), :meth:`_next_guess` (step 5).
@@ -105,17 +106,8 @@ class CouplingScheme(ABC):
     def options(self) -> dict:
         return {"degree": self.degree, "passes": self.passes}
 
-    def plan(self, startup: int | None = None) -> Plan:
-        p = self.degree
-        if startup is None:
-            return self._regular_plan()
-        if not 0 <= startup < p:
-            raise ValueError(f"{self.label}: startup step {startup} out of range 0..{p - 1}")
-        q = min(p, startup + 1)
-        nodes = tuple(range(1, -q, -1))  # 1, 0, ..., 1-q
-        return Plan(nodes, nodes, tuple(range(0, -startup - 1, -1)), max(self.passes, STARTUP_PASSES))
-
-    def _regular_plan(self) -> Plan:
+    def plan(self) -> Plan:
+        """Node sets and passes of a regular macro step."""
         p = self.degree
         nodes = tuple(range(1, -p, -1))  # 1, 0, ..., 1-p: interpolation through the end guess
         return Plan(nodes, nodes, tuple(range(0, -p - 1, -1)), self.passes)
@@ -150,22 +142,49 @@ class CouplingScheme(ABC):
         h = part.n_plant
         return Z[:h], Z[h:h + part.nW], Z[h + self.depth * part.nW:h + self.depth * part.nW + part.nK]
 
-    def macro_step(self, part: Partition, startup: int | None = None) -> ca.Function:
-        """ONE Function ``(z, tau, H) -> (z_next, diag)`` for a regular or startup macro step."""
-        return _macro_step(self, part, startup)
+    def macro_step(self, part: Partition) -> ca.Function:
+        """ONE Function ``(z, tau, H) -> (z_next, diag)``: a regular macro step."""
+        return _macro_step(self, part)
+
+    def startup_block(self, part: Partition, n: int) -> ca.Function:
+        """ONE Function ``(z0, tau, H) -> (Z (nz × n), diag (2 × n))``: the first ``n ≤ p`` steps together."""
+        if not 1 <= n <= self.degree:
+            raise ValueError(f"{self.label}: a startup block has 1..{self.degree} steps, not {n}")
+        return _startup_block(self, part, n)
+
+
+def _views(scheme, part, z):
+    """Symbolic views of a packed ``z``: body and item states (with quadratures), W and K histories."""
+    d, nW, nK, h0 = scheme.depth, part.nW, part.nK, part.n_plant
+    Wh = [z[h0 + j * nW:h0 + (j + 1) * nW] for j in range(d)]
+    Kh = [z[h0 + d * nW + j * nK:h0 + d * nW + (j + 1) * nK] for j in range(d)]
+    return z[:part.wp_slice.stop], [z[s.start:j + 1] for s, j in part.item_slices], Wh, Kh
+
+
+def _function_name(scheme, what):
+    base = "".join(ch if ch.isalnum() else "_" for ch in scheme.label).replace("__", "_")
+    return f"{base}_{what}"
+
+
+def _pass(scheme, part, xa_p, xa_e, W_nodes, W_end, K_nodes_of, w_nodes, k_nodes, tau, H):
+    """Steps 1–4 of one pass: body step, its output, item steps, their output; returns new states and records."""
+    m = part.m
+    xa_p1 = part.primary_step(w_nodes)(xa_p, ca.vec(W_nodes), tau, H)
+    K1, aux = scheme._primary_output(part, xa_p1[:2 * m], W_end, tau)
+    xa_e1 = []
+    for i, it in enumerate(part.items):
+        sl = slice(KIN_SIZE * i, KIN_SIZE * (i + 1))
+        xa_e1.append(part.item_step(i, k_nodes)(xa_e[i], ca.vec(K_nodes_of(sl, K1[sl])), H))
+    W_out, K_out = scheme._equipment_output(part, [x[:it.nx] for x, it in zip(xa_e1, part.items)], K1, aux)
+    return xa_p1, xa_e1, K1, W_out, K_out
 
 
 @cache
-def _macro_step(scheme: CouplingScheme, part: Partition, startup: int | None) -> ca.Function:
-    plan = scheme.plan(startup)
-    d, nW, nK, E, m = scheme.depth, part.nW, part.nK, part.E, part.m
+def _macro_step(scheme: CouplingScheme, part: Partition) -> ca.Function:
+    plan = scheme.plan()
     z = ca.SX.sym("z", scheme.state_size(part))
-    tau, H = ca.SX.sym("tau", m), ca.SX.sym("H")
-    h0 = part.n_plant
-    Wh = [z[h0 + j * nW:h0 + (j + 1) * nW] for j in range(d)]
-    Kh = [z[h0 + d * nW + j * nK:h0 + d * nW + (j + 1) * nK] for j in range(d)]
-    xa_p = z[:part.wp_slice.stop]
-    xa_e = [z[s.start:j + 1] for s, j in part.item_slices]
+    tau, H = ca.SX.sym("tau", part.m), ca.SX.sym("H")
+    xa_p, xa_e, Wh, Kh = _views(scheme, part, z)
 
     def values(hist, nodes, end):
         return ca.horzcat(*[end if s == 1 else hist[-s] for s in nodes])
@@ -174,27 +193,56 @@ def _macro_step(scheme: CouplingScheme, part: Partition, startup: int | None) ->
         return ca.mtimes(values(hist, nodes, None), ca.DM(lagrange_weights(nodes, 1.0)))
 
     W_end = at_end(Wh, plan.pred_nodes if 1 in plan.w_nodes else plan.w_nodes)
-    step_p = part.primary_step(tuple(float(s) for s in plan.w_nodes))
-    step_e = [part.item_step(i, tuple(float(s) for s in plan.k_nodes)) for i in range(E)]
+    wn, kn = tuple(float(s) for s in plan.w_nodes), tuple(float(s) for s in plan.k_nodes)
     mem = None
     for k in range(plan.passes):
-        xa_p1 = step_p(xa_p, ca.vec(values(Wh, plan.w_nodes, W_end)), tau, H)
-        K1, aux = scheme._primary_output(part, xa_p1[:2 * m], W_end, tau)
-        xa_e1, x_e1 = [], []
-        for i, it in enumerate(part.items):
-            sl = slice(KIN_SIZE * i, KIN_SIZE * (i + 1))
-            Kn = values([Kj[sl] for Kj in Kh], plan.k_nodes, K1[sl])
-            xa_e1.append(step_e[i](xa_e[i], ca.vec(Kn), H))
-            x_e1.append(xa_e1[-1][:it.nx])
-        W_out, K_out = scheme._equipment_output(part, x_e1, K1, aux)
+        xa_p1, xa_e1, _, W_out, K_out = _pass(
+            scheme, part, xa_p, xa_e, values(Wh, plan.w_nodes, W_end), W_end,
+            lambda sl, K1: values([Kj[sl] for Kj in Kh], plan.k_nodes, K1), wn, kn, tau, H)
         r = W_out - W_end
         if k < plan.passes - 1:
             W_end, mem = scheme._next_guess(k, W_end, r, mem)
     z_next = ca.vertcat(xa_p1, *xa_e1, W_out, *Wh[:-1], K_out, *Kh[:-1])
     diag = ca.vertcat(ca.norm_inf(r), ca.norm_inf(W_out))
-    base = "".join(ch if ch.isalnum() else "_" for ch in scheme.label).replace("__", "_")
-    name = f"{base}_step" if startup is None else f"{base}_startup{startup}"
-    return ca.Function(name, [z, tau, H], [z_next, diag], ["z", "tau", "H"], ["z_next", "diag"], {"cse": True})
+    return ca.Function(_function_name(scheme, "step"), [z, tau, H], [z_next, diag], ["z", "tau", "H"],
+                       ["z_next", "diag"], {"cse": True})
+
+
+@cache
+def _startup_block(scheme: CouplingScheme, part: Partition, n: int) -> ca.Function:
+    z = ca.SX.sym("z", scheme.state_size(part))
+    tau, H = ca.SX.sym("tau", part.m), ca.SX.sym("H")
+    xa_p0, xa_e0, Wh, Kh = _views(scheme, part, z)
+    W0, K0, nW, d = Wh[0], Kh[0], part.nW, scheme.depth
+    Wg, Kg = [W0] * (n + 1), [K0] * (n + 1)  # node values over the block; node 0 is known
+    mem = None
+    passes = max(scheme.passes, STARTUP_PASSES)
+    for k in range(passes):
+        xa_p, xa_e, Wout, Kout, res, states = xa_p0, list(xa_e0), [W0], [K0], [], []
+        for j in range(n):  # sub-step j: T_j -> T_{j+1}, nodes 0..n at σ = i - j
+            rel = tuple(float(i - j) for i in range(n + 1))
+
+            def k_nodes(sl, K1, j=j):
+                return ca.horzcat(*[Kout[i][sl] if i <= j else K1 if i == j + 1 else Kg[i][sl] for i in range(n + 1)])
+
+            xa_p, xa_e, _, W_out, K_out = _pass(scheme, part, xa_p, xa_e, ca.horzcat(*Wg), Wg[j + 1], k_nodes,
+                                                rel, rel, tau, H)
+            Wout.append(W_out)
+            Kout.append(K_out)
+            res.append(W_out - Wg[j + 1])
+            states.append(ca.vertcat(xa_p, *xa_e))
+        if k < passes - 1:
+            Wv, mem = scheme._next_guess(k, ca.vertcat(*Wg[1:]), ca.vertcat(*res), mem)
+            Wg = [W0] + [Wv[j * nW:(j + 1) * nW] for j in range(n)]
+            Kg = Kout
+    cols, diags = [], []
+    for j in range(1, n + 1):
+        hist_W = [Wout[max(j - i, 0)] for i in range(d)]
+        hist_K = [Kout[max(j - i, 0)] for i in range(d)]
+        cols.append(ca.vertcat(states[j - 1], *hist_W, *hist_K))
+        diags.append(ca.vertcat(ca.norm_inf(res[j - 1]), ca.norm_inf(Wout[j])))
+    return ca.Function(_function_name(scheme, f"startup{n}"), [z, tau, H], [ca.horzcat(*cols), ca.horzcat(*diags)],
+                       ["z", "tau", "H"], ["Z", "diag"], {"cse": True})
 
 
 def _extrapolation_loop_bound(p: int) -> float:
@@ -235,7 +283,7 @@ class ZOH(CouplingScheme):
     def options(self) -> dict:
         return {"ordering": self.ordering}
 
-    def _regular_plan(self) -> Plan:
+    def plan(self) -> Plan:
         return Plan((0,), (1,) if self.ordering == "gauss-seidel" else (0,), (0,), 1)
 
 
@@ -266,7 +314,7 @@ class Extrapolate(ZOH):
     def options(self) -> dict:
         return {"degree": self.degree, "ordering": self.ordering}
 
-    def _regular_plan(self) -> Plan:
+    def plan(self) -> Plan:
         back = tuple(range(0, -self.degree - 1, -1))
         k = tuple(range(1, -self.degree, -1)) if self.ordering == "gauss-seidel" else back
         return Plan(back, k, back, 1)

@@ -112,13 +112,19 @@ class ConvergenceStudy:
 
 
 def convergence_study(system: System, x0, *, t_end: float, schemes, dts, substeps: int = 1,
-                      keep_runs: bool = True) -> ConvergenceStudy:
-    """Every scheme at every macro step against the monolithic reference (CVODES) on the same grid."""
+                      keep_runs: bool = True, reference_rtol: float = 1e-12) -> ConvergenceStudy:
+    """Every scheme at every macro step against the monolithic reference on the same grid.
+
+    The reference is CVODES at ``reference_rtol`` (``atol`` 100× smaller): at the default
+    1e-12 its own error over the thesis's 3 s is ~5e-10 rad, below every error it measures
+    here (at CVODES's usual 1e-10 it is ~2e-8 rad in the horizontal case).
+    """
     part = Partition(system, equipment=SubsystemMethod(substeps=substeps))
     fns = SystemFunctions(system)
     out = ConvergenceStudy()
     for dt in dts:
-        ref = simulate(system, x0, t_end=t_end, dt=dt, functions=fns)
+        ref = simulate(system, x0, t_end=t_end, dt=dt, functions=fns, rtol=reference_rtol,
+                       atol=1e-2 * reference_rtol)
         out.references[dt] = ref
         for sch in schemes:
             try:
