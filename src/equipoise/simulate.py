@@ -5,7 +5,7 @@ Two methods, both running the whole horizon inside CasADi in one call:
 * ``"reference"``: the adaptive high-accuracy reference, CVODES (CasADi's
   ``integrator``) at ``rtol = 1e-10`` by default, sampled on the output grid;
 * an explicit Runge–Kutta tableau (``"rk4"``, ``"rk3"``, ``"heun"``,
-  ``"euler"``) at fixed step ``dt``, applied with ``mapaccum``.
+  ``"euler"``) at fixed step ``dt``, one generated C loop over the compiled step (``mapaccum`` in the VM without a compiler).
 
 The state is augmented with two quadratures, the dissipated work and the
 input work, so that every run reports its energy balance
@@ -19,12 +19,17 @@ import casadi as ca
 import numpy as np
 
 from .assembly import System
+from .fastrun import make_run
 from .monolithic import SystemFunctions
 from .integrate.steppers import NonFiniteStateError, rk_step_function
 from .integrate.tableau import TABLEAUX
 from .results.trajectory import WRENCH_COMPONENTS, WRENCH_UNITS, Trajectory
 
 METHODS = ("reference", *TABLEAUX)
+
+
+class IntegrationError(RuntimeError):
+    """The adaptive reference integrator could not complete the run."""
 
 
 def time_grid(t_end: float, dt: float) -> np.ndarray:
@@ -83,7 +88,8 @@ def trajectory_from_states(system: System, fns: SystemFunctions, t: np.ndarray, 
 
 def simulate(system: System, x0, *, t_end: float, dt: float, method: str = "reference",
              tau=None, rtol: float = 1e-10, atol: float = 1e-12,
-             functions: SystemFunctions | None = None) -> Trajectory:
+             functions: SystemFunctions | None = None, compile: bool | None = None,
+             max_steps_per_output: int = 50_000) -> Trajectory:
     """Simulate the assembled ``system`` from ``x0`` over ``[0, t_end]``.
 
     ``dt`` is the output interval for ``"reference"`` and the step for the
@@ -91,6 +97,11 @@ def simulate(system: System, x0, *, t_end: float, dt: float, method: str = "refe
     coordinates, zeros by default).  Returns a :class:`Trajectory` whose
     ``meta`` holds the options, solver statistics and the energy balance.
     Raises :class:`NonFiniteStateError` rather than return non-finite states.
+
+    Fixed-step runs are one generated C loop over the compiled step
+    (:mod:`equipoise.fastrun`) when a C compiler is present (``compile=None``,
+    the default), CasADi's ``mapaccum`` in the VM otherwise or with
+    ``compile=False``; both give identical numbers.
     """
     if method not in METHODS:
         raise ValueError(f"unknown method '{method}'; choose one of {', '.join(METHODS)}")
@@ -109,9 +120,16 @@ def simulate(system: System, x0, *, t_end: float, dt: float, method: str = "refe
     wall = _time.perf_counter()
     if method == "reference":
         xa, u = ca.SX.sym("xa", aug.size1_in(0)), ca.SX.sym("u", m)
-        opts = {"abstol": atol, "reltol": rtol, "max_num_steps": 10**7}
+        # max_num_steps bounds the internal steps between two output samples: a healthy run
+        # needs a few dozen; a run that needs 50,000 is stiff or broken, and is reported.
+        opts = {"abstol": atol, "reltol": rtol, "max_num_steps": max_steps_per_output}
         integ = ca.integrator("reference", "cvodes", {"x": xa, "p": u, "ode": aug(xa, u)}, 0.0, t[1:], opts)
-        res = integ(x0=xa0, p=tau_c)
+        try:
+            res = integ(x0=xa0, p=tau_c)
+        except RuntimeError as exc:
+            raise IntegrationError(f"reference integrator (CVODES, rtol={rtol}) failed: "
+                                   f"{str(exc).strip().splitlines()[-1]}; the model may be very stiff, "
+                                   "or raise max_steps_per_output") from None
         XA = np.column_stack([xa0, np.asarray(res["xf"], float)])
         st = integ.stats()
         stats.update(solver="cvodes", rtol=rtol, atol=atol,
@@ -119,10 +137,10 @@ def simulate(system: System, x0, *, t_end: float, dt: float, method: str = "refe
                      rhs_evaluations=int(st["nfevals"]) if "nfevals" in st else None)
     else:
         tab = TABLEAUX[method]
-        step = rk_step_function(aug, tab)
-        run = step.mapaccum("run", t.size - 1)
-        XA = np.column_stack([xa0, np.asarray(run(xa0, tau_c, dt), float)])
-        stats.update(solver="explicit-rk", tableau=tab.name, order=tab.order, step=dt, steps=t.size - 1)
+        run = make_run(rk_step_function(aug, tab), compile=compile)
+        XA = np.column_stack([xa0, run(xa0, tau_c, dt, t.size - 1, where=f"{tab.name} simulation")])
+        stats.update(solver="explicit-rk", tableau=tab.name, order=tab.order, step=dt, steps=t.size - 1,
+                     compiled=run.compiled)
     stats["wall_time_s"] = _time.perf_counter() - wall
     if not np.all(np.isfinite(XA)):
         bad = int(np.argmax(~np.all(np.isfinite(XA), axis=0)))

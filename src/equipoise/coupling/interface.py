@@ -14,7 +14,7 @@ with ``σ = (t − T_n)/H`` and the polynomial given by its values at nodes
 ``σ_j`` (Lagrange form, :func:`lagrange_weights`).  Nodes ``0, −1, −2, …``
 are past communication points, node ``1`` is the end of the macro step.
 Each RK stage of a subsystem's tableau
-(:func:`~equipoise.integrate.rk_step_expr`) reads its input at its own stage
+(:func:`~equipoise.integrate.steppers.explicit_rk`) reads its input at its own stage
 time; each subsystem is augmented with its energy quadratures.
 
 Plant part of the master's packed state ``z`` (history follows, see
@@ -37,7 +37,7 @@ import numpy as np
 
 from ..assembly import System
 from ..dynamics import kernel as Kern
-from ..integrate.steppers import rk_step_expr
+from ..integrate.steppers import explicit_rk
 from ..integrate.tableau import RK4, ButcherTableau
 from ..records import KIN_SIZE, WRENCH_SIZE
 from ..subsystems import ACC_SLICE, EquipmentSubsystem, PrimarySubsystem
@@ -83,8 +83,9 @@ def _substepped(ode, method: SubsystemMethod, y, U, nodes, H):
             cache_u[sigma] = ca.mtimes(U, ca.DM(lagrange_weights(nodes, sigma)))
         return cache_u[sigma]
 
+    c = method.tableau.c
     for j in range(s):  # the step's own sub-steps: a short, fixed unroll inside the step Function
-        y = rk_step_expr(ode, method.tableau, y, lambda c, j=j: u_at((j + c) / s), h)
+        y = explicit_rk(lambda i, yi, j=j: ode(yi, u_at((j + float(c[i])) / s)), y, h, method.tableau)
     return y
 
 

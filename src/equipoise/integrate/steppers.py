@@ -31,22 +31,15 @@ class NonFiniteStateError(FloatingPointError):
         super().__init__(f"{where}: non-finite state at t = {t:.6g} s; reduce the step or check the model")
 
 
-def rk_step_expr(ode, tableau: ButcherTableau, x, u, h):
-    """One explicit RK step of ``ode(x, u)`` as an expression.
-
-    ``u`` is the input held over the step, or a callable ``u(c)`` that gives
-    the input at stage node ``c`` (a fraction of the step): a driver whose
-    input varies over the step (a co-simulation's interpolated records)
-    passes it without changing the method.
-    """
-    at = u if callable(u) else (lambda c: u)
+def explicit_rk(stage_rhs, x, h, tableau: ButcherTableau):
+    """``x_next`` of one explicit RK step from ``x``; ``stage_rhs(i, x_i)`` is the derivative at stage ``i``."""
     k = []
     for i in range(tableau.stages):
         xi = x
         for j in range(i):
             if tableau.A[i, j]:
                 xi = xi + h * tableau.A[i, j] * k[j]
-        k.append(ode(xi, at(float(tableau.c[i]))))
+        k.append(stage_rhs(i, xi))
     xn = x
     for i, bi in enumerate(tableau.b):
         if bi:
@@ -59,7 +52,8 @@ def rk_step_function(ode: ca.Function, tableau: ButcherTableau = RK4, *, name: s
     x = ca.SX.sym("x", ode.size1_in(0))
     u = ca.SX.sym("u", ode.size1_in(1))
     h = ca.SX.sym("h")
-    return ca.Function(name, [x, u, h], [rk_step_expr(ode, tableau, x, u, h)], ["x", "u", "h"], ["x_next"])
+    xn = explicit_rk(lambda i, xi: ode(xi, u), x, h, tableau)
+    return ca.Function(name, [x, u, h], [xn], ["x", "u", "h"], ["x_next"])
 
 
 class FixedStepper:
