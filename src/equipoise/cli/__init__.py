@@ -41,12 +41,24 @@ def simulate_cmd(
     case: Optional[str] = typer.Option(None, "--case", help="initial position: vertical, intermediate or horizontal"),
     t_end: Optional[float] = typer.Option(None, "--t-end", help="horizon in s (default: the case's, 3 s)"),
     dt: Optional[float] = typer.Option(None, "--dt", help="output interval (reference) or step (fixed-step) in s; default 0.001"),
-    method: str = typer.Option("reference", "--method", help="reference (adaptive CVODES), rk4, rk3, heun or euler"),
+    method: str = typer.Option("reference", "--method",
+                               help="reference (adaptive CVODES), rk4, rk3, heun, euler, or cosim (co-simulation)"),
     out: Path = typer.Option(Path("out/simulate"), "--out", help="output folder"),
     animation: bool = typer.Option(True, "--animation/--no-animation", help="write animation.gif"),
+    scheme: str = typer.Option("implicit", "--scheme", help="cosim: zoh, extrapolate, iterate or implicit, or a label "
+                               "such as zoh-gauss-seidel, extrapolate1, implicit2-c0"),
+    degree: Optional[int] = typer.Option(None, "--degree", help="cosim: degree of the exchanged-signal polynomials"),
+    ordering: Optional[str] = typer.Option(None, "--ordering", help="cosim (zoh, extrapolate): jacobi or gauss-seidel"),
+    substeps: int = typer.Option(1, "--substeps", min=1, help="cosim: equipment internal steps per macro step"),
 ) -> None:
     """Simulate a case or scenario; write trajectory.csv/.h5/.sto, coordinates.mot, summary.json, plots,
-    animation.gif and report.html to --out."""
+    animation.gif and report.html to --out (cosim: also coupling.csv)."""
+    if method == "cosim":
+        from .cosim_cmd import run_cosim_simulate
+
+        return run_guarded(lambda: run_cosim_simulate(resolve(target, case), t_end=t_end, dt=dt, scheme=scheme,
+                                                      degree=degree, ordering=ordering, substeps=substeps, out=out,
+                                                      console=console, animation=animation))
     from .simulate_cmd import run_simulate
 
     run_guarded(lambda: run_simulate(resolve(target, case), t_end=t_end, dt=dt, method=method, out=out,

@@ -14,6 +14,7 @@ from rich.markup import escape
 from ..assembly import System
 from ..integrate.steppers import NonFiniteStateError
 from ..model.description import InvalidModelError
+from ..coupling.errors import CouplingError
 from ..simulate import IntegrationError
 
 _err = Console(stderr=True)
@@ -99,6 +100,6 @@ def run_guarded(fn) -> None:
     except ValueError as exc:
         _err.print(f"[red]error:[/red] {escape(str(exc))}")
         raise typer.Exit(2) from None
-    except (NonFiniteStateError, IntegrationError) as exc:  # the run failed: nothing written as a result
+    except (NonFiniteStateError, IntegrationError, CouplingError) as exc:  # the run failed: nothing written
         _err.print(f"[red]run failed:[/red] {escape(str(exc))}")
         raise typer.Exit(1) from None

@@ -1,61 +1,73 @@
-"""``equipoise simulate --method cosim``, ``equipoise study cosim`` and ``equipoise study stability``."""
+"""``equipoise simulate --method cosim``, ``equipoise study cosim`` and ``equipoise study stability``.
+
+The two study commands register themselves on :data:`~equipoise.cli.study_cmd.study_app` (imported
+there); heavy imports happen inside the commands.
+"""
 
 from __future__ import annotations
 
-import csv
-import io
+from enum import Enum
 from pathlib import Path
+from typing import List, Optional
 
-import numpy as np
+import typer
 from rich.console import Console
 from rich.table import Table
 
-from ..cases import INITIAL_ANGLES, get_case
-from ..coupling import CouplingError, SubsystemMethod, cosimulate
-from ..coupling.study import convergence_study, parse_scheme, stability_study
-from ..results.atomic import atomic_write_text
-from ..results.cosim_plots import plot_convergence, plot_error_history, plot_stability
-from ..results.plots import plot_columns, save_figure
-from ..results.trajectory import write_json
-from .common import Target, UserError
-from .simulate_cmd import DEFAULT_DT, write_run
+from .common import Target, UserError, resolve, run_guarded
+from .study_cmd import study_app
 
-ERROR_COLUMNS = ("scheme", "dt", "quantity", "max_abs_error", "rms_error")
+console = Console()
+
 FIGURE_QUANTITIES = ("theta1", "theta2", "smd.r", "smd.r_dot", "smd.Fx", "smd.Fy")
+DEFAULT_STUDY_SCHEMES = ("zoh", "extrapolate", "implicit")
+DEFAULT_STABILITY_SCHEMES = ("zoh", "extrapolate", "iterate", "implicit")
+
+
+def _scheme_labels() -> list[str]:
+    """The scheme labels the CLI lists (iterate's constant relaxation: ``--relaxation`` is not offered)."""
+    out = ["zoh", "zoh-jacobi", "zoh-gauss-seidel", "zoh-gs"]
+    for p in ("", "1", "2", "3"):
+        out += [f"extrapolate{p}", f"extrapolate{p}-jacobi", f"extrapolate{p}-gauss-seidel", f"extrapolate{p}-gs"]
+    for p in ("", "0", "1", "2", "3"):
+        out += [f"iterate{p}", f"iterate{p}-aitken", f"implicit{p}"] + [f"implicit{p}-c{c}" for c in range(4)]
+    return out
+
+
+SchemeName = Enum("SchemeName", {s.replace("-", "_"): s for s in _scheme_labels()}, type=str)
+Variant = Enum("Variant", {v: v for v in ("vertical", "intermediate", "horizontal")}, type=str)
+
+_SCHEME_HELP = ("scheme label(s): zoh, zoh-gauss-seidel, extrapolateP, extrapolateP-gauss-seidel, iterateP, "
+                "implicitP, implicitP-cC (P: polynomial degree, C: corrections; e.g. extrapolate1, implicit2-c0)")
 
 
 def _schemes(specs, *, degree=None, ordering=None):
+    from ..coupling.study import parse_scheme
+
     try:
-        return [parse_scheme(s, degree=degree, ordering=ordering) for s in specs]
+        return [parse_scheme(str(getattr(s, "value", s)), degree=degree, ordering=ordering) for s in specs]
     except ValueError as exc:
         raise UserError(str(exc)) from None
 
 
-def write_csv(path: Path, rows, columns) -> Path:
-    """Rows (dicts) as CSV with the given columns, atomically; floats at full precision."""
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(columns)
-    for r in rows:
-        w.writerow([repr(float(r[c])) if isinstance(r[c], (float, np.floating)) else r[c] for c in columns])
-    return atomic_write_text(path, buf.getvalue())
-
-
 def run_cosim_simulate(target: Target, *, t_end, dt, scheme: str, degree, ordering, substeps: int, out: Path,
-                       console: Console):
+                       console: Console, animation: bool = True):
     """One co-simulation run: the monolithic run's files plus ``coupling.csv`` (per-step residual, energy)."""
+    from ..coupling import SubsystemMethod, cosimulate
+    from ..results.rundir import write_run
+    from .simulate_cmd import DEFAULT_DT
+
     sch = _schemes([scheme], degree=degree, ordering=ordering)[0]
     t_end = target.t_end if t_end is None else t_end
     dt = (target.dt or DEFAULT_DT) if dt is None else dt
-    try:
-        res = cosimulate(target.system, target.x0, t_end=t_end, dt=dt, scheme=sch,
-                         equipment=SubsystemMethod(substeps=substeps))
-    except CouplingError as exc:
-        raise UserError(str(exc)) from None
+    res = cosimulate(target.system, target.x0, t_end=t_end, dt=dt, scheme=sch,
+                     equipment=SubsystemMethod(substeps=substeps))
     traj = res.trajectory
-    traj.meta["target"] = {"label": target.label, "case": target.case, "variant": target.variant}
-    files = write_run(traj, out, extra={"coupling_steps_csv": "coupling.csv"})
+    traj.meta["target"] = target.record()
+    out.mkdir(parents=True, exist_ok=True)
     res.steps.to_csv(out / "coupling.csv")
+    files = write_run(traj, out, system=target.system, animation=animation,
+                      extra={"coupling_steps_csv": "coupling.csv"})
     c, e = traj.meta["coupling"], traj.meta["energy"]
     console.print(f"[green]{target.label}[/green] ({sch.label}, H = {dt:g} s): {len(traj)} samples, max interface "
                   f"residual {c['interface_residual']['max']:.2e}, energy balance error "
@@ -63,87 +75,96 @@ def run_cosim_simulate(target: Target, *, t_end, dt, scheme: str, degree, orderi
     return res
 
 
-def _split_values(values, case, scheme, dt):
-    """Attribute trailing space-separated values (``--dt 0.01 0.001``) to --case, --scheme or --dt by kind."""
-    cases, schemes, dts = list(case or []), list(scheme or []), list(dt or [])
-    for v in values or []:
-        if v in INITIAL_ANGLES:
-            cases.append(v)
-        else:
-            try:
-                dts.append(float(v))
-            except ValueError:
-                schemes.append(v)
-    return cases, schemes, dts
+def run_cosim_study(target: str, *, variants, schemes, dts, t_end, degree, ordering, substeps: int, out: Path,
+                    plots: bool = True) -> dict:
+    """Errors of every scheme at every step against the reference, per initial position; figures."""
+    import numpy as np
 
+    from ..coupling.study import convergence_study
+    from ..results.compare import write_errors_csv
+    from ..results.trajectory import write_json
 
-def run_cosim_study(case_name: str, *, variants, schemes, dts, t_end, degree, ordering, substeps: int, out: Path,
-                    console: Console) -> dict:
-    """Errors of every scheme at every step against the reference, per initial position; plots."""
     if not dts or any(not (d > 0 and np.isfinite(d)) for d in dts):
         raise UserError("--dt needs one or more finite steps > 0")
-    schs = _schemes(schemes or ["zoh", "extrapolate", "implicit"], degree=degree, ordering=ordering)
-    variants = variants or [None]
-    out.mkdir(parents=True, exist_ok=True)
-    summary = {"case": case_name, "schemes": [s.label for s in schs], "dts": list(dts), "variants": {}}
+    schs = _schemes(schemes or DEFAULT_STUDY_SCHEMES, degree=degree, ordering=ordering)
+    variants = [getattr(v, "value", v) for v in variants] or [None]
+    summary = {"target": target, "schemes": [s.label for s in schs], "dts": sorted(dts, reverse=True), "runs": {}}
     all_rows = []
     for variant in variants:
-        try:
-            c = get_case(case_name, variant)
-        except KeyError as exc:
-            raise UserError(str(exc.args[0])) from None
-        v = variant or c.default_variant
-        where = out if len(variants) == 1 else out / v
-        T = c.t_end if t_end is None else t_end
-        st = convergence_study(c.system, c.x0, t_end=T, schemes=schs, dts=sorted(dts, reverse=True),
+        tgt = resolve(target, variant)
+        where = out if len(variants) == 1 else out / (variant or "default")
+        where.mkdir(parents=True, exist_ok=True)
+        T = tgt.t_end if t_end is None else t_end
+        st = convergence_study(tgt.system, tgt.x0, t_end=T, schemes=schs, dts=sorted(dts, reverse=True),
                                substeps=substeps)
-        write_csv(where / "errors.csv", st.rows, ERROR_COLUMNS)
-        write_csv(where / "failures.csv", st.failures, ("scheme", "dt", "error", "macro_step", "t", "cause"))
-        all_rows += [{"case": v, **r} for r in st.rows]
-        names = [q for q in FIGURE_QUANTITIES if q in next(iter(st.references.values()))]
-        for d, ref in st.references.items():
-            runs = {lab: res.trajectory for (lab, dd), res in st.runs.items() if dd == d}
-            if runs:
-                save_figure(plot_columns(runs, names, reference=ref, title=f"{case_name} ({v}), H = {d:g} s"),
-                            where / f"comparison_dt{d:g}.png")
-                save_figure(plot_error_history(runs, ref, [q for q in names if q in ("theta1", "theta2", "smd.r")],
-                                               title=f"{case_name} ({v}), H = {d:g} s"),
-                            where / f"error_history_dt{d:g}.png")
-        quantities = [q for q in ("theta1", "theta2", "smd.r") if q in names]
-        orders = st.orders(quantities)
-        for q in quantities:
-            errs = {lab: st.errors(lab, q) for lab in orders}
-            save_figure(plot_convergence(errs, {lab: o[q] for lab, o in orders.items()}, quantity=q,
-                                         title=f"{case_name} ({v}): {q}"), where / f"convergence_{q}.png")
-        summary["variants"][v] = {"orders": orders, "failures": st.failures}
-        _print_table(console, f"{case_name} ({v}), max |error| over {T:g} s", st, quantities, schs, dts)
+        write_errors_csv(st.rows, where / "errors.csv", key_columns=("scheme", "dt"))
+        _write_rows(where / "failures.csv", st.failures, ("scheme", "dt", "error", "macro_step", "t", "cause"))
+        all_rows += [{"case": tgt.label, **r} for r in st.rows]
+        quantities = [q for q in ("theta1", "theta2", "smd.r") if any(r["quantity"] == q for r in st.rows)]
+        if plots:
+            _study_figures(st, where, tgt.label, quantities)
+        summary["runs"][tgt.label] = {"orders": st.orders(quantities), "failures": st.failures,
+                                      "wall_per_macro_step_us": {f"{lab} {d:g}": r.trajectory.meta["solver"]
+                                                                 ["wall_per_macro_step_us"]
+                                                                 for (lab, d), r in st.runs.items()}}
+        _print_table(f"{tgt.label}: max |error| against the monolithic reference over {T:g} s", st, quantities,
+                     schs, dts)
     if len(variants) > 1:
-        write_csv(out / "errors_all.csv", all_rows, ("case", *ERROR_COLUMNS))
+        write_errors_csv(all_rows, out / "errors_all.csv", key_columns=("case", "scheme", "dt"))
     write_json(out / "summary.json", _finite(summary))
-    console.print(f"wrote {out}/")
+    console.print(f"wrote {out}/ (errors.csv, failures.csv, summary.json{', figures' if plots else ''})")
     return summary
+
+
+def _study_figures(st, where: Path, label: str, quantities) -> None:
+    """Overlays in the manner of Figures 5-2, 5-4, 5-6, errors in time, and convergence with fitted orders."""
+    import numpy as np
+
+    from ..results.plots import plot_error_time, plot_error_vs_step, plot_overlay, save_figure
+
+    ref0 = next(iter(st.references.values()))
+    names = [q for q in FIGURE_QUANTITIES if q in ref0]
+    for d, ref in st.references.items():
+        runs = {lab: res.trajectory for (lab, dd), res in st.runs.items() if dd == d}
+        if runs:
+            save_figure(plot_overlay(runs, names, reference=ref, title=f"{label}, H = {d:g} s"),
+                        where / f"comparison_dt{d:g}.png")
+            save_figure(plot_error_time(runs, ref, quantities, title=f"{label}, H = {d:g} s: error"),
+                        where / f"error_time_dt{d:g}.png")
+    for q in quantities:
+        series = {}
+        for lab in dict.fromkeys(r["scheme"] for r in st.rows):
+            h, e = st.errors(lab, q)
+            if np.unique(h).size >= 2 and np.all(e > 0):
+                series[lab] = (h, e)
+        if series:
+            save_figure(plot_error_vs_step(series, quantity=q, step_label="macro step H [s]",
+                                           title=f"{label}: convergence of {q}"), where / f"convergence_{q}.png")
 
 
 def _finite(obj):
     """NaN (an order fitted from fewer than two points) becomes null in JSON."""
+    import math
+
     if isinstance(obj, dict):
         return {k: _finite(v) for k, v in obj.items()}
-    if isinstance(obj, list):
+    if isinstance(obj, (list, tuple)):
         return [_finite(v) for v in obj]
-    return None if isinstance(obj, float) and not np.isfinite(obj) else obj
+    return None if isinstance(obj, float) and not math.isfinite(obj) else obj
 
 
-def _print_table(console, title, st, quantities, schs, dts):
+def _print_table(title, st, quantities, schs, dts) -> None:
     table = Table(title=title)
-    table.add_column("scheme")
+    table.add_column("scheme", no_wrap=True)
     table.add_column("H [s]", justify="right")
     for q in quantities:
-        table.add_column(q, justify="right")
+        table.add_column(q, justify="right", no_wrap=True)
     failed = {(f["scheme"], f["dt"]): f["error"] for f in st.failures}
     for s in schs:
         for d in sorted(dts, reverse=True):
             if (s.label, d) in failed:
-                table.add_row(s.label, f"{d:g}", *["[red]" + failed[(s.label, d)] + "[/red]"] * len(quantities))
+                table.add_row(s.label, f"{d:g}", *[failed[(s.label, d)].replace("Coupling", "").replace("Error", "")]
+                              * len(quantities))
                 continue
             vals = {r["quantity"]: r["max_abs_error"] for r in st.rows if r["scheme"] == s.label and r["dt"] == d}
             table.add_row(s.label, f"{d:g}", *[f"{vals[q]:.2e}" for q in quantities])
@@ -151,20 +172,29 @@ def _print_table(console, title, st, quantities, schs, dts):
 
 
 def run_stability_study(*, schemes, mass_ratios, stiffnesses, steps: int, substeps: int, h_min: float,
-                        h_max: float, iterations: int, out: Path, console: Console) -> list[dict]:
-    """Largest stable macro step per scheme over equipment mass ratio × stiffness; CSV, table, plot."""
-    schs = _schemes(schemes or ["zoh", "extrapolate", "iterate", "implicit"])
+                        h_max: float, iterations: int, out: Path, plots: bool = True) -> list[dict]:
+    """Largest stable macro step per scheme over equipment mass ratio × stiffness; CSV, table, figure."""
+    from ..coupling.study import stability_study
+    from ..results.cosim_plots import plot_stability
+    from ..results.plots import save_figure
+    from ..results.trajectory import write_json
+
+    schs = _schemes(schemes or DEFAULT_STABILITY_SCHEMES)
     if not (0 < h_min < h_max):
         raise UserError("need 0 < --h-min < --h-max")
     rows = stability_study(schs, mass_ratios=mass_ratios, stiffnesses=stiffnesses, steps=steps, substeps=substeps,
                            h_min=h_min, h_max=h_max, iterations=iterations,
                            progress=lambda r, k, f: console.print(f"  mass ratio {r:g}, k = {k:g}: " + ", ".join(
                                f"{a} {b:.2g}" for a, b in f.items()), highlight=False))
-    write_csv(out / "stability.csv", rows, ("scheme", "mass_ratio", "mass", "k", "H_max"))
-    save_figure(plot_stability(rows, title=f"largest stable macro step ({steps} steps, equipment sub-steps "
-                                           f"{substeps}; x: unstable even at {h_min:g} s)"), out / "stability.png")
-    table = Table(title=f"largest stable macro step [s] (0: unstable at {h_min:g} s; {h_max:g}: stable at the cap)")
+    out.mkdir(parents=True, exist_ok=True)
+    _write_rows(out / "stability.csv", rows, ("scheme", "mass_ratio", "mass", "k", "H_max"))
+    write_json(out / "summary.json", {"schemes": [s.label for s in schs], "steps": steps, "substeps": substeps,
+                                      "h_min": h_min, "h_max": h_max, "iterations": iterations, "rows": rows})
+    if plots:
+        save_figure(plot_stability(rows, title=f"largest stable macro step ({steps} steps, equipment sub-steps "
+                                               f"{substeps})"), out / "stability.png")
     labels = list(dict.fromkeys(r["scheme"] for r in rows))
+    table = Table(title=f"largest stable macro step [s] (0: unstable at {h_min:g} s; {h_max:g}: the cap)")
     table.add_column("mass ratio")
     table.add_column("k [N/m]", justify="right")
     for lab in labels:
@@ -174,5 +204,61 @@ def run_stability_study(*, schemes, mass_ratios, stiffnesses, steps: int, subste
             vals = {r["scheme"]: r["H_max"] for r in rows if r["mass_ratio"] == ratio and r["k"] == k}
             table.add_row(f"{ratio:g}", f"{k:g}", *[f"{vals[lab]:.2g}" for lab in labels])
     console.print(table)
-    console.print(f"wrote {out}/stability.csv, stability.png")
+    console.print(f"wrote {out}/ (stability.csv, summary.json{', stability.png' if plots else ''})")
     return rows
+
+
+def _write_rows(path: Path, rows, columns) -> Path:
+    import csv
+    import io
+
+    from ..results.atomic import atomic_write_text
+
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(columns)
+    for r in rows:
+        w.writerow([repr(v) if isinstance(v, float) else v for v in (r[c] for c in columns)])
+    return atomic_write_text(path, buf.getvalue())
+
+
+@study_app.command("cosim")
+def study_cosim_cmd(
+    target: str = typer.Argument(..., metavar="CASE_OR_YAML", help="a built-in case or scenario with equipment"),
+    case: Optional[List[Variant]] = typer.Option(None, "--case", help="initial position(s), one or more"),
+    scheme: Optional[List[SchemeName]] = typer.Option(None, "--scheme", show_choices=False,
+                                                      help=_SCHEME_HELP + "; default zoh extrapolate implicit"),
+    dt: Optional[List[float]] = typer.Option(None, "--dt", help="macro step(s) in s; default 0.01 0.001 0.0001"),
+    t_end: Optional[float] = typer.Option(None, "--t-end", help="horizon in s (default: the case's, 3 s)"),
+    degree: Optional[int] = typer.Option(None, "--degree", help="polynomial degree where a label gives none"),
+    ordering: Optional[str] = typer.Option(None, "--ordering", help="jacobi or gauss-seidel where a label gives none"),
+    substeps: int = typer.Option(1, "--substeps", min=1, help="equipment internal steps per macro step"),
+    out: Path = typer.Option(Path("out/study-cosim"), "--out", help="output folder"),
+    plots: bool = typer.Option(True, "--plots/--no-plots", help="write the comparison and convergence figures"),
+) -> None:
+    """Co-simulation against the monolithic reference: errors.csv, Figures 5-2/5-4/5-6-style overlays,
+    errors in time and convergence with fitted orders."""
+    run_guarded(lambda: run_cosim_study(target, variants=case or [], schemes=scheme, dts=dt or [0.01, 0.001, 0.0001],
+                                        t_end=t_end, degree=degree, ordering=ordering, substeps=substeps, out=out,
+                                        plots=plots))
+
+
+@study_app.command("stability")
+def study_stability_cmd(
+    scheme: Optional[List[SchemeName]] = typer.Option(None, "--scheme", show_choices=False,
+                                                      help=_SCHEME_HELP + "; default zoh extrapolate iterate implicit"),
+    mass_ratio: Optional[List[float]] = typer.Option(None, "--mass-ratio",
+                                                     help="equipment / link-2 mass; default 0.01 0.1 0.3 1 10"),
+    k: Optional[List[float]] = typer.Option(None, "--k", help="spring stiffness in N/m; default 1e2 1e3 1e4 1e5"),
+    steps: int = typer.Option(400, "--steps", min=1, help="macro steps a stable run must survive"),
+    substeps: int = typer.Option(1, "--substeps", min=1, help="equipment internal steps per macro step"),
+    h_min: float = typer.Option(1e-5, "--h-min", help="smallest macro step tried, s"),
+    h_max: float = typer.Option(0.05, "--h-max", help="largest macro step tried, s"),
+    iterations: int = typer.Option(8, "--iterations", min=1, help="bisection iterations (in log H)"),
+    out: Path = typer.Option(Path("out/study-stability"), "--out", help="output folder"),
+    plots: bool = typer.Option(True, "--plots/--no-plots", help="write stability.png"),
+) -> None:
+    """Largest stable macro step of each scheme as the equipment's mass and stiffness grow (bisection on H)."""
+    run_guarded(lambda: run_stability_study(schemes=scheme, mass_ratios=mass_ratio or [0.01, 0.1, 0.3, 1.0, 10.0],
+                                            stiffnesses=k or [1e2, 1e3, 1e4, 1e5], steps=steps, substeps=substeps,
+                                            h_min=h_min, h_max=h_max, iterations=iterations, out=out, plots=plots))

@@ -179,3 +179,6 @@ def primary_cmd(
 ) -> None:
     """§3.5: the body driven by the reference's equipment motion; errors.csv, orders.csv and figures."""
     run_guarded(lambda: _run("primary", target, case, dt, solver or [], t_end, rtol, out, plots))
+
+
+from . import cosim_cmd  # noqa: E402,F401  (registers `study cosim` and `study stability`)

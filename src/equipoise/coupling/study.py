@@ -1,10 +1,9 @@
 """Studies of the coupling schemes: errors against the monolithic reference, fitted orders, stability.
 
 * :func:`trajectory_errors` — the ONE place where a co-simulated trajectory
-  is compared with the reference (max-abs and RMS error per column, on the
-  shared time grid);
+  is compared with the reference (:func:`equipoise.results.compare.compare`);
 * :func:`fit_order` — the slope of log error against log step (diffrax's
-  ``test_ode_order``);
+  ``test_ode_order``), skipping failed runs;
 * :func:`convergence_study` — schemes × macro steps on one system;
 * :func:`largest_stable_step` / :func:`stability_study` — bisection on the
   macro step for the largest one that runs without a
@@ -23,6 +22,8 @@ from ..equipment.types import SpringMassDamper
 from ..integrate.steppers import NonFiniteStateError
 from ..model.builders import planar_chain
 from ..monolithic import SystemFunctions
+from ..results.compare import compare
+from ..results.compare import fit_order as _fit_order
 from ..results.trajectory import Trajectory
 from ..simulate import simulate
 from .errors import CouplingError
@@ -70,25 +71,22 @@ def parse_scheme(spec: str, *, degree: int | None = None, ordering: str | None =
 
 
 def trajectory_errors(traj: Trajectory, reference: Trajectory, quantities=None) -> list[dict]:
-    """Max-abs and RMS error of each quantity of ``traj`` against ``reference`` on the same time grid."""
-    if traj.time.shape != reference.time.shape or not np.allclose(traj.time, reference.time, rtol=0, atol=1e-12):
-        raise ValueError("trajectory and reference must share one time grid")
+    """Max-abs and RMS error (and its time) of each quantity of ``traj`` against ``reference``.
+
+    The one place where a co-simulated run meets its reference:
+    :func:`equipoise.results.compare.compare` on the run's grid (the
+    reference is sampled there exactly when it shares the grid).
+    """
     names = [n for n in (quantities or traj.names) if n in reference]
-    rows = []
-    for n in names:
-        e = traj[n] - reference[n]
-        rows.append({"quantity": n, "max_abs_error": float(np.max(np.abs(e))),
-                     "rms_error": float(np.sqrt(np.mean(e ** 2)))})
-    return rows
+    return compare(traj, reference, names).rows()
 
 
 def fit_order(dts, errors) -> float:
-    """Least-squares slope of ``log(error)`` against ``log(dt)`` (NaN with fewer than two finite points)."""
+    """Slope of log(error) against log(dt) (:func:`equipoise.results.compare.fit_order`) over the
+    finite, positive points; NaN with fewer than two."""
     dts, errors = np.asarray(dts, float), np.asarray(errors, float)
     ok = np.isfinite(errors) & (errors > 0)
-    if ok.sum() < 2:
-        return float("nan")
-    return float(np.polyfit(np.log(dts[ok]), np.log(errors[ok]), 1)[0])
+    return _fit_order(dts[ok], errors[ok]) if np.unique(dts[ok]).size >= 2 else float("nan")
 
 
 @dataclass
