@@ -191,8 +191,9 @@ def run_stability_study(*, schemes, mass_ratios, stiffnesses, steps: int, subste
     write_json(out / "summary.json", {"schemes": [s.label for s in schs], "steps": steps, "substeps": substeps,
                                       "h_min": h_min, "h_max": h_max, "iterations": iterations, "rows": rows})
     if plots:
-        save_figure(plot_stability(rows, title=f"largest stable macro step ({steps} steps, equipment sub-steps "
-                                               f"{substeps})"), out / "stability.png")
+        save_figure(plot_stability(rows, h_min=h_min, title=f"largest stable macro step ({steps} steps, equipment "
+                                                           f"sub-steps {substeps}; x: unstable at {h_min:g} s)"),
+                    out / "stability.png")
     labels = list(dict.fromkeys(r["scheme"] for r in rows))
     table = Table(title=f"largest stable macro step [s] (0: unstable at {h_min:g} s; {h_max:g}: the cap)")
     table.add_column("mass ratio")
@@ -248,7 +249,7 @@ def study_stability_cmd(
     scheme: Optional[List[SchemeName]] = typer.Option(None, "--scheme", show_choices=False,
                                                       help=_SCHEME_HELP + "; default zoh extrapolate iterate implicit"),
     mass_ratio: Optional[List[float]] = typer.Option(None, "--mass-ratio",
-                                                     help="equipment / link-2 mass; default 0.01 0.1 0.3 1 10"),
+                                                     help="equipment / link-2 mass; default 0.01 0.1 0.25 1 10 (0.25: the thesis)"),
     k: Optional[List[float]] = typer.Option(None, "--k", help="spring stiffness in N/m; default 1e2 1e3 1e4 1e5"),
     steps: int = typer.Option(400, "--steps", min=1, help="macro steps a stable run must survive"),
     substeps: int = typer.Option(1, "--substeps", min=1, help="equipment internal steps per macro step"),
@@ -259,6 +260,6 @@ def study_stability_cmd(
     plots: bool = typer.Option(True, "--plots/--no-plots", help="write stability.png"),
 ) -> None:
     """Largest stable macro step of each scheme as the equipment's mass and stiffness grow (bisection on H)."""
-    run_guarded(lambda: run_stability_study(schemes=scheme, mass_ratios=mass_ratio or [0.01, 0.1, 0.3, 1.0, 10.0],
+    run_guarded(lambda: run_stability_study(schemes=scheme, mass_ratios=mass_ratio or [0.01, 0.1, 0.25, 1.0, 10.0],
                                             stiffnesses=k or [1e2, 1e3, 1e4, 1e5], steps=steps, substeps=substeps,
                                             h_min=h_min, h_max=h_max, iterations=iterations, out=out, plots=plots))

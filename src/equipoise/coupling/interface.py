@@ -30,7 +30,7 @@ balance checkable.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cache, cached_property
+from functools import cached_property
 
 import casadi as ca
 import numpy as np
@@ -112,6 +112,7 @@ class Partition:
             off += it.nx + 1
         self.item_slices = tuple(slices)
         self.n_plant = off
+        self._functions: dict = {}
 
     # -- sizes -----------------------------------------------------------------
     @property
@@ -132,9 +133,17 @@ class Partition:
         return ca.DM(S)
 
     # -- steppers over polynomial inputs ---------------------------------------
-    @cache
+    def cached(self, key, build):
+        """``build()`` once per ``key`` for this partition (compiled Functions live as long as it does)."""
+        if key not in self._functions:
+            self._functions[key] = build()
+        return self._functions[key]
+
     def primary_step(self, nodes: tuple[float, ...]) -> ca.Function:
         """``(xa_p [x_p; w_diss; w_in], W_nodes (6E × len(nodes)), tau, H) -> xa_p`` after one macro step."""
+        return self.cached(("primary_step", nodes), lambda: self._primary_step(nodes))
+
+    def _primary_step(self, nodes):
         m, nn = self.m, len(nodes)
         xa, Wn = ca.SX.sym("xa_p", 2 * m + 2), ca.SX.sym("W_nodes", self.nW * nn)
         tau, H = ca.SX.sym("tau", m), ca.SX.sym("H")
@@ -148,9 +157,11 @@ class Partition:
         out = _substepped(ode, self.primary_method, xa, ca.reshape(Wn, self.nW, nn), nodes, H)
         return ca.Function("primary_step", [xa, Wn, tau, H], [out])
 
-    @cache
     def item_step(self, i: int, nodes: tuple[float, ...]) -> ca.Function:
         """``(xa_e [x_e; w_diss], K_nodes (24 × len(nodes)), H) -> xa_e`` for item ``i``."""
+        return self.cached(("item_step", i, nodes), lambda: self._item_step(i, nodes))
+
+    def _item_step(self, i, nodes):
         it, nn = self.items[i], len(nodes)
         xa, Kn, H = ca.SX.sym("xa_e", it.nx + 1), ca.SX.sym("K_nodes", KIN_SIZE * nn), ca.SX.sym("H")
 

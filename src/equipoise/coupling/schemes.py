@@ -37,7 +37,6 @@ from __future__ import annotations
 
 from abc import ABC
 from dataclasses import dataclass
-from functools import cache
 
 import casadi as ca
 import numpy as np
@@ -144,13 +143,13 @@ class CouplingScheme(ABC):
 
     def macro_step(self, part: Partition) -> ca.Function:
         """ONE Function ``(z, tau, H) -> (z_next, diag)``: a regular macro step."""
-        return _macro_step(self, part)
+        return part.cached((self, "step"), lambda: _macro_step(self, part))
 
     def startup_block(self, part: Partition, n: int) -> ca.Function:
         """ONE Function ``(z0, tau, H) -> (Z (nz × n), diag (2 × n))``: the first ``n ≤ p`` steps together."""
         if not 1 <= n <= self.degree:
             raise ValueError(f"{self.label}: a startup block has 1..{self.degree} steps, not {n}")
-        return _startup_block(self, part, n)
+        return part.cached((self, "startup", n), lambda: _startup_block(self, part, n))
 
 
 def _views(scheme, part, z):
@@ -179,7 +178,6 @@ def _pass(scheme, part, xa_p, xa_e, W_nodes, W_end, K_nodes_of, w_nodes, k_nodes
     return xa_p1, xa_e1, K1, W_out, K_out
 
 
-@cache
 def _macro_step(scheme: CouplingScheme, part: Partition) -> ca.Function:
     plan = scheme.plan()
     z = ca.SX.sym("z", scheme.state_size(part))
@@ -208,7 +206,6 @@ def _macro_step(scheme: CouplingScheme, part: Partition) -> ca.Function:
                        ["z_next", "diag"], {"cse": True})
 
 
-@cache
 def _startup_block(scheme: CouplingScheme, part: Partition, n: int) -> ca.Function:
     z = ca.SX.sym("z", scheme.state_size(part))
     tau, H = ca.SX.sym("tau", part.m), ca.SX.sym("H")

@@ -110,12 +110,12 @@ class ConvergenceStudy:
 
 
 def convergence_study(system: System, x0, *, t_end: float, schemes, dts, substeps: int = 1,
-                      keep_runs: bool = True, reference_rtol: float = 1e-12) -> ConvergenceStudy:
+                      keep_runs: bool = True, reference_rtol: float = 1e-14) -> ConvergenceStudy:
     """Every scheme at every macro step against the monolithic reference on the same grid.
 
-    The reference is CVODES at ``reference_rtol`` (``atol`` 100× smaller): at the default
-    1e-12 its own error over the thesis's 3 s is ~5e-10 rad, below every error it measures
-    here (at CVODES's usual 1e-10 it is ~2e-8 rad in the horizontal case).
+    The reference is CVODES at ``reference_rtol`` (``atol`` 100× smaller, as the driven
+    studies): at 1e-14 its own error over the thesis's 3 s is ~6e-12 rad in the horizontal
+    case (measured against RK4 at 1e-4 s), at 1e-12 ~5e-10, at CVODES's usual 1e-10 ~2e-8.
     """
     part = Partition(system, equipment=SubsystemMethod(substeps=substeps))
     fns = SystemFunctions(system)
