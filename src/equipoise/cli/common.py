@@ -12,9 +12,9 @@ from rich.console import Console
 from rich.markup import escape
 
 from ..assembly import System
+from ..coupling.errors import CouplingError
 from ..integrate.steppers import NonFiniteStateError
 from ..model.description import InvalidModelError
-from ..coupling.errors import CouplingError
 from ..simulate import IntegrationError
 
 _err = Console(stderr=True)

@@ -248,8 +248,8 @@ def study_cosim_cmd(
 def study_stability_cmd(
     scheme: Optional[List[SchemeName]] = typer.Option(None, "--scheme", show_choices=False,
                                                       help=_SCHEME_HELP + "; default zoh extrapolate iterate implicit"),
-    mass_ratio: Optional[List[float]] = typer.Option(None, "--mass-ratio",
-                                                     help="equipment / link-2 mass; default 0.01 0.1 0.25 1 10 (0.25: the thesis)"),
+    mass_ratio: Optional[List[float]] = typer.Option(
+        None, "--mass-ratio", help="equipment / link-2 mass; default 0.01 0.1 0.25 1 10 (0.25: the thesis)"),
     k: Optional[List[float]] = typer.Option(None, "--k", help="spring stiffness in N/m; default 1e2 1e3 1e4 1e5"),
     steps: int = typer.Option(400, "--steps", min=1, help="macro steps a stable run must survive"),
     substeps: int = typer.Option(1, "--substeps", min=1, help="equipment internal steps per macro step"),

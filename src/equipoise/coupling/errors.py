@@ -71,16 +71,22 @@ def _stepper_ratio(ode, fixed, x, h: float) -> float:
     return float(np.max(np.abs(np.linalg.eigvals(J)))) * h if J.size else 0.0
 
 
-def diagnose(part, scheme, z_plants, W, K, tau, H) -> tuple[str, str]:
+def diagnose(part, scheme, z_plants, W, K, tau, H, *, convergence: bool = False) -> tuple[str, str]:
     """``(cause, suggestion)`` from plant states ``z_plants`` (the initial one, then the last finite one)
-    and the last finite records ``W``, ``K``."""
+    and the last finite records ``W``, ``K``; ``convergence`` for an iteration that missed its tolerance."""
+    if convergence:
+        rho = loop_ratio(part, z_plants[0], tau)
+        return (f"{scheme.passes} passes do not contract the interface residual enough (added-mass ratio "
+                f"ρ(−DG) = {rho:.3g} at t0; scalar relaxation contracts slowly when ρ is large)",
+                "raise max_iterations, loosen rtol, reduce --dt, or use --scheme implicit")
     bound = scheme.loop_bound()
     for zp, when in zip(z_plants, ("at t0", "at the last finite state")):
         rho = loop_ratio(part, zp, tau)
         if rho >= bound:
             return (f"the algebraic loop is unstable: the added-mass ratio ρ(−DG) = {rho:.3g} {when} exceeds "
                     f"{bound:.3g}, the bound of {scheme.label}'s lagged loop, at any macro step",
-                    "use --scheme implicit (solves the loop with G and D) or iterate with aitken relaxation")
+                    "use --scheme implicit (solves the loop with G and D), or iterate (converges it, slowly when "
+                    "ρ is large)")
     x_p, x_e = part.split(np.asarray(z_plants[-1], float).ravel())
     lim_p = RK_REAL_LIMIT.get(part.primary_method.tableau.order, 2.0)
     lim_e = RK_REAL_LIMIT.get(part.equipment_method.tableau.order, 2.0)

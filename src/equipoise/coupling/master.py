@@ -27,7 +27,6 @@ from __future__ import annotations
 import time as _time
 from dataclasses import dataclass
 
-import casadi as ca
 import numpy as np
 
 from ..assembly import System
@@ -85,7 +84,7 @@ def _fail(cls, part, scheme, Z, n, t, tau, H, why: str, *, report: int | None = 
     good = [j for j in range(min(n, Z.shape[1] - 1), -1, -1) if np.all(np.isfinite(Z[:, j]))]
     cols = [scheme.unpack(part, Z[:, j:j + 1]) for j in (0, good[0] if good else 0)]
     cause, suggestion = diagnose(part, scheme, [c[0].ravel() for c in cols], cols[-1][1].ravel(),
-                                 cols[-1][2].ravel(), tau, H)
+                                 cols[-1][2].ravel(), tau, H, convergence=cls is CouplingNotConvergedError)
     raise cls(scheme.label, n if report is None else report, t, f"{why}; likely cause: {cause}", suggestion)
 
 
