@@ -160,6 +160,20 @@ def test_master_steps_equal_the_one_call_run(thesis):
     np.testing.assert_array_equal(m.step(), a)
 
 
+def test_compiled_loop_equals_the_vm(thesis):
+    """The generated C loop over the macro step gives the VM's ``mapaccum`` numbers exactly."""
+    from equipoise.codegen import find_compiler
+
+    if find_compiler() is None:
+        pytest.skip("no C compiler: cosimulate runs in the VM")
+    system, x0, part, _ = thesis
+    a = cosimulate(system, x0, t_end=0.1, dt=1e-3, scheme=Implicit(), partition=part, compile=True)
+    b = cosimulate(system, x0, t_end=0.1, dt=1e-3, scheme=Implicit(), partition=part, compile=False)
+    assert a.trajectory.meta["solver"]["compiled"] and not b.trajectory.meta["solver"]["compiled"]
+    for n in a.trajectory.names:
+        np.testing.assert_array_equal(a.trajectory[n], b.trajectory[n])
+
+
 def test_energy_balance_and_quadratures(thesis):
     """The co-simulation's dissipated work (per-subsystem quadratures) matches the monolithic run's, and its
     energy balance error shrinks with the scheme's order (implicit p = 3: < 1e-7 J at H = 1 ms)."""

@@ -2,7 +2,7 @@
 
 * :mod:`.interface`: the subsystems as steppers over polynomial inputs (:class:`Partition`);
 * :mod:`.schemes`: ``zoh`` (the thesis), ``extrapolate``, ``iterate``, ``implicit``;
-* :mod:`.master`: :func:`cosimulate` (a whole run in one CasADi call) and :class:`CosimMaster`;
+* :mod:`.master`: :func:`cosimulate` (a whole run in two calls, no Python per step) and :class:`CosimMaster`;
 * :mod:`.errors`: typed failures with their likely cause;
 * :mod:`.study`: convergence (errors against the monolithic reference, fitted orders) and stability.
 """

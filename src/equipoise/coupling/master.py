@@ -1,11 +1,12 @@
-"""The co-simulation master: a whole run in one CasADi call, or step by step.
+"""The co-simulation master: a whole run in two calls, or step by step.
 
-:func:`cosimulate` runs a horizon as two CasADi calls: the scheme's startup
-block (its first ``degree`` steps, solved together) and ONE ``mapaccum`` call
-of its macro-step Function — no Python per macro step.  :class:`CosimMaster`
-offers the same Functions through ``init``/``step``/``snapshot``/``restore``
-for drivers and tests (one Function call per macro step: ~30 µs each, so not
-for long runs).
+:func:`cosimulate` runs a horizon as two calls: the scheme's startup block
+(its first ``degree`` steps, solved together) and ONE loop over its
+macro-step Function — a generated C loop (:mod:`equipoise.fastrun`), or
+``mapaccum`` in CasADi's VM without a compiler — with no Python per macro
+step.  :class:`CosimMaster` offers the same Functions through
+``init``/``step``/``snapshot``/``restore`` for drivers and tests (one
+Function call per macro step: ~30 µs each, so not for long runs).
 
 Both start from a consistent exchange at ``t0`` (:func:`initial_exchange`):
 the algebraic loop ``W = wrench(x_e, kin(x_p, W))`` converged by Aitken's
@@ -27,9 +28,12 @@ from __future__ import annotations
 import time as _time
 from dataclasses import dataclass
 
+import casadi as ca
 import numpy as np
 
 from ..assembly import System
+from ..fastrun import make_run
+from ..integrate.steppers import NonFiniteStateError
 from ..monolithic import SystemFunctions
 from ..records import KIN_SIZE
 from ..results.trajectory import Trajectory
@@ -144,15 +148,32 @@ def _outputs(part, scheme, Z, tau):
     return A, Wn
 
 
+def _loop(part: Partition, scheme: CouplingScheme, compile: bool | None):
+    """The regular macro steps as one :func:`~equipoise.fastrun.make_run` loop (``diag`` carried in the state)."""
+    def build():
+        f = scheme.macro_step(part)
+        nz = f.size1_in(0)
+        z, tau, H = ca.SX.sym("z", nz + 2), ca.SX.sym("tau", part.m), ca.SX.sym("H")
+        z_next, diag = f(z[:nz], tau, H)
+        ext = ca.Function(f"{f.name()}_run", [z, tau, H], [ca.vertcat(z_next, diag)], {"cse": True})
+        return make_run(ext, compile=compile)
+
+    return part.cached((scheme, "loop", compile), build)
+
+
 def cosimulate(system: System, x0, *, t_end: float, dt: float, scheme: CouplingScheme, tau=None,
                primary: SubsystemMethod = SubsystemMethod(), equipment: SubsystemMethod = SubsystemMethod(),
-               partition: Partition | None = None, functions: SystemFunctions | None = None) -> CosimResult:
-    """Co-simulate ``system`` from ``x0`` over ``[0, t_end]`` with macro step ``dt``, in one CasADi call.
+               partition: Partition | None = None, functions: SystemFunctions | None = None,
+               compile: bool | None = None) -> CosimResult:
+    """Co-simulate ``system`` from ``x0`` over ``[0, t_end]`` with macro step ``dt``, in two calls.
 
     Each subsystem is stepped by its own method (``primary``/``equipment``:
     tableau and sub-steps); pass a ``partition`` to reuse compiled Functions
-    across runs of one system.  Raises :class:`~.errors.CouplingDivergedError`
-    or :class:`~.errors.CouplingNotConvergedError` rather than return a bad run.
+    across runs of one system.  The regular steps run as one generated C loop
+    over the macro-step Function when a C compiler is present
+    (:mod:`equipoise.fastrun`; ``compile=False``: CasADi's ``mapaccum`` in the
+    VM, identical numbers).  Raises :class:`~.errors.CouplingDivergedError` or
+    :class:`~.errors.CouplingNotConvergedError` rather than return a bad run.
     """
     part = partition or Partition(system, primary=primary, equipment=equipment)
     if part.system is not system:
@@ -169,17 +190,22 @@ def cosimulate(system: System, x0, *, t_end: float, dt: float, scheme: CouplingS
     n_b = min(scheme.degree, N)
     block = scheme.startup_block(part, n_b) if n_b else None
     n_run = N - n_b
-    run = scheme.macro_step(part).mapaccum("run", n_run) if n_run else None
+    run = _loop(part, scheme, compile) if n_run else None
     wall = _time.perf_counter()
     cols, diags = [z[:, None]], []
     if block is not None:  # the first `degree` steps: one call
         Zb, Db = block(z, tau_c, dt)
         cols.append(np.asarray(Zb, float))
         diags.append(np.asarray(Db, float))
-    if run is not None:
-        Zr, Dr = run(cols[-1][:, -1], tau_c, dt)
-        cols.append(np.asarray(Zr, float))
-        diags.append(np.asarray(Dr, float))
+    if run is not None:  # every other step: one call
+        z_start = cols[-1][:, -1]
+        try:
+            ZD = run(np.r_[z_start, 0.0, 0.0], tau_c, dt, n_run, where=scheme.label)
+            Zr, Dr = ZD[:-2], ZD[-2:]
+        except NonFiniteStateError:  # the loop stops at a blow-up: rerun in the VM to diagnose it
+            Zr, Dr = (np.asarray(a, float) for a in scheme.macro_step(part).mapaccum(n_run)(z_start, tau_c, dt))
+        cols.append(Zr)
+        diags.append(Dr)
     wall = _time.perf_counter() - wall
     Z, diag = np.hstack(cols), np.hstack(diags)
     X, res, energy = check_run(part, scheme, fns, t, Z, diag, tau_c, dt)
@@ -189,6 +215,7 @@ def cosimulate(system: System, x0, *, t_end: float, dt: float, scheme: CouplingS
               "primary": {"tableau": part.primary_method.tableau.name, "substeps": part.primary_method.substeps},
               "equipment": {"tableau": part.equipment_method.tableau.name,
                             "substeps": part.equipment_method.substeps},
+              "compiled": bool(run.compiled) if run is not None else False,
               "wall_time_s": wall, "wall_per_macro_step_us": 1e6 * wall / max(N, 1)}
     inc = np.r_[0.0, np.diff(res)]
     r = np.r_[0.0, diag[0]]

@@ -24,8 +24,8 @@ the last ``depth = p + 1`` exchanged records, newest first::
     z = [ plant | W_n, W_{n-1}, …, W_{n-p} (6E each) | K_n, …, K_{n-p} (24E each) ]
 
 and the macro step is ONE ``casadi.Function`` ``(z, tau, H) -> (z_next,
-diag)``, ``diag = [max|r|, max|W'|]``, run over a whole horizon with
-``mapaccum`` (see :mod:`.master`).  A scheme of degree ``p`` lacks history
+diag)``, ``diag = [max|r|, max|W'|]``, looped over a whole horizon in one
+call (see :mod:`.master`).  A scheme of degree ``p`` lacks history
 for its first ``p`` steps: :meth:`CouplingScheme.startup_block` solves them
 together, as one Function whose subsystems follow ONE degree-``p``
 polynomial through the nodes ``T_0 … T_p`` (the unknown ``W_1 … W_p``

@@ -110,7 +110,8 @@ class ConvergenceStudy:
 
 
 def convergence_study(system: System, x0, *, t_end: float, schemes, dts, substeps: int = 1,
-                      keep_runs: bool = True, reference_rtol: float = 1e-14) -> ConvergenceStudy:
+                      keep_runs: bool = True, reference_rtol: float = 1e-14,
+                      compile: bool | None = None) -> ConvergenceStudy:
     """Every scheme at every macro step against the monolithic reference on the same grid.
 
     The reference is CVODES at ``reference_rtol`` (``atol`` 100× smaller, as the driven
@@ -127,7 +128,7 @@ def convergence_study(system: System, x0, *, t_end: float, schemes, dts, substep
         for sch in schemes:
             try:
                 res: CosimResult = cosimulate(system, x0, t_end=t_end, dt=dt, scheme=sch, partition=part,
-                                              functions=fns)
+                                              functions=fns, compile=compile)
             except CouplingError as exc:
                 out.failures.append({"scheme": sch.label, "dt": dt, "error": type(exc).__name__,
                                      "macro_step": exc.macro_step, "t": exc.t, "cause": exc.cause})
@@ -152,7 +153,7 @@ def smd_variant(*, mass: float, k: float, zeta: float | None = None, lengths=(1.
 
 def _stable_cosim(system, x0, scheme, H, *, steps, partition) -> bool:
     try:
-        cosimulate(system, x0, t_end=steps * H, dt=H, scheme=scheme, partition=partition)
+        cosimulate(system, x0, t_end=steps * H, dt=H, scheme=scheme, partition=partition, compile=False)
         return True
     except CouplingError:
         return False
@@ -160,7 +161,7 @@ def _stable_cosim(system, x0, scheme, H, *, steps, partition) -> bool:
 
 def _stable_monolithic(system, x0, H, *, steps, functions) -> bool:
     try:
-        tr = simulate(system, x0, t_end=steps * H, dt=H, method="rk4", functions=functions)
+        tr = simulate(system, x0, t_end=steps * H, dt=H, method="rk4", functions=functions, compile=False)
     except NonFiniteStateError:
         return False
     return tr.meta["energy"]["max_rel_balance_error"] <= ENERGY_BLOWUP
@@ -191,6 +192,7 @@ def stability_study(schemes, *, mass_ratios, stiffnesses, steps: int = 400, h_mi
 
     ``mass_ratios`` multiply link 2's mass (0.8 kg); a step is stable when ``steps`` macro steps from
     the thesis's start (θ1 = ``theta1``, at rest) run without a :class:`~.errors.CouplingError`.
+    Runs use the VM (``compile=False``): every system is new, and short runs do not repay a build.
     """
     rows = []
     for ratio in mass_ratios:
