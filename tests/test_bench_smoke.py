@@ -99,3 +99,13 @@ def test_prediction_quick_table():
     assert ff[3] == "success" and ff[7] < 1e-5 and ff[8] < 1e-3
     assert rows["lift"][3] == "success"
     assert any("target" in n for n in t.notes)
+
+
+def test_cosim_quick_table():
+    """Benchmark 3 in quick mode: each timed scheme ran and stayed near the reference (no timing asserted)."""
+    from equipoise.bench import run_benchmark
+
+    t = run_benchmark("cosim", quick=True)
+    rows = {r[0]: r for r in t.rows}
+    assert rows["implicit3-c1"][4] < 1e-6  # 0.3 s at H = 1 ms: the implicit scheme's error is ~1e-10
+    assert rows["zoh-jacobi"][2] > 0

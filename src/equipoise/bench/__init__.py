@@ -12,6 +12,7 @@ import importlib
 BENCHMARKS = {
     "dynamics": "equipoise.bench.dynamics",
     "rollout": "equipoise.bench.rollout",
+    "cosim": "equipoise.bench.cosim",
     "batch": "equipoise.bench.batch",
     "prediction": "equipoise.bench.prediction",
 }

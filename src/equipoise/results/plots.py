@@ -45,6 +45,16 @@ LABEL_COLORS = {
     "reference": "#000000", "cvodes": "#000000", "equipoise": "#1f77b4",
     "rk4": "#1f77b4", "rk3": "#2ca02c", "heun": "#ff7f0e", "euler": "#d62728",
     "vertical": "#9467bd", "intermediate": "#1f77b4", "horizontal": "#ff7f0e",
+    # driven solvers (issue 3) and prediction transcriptions (issue 5)
+    "frozen": "#d62728", "integrated": "#2ca02c",
+    "hermite-simpson": "#1f77b4", "trapezoidal": "#ff7f0e", "bspline": "#9467bd",
+    "simultaneous": "#1f77b4", "staggered": "#d62728",
+    # co-simulation schemes: one distinct colour each (tab20), so no two share one in a figure
+    "zoh-jacobi": "#d62728", "zoh-gauss-seidel": "#ff9896",
+    "extrapolate1": "#8c564b", "extrapolate2": "#c49c94", "extrapolate3": "#e377c2",
+    "iterate1-aitken": "#f7b6d2", "iterate2-aitken": "#bcbd22", "iterate3-aitken": "#dbdb8d",
+    "implicit1-c0": "#aec7e8", "implicit1-c1": "#17becf", "implicit2-c0": "#9edae5",
+    "implicit2-c1": "#2ca02c", "implicit3-c0": "#98df8a", "implicit3-c1": "#1f77b4",
 }
 REFERENCE_STYLE = {"color": "black", "lw": 2.6, "alpha": 0.3}
 

@@ -1,0 +1,70 @@
+"""Benchmark 3: co-simulation cost per macro step, each scheme relative to a monolithic step.
+
+Target: ≤ 1.5× a monolithic step.  Both sides run the thesis model
+(two-link + SMD, intermediate start) for 3,000 steps of 1 ms through the same
+machinery, measured in the same process: the monolithic RK4 step of the
+assembled system and each scheme's macro step, each as one generated C loop
+(:mod:`equipoise.fastrun`; the CasADi VM without a compiler).  The whole
+``cosimulate`` call (start-up block, checks and outputs included) is shown
+beside the loop, and every run's error against the reference, so that a
+cheap wrong scheme cannot look good.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..cases import get_case
+from ..coupling import Partition, cosimulate, initial_exchange
+from ..coupling.master import _loop
+from ..coupling.study import parse_scheme
+from ..fastrun import make_run
+from ..integrate.steppers import rk_step_function
+from ..monolithic import SystemFunctions
+from ..simulate import _augmented, simulate
+from .common import BenchTable, median_time
+
+TARGET_RATIO = 1.5
+SCHEMES = ("zoh-jacobi", "zoh-gauss-seidel", "extrapolate2", "iterate3-aitken", "implicit3-c0", "implicit3-c1")
+
+
+def run(*, quick: bool = False) -> BenchTable:
+    steps = 300 if quick else 3000
+    H = 1e-3
+    repeats = 3 if quick else 21
+    c = get_case("two-link-smd", "intermediate")
+    fns = SystemFunctions(c.system)
+    # the monolithic step as simulate() runs it: the ODE with its two energy quadratures, as the
+    # co-simulation's macro step carries its own energy quadratures and diagnostics
+    mono = make_run(rk_step_function(_augmented(fns)))
+    xa0 = np.r_[c.x0, 0.0, 0.0]
+    t_mono = median_time(lambda: mono(xa0, np.zeros(2), H, steps), repeats=repeats) / steps
+    ref = simulate(c.system, c.x0, t_end=steps * H, dt=H, rtol=1e-12, atol=1e-14)
+    part = Partition(c.system)
+    table = BenchTable(f"3. co-simulation cost per macro step (two-link + SMD, H = 1 ms, {steps} steps)",
+                       ["scheme", "loop µs/step", "ratio to monolithic", "whole call ms", "max |Δθ| [rad]",
+                        "≤ 1.5×"])
+    table.add("monolithic RK4 (+ energy quadratures)", t_mono * 1e6, 1.0, float("nan"), 0.0, "-")
+    for label in (SCHEMES[:2] + SCHEMES[-1:]) if quick else SCHEMES:
+        scheme = parse_scheme(label)
+        loop = _loop(part, scheme, None)
+        z0 = np.zeros(loop.nx)
+        z0[: loop.nx - 2] = scheme.initial_state(part, c.x0, *initial_exchange(part, c.x0, np.zeros(part.m)))
+        try:
+            t_loop = median_time(lambda: loop(z0, np.zeros(2), H, steps), repeats=repeats) / steps
+        except FloatingPointError:
+            table.add(label, float("nan"), float("nan"), float("nan"), "diverges", "-")
+            continue
+        try:
+            t_call = median_time(lambda: cosimulate(c.system, c.x0, t_end=steps * H, dt=H, scheme=scheme,
+                                                    partition=part, functions=fns), repeats=3, warmup=1)
+            res = cosimulate(c.system, c.x0, t_end=steps * H, dt=H, scheme=scheme, partition=part, functions=fns)
+            err = max(float(np.max(np.abs(res.trajectory[n] - ref[n]))) for n in ("theta1", "theta2"))
+        except Exception as exc:  # a diverging scheme is reported, not timed as a solution
+            t_call, err = float("nan"), type(exc).__name__
+        ratio = t_loop / t_mono
+        table.add(label, t_loop * 1e6, ratio, t_call * 1e3, err, "yes" if ratio <= TARGET_RATIO else "no")
+    table.notes.append(f"compiled loops: {mono.compiled}; the ratio compares loop bodies (one macro step vs one "
+                       "monolithic RK4 step); 'whole call' adds the start-up block, checks and output columns")
+    return table
+
