@@ -49,6 +49,7 @@ def test_study_cosim_writes_errors_and_figures(tmp_path):
     r = runner.invoke(app, ["study", "cosim", "two-link-smd", "--case", "intermediate", "--scheme", "zoh",
                             "extrapolate1", "implicit", "--dt", "0.01", "0.005", "--t-end", "0.2", "--out", str(out)])
     assert r.exit_code == 0, r.output
+    assert (out / "report.html").is_file()  # every study writes its report
     with open(out / "errors.csv", newline="") as fh:
         rows = list(csv.DictReader(fh))
     assert set(("scheme", "dt", "quantity", "max_abs_error", "rms_error")) <= set(rows[0])

@@ -88,6 +88,7 @@ def test_cli_study_secondary_both_spellings(tmp_path):
     assert a == b and len(a) == 2 * 2 * 6
     assert "smd.r_ddot" in listed.output and (tmp_path / "a" / "convergence.png").exists()
     assert not (tmp_path / "b" / "convergence.png").exists()
+    assert (tmp_path / "a" / "report.html").is_file() and (tmp_path / "b" / "report.html").is_file()
 
 
 def test_cli_study_errors_are_messages(tmp_path):

@@ -20,6 +20,7 @@ def test_predict_free_fall_writes_solution_summary_and_plots(tmp_path):
     assert summary["status"] == "success"
     dev = summary["deviations_from_reference"]
     assert dev["max_abs_theta_error_rad"] < 1e-9 and dev["max_abs_tau_Nm"] < 1e-9  # vertical: rest
+    assert (out / "report.html").is_file()  # every predict run writes its report
     sol = Trajectory.from_csv(out / "solution.csv")
     for col in ("theta1", "theta1_dot", "theta1_ddot", "smd.r", "smd.r_dot", "smd.Fx", "smd.Mz",
                 "tau_theta1", "tau_theta2"):

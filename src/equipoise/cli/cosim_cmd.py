@@ -14,6 +14,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from ..results.folder_report import write_folder_report
 from .common import Target, UserError, resolve, run_guarded
 from .study_cmd import study_app
 
@@ -112,7 +113,9 @@ def run_cosim_study(target: str, *, variants, schemes, dts, t_end, degree, order
     if len(variants) > 1:
         write_errors_csv(all_rows, out / "errors_all.csv", key_columns=("case", "scheme", "dt"))
     write_json(out / "summary.json", _finite(summary))
+    report = write_folder_report(out, "co-simulation study: " + ", ".join(s.label for s in schs))
     console.print(f"wrote {out}/ (errors.csv, failures.csv, summary.json{', figures' if plots else ''})")
+    console.print(f"report: {report}")
     return summary
 
 
@@ -205,7 +208,9 @@ def run_stability_study(*, schemes, mass_ratios, stiffnesses, steps: int, subste
             vals = {r["scheme"]: r["H_max"] for r in rows if r["mass_ratio"] == ratio and r["k"] == k}
             table.add_row(f"{ratio:g}", f"{k:g}", *[f"{vals[lab]:.2g}" for lab in labels])
     console.print(table)
+    report = write_folder_report(out, "co-simulation stability study")
     console.print(f"wrote {out}/ (stability.csv, summary.json{', stability.png' if plots else ''})")
+    console.print(f"report: {report}")
     return rows
 
 

@@ -21,6 +21,7 @@ from rich import box
 from rich.console import Console
 from rich.table import Table
 
+from ..results.folder_report import write_folder_report
 from .common import Target, UserError, resolve
 
 DEFAULT_NODES = {"hermite-simpson": 180, "trapezoidal": 180, "bspline": 180}
@@ -188,7 +189,9 @@ def _report(console: Console, result, summary: dict, out: Path) -> None:
     if len(result.starts) > 1:
         console.print("starts: " + ", ".join(f"#{s.index} {s.status} J={s.objective:.6g}{' (best)' if s.best else ''}"
                                              for s in result.starts))
+    report = write_folder_report(out, f"prediction: {result.transcription}, {result.coupling}")
     console.print(f"wrote {out}/solution.csv, summary.json and plots")
+    console.print(f"report: {report}")
 
 
 def _cell(row) -> str:
@@ -225,7 +228,9 @@ def run_sweep(*, masses, stiffnesses, nodes: int, starts: int, omega: float, out
         cells = {r.coupling: _cell(r) for r in rows if (r.mass, r.k) == key}
         table.add_row(f"{key[0]:g}, {key[1]:g}", cells.get("simultaneous", ""), *[cells.get(sc, "") for sc in schemes])
     Console(width=max(console.width, 112), file=console.file).print(table)  # wider than a pipe's 80 columns
+    report = write_folder_report(out, f"lift sweep: simultaneous vs staggered, Hermite–Simpson {nodes}")
     console.print(f"wrote {out}/sweep.json and sweep.csv")
+    console.print(f"report: {report}")
     return rows
 
 

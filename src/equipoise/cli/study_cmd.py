@@ -25,6 +25,7 @@ from rich.console import Console
 from rich.table import Table
 from typer.core import TyperGroup
 
+from ..results.folder_report import write_folder_report
 from .common import run_guarded
 
 
@@ -129,7 +130,9 @@ def _print_result(res, files) -> None:
                           "–" if p is None else f"{p:.2f}")
         console.print(table)
     what = "orders.csv, summary.json and figures" if "convergence" in files else "orders.csv and summary.json"
+    report = write_folder_report(files["errors"].parent, f"{res.label}: driven {res.kind} study")
     console.print(f"wrote {files['errors']}, {what} to {files['errors'].parent}/")
+    console.print(f"report: {report}")
 
 
 def _run(kind: str, target: str, case, dt, solver, t_end, rtol, out: Path, plots: bool) -> None:
