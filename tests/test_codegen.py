@@ -134,3 +134,107 @@ def test_loop_stops_at_first_non_finite_state(cache, compile_):
     run = make_run(ca.Function("grow", [x, u, h], [x * x]), compile=compile_)
     with pytest.raises(NonFiniteStateError, match=r"t = 4 s"):
         run([1e20], [0.0], 1.0, 50)  # 1e20 -> 1e40 -> 1e80 -> 1e160 -> inf at step 4
+
+
+def _impostor_bytes(tmp_path, f):
+    """A valid library exporting ``f``'s symbols that computes something else (x -> 0 * x + 42)."""
+    x, u, h = (ca.SX.sym(f.name_in(i), f.size1_in(i)) for i in range(3))
+    fake = ca.Function(f.name(), [x, u, h], [0 * x + 42], f.name_in(), f.name_out())
+    d = tmp_path / "impostor"
+    return codegen.build_library(codegen.generate_source(fake), label="impostor", directory=d,
+                                 compiler=codegen.find_compiler()).read_bytes()
+
+
+@needs_cc
+def test_library_swapped_after_verification_is_not_loaded(cache, tmp_path, monkeypatch):
+    """Time of check to time of use: the file that was hashed is the file that is loaded.
+
+    The cached library's directory entry is replaced right after its hash was taken
+    (a hook on SHA-256 of ELF bytes); the kernel that runs must still be the verified one.
+    """
+    f = _step()
+    codegen.compiled(f)  # build and cache
+    so = next(cache.glob("*.so"))
+    impostor = _impostor_bytes(tmp_path, f)
+    real_sha256 = codegen.hashlib.sha256
+    swapped = []
+
+    class SwapAfterHash:
+        def __init__(self, *a):
+            self._h, self._elf = real_sha256(*a), False
+
+        def update(self, data):
+            self._elf = self._elf or bytes(data[:4]) == b"\x7fELF"
+            self._h.update(data)
+
+        def hexdigest(self):
+            out = self._h.hexdigest()
+            if self._elf and not swapped:
+                tmp = so.with_suffix(".swap")
+                tmp.write_bytes(impostor)
+                os.replace(tmp, so)
+                swapped.append(True)
+            return out
+
+    monkeypatch.setattr(codegen.hashlib, "sha256", SwapAfterHash)
+    g = codegen.compiled(f)
+    assert swapped, "the hook never fired: the library was not hashed"
+    x = np.linspace(-1, 1, 6)
+    np.testing.assert_array_equal(np.asarray(g(x, [0, 0], 1e-3)), np.asarray(f(x, [0, 0], 1e-3)))
+
+
+@needs_cc
+def test_concurrent_builds_of_one_kernel_both_succeed(cache, monkeypatch):
+    """Two processes building the same kernel at once: the second finishes between the first's
+    rename of the library and the write of its record.  Both must load a working kernel
+    (builds are reproducible, and each loads the file it built)."""
+    f = _step()
+    source = codegen.generate_source(f)
+    cc = codegen.find_compiler()
+    real_replace = codegen.os.replace
+    nested = []
+
+    def replace(src, dst, *a, **k):
+        real_replace(src, dst, *a, **k)
+        if str(dst).endswith(".so") and not nested:
+            nested.append(True)  # the other process: a whole build of the same source, now
+            codegen.build_library(source, label="other process", compiler=cc)
+
+    monkeypatch.setattr(codegen.os, "replace", replace)
+    codegen.compiled(f, compiler=cc)
+    assert nested
+    monkeypatch.setattr(codegen.os, "replace", real_replace)
+    g = codegen.compiled(f, compiler=cc)  # and the cache holds one consistent entry
+    x = np.linspace(-1, 1, 6)
+    np.testing.assert_array_equal(np.asarray(g(x, [0, 0], 1e-3)), np.asarray(f(x, [0, 0], 1e-3)))
+
+
+@needs_cc
+def test_builds_are_reproducible(tmp_path):
+    """The same source and flags give the same library bytes (no temporary names baked in)."""
+    src = codegen.generate_source(_step())
+    cc = codegen.find_compiler()
+    a = codegen.build_library(src, label="a", directory=tmp_path / "a", compiler=cc).read_bytes()
+    b = codegen.build_library(src, label="b", directory=tmp_path / "b", compiler=cc).read_bytes()
+    assert a == b
+
+
+@needs_cc
+def test_library_writable_by_others_is_rebuilt(cache, caplog):
+    f = _step()
+    codegen.compiled(f)
+    so = next(cache.glob("*.so"))
+    os.chmod(so, 0o722)
+    with caplog.at_level(logging.WARNING, logger="equipoise.codegen"):
+        codegen.compiled(f)
+    assert "writable" in caplog.text
+    assert (so.stat().st_mode & 0o022) == 0
+
+
+def test_generate_source_leaves_the_working_directory_alone(monkeypatch, tmp_path):
+    """No chdir (process-wide, unsafe with threads): the source comes back, cwd never moves."""
+    seen = []
+    real = os.chdir
+    monkeypatch.setattr(os, "chdir", lambda p: (seen.append(p), real(p)))
+    src = codegen.generate_source(_step())
+    assert "casadi_real" in src and not seen

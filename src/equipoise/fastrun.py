@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from .codegen import DEFAULT_FLAGS, build_library, find_compiler, generate_source
+from .codegen import DEFAULT_FLAGS, find_compiler, generate_source, load_library
 from .integrate.steppers import NonFiniteStateError
 
 _LOOP = r"""
@@ -105,8 +105,7 @@ def make_run(step: ca.Function, *, compile: bool | None = None, flags=DEFAULT_FL
         return Run(step, False)
     name = step.name()
     src = generate_source(step) + _LOOP.replace("@STEP@", name).replace("@NX@", str(step.size1_in(0)))
-    path = build_library(src, label=f"{name}_loop", flags=flags, compiler=cc)
-    lib = ctypes.CDLL(str(path))
+    lib = load_library(src, ctypes.CDLL, label=f"{name}_loop", flags=flags, compiler=cc)
     fn = lib.equipoise_run
     ptr = ctypes.POINTER(ctypes.c_double)
     fn.argtypes = [ptr, ptr, ctypes.c_longlong, ctypes.c_double, ctypes.c_longlong, ptr]
