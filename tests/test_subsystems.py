@@ -72,3 +72,35 @@ def test_feedthrough_is_the_wrench_jacobian():
         dm[18 + j] -= h
         col = (np.asarray(sub.wrench(xe, dp)).ravel() - np.asarray(sub.wrench(xe, dm)).ravel()) / (2 * h)
         np.testing.assert_allclose(D[:, j], col, atol=1e-9)
+
+
+def test_names_that_are_not_identifiers_build_every_function():
+    """Equipment and site names may hold '-', spaces or start with a digit (only '.' is reserved);
+    CasADi Function names may not.  Every Function built from them still builds and evaluates,
+    and the driven solves agree with the monolithic reference as they do for plain names."""
+    from equipoise.dynamics import model_functions
+    from equipoise.driven import SampledMotion, drive_primary, drive_secondary
+    from equipoise.model import Body, Inertial, Joint, Model, Site
+    from equipoise.simulate import simulate
+
+    arm = Model("arm", (Body("link", Inertial(1.0, [0.5, 0, 0], np.diag([0, 0.1, 0.1]))),),
+                (Joint("theta", "revolute", None, "link"),), (Site("hand-L", "link", [1.0, 0, 0]),))
+    assert {"kin_hand-L", "jac_hand-L"} <= set(model_functions(arm))
+    system = assemble(arm, [SpringMassDamper("my smd", "hand-L", mass=0.2, k=400, c=4),
+                            Pendulum("2nd-pack", "hand-L", mass=0.3, length=0.2)])
+    for e in system.equipment:
+        sub = EquipmentSubsystem.of(system, e.name)
+        assert sub.ode.n_out() == 1 and sub.wrench.n_out() == 1 and sub.feedthrough.n_out() == 1
+    x0 = system.initial_state([0.3])
+    ref = simulate(system, x0, t_end=0.05, dt=1e-3)
+    tr = drive_secondary(system, SampledMotion.from_trajectory(ref, ["theta"]))
+    # RK4 at 1 ms (spring pole ~45/s) against CVODES at rtol 1e-10: observed 4e-11, bound 1e-9
+    np.testing.assert_allclose(tr["2nd-pack.phi"], ref["2nd-pack.phi"], atol=1e-9)
+    np.testing.assert_allclose(tr["my smd.r"], ref["my smd.r"], atol=1e-9)
+    one = assemble(arm, [system.equipment[0]])
+    ref1 = simulate(one, one.initial_state([0.3]), t_end=0.05, dt=1e-3)
+    fr = drive_secondary(one, SampledMotion.from_trajectory(ref1, ["theta"]), solver="frozen")
+    # the frozen closed form is first order: at 1 ms its error is 1.5e-3 of the motion (observed)
+    assert np.max(np.abs(fr["my smd.r"] - ref1["my smd.r"])) < 5e-3 * np.max(np.abs(ref1["my smd.r"]))
+    tp = drive_primary(system, SampledMotion.from_trajectory(ref, ["my smd.r", "2nd-pack.phi"]), x0=x0)
+    np.testing.assert_allclose(tp["theta"], ref["theta"], atol=1e-9)  # observed 2e-13

@@ -39,6 +39,7 @@ import casadi as ca
 
 from .assembly import System
 from .dynamics import kernel as K
+from .dynamics.functions import function_name
 from .equipment.base import Equipment
 from .model.description import Model
 from .records import KIN_SIZE, WRENCH_SIZE, AttachmentKinematics, Wrench
@@ -138,7 +139,7 @@ class EquipmentSubsystem:
     def ode(self) -> ca.Function:
         x, Kv = self._sym
         xdot = self.equipment.rhs(x, AttachmentKinematics.from_vector(Kv), gravity=self.gravity)
-        return ca.Function(f"{self.equipment.name}_ode", [x, Kv], [xdot], ["x", "K"], ["xdot"])
+        return ca.Function(function_name(self.equipment.name, "ode"), [x, Kv], [xdot], ["x", "K"], ["xdot"])
 
     @cached_property
     def _wrench_expr(self):
@@ -148,10 +149,10 @@ class EquipmentSubsystem:
     @cached_property
     def wrench(self) -> ca.Function:
         x, Kv = self._sym
-        return ca.Function(f"{self.equipment.name}_wrench", [x, Kv], [self._wrench_expr], ["x", "K"], ["W"])
+        return ca.Function(function_name(self.equipment.name, "wrench"), [x, Kv], [self._wrench_expr], ["x", "K"], ["W"])
 
     @cached_property
     def feedthrough(self) -> ca.Function:
         x, Kv = self._sym
         D = ca.jacobian(self._wrench_expr, Kv[ACC_SLICE])
-        return ca.Function(f"{self.equipment.name}_feedthrough", [x, Kv], [D], ["x", "K"], ["D"])
+        return ca.Function(function_name(self.equipment.name, "feedthrough"), [x, Kv], [D], ["x", "K"], ["D"])

@@ -55,6 +55,7 @@ import numpy as np
 
 from ..assembly import System
 from ..dynamics import kernel as K
+from ..dynamics.functions import function_name
 from ..equipment.types import SpringMassDamper
 from ..integrate.staged import rk_staged_step_function, stage_nodes
 from ..integrate.steppers import NonFiniteStateError
@@ -110,7 +111,7 @@ def frozen_smd_step(sub: EquipmentSubsystem, kinematics: ca.Function | None = No
     a0, a1, Phi = smd_transition(alpha, kappa, h)
     r, rd = x[0], x[1]
     xn = ca.vertcat(a0 * r + a1 * rd + Phi * f, -kappa * a1 * r + (a0 - 2 * alpha * a1) * rd + a1 * f)
-    return ca.Function(f"{eq.name}_frozen_step", [x, u, h], [xn], ["x", "u", "h"], ["x_next"])
+    return ca.Function(function_name(eq.name, "frozen_step"), [x, u, h], [xn], ["x", "u", "h"], ["x_next"])
 
 
 def site_kinematics_function(model: Model, site: str) -> ca.Function:
@@ -118,7 +119,7 @@ def site_kinematics_function(model: Model, site: str) -> ca.Function:
     n = model.nq
     u = ca.SX.sym("u", 3 * n)
     K_S = K.site_kinematics(model, site, u[:n], u[n:2 * n], u[2 * n:]).to_vector()
-    return ca.Function(f"kin_{site}", [u], [K_S], ["u"], ["K"])
+    return ca.Function(function_name("kin", site), [u], [K_S], ["u"], ["K"])
 
 
 def _driven_functions(sub: EquipmentSubsystem, kinematics: ca.Function | None):
@@ -127,7 +128,7 @@ def _driven_functions(sub: EquipmentSubsystem, kinematics: ca.Function | None):
     x, u = ca.SX.sym("x_e", sub.nx), ca.SX.sym("u", nu)
     Kv = kin(u)
     xdot = sub.ode(x, Kv)
-    ode = ca.Function(f"{sub.equipment.name}_driven_ode", [x, u], [xdot], ["x", "u"], ["xdot"])
+    ode = ca.Function(function_name(sub.equipment.name, "driven_ode"), [x, u], [xdot], ["x", "u"], ["xdot"])
     out = ca.Function("outputs", [x, u], [xdot[sub.equipment.nq:], sub.wrench(x, Kv)], ["x", "u"], ["a", "W"])
     return ode, out
 

@@ -8,10 +8,25 @@ take column vectors.
 
 from __future__ import annotations
 
+import re
+
 import casadi as ca
 
 from ..model.description import Model
 from . import kernel as K
+
+
+def function_name(*parts: str) -> str:
+    """A valid ``casadi.Function`` name from ``parts`` joined by ``_``.
+
+    CasADi names (C symbols in generated code) start with a letter and hold
+    letters, digits and single underscores; model and equipment names may
+    hold anything but '.'.  Every other character becomes ``_``, runs of
+    ``_`` collapse, and a name that does not start with a letter gets an
+    ``f_`` prefix: ``("2nd-pack", "ode") -> "f_2nd_pack_ode"``.
+    """
+    s = re.sub(r"[^A-Za-z0-9]+", "_", "_".join(parts)).strip("_") or "f"
+    return s if s[0].isalpha() else f"f_{s}"
 
 
 def model_functions(model: Model) -> dict[str, ca.Function]:
@@ -27,6 +42,8 @@ def model_functions(model: Model) -> dict[str, ca.Function]:
     }
     for s in model.sites:
         kin = K.site_kinematics(model, s.name, q, v, a)
-        out[f"kin_{s.name}"] = ca.Function(f"kin_{s.name}", [q, v, a], [kin.to_vector()], ["q", "v", "a"], ["kin"])
-        out[f"jac_{s.name}"] = ca.Function(f"jac_{s.name}", [q], [K.site_jacobian(model, s.name, q)], ["q"], ["J"])
+        out[f"kin_{s.name}"] = ca.Function(function_name("kin", s.name), [q, v, a], [kin.to_vector()],
+                                           ["q", "v", "a"], ["kin"])
+        out[f"jac_{s.name}"] = ca.Function(function_name("jac", s.name), [q], [K.site_jacobian(model, s.name, q)],
+                                           ["q"], ["J"])
     return out
