@@ -70,9 +70,10 @@ class SampledMotion:
     def from_trajectory(cls, traj: Trajectory, names: Sequence[str]) -> "SampledMotion":
         """The columns ``c, c_dot, c_ddot`` of each coordinate ``c`` in ``names``."""
         names = tuple(names)
-        q = np.array([traj[c] for c in names]).reshape(len(names), -1)
-        v = np.array([traj[c + "_dot"] for c in names]).reshape(len(names), -1)
-        a = np.array([traj[c + "_ddot"] for c in names]).reshape(len(names), -1)
+        shape = (len(names), len(traj))  # explicit: no coordinates is a 0 × (N+1) motion
+        q = np.array([traj[c] for c in names]).reshape(shape)
+        v = np.array([traj[c + "_dot"] for c in names]).reshape(shape)
+        a = np.array([traj[c + "_ddot"] for c in names]).reshape(shape)
         return cls(traj.time, names, q, v, a)
 
     @property

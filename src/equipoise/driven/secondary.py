@@ -160,7 +160,7 @@ def stage_inputs(tableau: ButcherTableau, samples: np.ndarray, interior: Mapping
         elif interior is None or c not in interior:
             raise ValueError(f"{tableau.name} needs the {what} at t_i + {c} h_i (interior[{c}])")
         else:
-            U.append(np.asarray(interior[c], float).reshape(samples.shape[0], -1))
+            U.append(np.asarray(interior[c], float).reshape(samples.shape[0], samples.shape[1] - 1))
     return np.vstack(U)
 
 
