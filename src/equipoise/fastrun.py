@@ -2,7 +2,9 @@
 
 CasADi generates C for the *step* ``step(x, u, h) -> x_next`` (one step,
 never an unrolled loop); a dozen lines of C written here loop over it, so a
-30,000-step run is one call from Python.  The loop stops at the first
+30,000-step run is one call from Python.  The input ``u`` and the step
+length ``h`` are constant or given per step (a prescribed drive on a
+non-uniform grid).  The loop stops at the first
 non-finite state and reports where, so a blow-up is never returned as a
 result.  Libraries are built and verified by :mod:`equipoise.codegen`.
 
@@ -30,8 +32,8 @@ _LOOP = r"""
 #else
 #define EQP_EXPORT __attribute__((visibility("default")))
 #endif
-EQP_EXPORT long long equipoise_run(const double* x0, const double* u, long long u_stride, double h,
-                                   long long n, double* X) {
+EQP_EXPORT long long equipoise_run(const double* x0, const double* u, long long u_stride, const double* h,
+                                   long long h_stride, long long n, double* X) {
   casadi_int sz_arg, sz_res, sz_iw, sz_w, i, k;
   const casadi_real** arg; casadi_real** res; casadi_int* iw; casadi_real* w;
   const casadi_real* x = x0;
@@ -41,7 +43,7 @@ EQP_EXPORT long long equipoise_run(const double* x0, const double* u, long long 
   iw = (casadi_int*) malloc(sizeof(casadi_int) * (sz_iw > 0 ? sz_iw : 1));
   w = (casadi_real*) malloc(sizeof(casadi_real) * (sz_w > 0 ? sz_w : 1));
   for (k = 0; k < n; ++k) {
-    arg[0] = x; arg[1] = u + k * u_stride; arg[2] = &h;
+    arg[0] = x; arg[1] = u + k * u_stride; arg[2] = h + k * h_stride;
     res[0] = X + k * @NX@;
     if (@STEP@(arg, res, iw, w, 0)) { k = -2 - k; break; }
     for (i = 0; i < @NX@; ++i) if (!isfinite(res[0][i])) break;
@@ -56,7 +58,11 @@ EQP_EXPORT long long equipoise_run(const double* x0, const double* u, long long 
 
 @dataclass(frozen=True, eq=False)
 class Run:
-    """``run(x0, u, h, n) -> X`` (nx × n): ``n`` steps from ``x0``; ``u`` constant (nu) or per step (nu × n)."""
+    """``run(x0, u, h, n) -> X`` (nx × n): ``n`` steps from ``x0``.
+
+    ``u`` is constant (nu) or one column per step (nu × n); ``h`` is one step
+    length or one per step (n).  ``X[:, k]`` is the state after step ``k``.
+    """
 
     step: ca.Function
     compiled: bool
@@ -70,29 +76,40 @@ class Run:
     def nu(self) -> int:
         return self.step.size1_in(1)
 
-    def __call__(self, x0, u, h: float, n: int, *, where: str = "fixed-step run") -> np.ndarray:
+    def __call__(self, x0, u, h, n: int, *, where: str = "fixed-step run", t0: float = 0.0) -> np.ndarray:
+        """The ``n`` states after ``x0``; a non-finite one raises :class:`NonFiniteStateError` at its time
+        (``t0`` plus the steps taken)."""
+        n = int(n)
+        if n < 1:
+            raise ValueError(f"{where}: needs n >= 1 steps, got {n}")
         x0 = np.ascontiguousarray(np.asarray(x0, float).reshape(self.nx))
         u = np.asarray(u, float)
         per_step = u.ndim == 2 and u.shape[1] == n and n > 1
-        if per_step:
-            U = np.asfortranarray(u.reshape(self.nu, n))
-        else:
-            U = np.ascontiguousarray(u.reshape(self.nu))
+        if u.ndim == 2 and not per_step and u.shape[1] != 1:
+            raise ValueError(f"{where}: u must be ({self.nu},) or ({self.nu}, {n}), got {u.shape}")
+        U = np.asfortranarray(u.reshape(self.nu, n)) if per_step else np.ascontiguousarray(u.reshape(self.nu))
+        H = np.ascontiguousarray(np.asarray(h, float).reshape(-1))
+        if H.size not in (1, n):
+            raise ValueError(f"{where}: h must be one step or {n}, got {H.size}")
+        h_steps = H.size == n and n > 1
+
+        def time_after(k: int) -> float:
+            return float(t0 + (np.sum(H[:k + 1]) if h_steps else H[0] * (k + 1)))
+
         if not self.compiled:
-            X = np.asarray(self.step.mapaccum(n)(x0, U if per_step else U, h), float).reshape(self.nx, n)
+            X = np.asarray(self.step.mapaccum(n)(x0, U, H[None, :] if h_steps else H[0]), float).reshape(self.nx, n)
             bad = ~np.all(np.isfinite(X), axis=0)
             if bad.any():
-                raise NonFiniteStateError(where, float(h * (np.argmax(bad) + 1)))
+                raise NonFiniteStateError(where, time_after(int(np.argmax(bad))))
             return X
         X = np.empty((self.nx, n), order="F")
-        stride = self.nu if per_step else 0
         ptr = ctypes.POINTER(ctypes.c_double)
-        done = self._lib.equipoise_run(x0.ctypes.data_as(ptr), U.ctypes.data_as(ptr), stride, float(h), int(n),
-                                       X.ctypes.data_as(ptr))
+        done = self._lib.equipoise_run(x0.ctypes.data_as(ptr), U.ctypes.data_as(ptr), self.nu if per_step else 0,
+                                       H.ctypes.data_as(ptr), 1 if h_steps else 0, n, X.ctypes.data_as(ptr))
         if done < 0:
             raise RuntimeError(f"{where}: generated step failed (code {done})")
         if done < n:
-            raise NonFiniteStateError(where, float(h * (done + 1)))
+            raise NonFiniteStateError(where, time_after(int(done)))
         return X
 
 
@@ -108,6 +125,6 @@ def make_run(step: ca.Function, *, compile: bool | None = None, flags=DEFAULT_FL
     lib = load_library(src, ctypes.CDLL, label=f"{name}_loop", flags=flags, compiler=cc)
     fn = lib.equipoise_run
     ptr = ctypes.POINTER(ctypes.c_double)
-    fn.argtypes = [ptr, ptr, ctypes.c_longlong, ctypes.c_double, ctypes.c_longlong, ptr]
+    fn.argtypes = [ptr, ptr, ctypes.c_longlong, ptr, ctypes.c_longlong, ctypes.c_longlong, ptr]
     fn.restype = ctypes.c_longlong
     return Run(step, True, lib)

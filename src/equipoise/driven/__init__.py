@@ -7,7 +7,9 @@
   equipment motion implies (body accelerations and wrench solved together).
 
 Prescribed motion is a :class:`SampledMotion` (``q, q̇, q̈`` samples, quintic
-Hermite in between).  Every run is one CasADi call (``mapaccum``).
+Hermite in between).  Every run is one call: a generated C loop over the
+compiled step (:mod:`equipoise.fastrun`), ``mapaccum`` in the VM without a
+compiler.
 """
 
 from .closed_form import smd_transition

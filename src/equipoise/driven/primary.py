@@ -30,7 +30,8 @@ gives the same answer at more cost.
 The body is integrated with an explicit Runge–Kutta method (RK4 by default)
 whose stages see the equipment motion at the stage times, interpolated by
 quintic Hermite (:mod:`.motion`), so the method keeps its order.  The whole
-run is one ``mapaccum`` call.
+run is one call: a generated C loop over the compiled step
+(:mod:`equipoise.fastrun`), or ``mapaccum`` in the VM without a compiler.
 """
 
 from __future__ import annotations
@@ -42,7 +43,7 @@ import numpy as np
 
 from ..assembly import System
 from ..integrate.staged import rk_staged_step_function, stage_nodes
-from ..integrate.steppers import NonFiniteStateError
+from ..fastrun import make_run
 from ..integrate.tableau import RK4, ButcherTableau
 from ..records import KIN_SIZE, WRENCH_SIZE, AttachmentKinematics
 from ..results.trajectory import WRENCH_COMPONENTS, WRENCH_UNITS, Trajectory
@@ -90,14 +91,16 @@ def prescribed_load_function(system: System, tau=None) -> ca.Function:
 
 
 def drive_primary(system: System, motion: SampledMotion, *, x0, tau=None,
-                  tableau: ButcherTableau = RK4) -> Trajectory:
+                  tableau: ButcherTableau = RK4, compile: bool | None = None) -> Trajectory:
     """The body of ``system`` from ``x0`` (its ``[q; v]``), loaded by the prescribed equipment ``motion`` (§3.5).
 
     ``motion`` holds every item's coordinates (in system order, named
     ``<item>.<coord>``) on the output grid; ``x0`` is the body's initial
     state, or an assembled state from which the body's part is taken.
     Returns the body's columns (``c, c_dot, c_ddot``) and each item's wrench
-    on the body, named as in ``trajectory.csv``.
+    on the body, named as in ``trajectory.csv``.  The run is one generated C
+    loop over the compiled step when a compiler is present (``compile=None``),
+    ``mapaccum`` in the VM otherwise or with ``compile=False``: the same numbers.
     """
     names = _equipment_names(system)
     if tuple(motion.names) != names:
@@ -115,14 +118,11 @@ def drive_primary(system: System, motion: SampledMotion, *, x0, tau=None,
     interior = {c: np.vstack(motion.at_fraction(c)) for c in stage_nodes(tableau) if 0.0 < c < 1.0}
     xs, us = f.sx_in()
     ode = ca.Function("ode", [xs, us], [f(xs, us)[0]], ["x", "u"], ["xdot"])
+    run = make_run(rk_staged_step_function(ode, tableau), compile=compile)
+    U = stage_inputs(tableau, samples, interior, "equipment motion")
     wall = _time.perf_counter()
-    run = rk_staged_step_function(ode, tableau).mapaccum("run", h.size)
-    X = np.column_stack([x0, np.asarray(run(x0, stage_inputs(tableau, samples, interior, "equipment motion"),
-                                            h[None, :]), float)])
+    X = np.column_stack([x0, run(x0, U, h, h.size, where=f"driven primary ({tableau.name})", t0=t[0])])
     wall = _time.perf_counter() - wall
-    if not np.all(np.isfinite(X)):
-        bad = int(np.argmax(~np.all(np.isfinite(X), axis=0)))
-        raise NonFiniteStateError(f"driven primary ({tableau.name})", float(t[bad]))
     Xd, W = (np.asarray(v, float) for v in f.map(t.size)(X, samples))
     cols, units = {}, {}
     cu = coordinate_units(system)
@@ -133,5 +133,6 @@ def drive_primary(system: System, motion: SampledMotion, *, x0, tau=None,
     for k, e in enumerate(system.equipment):
         for j, (comp, u) in enumerate(zip(WRENCH_COMPONENTS, WRENCH_UNITS)):
             cols[f"{e.name}.{comp}"], units[f"{e.name}.{comp}"] = W[WRENCH_SIZE * k + j], u
-    meta = {"driven": "primary", "tableau": tableau.name, "steps": int(h.size), "wall_time_s": wall}
+    meta = {"driven": "primary", "tableau": tableau.name, "steps": int(h.size), "wall_time_s": wall,
+            "compiled": run.compiled}
     return Trajectory(t, cols, units, meta)

@@ -3,8 +3,9 @@
 The body's motion is given (samples of ``q, q̇, q̈``, :class:`SampledMotion`);
 the site kinematics follow from the kernel, mapped over the whole grid in one
 call, and each item of equipment is stepped over the grid.  Two solvers, both
-applying one step Function over the whole run with ``mapaccum`` (one CasADi
-call per item):
+applying one step Function over the whole run in one call per item (a
+generated C loop over the compiled step, :mod:`equipoise.fastrun`; ``mapaccum``
+in the VM without a compiler):
 
 ``"integrated"``
     An explicit Runge–Kutta method (RK4 by default) on the item's own driven
@@ -58,7 +59,7 @@ from ..dynamics import kernel as K
 from ..dynamics.functions import function_name
 from ..equipment.types import SpringMassDamper
 from ..integrate.staged import rk_staged_step_function, stage_nodes
-from ..integrate.steppers import NonFiniteStateError
+from ..fastrun import make_run
 from ..integrate.tableau import RK4, ButcherTableau
 from ..model.description import Model
 from ..records import KIN_SIZE
@@ -166,7 +167,7 @@ def stage_inputs(tableau: ButcherTableau, samples: np.ndarray, interior: Mapping
 
 def drive_equipment(sub: EquipmentSubsystem, time, samples, *, solver: str = "integrated",
                     interior: Mapping[float, np.ndarray] | None = None, kinematics: ca.Function | None = None,
-                    x0=None, tableau: ButcherTableau = RK4) -> Trajectory:
+                    x0=None, tableau: ButcherTableau = RK4, compile: bool | None = None) -> Trajectory:
     """Step one item over ``time`` (N+1) driven by its site's kinematics.
 
     ``samples`` (nu × (N+1)) is the driving input at the samples and
@@ -176,6 +177,10 @@ def drive_equipment(sub: EquipmentSubsystem, time, samples, *, solver: str = "in
     K`` maps to it (the primary's ``[q; v; a]`` in :func:`drive_secondary`).
     ``x0`` defaults to the item's initial state.  Returns the item's columns
     (coordinates with ``_dot``/``_ddot``, wrench on the body) on ``time``.
+
+    The run is one generated C loop over the compiled step when a compiler is
+    present (``compile=None``), ``mapaccum`` in CasADi's VM otherwise or with
+    ``compile=False``: the same numbers (:mod:`equipoise.fastrun`).
     """
     if solver not in SOLVERS:
         raise ValueError(f"unknown solver '{solver}'; choose one of {', '.join(SOLVERS)}")
@@ -186,36 +191,35 @@ def drive_equipment(sub: EquipmentSubsystem, time, samples, *, solver: str = "in
     eq = sub.equipment
     x0 = eq.initial_state() if x0 is None else np.asarray(x0, float).reshape(eq.nx)
     ode, outputs = _driven_functions(sub, kinematics)
-    wall = _time.perf_counter()
+    run = U = None  # an item without states (a rigid payload) has nothing to step
     if solver == "frozen":
-        run = frozen_smd_step(sub, kinematics).mapaccum("run", h.size)
-        X = np.column_stack([x0, np.asarray(run(x0, S[:, :-1], h[None, :]), float)])
-    elif eq.nx == 0:
-        X = np.zeros((0, t.size))
-    else:
-        run = rk_staged_step_function(ode, tableau).mapaccum("run", h.size)
+        run, U = make_run(frozen_smd_step(sub, kinematics), compile=compile), S[:, :-1]
+    elif eq.nx:
+        run = make_run(rk_staged_step_function(ode, tableau), compile=compile)
         U = stage_inputs(tableau, S, interior, "site kinematics")
-        X = np.column_stack([x0, np.asarray(run(x0, U, h[None, :]), float)])
+    wall = _time.perf_counter()
+    X = np.zeros((0, t.size)) if run is None else \
+        np.column_stack([x0, run(x0, U, h, h.size, where=f"driven {eq.name} ({solver})", t0=t[0])])
     wall = _time.perf_counter() - wall
-    if not np.all(np.isfinite(X)):
-        bad = int(np.argmax(~np.all(np.isfinite(X), axis=0)))
-        raise NonFiniteStateError(f"driven {eq.name} ({solver})", float(t[bad]))
     A, W = outputs.map(t.size)(X, S)
     A = np.asarray(A, float).reshape(eq.nq, t.size)
     W = np.asarray(W, float).reshape(6, t.size)
     cols, units = _item_columns(sub, X, A, W)
     meta = {"solver": solver, "tableau": tableau.name if solver == "integrated" else None,
-            "steps": int(h.size), "wall_time_s": wall}
+            "steps": int(h.size), "wall_time_s": wall,
+            "compiled": run is not None and run.compiled}
     return Trajectory(t, cols, units, {"driven": {eq.name: meta}})
 
 
 def drive_secondary(system: System, motion: SampledMotion, *, solver: str = "integrated",
-                    tableau: ButcherTableau = RK4, x0: Mapping[str, np.ndarray] | None = None) -> Trajectory:
+                    tableau: ButcherTableau = RK4, x0: Mapping[str, np.ndarray] | None = None,
+                    compile: bool | None = None) -> Trajectory:
     """Every item of ``system`` driven by the prescribed primary ``motion`` (§3.4).
 
     ``motion`` holds the primary's coordinates (in model order) on the output
     grid; ``x0`` maps item names to initial states (default: each item's
     own).  Returns the items' columns, named as in ``trajectory.csv``.
+    ``compile`` as in :func:`drive_equipment`.
     """
     names = system.primary.coordinate_names
     if tuple(motion.names) != tuple(names):
@@ -234,7 +238,7 @@ def drive_secondary(system: System, motion: SampledMotion, *, solver: str = "int
     for s in subs:
         tr = drive_equipment(s, motion.time, samples, solver=solver, tableau=tableau, interior=interior,
                              kinematics=site_kinematics_function(system.primary, s.equipment.site),
-                             x0=None if x0 is None else x0.get(s.equipment.name))
+                             x0=None if x0 is None else x0.get(s.equipment.name), compile=compile)
         cols.update(tr.columns)
         units.update(tr.units)
         meta.update(tr.meta["driven"])
