@@ -60,3 +60,25 @@ def test_inertia_problems_and_all_listed_at_once():
                 "duplicate joint name", "sites[0].body: no body 'ghost'"):
         assert msg in text, msg
     assert len(info.value.problems) >= 6
+
+
+def test_coordinate_without_inertia_is_refused():
+    """A moving joint whose whole subtree has no mass and no inertia, or a slider whose subtree
+    has no mass, gives a mass matrix singular at every configuration: refused when described,
+    not left to fail later as a 'stiff' or 'non-finite' run."""
+    rod = Inertial(1.0, [0.5, 0, 0], np.diag([0.0, 0.1, 0.1]))
+    leaf = (Body("a", rod), Body("b", Inertial(0.0)))
+    joints = (Joint("j1", "revolute", None, "a"), Joint("j2", "revolute", "a", "b", p_PJ=[1, 0, 0]))
+    with pytest.raises(InvalidModelError, match=r"joints\[1\]: coordinate 'j2' moves no mass or inertia"):
+        Model("m", leaf, joints)
+    spinner = (Body("s", Inertial(0.0, [0, 0, 0], np.eye(3) * 0.1)),)
+    with pytest.raises(InvalidModelError, match=r"joints\[0\]: coordinate 'p' moves no mass"):
+        Model("m", spinner, (Joint("p", "prismatic", None, "s", axis=[1, 0, 0]),))
+    # still fine: massless bodies whose subtree carries the inertia (a slider under a mass),
+    # a massless body on a fixed joint, rotational inertia alone on a hinge
+    Model("ok", (Body("slider", Inertial(0.0)), Body("mass", Inertial(1.0))),
+          (Joint("x", "prismatic", None, "slider", axis=[1, 0, 0]),
+           Joint("y", "prismatic", "slider", "mass", axis=[0, 1, 0])))
+    Model("ok", (Body("a", rod), Body("tag", Inertial(0.0))),
+          (Joint("j1", "revolute", None, "a"), Joint("w", "fixed", "a", "tag")))
+    Model("ok", spinner, (Joint("h", "revolute", None, "s"),))

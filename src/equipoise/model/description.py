@@ -335,4 +335,32 @@ def check_model(model: Model) -> list[str]:
             p.append(f"sites[{i}]: non-finite placement")
         elif not np.allclose(s.R_BS.T @ s.R_BS, np.eye(3), atol=1e-9) or np.linalg.det(s.R_BS) < 0:
             p.append(f"sites[{i}].R_BS: not a rotation matrix")
+    if not p:  # the tree is sound: look for coordinates without dynamics
+        p += _inertialess_coordinates(model)
     return p
+
+
+def _inertialess_coordinates(model: Model) -> list[str]:
+    """Moving joints whose subtree gives their coordinate no inertia at any configuration.
+
+    A slider whose subtree has no mass, or a hinge whose subtree has neither
+    mass nor rotational inertia, has a zero row in the mass matrix: the
+    dynamics are singular everywhere (ABA divides by zero).
+    """
+    index = {b.name: i for i, b in enumerate(model.bodies)}
+    mass = [b.inertial.mass for b in model.bodies]
+    inertia = [float(np.abs(b.inertial.I_c).sum()) for b in model.bodies]
+    for i in reversed(range(len(model.bodies))):
+        parent = model.joints[i].parent
+        if parent is not None:
+            mass[index[parent]] += mass[i]
+            inertia[index[parent]] += inertia[i]
+    out = []
+    for i, j in enumerate(model.joints):
+        if j.kind == "prismatic" and mass[i] == 0:
+            out.append(f"joints[{i}]: coordinate '{j.name}' moves no mass (body '{j.child}' and its subtree "
+                       "are massless): its mass matrix row is zero")
+        elif j.kind == "revolute" and mass[i] == 0 and inertia[i] == 0:
+            out.append(f"joints[{i}]: coordinate '{j.name}' moves no mass or inertia (body '{j.child}' and its "
+                       "subtree have none): its mass matrix row is zero")
+    return out
