@@ -19,6 +19,9 @@ Contract for implementers
    Joint names become coordinates ``<name>.<joint>`` in assembled results.
 3. Passive elements (springs, dampers) are joint springs of the subtree.
 4. :meth:`initial_state` returns ``[q_e; v_e]`` for the default start.
+5. ``__init__`` checks and stores the parameters.  Once it returns, the item
+   is immutable (its subtree is built, checked and cached then): setting an
+   attribute raises ``AttributeError``, and array parameters are read-only.
 
 Everything crossing the boundary is the attachment kinematics record (in)
 and the :class:`~equipoise.records.Wrench` on the body (out).
@@ -26,7 +29,7 @@ and the :class:`~equipoise.records.Wrench` on the body (out).
 
 from __future__ import annotations
 
-from abc import ABC, abstractmethod
+from abc import ABCMeta, abstractmethod
 
 import casadi as ca
 import numpy as np
@@ -36,7 +39,20 @@ from ..model.description import GRAVITY_Y_DOWN, Model
 from ..records import AttachmentKinematics, Wrench
 
 
-class Equipment(ABC):
+class _FrozenAfterInit(ABCMeta):
+    """Builds and checks an item's subtree when it is constructed, then freezes the item."""
+
+    def __call__(cls, *args, **kwargs):
+        item = super().__call__(*args, **kwargs)
+        item.tree()  # a parameter the subtree refuses is reported now, not at assembly
+        for value in vars(item).values():
+            if isinstance(value, np.ndarray):
+                value.setflags(write=False)
+        object.__setattr__(item, "_frozen", True)
+        return item
+
+
+class Equipment(metaclass=_FrozenAfterInit):
     """Base class of every equipment type (see the module docstring for the contract)."""
 
     kind: str = "equipment"
@@ -45,6 +61,12 @@ class Equipment(ABC):
         self.name = str(name)
         self.site = str(site)
         self._trees: dict[tuple, Model] = {}
+
+    def __setattr__(self, attr: str, value) -> None:
+        if getattr(self, "_frozen", False):
+            raise AttributeError(f"{type(self).__name__} '{self.name}' is immutable (its subtree is built and "
+                                 f"cached): make a new one instead of setting '{attr}'")
+        object.__setattr__(self, attr, value)
 
     def tree(self, gravity=GRAVITY_Y_DOWN) -> Model:
         """:meth:`subtree`, built once per gravity vector."""

@@ -36,6 +36,28 @@ def _positive(x, what: str) -> float:
     return x
 
 
+def _finite(x, what: str) -> float:
+    x = float(x)
+    if not np.isfinite(x):
+        raise ValueError(f"{what}: must be a finite number, got {x}")
+    return x
+
+
+def _finite_array(x, what: str, shape: tuple[int, ...], *, broadcast: bool = False) -> np.ndarray:
+    """``x`` as a new float array of ``shape`` (one number spread over it only with ``broadcast``), finite."""
+    a = np.array(x, float)
+    if broadcast and a.size == 1:
+        a = np.full(shape, a.item())
+    if a.shape != shape and a.size == int(np.prod(shape)) and a.ndim == 1:
+        a = a.reshape(shape)
+    if a.shape != shape:
+        hint = " (or one number)" if broadcast else ""
+        raise ValueError(f"{what}: expected shape {shape}{hint}, got {np.shape(x)}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{what}: non-finite values {a.tolist()}")
+    return a
+
+
 def _nonneg(x, what: str) -> float:
     x = float(x)
     if not np.isfinite(x) or x < 0:
@@ -59,7 +81,7 @@ class SpringMassDamper(Equipment):
         self.mass = _positive(mass, f"{name}.mass")
         self.k = _nonneg(k, f"{name}.k")
         self.c = _nonneg(c, f"{name}.c")
-        self.r0 = float(r0)
+        self.r0 = _finite(r0, f"{name}.r0")
         self.axis = _unit(axis, f"{name}.axis")
 
     def subtree(self, gravity=GRAVITY_Y_DOWN) -> Model:
@@ -92,11 +114,11 @@ class PointMassSpring(Equipment):
             raise ValueError(f"{name}.dims: must be 2 or 3, got {dims}")
         self.dims = int(dims)
         self.mass = _positive(mass, f"{name}.mass")
-        kk = np.broadcast_to(np.asarray(k, float), (dims,)).copy()
-        cc = np.broadcast_to(np.asarray(c, float), (dims,)).copy()
+        kk = _finite_array(k, f"{name}.k", (dims,), broadcast=True)
+        cc = _finite_array(c, f"{name}.c", (dims,), broadcast=True)
         self.k = np.array([_nonneg(x, f"{name}.k") for x in kk])
         self.c = np.array([_nonneg(x, f"{name}.c") for x in cc])
-        self.rest = np.asarray(rest, float).reshape(3)
+        self.rest = _finite_array(rest, f"{name}.rest", (3,))
 
     def subtree(self, gravity=GRAVITY_Y_DOWN) -> Model:
         axes = np.eye(3)[: self.dims]
@@ -149,7 +171,7 @@ class Pendulum(Equipment):
         self.direction = _unit(d, f"{name}.direction (perpendicular to the hinge axis)")
         self.k_hinge = _nonneg(k_hinge, f"{name}.k_hinge")
         self.c_hinge = _nonneg(c_hinge, f"{name}.c_hinge")
-        self.phi0 = float(phi0)
+        self.phi0 = _finite(phi0, f"{name}.phi0")
         self.elastic = bool(elastic)
         self.k_rod = _nonneg(k_rod, f"{name}.k_rod")
         self.c_rod = _nonneg(c_rod, f"{name}.c_rod")
@@ -192,8 +214,8 @@ class RigidPayload(Equipment):
                  I_c=None):
         super().__init__(name, site)
         self.mass = _positive(mass, f"{name}.mass")
-        self.com = np.asarray(com, float).reshape(3)
-        self.I_c = np.zeros((3, 3)) if I_c is None else np.asarray(I_c, float).reshape(3, 3)
+        self.com = _finite_array(com, f"{name}.com", (3,))
+        self.I_c = np.zeros((3, 3)) if I_c is None else _finite_array(I_c, f"{name}.I_c", (3, 3))
 
     def subtree(self, gravity=GRAVITY_Y_DOWN) -> Model:
         body = Body("payload", Inertial(self.mass, self.com, self.I_c))
