@@ -265,3 +265,13 @@ def test_export_refuses_a_joint_named_like_pinocchios_universe():
     bad = replace(model, joints=(replace(model.joints[0], name="universe"), model.joints[1]))
     with pytest.raises(ValueError, match="reserved"):
         to_pinocchio(bad)
+
+
+def test_export_refuses_symbolic_overrides():
+    """A model whose masses or springs are symbols has no numeric value to export: refused (as by
+    the MuJoCo export), never exported silently with the description's numbers."""
+    from equipoise import planar_chain
+
+    model = planar_chain([1.0, 0.8], [1.0, 0.5]).with_symbolic({("mass", "link1"): ca.SX.sym("m")})
+    with pytest.raises(ValueError, match="symbolic overrides"):
+        to_pinocchio(model)

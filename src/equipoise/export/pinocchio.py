@@ -133,6 +133,9 @@ def depth_first_order(model: Model) -> list[int]:
 
 def to_pinocchio(model: Model, *, free_base: bool = False) -> PinocchioExport:
     """Build the Pinocchio model of ``model`` (see the module docstring for the mapping)."""
+    if model.overrides:
+        raise ValueError(f"model '{model.name}' has symbolic overrides {sorted(model.overrides)}; "
+                         "export the numeric model")
     pin = _pin()
     names = {j.name for j in model.joints}
     for reserved in ("universe", FREE_BASE_JOINT) if free_base else ("universe",):
