@@ -20,6 +20,9 @@ INITIAL_ANGLES = {"vertical": -np.pi / 2, "intermediate": -np.pi / 4, "horizonta
 # Table 3-1 secondary system (also Table 2-2): m, k, c, r0
 SMD_PARAMETERS = {"mass": 0.2, "k": 1000.0, "c": 30.0, "r0": 0.0}
 
+# the thesis's own start: chapter 2 releases the link from horizontal, chapter 3 from -pi/4
+DEFAULT_VARIANTS = {"one-link": "horizontal", "one-link-smd": "horizontal", "two-link-smd": "intermediate"}
+
 
 @dataclass(frozen=True, eq=False)
 class Case:
@@ -27,8 +30,8 @@ class Case:
     description: str
     system: System
     x0: np.ndarray
+    default_variant: str
     t_end: float = 3.0
-    default_variant: str = "intermediate"
 
 
 def _build(name: str, variant: str) -> Case:
@@ -37,17 +40,18 @@ def _build(name: str, variant: str) -> Case:
     th1 = INITIAL_ANGLES[variant]
     if name == "one-link":
         sysm = assemble(planar_chain([1.0], [1.0], name="one-link"))
-        return Case(name, "one uniform rod pendulum (Table 2-1)", sysm, sysm.initial_state([th1]))
+        return Case(name, "one uniform rod pendulum (Table 2-1)", sysm, sysm.initial_state([th1]),
+                    DEFAULT_VARIANTS[name])
     if name == "one-link-smd":
         prim = planar_chain([1.0], [1.0], name="one-link")
         sysm = assemble(prim, [SpringMassDamper("smd", "tip1", **SMD_PARAMETERS)])
         return Case(name, "one rod with a spring-mass-damper at its tip (Table 2-2)", sysm,
-                    sysm.initial_state([th1]))
+                    sysm.initial_state([th1]), DEFAULT_VARIANTS[name])
     if name == "two-link-smd":
         prim = planar_chain([1.2, 0.9], [1.2, 0.8], name="two-link")
         sysm = assemble(prim, [SpringMassDamper("smd", "tip2", **SMD_PARAMETERS)])
         return Case(name, "two rods with a spring-mass-damper at the tip of link 2 (Table 3-1)", sysm,
-                    sysm.initial_state([th1, 0.0]))
+                    sysm.initial_state([th1, 0.0]), DEFAULT_VARIANTS[name])
     raise KeyError(f"unknown case '{name}'; built-in cases are {', '.join(CASES)}")
 
 
@@ -60,5 +64,6 @@ CASES = {
 
 def get_case(name: str, variant: str | None = None) -> Case:
     """Built-in case ``name`` from initial position ``variant`` (default: the thesis's own)."""
-    default = "horizontal" if name.startswith("one-link") else "intermediate"
-    return _build(name, variant or default)
+    if name not in CASES:
+        raise KeyError(f"unknown case '{name}'; built-in cases are {', '.join(CASES)}")
+    return _build(name, variant or DEFAULT_VARIANTS[name])

@@ -55,7 +55,7 @@ def resolve(target: str, variant: str | None) -> Target:
             c = get_case(target, variant)
         except KeyError as exc:
             raise UserError(str(exc.args[0])) from None
-        v = variant or c.default_variant if target == "two-link-smd" else (variant or "horizontal")
+        v = variant or c.default_variant
         return Target(f"{target} ({v})", c.system, c.x0, c.t_end, None, target, v)
     path = Path(target)
     if path.suffix.lower() in (".yaml", ".yml") or path.exists():
