@@ -190,3 +190,7 @@ def test_motion_and_solver_errors(thesis_system):
     wrong = SampledMotion(t, ("a", "b"), *_smooth_drive(t))
     with pytest.raises(ValueError, match="the primary has"):
         drive_secondary(thesis_system, wrong)
+    with pytest.raises(KeyError, match=r"x0 names no item 'smdd'"):  # a typo is not ignored
+        drive_secondary(thesis_system, motion, x0={"smdd": np.array([0.01, 0.0])})
+    with pytest.raises(ValueError, match="x0 of 'smd'"):
+        drive_secondary(thesis_system, motion, x0={"smd": np.array([0.01, 0.0, 0.0])})

@@ -227,6 +227,13 @@ def drive_secondary(system: System, motion: SampledMotion, *, solver: str = "int
     if solver not in SOLVERS:
         raise ValueError(f"unknown solver '{solver}'; choose one of {', '.join(SOLVERS)}")
     subs = [EquipmentSubsystem.of(system, e.name) for e in system.equipment]
+    x0 = dict(x0 or {})
+    unknown = sorted(set(x0) - {e.name for e in system.equipment})
+    if unknown:
+        raise KeyError(f"x0 names no item '{unknown[0]}'; the items are {', '.join(e.name for e in system.equipment)}")
+    for e in system.equipment:
+        if e.name in x0 and np.size(x0[e.name]) != e.nx:
+            raise ValueError(f"x0 of '{e.name}' must have its {e.nx} states [q_e; v_e], got {np.size(x0[e.name])}")
     if solver == "frozen":
         for s in subs:
             frozen_smd_step(s)  # raises a clear error for other types, before any work
@@ -238,7 +245,7 @@ def drive_secondary(system: System, motion: SampledMotion, *, solver: str = "int
     for s in subs:
         tr = drive_equipment(s, motion.time, samples, solver=solver, tableau=tableau, interior=interior,
                              kinematics=site_kinematics_function(system.primary, s.equipment.site),
-                             x0=None if x0 is None else x0.get(s.equipment.name), compile=compile)
+                             x0=x0.get(s.equipment.name), compile=compile)
         cols.update(tr.columns)
         units.update(tr.units)
         meta.update(tr.meta["driven"])
