@@ -102,6 +102,8 @@ def test_driven_primary_input_errors():
         drive_primary(c.system, SampledMotion(t, ("r",), z, z, z), x0=c.x0)
     with pytest.raises(ValueError, match="x0 must be"):
         drive_primary(c.system, SampledMotion(t, ("smd.r",), z, z, z), x0=[0.0, 0.0, 0.0])
+    with pytest.raises(ValueError, match="tau must be 2 finite"):
+        drive_primary(c.system, SampledMotion(t, ("smd.r",), z, z, z), x0=c.x0, tau=[0.0, np.inf])
 
 
 @pytest.mark.parametrize("items", [[RigidPayload("tool", "tip2", mass=0.5, com=(0.05, 0.0, 0.0),

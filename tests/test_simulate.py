@@ -64,6 +64,14 @@ def test_bad_inputs():
         simulate(c.system, [np.nan, 0.0], t_end=1.0, dt=0.1)
     with pytest.raises(ValueError, match="unknown method"):
         simulate(c.system, c.x0, t_end=1.0, dt=0.1, method="rk45")
+    # a non-finite input or tolerance is refused up front, not reported as a 'stiff' or diverging run
+    with pytest.raises(ValueError, match="tau must be 1 finite"):
+        simulate(c.system, c.x0, t_end=1.0, dt=0.1, tau=[np.nan])
+    for opts in ({"rtol": 0.0}, {"atol": -1e-12}, {"rtol": np.inf}, {"max_steps_per_output": 0}):
+        with pytest.raises(ValueError, match=next(iter(opts))):
+            simulate(c.system, c.x0, t_end=1.0, dt=0.1, **opts)
+    with pytest.raises(ValueError, match="samples"):  # 1e18 samples: a clear error, not a MemoryError
+        time_grid(1e9, 1e-9)
 
 
 def test_divergence_is_raised_not_returned():

@@ -29,6 +29,8 @@ from .integrate.tableau import TABLEAUX
 from .results.trajectory import WRENCH_COMPONENTS, WRENCH_UNITS, Trajectory
 
 METHODS = ("reference", *TABLEAUX)
+MAX_SAMPLES = 10**8
+"""The most samples a grid may have: a trajectory of 10⁸ samples already takes gigabytes."""
 
 
 class IntegrationError(RuntimeError):
@@ -41,10 +43,23 @@ def time_grid(t_end: float, dt: float) -> np.ndarray:
         raise ValueError(f"t_end must be finite and > 0, got {t_end}")
     if not (np.isfinite(dt) and dt > 0):
         raise ValueError(f"dt must be finite and > 0, got {dt}")
+    if t_end / dt >= MAX_SAMPLES:
+        raise ValueError(f"t_end / dt = {t_end / dt:.3g} samples, more than {MAX_SAMPLES:.0e}: raise dt")
     n = int(round(t_end / dt))
     if n < 1 or abs(n * dt - t_end) > 1e-9 * max(1.0, t_end):
         raise ValueError(f"t_end = {t_end} is not a whole multiple of dt = {dt}")
     return dt * np.arange(n + 1)
+
+
+def _input(tau, m: int) -> np.ndarray:
+    """The constant actuator input: zeros by default, else ``m`` finite numbers."""
+    if tau is None:
+        return np.zeros(m)
+    t = np.asarray(tau, float).reshape(-1)
+    if t.size != m or not np.all(np.isfinite(t)):
+        raise ValueError(f"tau must be {m} finite number{'s' if m != 1 else ''} (one per primary coordinate), "
+                         f"got {t.tolist()}")
+    return t
 
 
 def _augmented(fns: SystemFunctions) -> ca.Function:
@@ -138,7 +153,13 @@ def simulate(system: System, x0, *, t_end: float, dt: float, method: str = "refe
     if not np.all(np.isfinite(x0)):
         raise NonFiniteStateError("initial state", 0.0)
     m = system.primary.nq
-    tau_c = np.zeros(m) if tau is None else np.asarray(tau, float).reshape(m)
+    tau_c = _input(tau, m)
+    if method == "reference":
+        for name, tol in (("rtol", rtol), ("atol", atol)):
+            if not (np.isfinite(tol) and tol > 0):
+                raise ValueError(f"{name} must be finite and > 0, got {tol}")
+        if int(max_steps_per_output) < 1:
+            raise ValueError(f"max_steps_per_output must be >= 1, got {max_steps_per_output}")
     aug = _compiled(fns, "ode_aug", lambda: _augmented(fns))
     xa0 = np.concatenate([x0, [0.0, 0.0]])
     stats: dict = {"method": method}

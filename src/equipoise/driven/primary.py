@@ -66,7 +66,10 @@ def prescribed_load_function(system: System, tau=None) -> ca.Function:
     g = tuple(float(x) for x in system.primary.gravity)
     m = system.primary.nq
     ne = sum(e.nq for e in system.equipment)
-    tau = ca.DM.zeros(m, 1) if tau is None else ca.DM(np.asarray(tau, float).reshape(m, 1))
+    tau = np.zeros(m) if tau is None else np.asarray(tau, float).reshape(-1)
+    if tau.size != m or not np.all(np.isfinite(tau)):
+        raise ValueError(f"tau must be {m} finite numbers (one per primary coordinate), got {tau.tolist()}")
+    tau = ca.DM(tau.reshape(m, 1))
     x, u = ca.SX.sym("x_p", 2 * m), ca.SX.sym("u", 3 * ne)
     qe, ve, ae = u[:ne], u[ne:2 * ne], u[2 * ne:]
     K0, G = P.coupling(x, tau)
