@@ -31,9 +31,18 @@ def test_simulate_writes_results(tmp_path):
 
 
 def test_user_errors_exit_2_without_traceback(tmp_path):
+    """Each is reported as one message with status 2.  (CliRunner swallows tracebacks, so the
+    check that no exception escaped is on ``r.exception``: only typer's own exit may end the run.)"""
+    a_file = tmp_path / "a_file"
+    a_file.write_text("not a folder")
     for args in (["simulate", "no-such-case"], ["simulate", "two-link-smd", "--case", "sideways"],
                  ["simulate", "two-link-smd", "--dt", "0.3", "--t-end", "1"],
-                 ["simulate", str(tmp_path / "missing.yaml")]):
+                 ["simulate", str(tmp_path / "missing.yaml")],
+                 ["simulate", "one-link", "--t-end", "0.1", "--dt", "0.05", "--no-animation",
+                  "--out", str(a_file / "run")],  # an output folder that cannot be made
+                 ["study", "secondary", "one-link", "--dt", "0.05", "--t-end", "0.1", "--no-plots",
+                  "--out", str(tmp_path / "study")]):  # no equipment to drive
         r = runner.invoke(app, args)
         assert r.exit_code == 2, (args, r.output)
-        assert "Traceback" not in r.output
+        assert isinstance(r.exception, SystemExit), (args, r.exception)
+        assert "error:" in r.output, (args, r.output)

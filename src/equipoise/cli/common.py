@@ -55,7 +55,7 @@ def resolve(target: str, variant: str | None) -> Target:
             c = get_case(target, variant)
         except KeyError as exc:
             raise UserError(str(exc.args[0])) from None
-        v = variant or c.default_variant
+        v = variant or c.default_variant if target == "two-link-smd" else (variant or "horizontal")
         return Target(f"{target} ({v})", c.system, c.x0, c.t_end, None, target, v)
     path = Path(target)
     if path.suffix.lower() in (".yaml", ".yml") or path.exists():
@@ -94,7 +94,7 @@ def run_guarded(fn) -> None:
     """Run ``fn``; user-facing errors become one red message and exit status 2."""
     try:
         fn()
-    except (UserError, InvalidModelError, FileNotFoundError) as exc:
+    except (UserError, InvalidModelError, OSError) as exc:  # OSError: a path that cannot be read or made
         _err.print(f"[red]error:[/red] {escape(str(exc))}")
         raise typer.Exit(2) from None
     except ValueError as exc:

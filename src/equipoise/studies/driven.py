@@ -159,6 +159,8 @@ def study_secondary(system: System, x0, *, t_end: float = 3.0, dts: Sequence[flo
     ``solvers`` defaults to both where every item is a spring-mass-damper, else ``("integrated",)``
     (the frozen closed form exists for the SMD only; asking for it otherwise raises).
     """
+    if not system.equipment:
+        raise ValueError(f"model '{system.primary.name}' carries no equipment: there is nothing to drive")
     if solvers is None:
         all_smd = all(isinstance(e, SpringMassDamper) for e in system.equipment)
         solvers = SECONDARY_SOLVERS if all_smd else ("integrated",)
