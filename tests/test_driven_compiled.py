@@ -39,6 +39,7 @@ def test_drive_secondary_compiled_equals_vm(cache, solver):
     slow = drive_secondary(c.system, motion, solver=solver, compile=False)
     assert fast.meta["driven"]["smd"]["compiled"] and not slow.meta["driven"]["smd"]["compiled"]
     _assert_same(fast, slow)
+    assert {n: fast.units[n] for n in fast.names} == {n: ref.units[n] for n in fast.names}
 
 
 @needs_cc
@@ -54,6 +55,7 @@ def test_drive_primary_compiled_equals_vm_on_a_non_uniform_grid(cache):
     slow = drive_primary(c.system, motion, x0=c.x0, compile=False)
     assert fast.meta["compiled"] and not slow.meta["compiled"]
     _assert_same(fast, slow)
+    assert {n: fast.units[n] for n in fast.names} == {n: ref.units[n] for n in fast.names}
     # and the run follows the reference (RK4 with steps up to 1.5 ms: observed 1e-10 rad)
     assert np.max(np.abs(fast["theta1"] - ref["theta1"][keep])) < 1e-8
 

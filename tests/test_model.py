@@ -82,3 +82,12 @@ def test_coordinate_without_inertia_is_refused():
     Model("ok", (Body("a", rod), Body("tag", Inertial(0.0))),
           (Joint("j1", "revolute", None, "a"), Joint("w", "fixed", "a", "tag")))
     Model("ok", spinner, (Joint("h", "revolute", None, "s"),))
+
+
+def test_coordinate_units_follow_the_joint_kind():
+    bodies = (Body("a", Inertial(1.0, [0.5, 0, 0], np.eye(3) * 0.1)), Body("b", Inertial(1.0)),
+              Body("c", Inertial(1.0)))
+    joints = (Joint("hinge", "revolute", None, "a"), Joint("weld", "fixed", "a", "b"),
+              Joint("slide", "prismatic", "b", "c", axis=[1, 0, 0]))
+    assert Model("m", bodies, joints).coordinate_units == {"hinge": ("rad", "rad/s", "rad/s²"),
+                                                           "slide": ("m", "m/s", "m/s²")}

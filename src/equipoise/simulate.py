@@ -90,10 +90,8 @@ def _columns(fns: SystemFunctions, name: str, *args, compile: bool | None = None
 
 
 def coordinate_units(system: System) -> dict[str, tuple[str, str, str]]:
-    out = {}
-    for j in system.model.coordinate_joints:
-        out[j.name] = ("rad", "rad/s", "rad/s²") if j.kind == "revolute" else ("m", "m/s", "m/s²")
-    return out
+    """The assembled system's :attr:`Model.coordinate_units <equipoise.model.Model.coordinate_units>`."""
+    return system.model.coordinate_units
 
 
 def trajectory_from_states(system: System, fns: SystemFunctions, t: np.ndarray, X: np.ndarray,

@@ -47,7 +47,6 @@ from ..fastrun import make_run
 from ..integrate.tableau import RK4, ButcherTableau
 from ..records import KIN_SIZE, WRENCH_SIZE, AttachmentKinematics
 from ..results.trajectory import WRENCH_COMPONENTS, WRENCH_UNITS, Trajectory
-from ..simulate import coordinate_units
 from ..subsystems import ACC_SLICE, PrimarySubsystem
 from .motion import SampledMotion
 from .secondary import stage_inputs
@@ -128,7 +127,7 @@ def drive_primary(system: System, motion: SampledMotion, *, x0, tau=None,
     wall = _time.perf_counter() - wall
     Xd, W = (np.asarray(v, float) for v in f.map(t.size)(X, samples))
     cols, units = {}, {}
-    cu = coordinate_units(system)
+    cu = system.primary.coordinate_units
     for i, c in enumerate(system.primary.coordinate_names):
         for suffix, arr, u in (("", X[i], cu[c][0]), ("_dot", X[m + i], cu[c][1]), ("_ddot", Xd[m + i], cu[c][2])):
             cols[c + suffix], units[c + suffix] = arr, u

@@ -137,8 +137,7 @@ def _driven_functions(sub: EquipmentSubsystem, kinematics: ca.Function | None):
 def _item_columns(sub: EquipmentSubsystem, X, A, W) -> tuple[dict, dict]:
     cols, units = {}, {}
     eq = sub.equipment
-    for i, (c, j) in enumerate(zip(eq.coordinate_names, eq.tree().coordinate_joints)):
-        u = ("rad", "rad/s", "rad/s²") if j.kind == "revolute" else ("m", "m/s", "m/s²")
+    for i, (c, u) in enumerate(zip(eq.coordinate_names, eq.tree().coordinate_units.values())):
         for suffix, arr, unit in (("", X[i], u[0]), ("_dot", X[eq.nq + i], u[1]), ("_ddot", A[i], u[2])):
             cols[c + suffix], units[c + suffix] = arr, unit
     for j, (comp, unit) in enumerate(zip(WRENCH_COMPONENTS, WRENCH_UNITS)):

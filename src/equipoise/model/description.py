@@ -31,6 +31,9 @@ JointKind = Literal["revolute", "prismatic", "fixed"]
 
 GRAVITY_Y_DOWN = (0.0, -9.81, 0.0)
 
+JOINT_UNITS = {"revolute": ("rad", "rad/s", "rad/s²"), "prismatic": ("m", "m/s", "m/s²")}
+"""Units of a joint coordinate, its rate and its acceleration, by joint kind."""
+
 
 def _vec3(x, name: str) -> np.ndarray:
     a = np.array(x, dtype=float).reshape(-1)
@@ -210,6 +213,11 @@ class Model:
     @property
     def coordinate_joints(self) -> tuple[Joint, ...]:
         return tuple(j for j in self.joints if j.nq)
+
+    @property
+    def coordinate_units(self) -> dict[str, tuple[str, str, str]]:
+        """``{coordinate: (unit, rate unit, acceleration unit)}``: rad… for hinges, m… for sliders."""
+        return {j.name: JOINT_UNITS[j.kind] for j in self.coordinate_joints}
 
     def body_index(self, name: str) -> int:
         try:
