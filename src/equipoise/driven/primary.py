@@ -42,14 +42,13 @@ import casadi as ca
 import numpy as np
 
 from ..assembly import System
-from ..integrate.staged import rk_staged_step_function, stage_nodes
+from ..integrate.staged import rk_staged_step_function, stage_inputs, stage_nodes
 from ..fastrun import make_run
 from ..integrate.tableau import RK4, ButcherTableau
 from ..records import KIN_SIZE, WRENCH_SIZE, AttachmentKinematics
 from ..results.trajectory import WRENCH_COMPONENTS, WRENCH_UNITS, Trajectory
 from ..subsystems import ACC_SLICE, PrimarySubsystem
 from .motion import SampledMotion
-from .secondary import stage_inputs
 
 
 def _equipment_names(system: System) -> tuple[str, ...]:

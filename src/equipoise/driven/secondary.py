@@ -58,7 +58,7 @@ from ..assembly import System
 from ..dynamics import kernel as K
 from ..dynamics.functions import function_name
 from ..equipment.types import SpringMassDamper
-from ..integrate.staged import rk_staged_step_function, stage_nodes
+from ..integrate.staged import rk_staged_step_function, stage_inputs, stage_nodes
 from ..fastrun import make_run
 from ..integrate.tableau import RK4, ButcherTableau
 from ..model.description import Model
@@ -143,25 +143,6 @@ def _item_columns(sub: EquipmentSubsystem, X, A, W) -> tuple[dict, dict]:
     for j, (comp, unit) in enumerate(zip(WRENCH_COMPONENTS, WRENCH_UNITS)):
         cols[f"{eq.name}.{comp}"], units[f"{eq.name}.{comp}"] = W[j], unit
     return cols, units
-
-
-def stage_inputs(tableau: ButcherTableau, samples: np.ndarray, interior: Mapping[float, np.ndarray] | None,
-                 what: str = "input") -> np.ndarray:
-    """The staged step's input: ``u`` at every node of ``tableau``, stacked (``(nu·nodes) × N``).
-
-    ``samples`` is ``nu × (N+1)``; ``interior[c]`` is ``nu × N`` at ``t_i + c h_i``.
-    """
-    U = []
-    for c in stage_nodes(tableau):
-        if c == 0.0:
-            U.append(samples[:, :-1])
-        elif c == 1.0:
-            U.append(samples[:, 1:])
-        elif interior is None or c not in interior:
-            raise ValueError(f"{tableau.name} needs the {what} at t_i + {c} h_i (interior[{c}])")
-        else:
-            U.append(np.asarray(interior[c], float).reshape(samples.shape[0], samples.shape[1] - 1))
-    return np.vstack(U)
 
 
 def drive_equipment(sub: EquipmentSubsystem, time, samples, *, solver: str = "integrated",

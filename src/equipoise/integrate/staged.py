@@ -10,12 +10,16 @@ each of the tableau's distinct nodes ``c`` (sorted), stacked:
     step(x, U, h) -> x_next,    U = [u(t + c_1 h); u(t + c_2 h); ...]
 
 so the method keeps its order as long as the stage inputs are accurate to
-``O(h^p)``.  Whole runs apply the step with ``mapaccum``.
+``O(h^p)``.  :func:`stage_inputs` stacks sampled inputs in that layout for a
+whole run (one column per step).
 """
 
 from __future__ import annotations
 
+from typing import Mapping
+
 import casadi as ca
+import numpy as np
 
 from .steppers import explicit_rk
 from .tableau import RK4, ButcherTableau
@@ -38,3 +42,21 @@ def rk_staged_step_function(ode: ca.Function, tableau: ButcherTableau = RK4, *,
     xn = explicit_rk(lambda i, xi: ode(xi, U[nu * slots[i]:nu * (slots[i] + 1)]), x, h, tableau)
     return ca.Function(name, [x, U, h], [xn], ["x", "U", "h"], ["x_next"])
 
+
+def stage_inputs(tableau: ButcherTableau, samples: np.ndarray, interior: Mapping[float, np.ndarray] | None,
+                 what: str = "input") -> np.ndarray:
+    """The staged step's input: ``u`` at every node of ``tableau``, stacked (``(nu·nodes) × N``).
+
+    ``samples`` is ``nu × (N+1)``; ``interior[c]`` is ``nu × N`` at ``t_i + c h_i``.
+    """
+    U = []
+    for c in stage_nodes(tableau):
+        if c == 0.0:
+            U.append(samples[:, :-1])
+        elif c == 1.0:
+            U.append(samples[:, 1:])
+        elif interior is None or c not in interior:
+            raise ValueError(f"{tableau.name} needs the {what} at t_i + {c} h_i (interior[{c}])")
+        else:
+            U.append(np.asarray(interior[c], float).reshape(samples.shape[0], samples.shape[1] - 1))
+    return np.vstack(U)
