@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from .codegen import DEFAULT_FLAGS, build_library, find_compiler, generate_source
+from .codegen import DEFAULT_FLAGS, find_compiler, generate_source, load_library
 
 _LOOP = r"""
 /* ---- equipoise: column-wise loop over the generated function ---- */
@@ -106,8 +106,7 @@ def make_map(f: ca.Function, *, compile: bool | None = None, flags=DEFAULT_FLAGS
     loop = (_LOOP.replace("@F@", name).replace("@NIN@", str(f.n_in())).replace("@NOUT@", str(f.n_out()))
             .replace("@IN_NNZ@", ", ".join(str(f.numel_in(i)) for i in range(f.n_in())))
             .replace("@OUT_NNZ@", ", ".join(str(f.numel_out(j)) for j in range(f.n_out()))))
-    path = build_library(generate_source(f) + loop, label=f"{name}_map", flags=flags, compiler=cc)
-    lib = ctypes.CDLL(str(path))
+    lib = load_library(generate_source(f) + loop, ctypes.CDLL, label=f"{name}_map", flags=flags, compiler=cc)
     fn = lib.equipoise_map
     dptr = ctypes.POINTER(ctypes.c_double)
     fn.argtypes = [ctypes.POINTER(dptr), ctypes.POINTER(dptr), ctypes.c_longlong]
