@@ -50,3 +50,15 @@ def test_evaluate_batch_maps_over_columns():
     out = evaluate_batch(ode, X, U)
     for j in (0, 17, 39):
         np.testing.assert_allclose(out[:, j], np.asarray(ode(X[:, j], U[:, j])).ravel(), rtol=1e-14)
+
+
+def test_variant_values_are_checked_like_the_items_own():
+    """A variant is a model: a negative mass or stiffness, or a NaN, is refused (naming the variant)
+    rather than simulated; arrays of different lengths are a clear error."""
+    c = get_case("two-link-smd", "horizontal")
+    for bad, message in (({"smd.mass": [0.2, -0.1]}, r"smd.mass\[1\] = -0.1: must be > 0"),
+                         ({"smd.k": [np.nan]}, r"smd.k\[0\] = nan: must be finite and >= 0"),
+                         ({"smd.c": [1.0, -3.0]}, r"smd.c\[1\] = -3.0: must be finite and >= 0"),
+                         ({"smd.k": [1.0, 2.0], "smd.c": [1.0]}, "same number of values")):
+        with pytest.raises(ValueError, match=message):
+            simulate_batch(c.system, variants=bad, t_end=0.01, dt=1e-3, x0=c.x0)

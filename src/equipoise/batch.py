@@ -46,6 +46,26 @@ def parameter_overrides(system: System, names: Sequence[str]) -> tuple[ca.SX, di
     return p, over
 
 
+def _variant_table(system: System, variants: Mapping[str, Sequence[float]]) -> np.ndarray:
+    """``B × len(variants)`` parameter values, each checked as the item's own constructor would."""
+    names = list(variants)
+    if not names:
+        return np.zeros((1, 0))
+    columns = [np.asarray(variants[k], float).reshape(-1) for k in names]
+    if len({c.size for c in columns}) != 1 or columns[0].size == 0:
+        raise ValueError("batch variants: every parameter needs the same number of values (at least one), got "
+                         + ", ".join(f"{k}: {c.size}" for k, c in zip(names, columns)))
+    _, over = parameter_overrides(system, names)  # unknown names raise here
+    kinds = [kind for kind, _ in over]
+    for name, kind, col in zip(names, kinds, columns):
+        for b, x in enumerate(col):
+            if kind == "mass" and not (np.isfinite(x) and x > 0):
+                raise ValueError(f"batch variant {name}[{b}] = {x}: must be > 0 (and finite)")
+            if kind in ("k", "c") and not (np.isfinite(x) and x >= 0):
+                raise ValueError(f"batch variant {name}[{b}] = {x}: must be finite and >= 0")
+    return np.column_stack(columns)
+
+
 def parametric_ode(system: System, names: Sequence[str]) -> ca.Function:
     """``ode(x, u) -> xdot`` with ``u = [tau; p]``, ``p`` the parameters ``names``."""
     p, over = parameter_overrides(system, names)
@@ -86,7 +106,7 @@ def simulate_batch(system: System, *, variants: Mapping[str, Sequence[float]], t
     ``x0`` is one initial state (nx) or one per variant (B × nx).
     """
     names = list(variants)
-    P = np.column_stack([np.asarray(variants[k], float).reshape(-1) for k in names]) if names else np.zeros((1, 0))
+    P = _variant_table(system, variants)
     B = P.shape[0]
     if method not in TABLEAUX:
         raise ValueError(f"unknown fixed-step method '{method}'; choose one of {', '.join(TABLEAUX)}")
