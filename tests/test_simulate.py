@@ -89,3 +89,17 @@ def test_reference_that_cannot_finish_raises_typed_error():
     c = get_case("two-link-smd", "horizontal")
     with pytest.raises(IntegrationError, match="CV_TOO_MUCH_WORK"):
         simulate(c.system, c.x0, t_end=1.0, dt=1e-2, max_steps_per_output=2)
+
+
+def test_repeated_runs_share_one_set_of_functions():
+    """A system's Functions are built once (systems are immutable): a second simulate() rebuilds
+    nothing and gives the same numbers; another system gets its own."""
+    from equipoise.monolithic import SystemFunctions
+
+    c = get_case("two-link-smd", "horizontal")
+    assert SystemFunctions.of(c.system) is SystemFunctions.of(c.system)
+    assert SystemFunctions.of(get_case("two-link-smd", "horizontal").system) is not SystemFunctions.of(c.system)
+    a = simulate(c.system, c.x0, t_end=0.05, dt=1e-3, method="rk4")
+    b = simulate(c.system, c.x0, t_end=0.05, dt=1e-3, method="rk4", functions=SystemFunctions(c.system))
+    for name in a.names:
+        np.testing.assert_array_equal(a[name], b[name])

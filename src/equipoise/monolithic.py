@@ -17,7 +17,7 @@ The expressions are built once on ``SX`` symbols from the one kernel.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import casadi as ca
 
@@ -30,6 +30,11 @@ class SystemFunctions:
     """The monolithic system's Functions (see the module docstring)."""
 
     system: System
+
+    @classmethod
+    def of(cls, system: System) -> "SystemFunctions":
+        """The Functions of ``system``, built once for the last few systems used (systems are immutable)."""
+        return _functions_of(system)
 
     @cached_property
     def _symbols(self):
@@ -80,3 +85,8 @@ class SystemFunctions:
         q, v = x[:n], x[n:]
         return ca.Function("energy", [x], [K.kinetic_energy(M, q, v), K.potential_energy(M, q),
                                            K.dissipated_power(M, v)], ["x"], ["T", "V", "P_diss"])
+
+
+@lru_cache(maxsize=16)  # a System hashes by identity; a bounded cache, so systems are not kept forever
+def _functions_of(system: System) -> SystemFunctions:
+    return SystemFunctions(system)

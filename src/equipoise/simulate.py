@@ -138,12 +138,13 @@ def simulate(system: System, x0, *, t_end: float, dt: float, method: str = "refe
     ``compile=False``; both give identical numbers.  The output columns
     (accelerations, wrenches) and the energy are evaluated over the whole grid
     by one generated C loop each (:mod:`equipoise.fastmap`).  Compiled runs
-    and loops are kept per ``functions`` object: pass the same
-    :class:`SystemFunctions` to repeated calls and they generate nothing.
+    and loops are kept per ``functions`` object, by default
+    :meth:`SystemFunctions.of(system) <SystemFunctions.of>` (shared by repeated
+    calls on the same system), so a repeated call generates nothing.
     """
     if method not in METHODS:
         raise ValueError(f"unknown method '{method}'; choose one of {', '.join(METHODS)}")
-    fns = functions or SystemFunctions(system)
+    fns = functions or SystemFunctions.of(system)
     t = time_grid(t_end, dt)
     x0 = np.asarray(x0, float).reshape(-1)
     if x0.size != system.nx:
