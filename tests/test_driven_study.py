@@ -94,7 +94,7 @@ def test_cli_study_errors_are_messages(tmp_path):
     bad = runner.invoke(app, ["study", "secondary", "two-link-smd", "--dt", "-0.01", "--out", str(tmp_path)])
     assert bad.exit_code == 2 and "must be finite and > 0" in bad.output
     bad = runner.invoke(app, ["study", "primary", "two-link-smd", "--solver", "frozen", "--out", str(tmp_path)])
-    assert bad.exit_code != 0
+    assert bad.exit_code == 2 and "'frozen' is not one of" in " ".join(bad.output.split())  # typer's own check
     bad = runner.invoke(app, ["study", "secondary", "no-such-case", "--out", str(tmp_path)])
     assert bad.exit_code == 2 and "unknown case" in bad.output
 
