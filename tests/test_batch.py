@@ -62,3 +62,24 @@ def test_variant_values_are_checked_like_the_items_own():
                          ({"smd.k": [1.0, 2.0], "smd.c": [1.0]}, "same number of values")):
         with pytest.raises(ValueError, match=message):
             simulate_batch(c.system, variants=bad, t_end=0.01, dt=1e-3, x0=c.x0)
+
+
+def test_payload_mass_variant_equals_the_payload_built_with_that_mass():
+    """A variant sets the parameter the item's constructor takes: RigidPayload(mass=m, com, I_c) keeps
+    its com and I_c whatever m is, so the 'tool.mass' variant must too (it scaled I_c with m).
+    Same method and step: agreement to round-off, 1e-12."""
+    from equipoise import RigidPayload
+
+    arm = planar_chain([1.0, 0.8], [1.0, 0.5])
+    I_c = np.diag([0.02, 0.05, 0.06])
+
+    def payload(mass):
+        return RigidPayload("tool", "tip2", mass=mass, com=(0.1, 0.05, 0.0), I_c=I_c)
+
+    system = assemble(arm, [payload(0.5)])
+    x0 = system.initial_state([0.3, -0.2])
+    res = simulate_batch(system, variants={"tool.mass": [0.5, 3.0]}, x0=x0, t_end=0.3, dt=1e-3, threads=1)
+    for b, mass in enumerate((0.5, 3.0)):
+        tr = simulate(assemble(arm, [payload(mass)]), x0, t_end=0.3, dt=1e-3, method="rk4")
+        for name in ("theta1", "theta2"):
+            np.testing.assert_allclose(res.coordinate(name)[b], tr[name], rtol=1e-12, atol=1e-12)

@@ -90,14 +90,12 @@ def motion_subspace(joint: Joint) -> ca.DM:
 
 
 def _body_inertia(model: Model, i: int):
-    """Spatial inertia of body ``i``; a symbolic mass override scales it (uniform density)."""
+    """Spatial inertia of body ``i``; a symbolic mass override replaces the mass only (com and I_c stay)."""
     b = model.bodies[i].inertial
-    I6 = ca.DM(sp.spatial_inertia(b.mass, b.com, b.I_c))
     m = model.overrides.get(("mass", model.bodies[i].name))
     if m is None:
-        return I6
-    if b.mass > 0:
-        return I6 * (m / b.mass)
+        return ca.DM(sp.spatial_inertia(b.mass, b.com, b.I_c))
+    # the spatial inertia is affine in the mass at fixed com and I_c
     return ca.DM(sp.spatial_inertia(1.0, b.com, np.zeros((3, 3)))) * m + ca.DM(sp.spatial_inertia(0.0, b.com, b.I_c))
 
 

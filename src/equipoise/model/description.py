@@ -235,8 +235,9 @@ class Model:
         """A copy whose kernel expressions use symbolic parameters (Pinocchio's ``cast``).
 
         Keys are ``("mass", body)``, ``("k", joint)`` or ``("c", joint)``; values are
-        CasADi symbols or expressions.  A body's mass override scales its whole
-        spatial inertia (uniform density; centre of mass fixed).  The numeric
+        CasADi symbols or expressions.  A body's mass override replaces its
+        mass only: the centre of mass and the rotational inertia ``I_c`` stay
+        as described, as when the body is built with that mass.  The numeric
         values stay in the description and are what validation checks.
         """
         bodies = {b.name for b in self.bodies}
