@@ -234,3 +234,15 @@ def test_atomic_output_publishes_only_complete_files(tmp_path):
             assert p.read_text() == "old"  # not visible before the rename
             raise RuntimeError("crash")
     assert p.read_text() == "old" and os.listdir(tmp_path) == ["a.txt"]
+
+
+def test_a_run_that_cannot_be_written_whole_writes_nothing(tmp_path):
+    """Column labels OpenSim cannot hold are refused before any file of the run folder is written
+    (it used to leave trajectory.csv and .h5 behind, then fail on .sto)."""
+    from equipoise.results.rundir import write_run
+
+    t = np.linspace(0.0, 1.0, 5)
+    traj = Trajectory(t, {"my smd.r": t}, {"my smd.r": "m"})
+    with pytest.raises(ValueError, match="whitespace"):
+        write_run(traj, tmp_path / "run", animation=False)
+    assert not (tmp_path / "run").exists()

@@ -193,7 +193,8 @@ def _pydantic_problem(err: dict, raw) -> tuple[tuple, str]:
     elif t == "string_too_short":
         msg = "must not be empty"
     elif t == "string_pattern_mismatch":
-        msg = f"names may not contain '.' (it separates an item from its coordinates), got {x!r}"
+        msg = (f"names may not contain '.' (it separates an item from its coordinates) or whitespace "
+               f"(OpenSim column labels cannot hold it), got {x!r}")
     else:
         msg = err["msg"]
     return loc, msg

@@ -10,7 +10,8 @@ are in :mod:`equipoise.model.scenario_checks`, which also reuses
 :func:`equipoise.model.description.check_model` for the built-in model checks.
 
 Names (of bodies, joints, sites, equipment) are non-empty and contain no
-``.``, which separates an item from its coordinates (``smd.r``).
+``.``, which separates an item from its coordinates (``smd.r``), and no
+whitespace (they become result columns, and OpenSim labels may not hold it).
 
 Every spec is frozen.  Numbers are SI (m, kg, kg·m², rad, N/m, N·s/m, N·m/rad, s).
 """
@@ -76,7 +77,7 @@ Vec3 = Annotated[tuple[float, float, float], BeforeValidator(_sized(3))]
 Row = tuple[float, float, float]
 Mat3 = Annotated[tuple[Row, Row, Row], BeforeValidator(_matrix)]
 Inertia = Annotated[tuple[Row, Row, Row], BeforeValidator(_inertia)]
-Name = Annotated[str, Field(min_length=1, pattern=r"^[^.]+$")]
+Name = Annotated[str, Field(min_length=1, pattern=r"^[^.\s]+$")]
 ZERO3 = (0.0, 0.0, 0.0)
 ZERO33 = (ZERO3, ZERO3, ZERO3)
 

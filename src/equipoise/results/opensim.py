@@ -54,6 +54,13 @@ _DEGREE_UNITS = {v: k for k, v in ANGULAR_UNITS.items()}
 _KEYS = ("equipoise_status", "equipoise_units", "equipoise_meta")
 
 
+def check_sto_labels(names) -> None:
+    """Raise ``ValueError`` unless every name can be an OpenSim column label (non-empty, no whitespace)."""
+    bad = [n for n in names if not n or any(ch.isspace() for ch in n)]
+    if bad:
+        raise ValueError(f"OpenSim column labels cannot contain whitespace: {bad}")
+
+
 def write_sto(traj: Trajectory, path: str | Path, *, in_degrees: bool | None = None, name: str | None = None,
               columns: Sequence[str] | None = None) -> Path:
     """Write ``traj`` as an OpenSim storage file, atomically.
@@ -69,9 +76,7 @@ def write_sto(traj: Trajectory, path: str | Path, *, in_degrees: bool | None = N
     names = list(traj.names if columns is None else columns)
     for n in names:
         traj[n]  # KeyError naming the columns if absent
-    bad = [n for n in names if not n or any(ch.isspace() for ch in n)]
-    if bad:
-        raise ValueError(f"OpenSim column labels cannot contain whitespace: {bad}")
+    check_sto_labels(names)
     name = str(name or traj.meta.get("model") or path.stem)
     if "\n" in name or "=" in name or name.strip() in ("", "endheader"):
         raise ValueError(f"OpenSim storage name must be one line without '=', got {name!r}")

@@ -28,6 +28,7 @@ from typing import Mapping
 
 import numpy as np
 
+from .opensim import check_sto_labels
 from .plots import plot_coordinates, plot_torques, plot_wrenches, save_figure, torque_columns
 from .report import Image, KeyValues, Links, Section, Table, write_report
 from .trajectory import Trajectory, write_json
@@ -44,6 +45,7 @@ def write_run(traj: Trajectory, out: str | Path, *, system=None, reference: Traj
     ``extra`` entries are added to ``summary.json``.
     """
     out = Path(out)
+    check_sto_labels(traj.names)  # before anything is written: no half-written run folder
     out.mkdir(parents=True, exist_ok=True)
     files: dict[str, Path] = {
         "trajectory": traj.to_csv(out / "trajectory.csv"),
