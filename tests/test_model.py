@@ -91,3 +91,18 @@ def test_coordinate_units_follow_the_joint_kind():
               Joint("slide", "prismatic", "b", "c", axis=[1, 0, 0]))
     assert Model("m", bodies, joints).coordinate_units == {"hinge": ("rad", "rad/s", "rad/s²"),
                                                            "slide": ("m", "m/s", "m/s²")}
+
+
+def test_symbolic_overrides_name_real_parameters():
+    """An override of a body or joint that does not exist, or of a spring on a fixed joint (which has
+    no coordinate, so the value would be ignored), is refused."""
+    import casadi as ca
+
+    bodies = (Body("a", Inertial(1.0, [0.5, 0, 0], np.eye(3) * 0.1)), Body("b", Inertial(1.0)))
+    joints = (Joint("hinge", "revolute", None, "a"), Joint("weld", "fixed", "a", "b"))
+    m = Model("m", bodies, joints)
+    s = ca.SX.sym("s")
+    assert m.with_symbolic({("mass", "b"): s, ("k", "hinge"): s}).overrides[("k", "hinge")] is s
+    for key in (("mass", "ghost"), ("k", "ghost"), ("c", "weld"), ("inertia", "a")):
+        with pytest.raises(KeyError, match="cannot override"):
+            m.with_symbolic({key: s})

@@ -234,14 +234,14 @@ class Model:
     def with_symbolic(self, overrides: Mapping[tuple[str, str], object]) -> "Model":
         """A copy whose kernel expressions use symbolic parameters (Pinocchio's ``cast``).
 
-        Keys are ``("mass", body)``, ``("k", joint)`` or ``("c", joint)``; values are
+        Keys are ``("mass", body)``, ``("k", joint)`` or ``("c", joint)`` (a moving joint); values are
         CasADi symbols or expressions.  A body's mass override replaces its
         mass only: the centre of mass and the rotational inertia ``I_c`` stay
         as described, as when the body is built with that mass.  The numeric
         values stay in the description and are what validation checks.
         """
         bodies = {b.name for b in self.bodies}
-        joints = {j.name for j in self.joints}
+        joints = {j.name for j in self.joints if j.nq}  # a fixed joint has no coordinate to spring
         for kind, name in overrides:
             ok = (kind == "mass" and name in bodies) or (kind in ("k", "c") and name in joints)
             if not ok:
