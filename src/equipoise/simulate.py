@@ -29,6 +29,8 @@ from .integrate.tableau import TABLEAUX
 from .results.trajectory import WRENCH_COMPONENTS, WRENCH_UNITS, Trajectory
 
 METHODS = ("reference", *TABLEAUX)
+MAX_SAMPLES = 10**8
+"""The most samples a grid may have: a trajectory of 10⁸ samples already takes gigabytes."""
 
 
 class IntegrationError(RuntimeError):
@@ -41,10 +43,23 @@ def time_grid(t_end: float, dt: float) -> np.ndarray:
         raise ValueError(f"t_end must be finite and > 0, got {t_end}")
     if not (np.isfinite(dt) and dt > 0):
         raise ValueError(f"dt must be finite and > 0, got {dt}")
+    if t_end / dt >= MAX_SAMPLES:
+        raise ValueError(f"t_end / dt = {t_end / dt:.3g} samples, more than {MAX_SAMPLES:.0e}: raise dt")
     n = int(round(t_end / dt))
     if n < 1 or abs(n * dt - t_end) > 1e-9 * max(1.0, t_end):
         raise ValueError(f"t_end = {t_end} is not a whole multiple of dt = {dt}")
     return dt * np.arange(n + 1)
+
+
+def _input(tau, m: int) -> np.ndarray:
+    """The constant actuator input: zeros by default, else ``m`` finite numbers."""
+    if tau is None:
+        return np.zeros(m)
+    t = np.asarray(tau, float).reshape(-1)
+    if t.size != m or not np.all(np.isfinite(t)):
+        raise ValueError(f"tau must be {m} finite number{'s' if m != 1 else ''} (one per primary coordinate), "
+                         f"got {t.tolist()}")
+    return t
 
 
 def _augmented(fns: SystemFunctions) -> ca.Function:
@@ -75,10 +90,8 @@ def _columns(fns: SystemFunctions, name: str, *args, compile: bool | None = None
 
 
 def coordinate_units(system: System) -> dict[str, tuple[str, str, str]]:
-    out = {}
-    for j in system.model.coordinate_joints:
-        out[j.name] = ("rad", "rad/s", "rad/s²") if j.kind == "revolute" else ("m", "m/s", "m/s²")
-    return out
+    """The assembled system's :attr:`Model.coordinate_units <equipoise.model.Model.coordinate_units>`."""
+    return system.model.coordinate_units
 
 
 def trajectory_from_states(system: System, fns: SystemFunctions, t: np.ndarray, X: np.ndarray,
@@ -125,12 +138,13 @@ def simulate(system: System, x0, *, t_end: float, dt: float, method: str = "refe
     ``compile=False``; both give identical numbers.  The output columns
     (accelerations, wrenches) and the energy are evaluated over the whole grid
     by one generated C loop each (:mod:`equipoise.fastmap`).  Compiled runs
-    and loops are kept per ``functions`` object: pass the same
-    :class:`SystemFunctions` to repeated calls and they generate nothing.
+    and loops are kept per ``functions`` object, by default
+    :meth:`SystemFunctions.of(system) <SystemFunctions.of>` (shared by repeated
+    calls on the same system), so a repeated call generates nothing.
     """
     if method not in METHODS:
         raise ValueError(f"unknown method '{method}'; choose one of {', '.join(METHODS)}")
-    fns = functions or SystemFunctions(system)
+    fns = functions or SystemFunctions.of(system)
     t = time_grid(t_end, dt)
     x0 = np.asarray(x0, float).reshape(-1)
     if x0.size != system.nx:
@@ -138,7 +152,13 @@ def simulate(system: System, x0, *, t_end: float, dt: float, method: str = "refe
     if not np.all(np.isfinite(x0)):
         raise NonFiniteStateError("initial state", 0.0)
     m = system.primary.nq
-    tau_c = np.zeros(m) if tau is None else np.asarray(tau, float).reshape(m)
+    tau_c = _input(tau, m)
+    if method == "reference":
+        for name, tol in (("rtol", rtol), ("atol", atol)):
+            if not (np.isfinite(tol) and tol > 0):
+                raise ValueError(f"{name} must be finite and > 0, got {tol}")
+        if int(max_steps_per_output) < 1:
+            raise ValueError(f"max_steps_per_output must be >= 1, got {max_steps_per_output}")
     aug = _compiled(fns, "ode_aug", lambda: _augmented(fns))
     xa0 = np.concatenate([x0, [0.0, 0.0]])
     stats: dict = {"method": method}

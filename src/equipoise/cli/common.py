@@ -94,7 +94,7 @@ def run_guarded(fn) -> None:
     """Run ``fn``; user-facing errors become one red message and exit status 2."""
     try:
         fn()
-    except (UserError, InvalidModelError, FileNotFoundError) as exc:
+    except (UserError, InvalidModelError, OSError) as exc:  # OSError: a path that cannot be read or made
         _err.print(f"[red]error:[/red] {escape(str(exc))}")
         raise typer.Exit(2) from None
     except ValueError as exc:

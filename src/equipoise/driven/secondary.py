@@ -3,8 +3,9 @@
 The body's motion is given (samples of ``q, q̇, q̈``, :class:`SampledMotion`);
 the site kinematics follow from the kernel, mapped over the whole grid in one
 call, and each item of equipment is stepped over the grid.  Two solvers, both
-applying one step Function over the whole run with ``mapaccum`` (one CasADi
-call per item):
+applying one step Function over the whole run in one call per item (a
+generated C loop over the compiled step, :mod:`equipoise.fastrun`; ``mapaccum``
+in the VM without a compiler):
 
 ``"integrated"``
     An explicit Runge–Kutta method (RK4 by default) on the item's own driven
@@ -55,9 +56,10 @@ import numpy as np
 
 from ..assembly import System
 from ..dynamics import kernel as K
+from ..dynamics.functions import function_name
 from ..equipment.types import SpringMassDamper
-from ..integrate.staged import rk_staged_step_function, stage_nodes
-from ..integrate.steppers import NonFiniteStateError
+from ..integrate.staged import rk_staged_step_function, stage_inputs, stage_nodes
+from ..fastrun import make_run
 from ..integrate.tableau import RK4, ButcherTableau
 from ..model.description import Model
 from ..records import KIN_SIZE
@@ -110,7 +112,7 @@ def frozen_smd_step(sub: EquipmentSubsystem, kinematics: ca.Function | None = No
     a0, a1, Phi = smd_transition(alpha, kappa, h)
     r, rd = x[0], x[1]
     xn = ca.vertcat(a0 * r + a1 * rd + Phi * f, -kappa * a1 * r + (a0 - 2 * alpha * a1) * rd + a1 * f)
-    return ca.Function(f"{eq.name}_frozen_step", [x, u, h], [xn], ["x", "u", "h"], ["x_next"])
+    return ca.Function(function_name(eq.name, "frozen_step"), [x, u, h], [xn], ["x", "u", "h"], ["x_next"])
 
 
 def site_kinematics_function(model: Model, site: str) -> ca.Function:
@@ -118,7 +120,7 @@ def site_kinematics_function(model: Model, site: str) -> ca.Function:
     n = model.nq
     u = ca.SX.sym("u", 3 * n)
     K_S = K.site_kinematics(model, site, u[:n], u[n:2 * n], u[2 * n:]).to_vector()
-    return ca.Function(f"kin_{site}", [u], [K_S], ["u"], ["K"])
+    return ca.Function(function_name("kin", site), [u], [K_S], ["u"], ["K"])
 
 
 def _driven_functions(sub: EquipmentSubsystem, kinematics: ca.Function | None):
@@ -127,7 +129,7 @@ def _driven_functions(sub: EquipmentSubsystem, kinematics: ca.Function | None):
     x, u = ca.SX.sym("x_e", sub.nx), ca.SX.sym("u", nu)
     Kv = kin(u)
     xdot = sub.ode(x, Kv)
-    ode = ca.Function(f"{sub.equipment.name}_driven_ode", [x, u], [xdot], ["x", "u"], ["xdot"])
+    ode = ca.Function(function_name(sub.equipment.name, "driven_ode"), [x, u], [xdot], ["x", "u"], ["xdot"])
     out = ca.Function("outputs", [x, u], [xdot[sub.equipment.nq:], sub.wrench(x, Kv)], ["x", "u"], ["a", "W"])
     return ode, out
 
@@ -135,8 +137,7 @@ def _driven_functions(sub: EquipmentSubsystem, kinematics: ca.Function | None):
 def _item_columns(sub: EquipmentSubsystem, X, A, W) -> tuple[dict, dict]:
     cols, units = {}, {}
     eq = sub.equipment
-    for i, (c, j) in enumerate(zip(eq.coordinate_names, eq.tree().coordinate_joints)):
-        u = ("rad", "rad/s", "rad/s²") if j.kind == "revolute" else ("m", "m/s", "m/s²")
+    for i, (c, u) in enumerate(zip(eq.coordinate_names, eq.tree().coordinate_units.values())):
         for suffix, arr, unit in (("", X[i], u[0]), ("_dot", X[eq.nq + i], u[1]), ("_ddot", A[i], u[2])):
             cols[c + suffix], units[c + suffix] = arr, unit
     for j, (comp, unit) in enumerate(zip(WRENCH_COMPONENTS, WRENCH_UNITS)):
@@ -144,28 +145,9 @@ def _item_columns(sub: EquipmentSubsystem, X, A, W) -> tuple[dict, dict]:
     return cols, units
 
 
-def stage_inputs(tableau: ButcherTableau, samples: np.ndarray, interior: Mapping[float, np.ndarray] | None,
-                 what: str = "input") -> np.ndarray:
-    """The staged step's input: ``u`` at every node of ``tableau``, stacked (``(nu·nodes) × N``).
-
-    ``samples`` is ``nu × (N+1)``; ``interior[c]`` is ``nu × N`` at ``t_i + c h_i``.
-    """
-    U = []
-    for c in stage_nodes(tableau):
-        if c == 0.0:
-            U.append(samples[:, :-1])
-        elif c == 1.0:
-            U.append(samples[:, 1:])
-        elif interior is None or c not in interior:
-            raise ValueError(f"{tableau.name} needs the {what} at t_i + {c} h_i (interior[{c}])")
-        else:
-            U.append(np.asarray(interior[c], float).reshape(samples.shape[0], -1))
-    return np.vstack(U)
-
-
 def drive_equipment(sub: EquipmentSubsystem, time, samples, *, solver: str = "integrated",
                     interior: Mapping[float, np.ndarray] | None = None, kinematics: ca.Function | None = None,
-                    x0=None, tableau: ButcherTableau = RK4) -> Trajectory:
+                    x0=None, tableau: ButcherTableau = RK4, compile: bool | None = None) -> Trajectory:
     """Step one item over ``time`` (N+1) driven by its site's kinematics.
 
     ``samples`` (nu × (N+1)) is the driving input at the samples and
@@ -175,6 +157,10 @@ def drive_equipment(sub: EquipmentSubsystem, time, samples, *, solver: str = "in
     K`` maps to it (the primary's ``[q; v; a]`` in :func:`drive_secondary`).
     ``x0`` defaults to the item's initial state.  Returns the item's columns
     (coordinates with ``_dot``/``_ddot``, wrench on the body) on ``time``.
+
+    The run is one generated C loop over the compiled step when a compiler is
+    present (``compile=None``), ``mapaccum`` in CasADi's VM otherwise or with
+    ``compile=False``: the same numbers (:mod:`equipoise.fastrun`).
     """
     if solver not in SOLVERS:
         raise ValueError(f"unknown solver '{solver}'; choose one of {', '.join(SOLVERS)}")
@@ -185,36 +171,35 @@ def drive_equipment(sub: EquipmentSubsystem, time, samples, *, solver: str = "in
     eq = sub.equipment
     x0 = eq.initial_state() if x0 is None else np.asarray(x0, float).reshape(eq.nx)
     ode, outputs = _driven_functions(sub, kinematics)
-    wall = _time.perf_counter()
+    run = U = None  # an item without states (a rigid payload) has nothing to step
     if solver == "frozen":
-        run = frozen_smd_step(sub, kinematics).mapaccum("run", h.size)
-        X = np.column_stack([x0, np.asarray(run(x0, S[:, :-1], h[None, :]), float)])
-    elif eq.nx == 0:
-        X = np.zeros((0, t.size))
-    else:
-        run = rk_staged_step_function(ode, tableau).mapaccum("run", h.size)
+        run, U = make_run(frozen_smd_step(sub, kinematics), compile=compile), S[:, :-1]
+    elif eq.nx:
+        run = make_run(rk_staged_step_function(ode, tableau), compile=compile)
         U = stage_inputs(tableau, S, interior, "site kinematics")
-        X = np.column_stack([x0, np.asarray(run(x0, U, h[None, :]), float)])
+    wall = _time.perf_counter()
+    X = np.zeros((0, t.size)) if run is None else \
+        np.column_stack([x0, run(x0, U, h, h.size, where=f"driven {eq.name} ({solver})", t0=t[0])])
     wall = _time.perf_counter() - wall
-    if not np.all(np.isfinite(X)):
-        bad = int(np.argmax(~np.all(np.isfinite(X), axis=0)))
-        raise NonFiniteStateError(f"driven {eq.name} ({solver})", float(t[bad]))
     A, W = outputs.map(t.size)(X, S)
     A = np.asarray(A, float).reshape(eq.nq, t.size)
     W = np.asarray(W, float).reshape(6, t.size)
     cols, units = _item_columns(sub, X, A, W)
     meta = {"solver": solver, "tableau": tableau.name if solver == "integrated" else None,
-            "steps": int(h.size), "wall_time_s": wall}
+            "steps": int(h.size), "wall_time_s": wall,
+            "compiled": run is not None and run.compiled}
     return Trajectory(t, cols, units, {"driven": {eq.name: meta}})
 
 
 def drive_secondary(system: System, motion: SampledMotion, *, solver: str = "integrated",
-                    tableau: ButcherTableau = RK4, x0: Mapping[str, np.ndarray] | None = None) -> Trajectory:
+                    tableau: ButcherTableau = RK4, x0: Mapping[str, np.ndarray] | None = None,
+                    compile: bool | None = None) -> Trajectory:
     """Every item of ``system`` driven by the prescribed primary ``motion`` (§3.4).
 
     ``motion`` holds the primary's coordinates (in model order) on the output
     grid; ``x0`` maps item names to initial states (default: each item's
     own).  Returns the items' columns, named as in ``trajectory.csv``.
+    ``compile`` as in :func:`drive_equipment`.
     """
     names = system.primary.coordinate_names
     if tuple(motion.names) != tuple(names):
@@ -222,6 +207,13 @@ def drive_secondary(system: System, motion: SampledMotion, *, solver: str = "int
     if solver not in SOLVERS:
         raise ValueError(f"unknown solver '{solver}'; choose one of {', '.join(SOLVERS)}")
     subs = [EquipmentSubsystem.of(system, e.name) for e in system.equipment]
+    x0 = dict(x0 or {})
+    unknown = sorted(set(x0) - {e.name for e in system.equipment})
+    if unknown:
+        raise KeyError(f"x0 names no item '{unknown[0]}'; the items are {', '.join(e.name for e in system.equipment)}")
+    for e in system.equipment:
+        if e.name in x0 and np.size(x0[e.name]) != e.nx:
+            raise ValueError(f"x0 of '{e.name}' must have its {e.nx} states [q_e; v_e], got {np.size(x0[e.name])}")
     if solver == "frozen":
         for s in subs:
             frozen_smd_step(s)  # raises a clear error for other types, before any work
@@ -233,7 +225,7 @@ def drive_secondary(system: System, motion: SampledMotion, *, solver: str = "int
     for s in subs:
         tr = drive_equipment(s, motion.time, samples, solver=solver, tableau=tableau, interior=interior,
                              kinematics=site_kinematics_function(system.primary, s.equipment.site),
-                             x0=None if x0 is None else x0.get(s.equipment.name))
+                             x0=x0.get(s.equipment.name), compile=compile)
         cols.update(tr.columns)
         units.update(tr.units)
         meta.update(tr.meta["driven"])

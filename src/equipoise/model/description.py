@@ -31,6 +31,9 @@ JointKind = Literal["revolute", "prismatic", "fixed"]
 
 GRAVITY_Y_DOWN = (0.0, -9.81, 0.0)
 
+JOINT_UNITS = {"revolute": ("rad", "rad/s", "rad/s²"), "prismatic": ("m", "m/s", "m/s²")}
+"""Units of a joint coordinate, its rate and its acceleration, by joint kind."""
+
 
 def _vec3(x, name: str) -> np.ndarray:
     a = np.array(x, dtype=float).reshape(-1)
@@ -211,6 +214,11 @@ class Model:
     def coordinate_joints(self) -> tuple[Joint, ...]:
         return tuple(j for j in self.joints if j.nq)
 
+    @property
+    def coordinate_units(self) -> dict[str, tuple[str, str, str]]:
+        """``{coordinate: (unit, rate unit, acceleration unit)}``: rad… for hinges, m… for sliders."""
+        return {j.name: JOINT_UNITS[j.kind] for j in self.coordinate_joints}
+
     def body_index(self, name: str) -> int:
         try:
             return self._body_index[name]
@@ -226,13 +234,14 @@ class Model:
     def with_symbolic(self, overrides: Mapping[tuple[str, str], object]) -> "Model":
         """A copy whose kernel expressions use symbolic parameters (Pinocchio's ``cast``).
 
-        Keys are ``("mass", body)``, ``("k", joint)`` or ``("c", joint)``; values are
-        CasADi symbols or expressions.  A body's mass override scales its whole
-        spatial inertia (uniform density; centre of mass fixed).  The numeric
+        Keys are ``("mass", body)``, ``("k", joint)`` or ``("c", joint)`` (a moving joint); values are
+        CasADi symbols or expressions.  A body's mass override replaces its
+        mass only: the centre of mass and the rotational inertia ``I_c`` stay
+        as described, as when the body is built with that mass.  The numeric
         values stay in the description and are what validation checks.
         """
         bodies = {b.name for b in self.bodies}
-        joints = {j.name for j in self.joints}
+        joints = {j.name for j in self.joints if j.nq}  # a fixed joint has no coordinate to spring
         for kind, name in overrides:
             ok = (kind == "mass" and name in bodies) or (kind in ("k", "c") and name in joints)
             if not ok:
@@ -335,4 +344,32 @@ def check_model(model: Model) -> list[str]:
             p.append(f"sites[{i}]: non-finite placement")
         elif not np.allclose(s.R_BS.T @ s.R_BS, np.eye(3), atol=1e-9) or np.linalg.det(s.R_BS) < 0:
             p.append(f"sites[{i}].R_BS: not a rotation matrix")
+    if not p:  # the tree is sound: look for coordinates without dynamics
+        p += _inertialess_coordinates(model)
     return p
+
+
+def _inertialess_coordinates(model: Model) -> list[str]:
+    """Moving joints whose subtree gives their coordinate no inertia at any configuration.
+
+    A slider whose subtree has no mass, or a hinge whose subtree has neither
+    mass nor rotational inertia, has a zero row in the mass matrix: the
+    dynamics are singular everywhere (ABA divides by zero).
+    """
+    index = {b.name: i for i, b in enumerate(model.bodies)}
+    mass = [b.inertial.mass for b in model.bodies]
+    inertia = [float(np.abs(b.inertial.I_c).sum()) for b in model.bodies]
+    for i in reversed(range(len(model.bodies))):
+        parent = model.joints[i].parent
+        if parent is not None:
+            mass[index[parent]] += mass[i]
+            inertia[index[parent]] += inertia[i]
+    out = []
+    for i, j in enumerate(model.joints):
+        if j.kind == "prismatic" and mass[i] == 0:
+            out.append(f"joints[{i}]: coordinate '{j.name}' moves no mass (body '{j.child}' and its subtree "
+                       "are massless): its mass matrix row is zero")
+        elif j.kind == "revolute" and mass[i] == 0 and inertia[i] == 0:
+            out.append(f"joints[{i}]: coordinate '{j.name}' moves no mass or inertia (body '{j.child}' and its "
+                       "subtree have none): its mass matrix row is zero")
+    return out
