@@ -208,3 +208,16 @@ def test_bad_scheme_names_are_errors():
     for bad in ("rk4", "zoh3", "implicit2-x", "extrapolate0"):
         with pytest.raises(ValueError):
             parse_scheme(bad)
+
+
+def test_item_names_that_are_not_c_identifiers_cosimulate():
+    """An item named 'my-smd' co-simulates (Function names are sanitized) and matches the monolithic run."""
+    from equipoise import SpringMassDamper, assemble, planar_chain, simulate
+    from equipoise.coupling import cosimulate
+    from equipoise.coupling.study import parse_scheme
+
+    system = assemble(planar_chain([1.2, 0.9], [1.2, 0.8]), [SpringMassDamper("my-smd", "tip2", mass=0.2, k=1000, c=30)])
+    x0 = system.initial_state([-0.7, 0.0])
+    res = cosimulate(system, x0, t_end=0.2, dt=1e-3, scheme=parse_scheme("implicit"))
+    ref = simulate(system, x0, t_end=0.2, dt=1e-3, rtol=1e-12, atol=1e-14)
+    assert np.max(np.abs(res.trajectory["theta1"] - ref["theta1"])) < 1e-8  # implicit at 1 ms: ~1e-10 here

@@ -13,7 +13,7 @@ from __future__ import annotations
 import ctypes
 from pathlib import Path
 
-from ..codegen import build_library, find_compiler
+from ..codegen import find_compiler, load_library
 
 _SOURCE = r"""
 /* equipoise benchmark 2: mj_step in a C loop (@VERSION@) */
@@ -35,9 +35,8 @@ def mj_step_loop():
         return None
     flags = ("-O2", "-fPIC", "-shared", f"-I{pkg / 'include'}", "-Wl,--no-as-needed", f"-L{pkg}",
              f"-l:{libs[-1].name}", f"-Wl,-rpath,{pkg}")
-    path = build_library(_SOURCE.replace("@VERSION@", f"mujoco {mujoco.__version__}, {libs[-1]}"),
-                         label="mj_step_loop", flags=flags, compiler=cc)
-    lib = ctypes.CDLL(str(path))
+    lib = load_library(_SOURCE.replace("@VERSION@", f"mujoco {mujoco.__version__}, {libs[-1]}"), ctypes.CDLL,
+                       label="mj_step_loop", flags=flags, compiler=cc)
     fn = lib.eqp_mj_steps
     fn.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_longlong]
     fn.restype = None

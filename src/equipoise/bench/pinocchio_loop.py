@@ -3,7 +3,7 @@
 A small C++ library (the source below) is compiled once against the
 headers that the ``pin`` wheel ships (``cmeel.prefix/include``; Eigen from
 there or from CasADi's bundled copy) and cached like every generated kernel
-(:func:`equipoise.codegen.build_library`: private directory, hash-verified).
+(:func:`equipoise.codegen.load_library`: private directory, hash-verified, the verified file loaded).
 Pinocchio is header-only templates here, compiled with ``-O3 -DNDEBUG``
 (its own release flags) and hidden visibility (so nothing binds to the
 Python module's copy of the same templates).  The build takes one and a
@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..codegen import Compiler, build_library, find_compiler, lookup_library
+from ..codegen import Compiler, find_compiler, load_library, lookup_library
 
 SOURCE = r"""
 // equipoise benchmark 1: Pinocchio aba / rnea over many inputs (@VERSION@)
@@ -194,8 +194,7 @@ def cached() -> bool:
 class PinocchioLoop:
     """The compiled loop library; :meth:`model` copies one exported Pinocchio model into it."""
 
-    def __init__(self, path: Path):
-        lib = ctypes.CDLL(str(path))
+    def __init__(self, lib: ctypes.CDLL):
         dptr = ctypes.POINTER(ctypes.c_double)
         lib.eqpin_new.argtypes, lib.eqpin_new.restype = [dptr], ctypes.c_void_p
         lib.eqpin_add_joint.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.c_int, *[dptr] * 4]
@@ -281,9 +280,8 @@ def build(*, only_if_cached: bool = False) -> PinocchioLoop | None:
     Raises :class:`PinocchioBuildUnavailable` when it cannot be built here.
     """
     r = recipe()
-    path = lookup_library(r.source, flags=r.flags, compiler=r.compiler)
-    if path is None:
-        if only_if_cached:
-            return None
-        path = build_library(r.source, label="pinocchio_loop", flags=r.flags, compiler=r.compiler)
-    return PinocchioLoop(path)
+    if only_if_cached and lookup_library(r.source, flags=r.flags, compiler=r.compiler) is None:
+        return None
+    # load_library opens the very file it verified (or built): nothing can be swapped in between
+    return PinocchioLoop(load_library(r.source, ctypes.CDLL, label="pinocchio_loop", flags=r.flags,
+                                      compiler=r.compiler))

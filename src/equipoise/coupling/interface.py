@@ -37,6 +37,7 @@ import numpy as np
 
 from ..assembly import System
 from ..dynamics import kernel as Kern
+from ..dynamics.functions import function_name
 from ..integrate.steppers import explicit_rk
 from ..integrate.tableau import RK4, ButcherTableau
 from ..records import KIN_SIZE, WRENCH_SIZE
@@ -170,7 +171,7 @@ class Partition:
             return ca.vertcat(it.ode(x, Kv), it.equipment.dissipation(x, gravity=it.gravity))
 
         out = _substepped(ode, self.equipment_method, xa, ca.reshape(Kn, KIN_SIZE, nn), nodes, H)
-        return ca.Function(f"{it.equipment.name}_step", [xa, Kn, H], [out])
+        return ca.Function(function_name(it.equipment.name, "step"), [xa, Kn, H], [out])
 
     # -- packing -----------------------------------------------------------------
     def plant_state(self, x0) -> np.ndarray:
