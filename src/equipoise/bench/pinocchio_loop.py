@@ -205,7 +205,7 @@ class PinocchioLoop:
             fn.argtypes = [ctypes.c_void_p, *[dptr] * 6, ctypes.c_longlong, dptr]
             fn.restype = None
         self._lib = lib
-        self.path = path
+        self.path = Path(lib._name)  # the verified file it was loaded from
 
     def model(self, pin_model, *, k, c, q0) -> "LoadedModel":
         """Copy ``pin_model`` (a ``pinocchio.Model``) with joint springs ``k, c, q0`` in Pinocchio ``v`` order."""
