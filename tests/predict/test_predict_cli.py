@@ -60,3 +60,37 @@ def test_predict_sweep_small(tmp_path):
     assert len(rows) == 1 + 2 * 3 and rows[0]["coupling"] == "simultaneous" and rows[0]["converged"]
     assert {r["coupling"] for r in rows[1:]} == {f"staggered/{e}/{r}" for e in ("wrench", "state")
                                                  for r in ("none", "fixed", "aitken")}
+
+
+_LIFT = ("system: {case: two-link-smd}\nhorizon: 0.9\nobjectives: [{kind: effort}]\n"
+         "constraints:\n  initial: {q: {theta1: -1.5707963267948966, theta2: 0.0}, v: {theta1: 0.0, theta2: 0.0}}\n"
+         "  final: {q: {theta1: 0.0, theta2: 0.0}, v: {theta1: 0.0, theta2: 0.0}}\n"
+         "  equipment_initial: equilibrium\ntranscription: {kind: hermite-simpson, intervals: 20}\n")
+
+
+def test_problem_file_solver_options_are_used(tmp_path):
+    """The file's ``solver: {max_iter: 3}`` reaches IPOPT: the lift (16 iterations unbounded) stops there and
+    the run fails (exit 1, no solution written) instead of solving with the defaults."""
+    f = tmp_path / "lift.yaml"
+    f.write_text(_LIFT + "solver: {max_iter: 3}\n")
+    out = tmp_path / "out"
+    res = runner.invoke(app, ["predict", str(f), "--out", str(out)])
+    assert res.exit_code == 1, res.output
+    assert "Maximum_Iterations_Exceeded" in res.output and not (out / "solution.csv").exists()
+
+
+def test_infeasible_problem_exits_1_without_traceback(tmp_path):
+    """Torque limits of 0.5 N·m cannot lift the arm: IPOPT's status is reported in one message, exit 1."""
+    f = tmp_path / "lift.yaml"
+    f.write_text(_LIFT.replace("  equipment_initial", "  torque_limits: {theta1: 0.5, theta2: 0.5}\n"
+                               "  equipment_initial"))
+    out = tmp_path / "out"
+    res = runner.invoke(app, ["predict", str(f), "--out", str(out)])
+    assert res.exit_code == 1 and isinstance(res.exception, (SystemExit, type(None))), (res.output, res.exception)
+    assert "Infeasible_Problem_Detected" in res.output and "Traceback" not in res.output
+    assert not out.exists()
+
+
+def test_starts_below_one_is_a_user_error(tmp_path):
+    res = runner.invoke(app, ["predict", "two-link-smd", "--starts", "0", "--out", str(tmp_path / "s")])
+    assert res.exit_code == 2 and not (tmp_path / "s").exists()

@@ -15,6 +15,7 @@ from ..assembly import System
 from ..coupling.errors import CouplingError
 from ..integrate.steppers import NonFiniteStateError
 from ..model.description import InvalidModelError
+from ..predict.result import PredictionError
 from ..simulate import IntegrationError
 
 _err = Console(stderr=True)
@@ -100,6 +101,6 @@ def run_guarded(fn) -> None:
     except ValueError as exc:
         _err.print(f"[red]error:[/red] {escape(str(exc))}")
         raise typer.Exit(2) from None
-    except (NonFiniteStateError, IntegrationError, CouplingError) as exc:  # the run failed: nothing written
+    except (NonFiniteStateError, IntegrationError, CouplingError, PredictionError) as exc:  # failed: nothing written
         _err.print(f"[red]run failed:[/red] {escape(str(exc))}")
         raise typer.Exit(1) from None

@@ -129,14 +129,16 @@ def run_predict(target_arg: str, *, case, task, transcription, nodes, control_po
     from ..results.trajectory import write_json
     from ..simulate import simulate
 
-    x0_ref = None
+    if starts is not None and starts < 1:
+        raise UserError(f"--starts must be >= 1, got {starts}")
+    x0_ref, seed, solver = None, 0, None
     if Path(target_arg).suffix.lower() in (".yaml", ".yml") and Path(target_arg).exists() \
             and is_prediction_file(target_arg):
         spec = load_prediction(target_arg)
         problem = spec.problem
         tr = _transcription(transcription, nodes, control_points) if (transcription or nodes) else spec.transcription
         cp = _coupling(coupling, relaxation, exchange, omega) if coupling else spec.coupling
-        starts = starts or spec.starts
+        starts, seed, solver = starts or spec.starts, spec.seed, spec.solver
         label = problem.name
     else:
         target = resolve(target_arg, case)
@@ -147,7 +149,7 @@ def run_predict(target_arg: str, *, case, task, transcription, nodes, control_po
     console.print(f"[bold]{label}[/bold] — {tr.name} ({tr.intervals} intervals), {cp.name} coupling")
     with console.status("building the NLP") as status:
         disp = _Display(console, status)
-        result = predict(problem, transcription=tr, coupling=cp, starts=starts or 1,
+        result = predict(problem, transcription=tr, coupling=cp, starts=starts or 1, seed=seed, solver=solver,
                          on_iteration=disp.ipopt, on_coupling=disp.coupling if cp.name == "staggered" else None)
     traj = result.trajectory
     summary = {"problem": problem.name, **result.summary()}
