@@ -126,3 +126,12 @@ def test_the_example_problem_file_loads():
     spec = load_prediction(Path(__file__).resolve().parents[2] / "examples" / "predictions" / "lift.yaml")
     assert spec.problem.name == "lift" and spec.starts == 4
     assert spec.problem.system.model.nq == 3 and list(spec.problem.tau_limits()) == [60.0, 40.0]
+
+
+def test_csv_rows_of_the_wrong_width_are_errors(tmp_path):
+    """Three 2-value rows under a 3-column header hold 6 numbers, which a reshape would silently regroup
+    into two scrambled rows; each row must have one value per column, and the error names the line."""
+    with pytest.raises(MotionFileError, match=r"short.csv:2: 2 values for 3 columns"):
+        read_motion(_write(tmp_path / "short.csv", "time,theta1,theta2\n0,1\n0.5,2\n1,3\n"))
+    with pytest.raises(MotionFileError, match=r"ragged.csv:3"):
+        read_motion(_write(tmp_path / "ragged.csv", "time,theta1\n0,1\n0.5,2,7\n"))

@@ -130,7 +130,13 @@ def read_csv(path: str | Path) -> MotionData:
     if not rows or rows[0][0].strip() != "time":
         raise MotionFileError(f"{path}: the first column of the header must be 'time'")
     header = [h.strip() for h in rows[0]]
-    data = np.array([_floats(r, f"{path}:{i + 2}") for i, r in enumerate(rows[1:])], float).reshape(-1, len(header))
+    values = []
+    for k, r in enumerate(rows[1:], start=2):
+        vals = _floats(r, f"{path}:{k}")
+        if len(vals) != len(header):
+            raise MotionFileError(f"{path}:{k}: {len(vals)} values for {len(header)} columns")
+        values.append(vals)
+    data = np.array(values, float).reshape(-1, len(header))
     return MotionData(data[:, 0], {h: data[:, i] for i, h in enumerate(header[1:], 1)}, False, str(path))
 
 
