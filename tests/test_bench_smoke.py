@@ -29,7 +29,7 @@ DYNAMICS_REL_TOL = 1e-12
 def _well_formed(table) -> dict:
     assert table.title and table.rows
     assert all(len(r) == len(table.columns) for r in table.rows), "every row fills every column"
-    json.dumps(table.as_dict())  # what `equipoise bench --out` writes
+    json.dumps(table.as_dict(), allow_nan=False)  # what `equipoise bench --out` writes (strict JSON: no NaN)
     return {c: i for i, c in enumerate(table.columns)}
 
 
@@ -94,6 +94,7 @@ def test_prediction_quick_table():
     from equipoise.bench import run_benchmark
 
     t = run_benchmark("prediction", quick=True)
+    _well_formed(t)  # the lift row has no reference deviation (NaN in the table): null in the JSON
     rows = {r[0]: r for r in t.rows}
     ff = rows["free fall (horizontal)"]
     assert ff[3] == "success" and ff[7] < 1e-5 and ff[8] < 1e-3
@@ -106,6 +107,7 @@ def test_cosim_quick_table():
     from equipoise.bench import run_benchmark
 
     t = run_benchmark("cosim", quick=True)
+    _well_formed(t)
     rows = {r[0]: r for r in t.rows}
     assert rows["implicit3-c1"][4] < 1e-6  # 0.3 s at H = 1 ms: the implicit scheme's error is ~1e-10
     assert rows["zoh-jacobi"][2] > 0

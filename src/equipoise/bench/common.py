@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import statistics
 import time
 from dataclasses import dataclass, field
@@ -69,7 +70,9 @@ class BenchTable:
             console.print(f"  {escape(n)}")
 
     def as_dict(self) -> dict:
-        return {"title": self.title, "columns": self.columns, "rows": self.rows, "notes": self.notes}
+        """JSON-ready (strict JSON, as ``bench --out`` writes it): a non-finite number (no value) is ``None``."""
+        rows = [[None if isinstance(x, float) and not math.isfinite(x) else x for x in r] for r in self.rows]
+        return {"title": self.title, "columns": self.columns, "rows": rows, "notes": self.notes}
 
 
 def _fmt(x) -> str:
