@@ -16,6 +16,7 @@ import numpy as np
 
 from ..cases import get_case
 from ..coupling import Partition, cosimulate, initial_exchange
+from ..coupling.errors import CouplingError
 from ..coupling.master import _loop
 from ..coupling.study import parse_scheme
 from ..fastrun import make_run
@@ -60,7 +61,7 @@ def run(*, quick: bool = False) -> BenchTable:
                                                     partition=part, functions=fns), repeats=3, warmup=1)
             res = cosimulate(c.system, c.x0, t_end=steps * H, dt=H, scheme=scheme, partition=part, functions=fns)
             err = max(float(np.max(np.abs(res.trajectory[n] - ref[n]))) for n in ("theta1", "theta2"))
-        except Exception as exc:  # a diverging scheme is reported, not timed as a solution
+        except CouplingError as exc:  # a diverging scheme is reported, not timed as a solution; a bug raises
             t_call, err = float("nan"), type(exc).__name__
         ratio = t_loop / t_mono
         table.add(label, t_loop * 1e6, ratio, t_call * 1e3, err, "yes" if ratio <= TARGET_RATIO else "no")
