@@ -91,6 +91,19 @@ def test_infeasible_problem_exits_1_without_traceback(tmp_path):
     assert not out.exists()
 
 
-def test_starts_below_one_is_a_user_error(tmp_path):
-    res = runner.invoke(app, ["predict", "two-link-smd", "--starts", "0", "--out", str(tmp_path / "s")])
-    assert res.exit_code == 2 and not (tmp_path / "s").exists()
+def test_starts_or_nodes_below_one_are_user_errors(tmp_path):
+    """``--starts 0`` and ``--nodes 0`` were read as 'not given' (defaults used, exit 0); they are errors."""
+    for opt in ("--starts", "--nodes"):
+        res = runner.invoke(app, ["predict", "two-link-smd", opt, "0", "--out", str(tmp_path / "s")])
+        assert res.exit_code == 2 and opt in res.output and not (tmp_path / "s").exists(), (opt, res.output)
+
+
+def test_nodes_override_a_problem_files_grid(tmp_path):
+    """``--nodes`` alone re-grids the file's own transcription (it failed as "unknown --transcription 'None'")."""
+    f = tmp_path / "lift.yaml"
+    f.write_text(_LIFT)
+    out = tmp_path / "out"
+    res = runner.invoke(app, ["predict", str(f), "--nodes", "12", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["layout"].startswith("hermite-simpson, N = 12:")

@@ -32,7 +32,7 @@ def _transcription(kind: str, nodes: int | None, control_points: int | None):
 
     if kind not in TRANSCRIPTIONS:
         raise UserError(f"unknown --transcription '{kind}'; choose one of {', '.join(TRANSCRIPTIONS)}")
-    n = nodes or DEFAULT_NODES[kind]
+    n = DEFAULT_NODES[kind] if nodes is None else nodes
     if kind == "bspline":
         if control_points is None:  # about one knot span per 4 intervals, knots on sample nodes
             spans = max(1, n // 4)
@@ -129,14 +129,16 @@ def run_predict(target_arg: str, *, case, task, transcription, nodes, control_po
     from ..results.trajectory import write_json
     from ..simulate import simulate
 
-    if starts is not None and starts < 1:
-        raise UserError(f"--starts must be >= 1, got {starts}")
+    for opt, v in (("--starts", starts), ("--nodes", nodes), ("--control-points", control_points)):
+        if v is not None and v < 1:
+            raise UserError(f"{opt} must be >= 1, got {v}")
     x0_ref, seed, solver = None, 0, None
     if Path(target_arg).suffix.lower() in (".yaml", ".yml") and Path(target_arg).exists() \
             and is_prediction_file(target_arg):
         spec = load_prediction(target_arg)
         problem = spec.problem
-        tr = _transcription(transcription, nodes, control_points) if (transcription or nodes) else spec.transcription
+        tr = (_transcription(transcription or spec.transcription.name, nodes, control_points)
+              if (transcription or nodes is not None or control_points is not None) else spec.transcription)
         cp = _coupling(coupling, relaxation, exchange, omega) if coupling else spec.coupling
         starts, seed, solver = starts or spec.starts, spec.seed, spec.solver
         label = problem.name
