@@ -24,7 +24,7 @@ __all__ = ["DEFAULT_DT", "run_demo", "run_simulate", "write_run"]
 def run_simulate(target: Target, *, t_end, dt, method: str, out: Path, console: Console,
                  animation: bool = True) -> Trajectory:
     if method not in METHODS:
-        raise UserError(f"unknown --method '{method}'; choose one of {', '.join(METHODS)}")
+        raise UserError(f"unknown --method '{method}'; choose one of {', '.join(METHODS)} or cosim")
     t_end = target.t_end if t_end is None else t_end
     dt = (target.dt or DEFAULT_DT) if dt is None else dt
     with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(), console=console,

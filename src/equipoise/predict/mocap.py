@@ -85,6 +85,18 @@ def _floats(row, where: str) -> list[float]:
         raise MotionFileError(f"{where}: {exc}") from None
 
 
+def _motion(labels, rows, first_line: int, path: Path, in_degrees: bool) -> MotionData:
+    """:class:`MotionData` from column ``labels`` (``time`` first) and text ``rows``, one value per column each."""
+    values = []
+    for k, r in enumerate(rows, start=first_line):
+        vals = _floats(r, f"{path}:{k}")
+        if len(vals) != len(labels):
+            raise MotionFileError(f"{path}:{k}: {len(vals)} values for {len(labels)} columns")
+        values.append(vals)
+    data = np.array(values, float).reshape(-1, len(labels))
+    return MotionData(data[:, 0], {lab: data[:, i] for i, lab in enumerate(labels[1:], 1)}, in_degrees, str(path))
+
+
 def read_storage(path: str | Path) -> MotionData:
     """An OpenSim ``.sto`` / ``.mot`` file."""
     path = Path(path)
@@ -112,14 +124,7 @@ def read_storage(path: str | Path) -> MotionData:
     labels = [x.strip() for x in labels]
     if labels[0].lower() != "time":
         raise MotionFileError(f"{path}:{end + 2}: the first column must be 'time', got '{labels[0]}'")
-    rows = []
-    for k, ln in enumerate(body[1:], start=end + 3):
-        vals = _floats(ln.split(), f"{path}:{k}")
-        if len(vals) != len(labels):
-            raise MotionFileError(f"{path}:{k}: {len(vals)} values for {len(labels)} columns")
-        rows.append(vals)
-    data = np.array(rows, float).reshape(-1, len(labels))
-    return MotionData(data[:, 0], {lab: data[:, i] for i, lab in enumerate(labels[1:], 1)}, in_degrees, str(path))
+    return _motion(labels, [ln.split() for ln in body[1:]], end + 3, path, in_degrees)
 
 
 def read_csv(path: str | Path) -> MotionData:
@@ -129,15 +134,7 @@ def read_csv(path: str | Path) -> MotionData:
         rows = [r for r in csv.reader(fh) if r]
     if not rows or rows[0][0].strip() != "time":
         raise MotionFileError(f"{path}: the first column of the header must be 'time'")
-    header = [h.strip() for h in rows[0]]
-    values = []
-    for k, r in enumerate(rows[1:], start=2):
-        vals = _floats(r, f"{path}:{k}")
-        if len(vals) != len(header):
-            raise MotionFileError(f"{path}:{k}: {len(vals)} values for {len(header)} columns")
-        values.append(vals)
-    data = np.array(values, float).reshape(-1, len(header))
-    return MotionData(data[:, 0], {h: data[:, i] for i, h in enumerate(header[1:], 1)}, False, str(path))
+    return _motion([h.strip() for h in rows[0]], rows[1:], 2, path, False)
 
 
 def read_motion(path: str | Path) -> MotionData:
