@@ -75,3 +75,10 @@ def test_study_stability_tiny(tmp_path):
         rows = {r["scheme"]: float(r["H_max"]) for r in csv.DictReader(fh)}
     # heavy equipment (added-mass ratio ≈ 8): zoh is unstable at every step, implicit up to the cap
     assert rows["zoh-jacobi"] == 0.0 and rows["implicit3-c1"] == 0.01 and "monolithic-rk4" in rows
+
+
+def test_stability_study_refuses_non_positive_mass_ratio_or_stiffness(tmp_path):
+    r = runner.invoke(app, ["study", "stability", "--mass-ratio", "-1", "--k", "0", "--out", str(tmp_path)])
+    assert r.exit_code == 2
+    text = " ".join(r.output.split())  # rich wraps long lines at the terminal width
+    assert "--mass-ratio -1" in text and "--k 0" in text

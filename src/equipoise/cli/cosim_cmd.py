@@ -6,6 +6,7 @@ there); heavy imports happen inside the commands.
 
 from __future__ import annotations
 
+import math
 from enum import Enum
 from pathlib import Path
 from typing import List, Optional
@@ -185,6 +186,10 @@ def run_stability_study(*, schemes, mass_ratios, stiffnesses, steps: int, subste
     schs = _schemes(schemes or DEFAULT_STABILITY_SCHEMES)
     if not (0 < h_min < h_max):
         raise UserError("need 0 < --h-min < --h-max")
+    bad = [f"--mass-ratio {r:g}" for r in mass_ratios if not (math.isfinite(r) and r > 0)]
+    bad += [f"--k {k:g}" for k in stiffnesses if not (math.isfinite(k) and k > 0)]
+    if bad:
+        raise UserError(f"mass ratios and stiffnesses must be finite and > 0: {', '.join(bad)}")
     rows = stability_study(schs, mass_ratios=mass_ratios, stiffnesses=stiffnesses, steps=steps, substeps=substeps,
                            h_min=h_min, h_max=h_max, iterations=iterations,
                            progress=lambda r, k, f: console.print(f"  mass ratio {r:g}, k = {k:g}: " + ", ".join(
