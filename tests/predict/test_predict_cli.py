@@ -50,6 +50,10 @@ def test_user_errors_exit_2(tmp_path):
     assert res.exit_code == 2 and "spline" in res.output
     res = runner.invoke(app, ["predict", "two-link-smd", "--task", "lift", "--objective", "track"])
     assert res.exit_code == 2
+    # the lift always starts hanging: a --case would be ignored, so it is refused before anything is solved
+    res = runner.invoke(app, ["predict", "two-link-smd", "--task", "lift", "--case", "horizontal",
+                              "--out", str(tmp_path / "l")])
+    assert res.exit_code == 2 and "--case" in res.output and not (tmp_path / "l").exists(), res.output
 
 
 def test_predict_sweep_small(tmp_path):

@@ -25,12 +25,14 @@ console = Console()
 def cases_cmd() -> None:
     """List the built-in cases."""
     from ..cases import CASES, INITIAL_ANGLES
+    from ..cases.builtin import DEFAULT_VARIANTS
 
     table = Table(title="built-in cases")
     table.add_column("case")
     table.add_column("description")
+    table.add_column("default --case")
     for name, desc in CASES.items():
-        table.add_row(name, desc)
+        table.add_row(name, desc, DEFAULT_VARIANTS[name])
     console.print(table)
     console.print("initial positions (--case): " + ", ".join(f"{k} (θ1 = {v:+.4f} rad)" for k, v in INITIAL_ANGLES.items()))
 
@@ -38,7 +40,7 @@ def cases_cmd() -> None:
 @app.command("simulate")
 def simulate_cmd(
     target: str = typer.Argument(..., metavar="CASE_OR_YAML", help="a built-in case name or a scenario YAML file"),
-    case: Optional[str] = typer.Option(None, "--case", help="initial position: vertical, intermediate or horizontal"),
+    case: Optional[str] = typer.Option(None, "--case", help="initial position: vertical, intermediate or horizontal (default: the case's own, see `equipoise cases`)"),
     t_end: Optional[float] = typer.Option(None, "--t-end", help="horizon in s (default: the case's, 3 s)"),
     dt: Optional[float] = typer.Option(None, "--dt", help="output interval (reference) or step (fixed-step) in s; default 0.001"),
     method: str = typer.Option("reference", "--method",

@@ -231,7 +231,7 @@ def _write_rows(path: Path, rows, columns) -> Path:
 @study_app.command("cosim")
 def study_cosim_cmd(
     target: str = typer.Argument(..., metavar="CASE_OR_YAML", help="a built-in case or scenario with equipment"),
-    case: Optional[List[Variant]] = typer.Option(None, "--case", help="initial position(s), one or more"),
+    case: Optional[List[Variant]] = typer.Option(None, "--case", help="initial position(s), one or more (default: the case's own, see `equipoise cases`)"),
     scheme: Optional[List[SchemeName]] = typer.Option(None, "--scheme", show_choices=False,
                                                       help=_SCHEME_HELP + "; default zoh extrapolate implicit"),
     dt: Optional[List[float]] = typer.Option(None, "--dt", help="macro step(s) in s; default 0.01 0.001 0.0001"),

@@ -143,11 +143,14 @@ def run_predict(target_arg: str, *, case, task, transcription, nodes, control_po
         starts, seed, solver = starts or spec.starts, spec.seed, spec.solver
         label = problem.name
     else:
+        if task == "lift" and case is not None:  # the lift starts hanging: --case would be silently ignored
+            raise UserError("--case sets the free fall's start; the lift task always starts hanging (θ1 = −π/2)")
         target = resolve(target_arg, case)
         problem, x0_ref = _task(target, task, objective, track)
         tr = _transcription(transcription or "hermite-simpson", nodes, control_points)
         cp = _coupling(coupling or "simultaneous", relaxation, exchange, omega)
-        label = f"{target.label}: {problem.name}"
+        name = (target.case or target.label) if task == "lift" else target.label
+        label = f"{name}: {problem.name}"
     console.print(f"[bold]{label}[/bold] — {tr.name} ({tr.intervals} intervals), {cp.name} coupling")
     with console.status("building the NLP") as status:
         disp = _Display(console, status)
@@ -246,7 +249,7 @@ def register(app, console: Console) -> None:
     def predict_cmd(
         target: str = typer.Argument(..., metavar="CASE_OR_YAML",
                                      help="a built-in case, a scenario YAML, or a prediction problem YAML"),
-        case: Optional[str] = typer.Option(None, "--case", help="initial position: vertical, intermediate or horizontal"),
+        case: Optional[str] = typer.Option(None, "--case", help="free fall's initial position: vertical, intermediate or horizontal (default: the case's own, see `equipoise cases`); not with --task lift, which starts hanging"),
         task: str = typer.Option("free-fall", "--task", help="free-fall (recover the monolithic free fall) or lift"),
         transcription: Optional[str] = typer.Option(None, "--transcription",
                                                     help="hermite-simpson (default), trapezoidal or bspline"),
@@ -270,7 +273,7 @@ def register(app, console: Console) -> None:
 
     @app.command("predict-sweep")
     def predict_sweep_cmd(
-        masses: str = typer.Option("0.2,0.5,1,1.5,2", "--masses", help="equipment masses [kg], comma-separated"),
+        masses: str = typer.Option("0.2,0.5,1,1.5,2", "--masses", help="equipment masses in kg, comma-separated"),
         stiffnesses: str = typer.Option("1e2,1e3,1e4", "--stiffness", help="spring stiffnesses [N/m], comma-separated"),
         nodes: int = typer.Option(100, "--nodes", help="Hermite–Simpson intervals"),
         starts: int = typer.Option(4, "--starts", help="starts of each simultaneous solve"),

@@ -91,7 +91,7 @@ class MultiValueGroup(TyperGroup):
 
 
 study_app = typer.Typer(cls=MultiValueGroup, no_args_is_help=True, add_completion=False,
-                        help="Studies against the monolithic reference (the thesis's §3.4, §3.5).")
+                        help="Studies against the monolithic reference: driven solves (the thesis's §3.4, §3.5), co-simulation errors and stability limits.")
 console = Console()
 
 
@@ -110,7 +110,7 @@ class PrimarySolver(str, Enum):
 _DT_HELP = ("steps in seconds, one or more: --dt 0.01 0.001 or --dt 0.01 --dt 0.001 "
             "(default 0.01 0.001 0.0001)")
 _TARGET = typer.Argument(..., metavar="CASE_OR_YAML", help="a built-in case name or a scenario YAML file")
-_CASE = typer.Option(None, "--case", help="initial position: vertical, intermediate or horizontal")
+_CASE = typer.Option(None, "--case", help="initial position: vertical, intermediate or horizontal (default: the case's own, see `equipoise cases`)")
 _T_END = typer.Option(None, "--t-end", help="horizon in seconds (default: the case's, 3 s)")
 _RTOL = typer.Option(None, "--rtol", help="reference (CVODES) relative tolerance (default 1e-14; atol = rtol/100)")
 _PLOTS = typer.Option(True, "--plots/--no-plots", help="write the overlay and convergence figures")
