@@ -74,6 +74,7 @@ def run_cosim_simulate(target: Target, *, t_end, dt, scheme: str, degree, orderi
     console.print(f"[green]{target.label}[/green] ({sch.label}, H = {dt:g} s): {len(traj)} samples, max interface "
                   f"residual {c['interface_residual']['max']:.2e}, energy balance error "
                   f"{e['max_abs_balance_error_J']:.2e} J; wrote {files['trajectory'].parent}/")
+    console.print(f"report: {files['report']}", soft_wrap=True, highlight=False)
     return res
 
 
