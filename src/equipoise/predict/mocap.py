@@ -1,6 +1,7 @@
 """Reference motions to track: CSV (``trajectory.csv`` layout) and OpenSim ``.sto`` / ``.mot``.
 
-A small reader for what follow-mocap needs, not a general storage library:
+A small reader for what follow-mocap needs (the storage format itself is parsed by
+:func:`equipoise.results.opensim.parse_storage`, shared with :func:`~equipoise.results.opensim.read_sto`):
 
 * CSV: a header row whose first column is ``time``; values in SI (rad, m);
 * OpenSim storage (``.sto``, ``.mot``): header lines up to ``endheader``
@@ -22,6 +23,8 @@ from pathlib import Path
 
 import numpy as np
 from scipy.interpolate import CubicSpline
+
+from ..results.opensim import StorageFormatError, parse_storage
 
 
 class MotionFileError(ValueError):
@@ -93,38 +96,25 @@ def _motion(labels, rows, first_line: int, path: Path, in_degrees: bool) -> Moti
         if len(vals) != len(labels):
             raise MotionFileError(f"{path}:{k}: {len(vals)} values for {len(labels)} columns")
         values.append(vals)
-    data = np.array(values, float).reshape(-1, len(labels))
-    return MotionData(data[:, 0], {lab: data[:, i] for i, lab in enumerate(labels[1:], 1)}, in_degrees, str(path))
+    return _from_table(labels, np.array(values, float).reshape(-1, len(labels)), in_degrees, path)
+
+
+def _from_table(labels, table: np.ndarray, in_degrees: bool, path: Path) -> MotionData:
+    return MotionData(table[:, 0], {lab: table[:, i] for i, lab in enumerate(labels[1:], 1)}, in_degrees, str(path))
 
 
 def read_storage(path: str | Path) -> MotionData:
-    """An OpenSim ``.sto`` / ``.mot`` file."""
+    """An OpenSim ``.sto`` / ``.mot`` file (parsed by :func:`equipoise.results.opensim.parse_storage`)."""
     path = Path(path)
-    lines = path.read_text().splitlines()
-    in_degrees = False
-    end = None
-    for i, line in enumerate(lines):
-        s = line.strip()
-        if s.lower() == "endheader":
-            end = i
-            break
-        if "=" in s:
-            key, _, val = s.partition("=")
-            if key.strip().lower() == "indegrees":
-                v = val.strip().lower()
-                if v not in ("yes", "no"):
-                    raise MotionFileError(f"{path}:{i + 1}: inDegrees must be yes or no, got '{val.strip()}'")
-                in_degrees = v == "yes"
-    if end is None:
-        raise MotionFileError(f"{path}: no 'endheader' line (not an OpenSim storage file)")
-    body = [ln for ln in lines[end + 1:] if ln.strip()]
-    if not body:
-        raise MotionFileError(f"{path}: no column labels after 'endheader'")
-    labels = body[0].split("\t") if "\t" in body[0] else body[0].split()
-    labels = [x.strip() for x in labels]
-    if labels[0].lower() != "time":
-        raise MotionFileError(f"{path}:{end + 2}: the first column must be 'time', got '{labels[0]}'")
-    return _motion(labels, [ln.split() for ln in body[1:]], end + 3, path, in_degrees)
+    try:
+        st = parse_storage(path)
+    except StorageFormatError as exc:
+        raise MotionFileError(str(exc)) from None
+    flags = {k.lower(): v.lower() for k, v in st.header.items()}
+    in_degrees = flags.get("indegrees", "no")
+    if in_degrees not in ("yes", "no"):
+        raise MotionFileError(f"{path}: inDegrees must be yes or no, got '{st.header.get('inDegrees', in_degrees)}'")
+    return _from_table(st.labels, st.table, in_degrees == "yes", path)
 
 
 def read_csv(path: str | Path) -> MotionData:

@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
 
@@ -109,13 +110,26 @@ def write_sto(traj: Trajectory, path: str | Path, *, in_degrees: bool | None = N
     return atomic_write_text(path, "\n".join(lines) + "\n")
 
 
-def read_sto(path: str | Path, *, angles: Sequence[str] | None = None) -> Trajectory:
-    """Read an OpenSim ``.sto`` / ``.mot`` file (version 0 or 1 header, tab- or blank-separated).
+class StorageFormatError(ValueError):
+    """A file is not a well-formed OpenSim storage file; the message says where (``file:line``)."""
 
-    A file written by equipoise comes back with its units, metadata and status,
-    angles in radians.  For other files with ``inDegrees=yes``, name the
-    angular columns in ``angles`` to have them converted to radians; other
-    columns are returned as stored, without units.
+
+@dataclass(frozen=True, eq=False)
+class StorageTable:
+    """The parts of a ``.sto``/``.mot`` file: header ``key=value`` lines, title, column labels, data."""
+
+    title: str | None
+    header: dict
+    labels: list
+    table: np.ndarray
+
+
+def parse_storage(path: str | Path) -> StorageTable:
+    """Parse an OpenSim storage file (version 0 or 1 header, tab- or blank-separated columns).
+
+    The one parser of the format: :func:`read_sto` and the follow-mocap
+    reader (:mod:`equipoise.predict.mocap`) both build on it.  Errors name the
+    file and line (blank lines counted).
     """
     path = Path(path)
     with open(path, encoding="utf-8") as fh:
@@ -124,8 +138,8 @@ def read_sto(path: str | Path, *, angles: Sequence[str] | None = None) -> Trajec
     title = None
     for i, raw in enumerate(lines):
         line = raw.strip()
-        if line == "endheader":
-            body = lines[i + 1:]
+        if line.lower() == "endheader":
+            end = i
             break
         if not line:
             continue
@@ -135,18 +149,36 @@ def read_sto(path: str | Path, *, angles: Sequence[str] | None = None) -> Trajec
         elif title is None:
             title = line
     else:
-        raise ValueError(f"{path}: no 'endheader' line: not an OpenSim storage file")
-    body = [b for b in body if b.strip()]
+        raise StorageFormatError(f"{path}: no 'endheader' line: not an OpenSim storage file")
+    body = [(k + 1, ln) for k, ln in enumerate(lines[end + 1:], start=end + 1) if ln.strip()]
     if not body:
-        raise ValueError(f"{path}: no column labels after 'endheader'")
-    labels = body[0].split()
-    if labels[0] != "time":
-        raise ValueError(f"{path}: the first column must be 'time', got '{labels[0]}'")
-    rows = [r.split() for r in body[1:]]
-    short = [k + 1 for k, r in enumerate(rows) if len(r) != len(labels)]
-    if short:
-        raise ValueError(f"{path}: data rows {short[:5]} do not have {len(labels)} values")
-    table = np.array([[float(x) for x in r] for r in rows], float).reshape(-1, len(labels))
+        raise StorageFormatError(f"{path}: no column labels after 'endheader'")
+    label_line, first = body[0]
+    labels = [x.strip() for x in (first.split("\t") if "\t" in first else first.split())]
+    if labels[0].lower() != "time":
+        raise StorageFormatError(f"{path}:{label_line}: the first column must be 'time', got '{labels[0]}'")
+    values = []
+    for line_no, ln in body[1:]:
+        cells = ln.split()
+        if len(cells) != len(labels):
+            raise StorageFormatError(f"{path}:{line_no}: {len(cells)} values for {len(labels)} columns")
+        try:
+            values.append([float(x) for x in cells])
+        except ValueError as exc:
+            raise StorageFormatError(f"{path}:{line_no}: {exc}") from None
+    return StorageTable(title, header, labels, np.array(values, float).reshape(-1, len(labels)))
+
+
+def read_sto(path: str | Path, *, angles: Sequence[str] | None = None) -> Trajectory:
+    """Read an OpenSim ``.sto`` / ``.mot`` file (version 0 or 1 header, tab- or blank-separated).
+
+    A file written by equipoise comes back with its units, metadata and status,
+    angles in radians.  For other files with ``inDegrees=yes``, name the
+    angular columns in ``angles`` to have them converted to radians; other
+    columns are returned as stored, without units.
+    """
+    st = parse_storage(path)
+    path, header, title, labels, table = Path(path), st.header, st.title, st.labels, st.table
     for key, n in (("nRows", table.shape[0]), ("nColumns", table.shape[1])):
         if key in header and int(header[key]) != n:
             raise ValueError(f"{path}: header says {key}={header[key]} but the file has {n}")
