@@ -26,7 +26,7 @@ from .fastrun import make_run
 from .monolithic import SystemFunctions
 from .integrate.steppers import NonFiniteStateError, rk_step_function
 from .integrate.tableau import TABLEAUX
-from .results.trajectory import WRENCH_COMPONENTS, WRENCH_UNITS, Trajectory
+from .results.trajectory import Trajectory, contract_columns
 
 METHODS = ("reference", *TABLEAUX)
 MAX_SAMPLES = 10**8
@@ -89,11 +89,6 @@ def _columns(fns: SystemFunctions, name: str, *args, compile: bool | None = None
     return _compiled(fns, ("map", name, compile), lambda: make_map(getattr(fns, name), compile=compile))(*args)
 
 
-def coordinate_units(system: System) -> dict[str, tuple[str, str, str]]:
-    """The assembled system's :attr:`Model.coordinate_units <equipoise.model.Model.coordinate_units>`."""
-    return system.model.coordinate_units
-
-
 def trajectory_from_states(system: System, fns: SystemFunctions, t: np.ndarray, X: np.ndarray,
                            tau: np.ndarray, *, meta: dict | None = None, compile: bool | None = None,
                            outputs=None) -> Trajectory:
@@ -107,16 +102,8 @@ def trajectory_from_states(system: System, fns: SystemFunctions, t: np.ndarray, 
     A, Wr = _columns(fns, "outputs", X, tau, compile=compile) if outputs is None else outputs
     A, Wr = np.asarray(A, float).reshape(system.nq, N), np.asarray(Wr, float).reshape(-1, N)
     n = system.nq
-    cols, units = {}, {}
-    cu = coordinate_units(system)
-    for i, c in enumerate(system.coordinate_names):
-        for suffix, arr, u in (("", X[i], cu[c][0]), ("_dot", X[n + i], cu[c][1]), ("_ddot", A[i], cu[c][2])):
-            cols[c + suffix] = arr
-            units[c + suffix] = u
-    for k, e in enumerate(system.equipment):
-        for j, (comp, u) in enumerate(zip(WRENCH_COMPONENTS, WRENCH_UNITS)):
-            cols[f"{e.name}.{comp}"] = Wr[6 * k + j]
-            units[f"{e.name}.{comp}"] = u
+    cols, units = contract_columns(system.coordinate_names, system.model.coordinate_units, X[:n], X[n:2 * n], A,
+                                   [e.name for e in system.equipment], Wr)
     return Trajectory(t, cols, units, dict(meta or {}))
 
 

@@ -48,7 +48,8 @@ from .records import KIN_SIZE, WRENCH_SIZE, AttachmentKinematics, Wrench
 ACC_SLICE = slice(18, 24)  # [a_WS (3); alpha_WS (3)]
 
 
-def _site_wrenches(sites, W):
+def site_wrenches(sites, W) -> dict:
+    """``{site: Wrench}`` from the flat wrench vector (6 per item, in ``sites`` order); items on one site add."""
     out: dict[str, Wrench] = {}
     for k, s in enumerate(sites):
         w = Wrench.from_vector(W[WRENCH_SIZE * k:WRENCH_SIZE * (k + 1)])
@@ -83,7 +84,7 @@ class PrimarySubsystem:
     def _accel(self):
         x, tau, W = self._sym
         n = self.model.nq
-        return K.forward_dynamics(self.model, x[:n], x[n:], tau, wrenches=_site_wrenches(self.sites, W))
+        return K.forward_dynamics(self.model, x[:n], x[n:], tau, wrenches=site_wrenches(self.sites, W))
 
     def _kin_expr(self, x, a):
         n = self.model.nq

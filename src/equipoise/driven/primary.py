@@ -46,7 +46,7 @@ from ..integrate.staged import rk_staged_step_function, stage_inputs, stage_node
 from ..fastrun import make_run
 from ..integrate.tableau import RK4, ButcherTableau
 from ..records import KIN_SIZE, WRENCH_SIZE, AttachmentKinematics
-from ..results.trajectory import WRENCH_COMPONENTS, WRENCH_UNITS, Trajectory
+from ..results.trajectory import Trajectory, contract_columns
 from ..subsystems import ACC_SLICE, PrimarySubsystem
 from .motion import SampledMotion
 
@@ -125,15 +125,9 @@ def drive_primary(system: System, motion: SampledMotion, *, x0, tau=None,
     X = np.column_stack([x0, run(x0, U, h, h.size, where=f"driven primary ({tableau.name})", t0=t[0])])
     wall = _time.perf_counter() - wall
     Xd, W = (np.asarray(v, float) for v in f.map(t.size)(X, samples))
-    cols, units = {}, {}
-    cu = system.primary.coordinate_units
-    for i, c in enumerate(system.primary.coordinate_names):
-        for suffix, arr, u in (("", X[i], cu[c][0]), ("_dot", X[m + i], cu[c][1]), ("_ddot", Xd[m + i], cu[c][2])):
-            cols[c + suffix], units[c + suffix] = arr, u
-    W = W.reshape(-1, t.size)
-    for k, e in enumerate(system.equipment):
-        for j, (comp, u) in enumerate(zip(WRENCH_COMPONENTS, WRENCH_UNITS)):
-            cols[f"{e.name}.{comp}"], units[f"{e.name}.{comp}"] = W[WRENCH_SIZE * k + j], u
+    cols, units = contract_columns(system.primary.coordinate_names, system.primary.coordinate_units, X[:m],
+                                   X[m:2 * m], Xd[m:2 * m], [e.name for e in system.equipment],
+                                   W.reshape(-1, t.size))
     meta = {"driven": "primary", "tableau": tableau.name, "steps": int(h.size), "wall_time_s": wall,
             "compiled": run.compiled}
     return Trajectory(t, cols, units, meta)

@@ -63,7 +63,7 @@ from ..fastrun import make_run
 from ..integrate.tableau import RK4, ButcherTableau
 from ..model.description import Model
 from ..records import KIN_SIZE
-from ..results.trajectory import WRENCH_COMPONENTS, WRENCH_UNITS, Trajectory
+from ..results.trajectory import Trajectory, contract_columns
 from ..subsystems import EquipmentSubsystem
 from .closed_form import smd_transition
 from .motion import SampledMotion
@@ -135,14 +135,9 @@ def _driven_functions(sub: EquipmentSubsystem, kinematics: ca.Function | None):
 
 
 def _item_columns(sub: EquipmentSubsystem, X, A, W) -> tuple[dict, dict]:
-    cols, units = {}, {}
     eq = sub.equipment
-    for i, (c, u) in enumerate(zip(eq.coordinate_names, eq.tree().coordinate_units.values())):
-        for suffix, arr, unit in (("", X[i], u[0]), ("_dot", X[eq.nq + i], u[1]), ("_ddot", A[i], u[2])):
-            cols[c + suffix], units[c + suffix] = arr, unit
-    for j, (comp, unit) in enumerate(zip(WRENCH_COMPONENTS, WRENCH_UNITS)):
-        cols[f"{eq.name}.{comp}"], units[f"{eq.name}.{comp}"] = W[j], unit
-    return cols, units
+    units = dict(zip(eq.coordinate_names, eq.tree().coordinate_units.values()))
+    return contract_columns(eq.coordinate_names, units, X[:eq.nq], X[eq.nq:2 * eq.nq], A, [eq.name], W)
 
 
 def drive_equipment(sub: EquipmentSubsystem, time, samples, *, solver: str = "integrated",

@@ -33,7 +33,7 @@ import numpy as np
 from ..assembly import System
 from ..dynamics import kernel as K
 from ..records import WRENCH_SIZE
-from ..subsystems import _site_wrenches
+from ..subsystems import site_wrenches
 
 RELAXATIONS = ("none", "fixed", "aitken")
 EXCHANGES = ("wrench", "state")
@@ -138,7 +138,7 @@ def point_dynamics(system: System, coupling: Coupling) -> PointDynamics:
     primary = system.primary
     if coupling.exchange == "wrench":
         def fn(q, v, a, p):
-            wr = _site_wrenches(sites, p) if sites else None
+            wr = site_wrenches(sites, p) if sites else None
             return K.inverse_dynamics(primary, q, v, a, wrenches=wr), ca.SX(0, 1)
 
         return PointDynamics(m, m, WRENCH_SIZE * len(sites), fn)
@@ -150,7 +150,7 @@ def point_dynamics(system: System, coupling: Coupling) -> PointDynamics:
             kin = K.site_kinematics(primary, e.site, q, v, a)
             W.append(e.wrench(p[o:o + e.nx], kin, gravity=gravity).to_vector())
             o += e.nx
-        wr = _site_wrenches(sites, ca.vertcat(*W)) if sites else None
+        wr = site_wrenches(sites, ca.vertcat(*W)) if sites else None
         return K.inverse_dynamics(primary, q, v, a, wrenches=wr), ca.SX(0, 1)
 
     return PointDynamics(m, m, sum(e.nx for e in system.equipment), fn)

@@ -14,8 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..results.trajectory import WRENCH_COMPONENTS, WRENCH_UNITS, Trajectory
-from ..simulate import coordinate_units
+from ..results.trajectory import Trajectory, contract_columns
 from .formulation import Formulation
 
 
@@ -37,14 +36,8 @@ def solution_trajectory(form: Formulation, w, W, resim, times) -> Trajectory:
     if tau is None:
         nc = form.sizes.nc
         tau = np.asarray(form.torque_function.map(N)(Q[:nc], V[:nc], A[:nc], p_dyn), float).reshape(-1, N)
-    units = coordinate_units(system)
-    cols, unit = {}, {}
-    for i, c in enumerate(system.coordinate_names):
-        for suffix, arr, u in (("", Q[i], units[c][0]), ("_dot", V[i], units[c][1]), ("_ddot", A[i], units[c][2])):
-            cols[c + suffix], unit[c + suffix] = arr, u
-    for k, e in enumerate(system.equipment):
-        for j, (comp, u) in enumerate(zip(WRENCH_COMPONENTS, WRENCH_UNITS)):
-            cols[f"{e.name}.{comp}"], unit[f"{e.name}.{comp}"] = Wr[6 * k + j], u
+    cols, unit = contract_columns(system.coordinate_names, system.model.coordinate_units, Q, V, A,
+                                  [e.name for e in system.equipment], Wr)
     for i, j in enumerate(system.primary.coordinate_joints):
         cols[f"tau_{j.name}"], unit[f"tau_{j.name}"] = tau[i], "N·m" if j.kind == "revolute" else "N"
     return Trajectory(times, cols, unit, {"coordinates": list(system.coordinate_names)})

@@ -29,7 +29,7 @@ import platform
 from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
-from typing import Iterable, Mapping
+from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 
@@ -37,6 +37,26 @@ from .atomic import atomic_write_text
 
 WRENCH_COMPONENTS = ("Fx", "Fy", "Fz", "Mx", "My", "Mz")
 WRENCH_UNITS = ("N", "N", "N", "N·m", "N·m", "N·m")
+
+
+def contract_columns(names: Sequence[str], units: Mapping[str, Sequence[str]], Q, V, A,
+                     items: Sequence[str] = (), W=None) -> tuple[dict, dict]:
+    """The columns and units of the ``trajectory.csv`` contract (module docstring), in its order.
+
+    ``names``: coordinates in model order, ``units[c]`` their (value, rate,
+    acceleration) units; ``Q, V, A``: one row per coordinate; ``items``: the
+    equipment names, ``W``: their wrenches on the body, 6 rows per item
+    (Fx, Fy, Fz, Mx, My, Mz).  Every producer (simulation, co-simulation,
+    driven solves, prediction) builds its columns here.
+    """
+    cols, out = {}, {}
+    for i, c in enumerate(names):
+        for suffix, arr, u in (("", Q[i], units[c][0]), ("_dot", V[i], units[c][1]), ("_ddot", A[i], units[c][2])):
+            cols[c + suffix], out[c + suffix] = arr, u
+    for k, item in enumerate(items):
+        for j, (comp, u) in enumerate(zip(WRENCH_COMPONENTS, WRENCH_UNITS)):
+            cols[f"{item}.{comp}"], out[f"{item}.{comp}"] = W[6 * k + j], u
+    return cols, out
 
 
 @dataclass(eq=False)
