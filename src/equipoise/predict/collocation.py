@@ -239,28 +239,31 @@ class TrapezoidalGrid(_NodeGrid):
 
 
 @dataclass(frozen=True)
-class HermiteSimpson(Transcription):
-    """Hermite–Simpson direct collocation on ``intervals`` uniform intervals (4th order)."""
+class _UniformCollocation(Transcription):
+    """Direct collocation on ``intervals`` uniform intervals; a subclass names its grid."""
 
     intervals: int = 100
-    name = "hermite-simpson"
+    name = "collocation"
+    grid_type = None
 
     def __post_init__(self):
-        _positive_int(self.intervals, "hermite-simpson intervals")
+        _positive_int(self.intervals, f"{self.name} intervals")
 
-    def grid(self, horizon: float, sizes: Sizes) -> HermiteSimpsonGrid:
-        return HermiteSimpsonGrid(horizon, sizes, self.intervals)
+    def grid(self, horizon: float, sizes: Sizes):
+        return self.grid_type(horizon, sizes, self.intervals)
 
 
 @dataclass(frozen=True)
-class Trapezoidal(Transcription):
+class HermiteSimpson(_UniformCollocation):
+    """Hermite–Simpson direct collocation on ``intervals`` uniform intervals (4th order)."""
+
+    name = "hermite-simpson"
+    grid_type = HermiteSimpsonGrid
+
+
+@dataclass(frozen=True)
+class Trapezoidal(_UniformCollocation):
     """Trapezoidal direct collocation on ``intervals`` uniform intervals (2nd order)."""
 
-    intervals: int = 100
     name = "trapezoidal"
-
-    def __post_init__(self):
-        _positive_int(self.intervals, "trapezoidal intervals")
-
-    def grid(self, horizon: float, sizes: Sizes) -> TrapezoidalGrid:
-        return TrapezoidalGrid(horizon, sizes, self.intervals)
+    grid_type = TrapezoidalGrid
