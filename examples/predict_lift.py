@@ -8,8 +8,8 @@ its own fixed point, which costs more effort than the coupled optimum.
 
 from pathlib import Path
 
-from equipoise.predict import Staggered, predict
-from equipoise.predict.spec import load_prediction
+from equipoise.prediction import Staggered, predict
+from equipoise.prediction.spec import load_prediction
 
 spec = load_prediction(Path(__file__).parent / "predictions" / "lift.yaml")
 coupled = predict(spec.problem, transcription=spec.transcription, starts=spec.starts, perturbation=1.0)

@@ -8,7 +8,7 @@ round-off (1e-12).
 import numpy as np
 import pytest
 from equipoise import Pendulum, SpringMassDamper, assemble, planar_chain, simulate
-from equipoise.batch import evaluate_batch, parametric_ode, simulate_batch
+from equipoise.simulation.batch import evaluate_batch, parametric_ode, simulate_batch
 from equipoise.cases import get_case
 
 

@@ -17,7 +17,7 @@ import pytest
 
 from equipoise.bench import dynamics, rollout
 from equipoise.cli import app
-from equipoise.codegen import find_compiler
+from equipoise.codegen.cache import find_compiler
 
 pytestmark = pytest.mark.skipif(find_compiler() is None, reason="no C compiler: the benchmarks measure compiled code")
 

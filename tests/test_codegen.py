@@ -12,11 +12,11 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from equipoise import codegen
+from equipoise.codegen import cache as codegen
 from equipoise.cases import get_case
 from equipoise.integrate import rk_step_function
-from equipoise.monolithic import SystemFunctions
-from equipoise.simulate import simulate
+from equipoise.system.monolithic import SystemFunctions
+from equipoise.simulation.run import simulate
 
 needs_cc = pytest.mark.skipif(codegen.find_compiler() is None, reason="no C compiler on this machine")
 
@@ -74,7 +74,7 @@ def test_tampered_library_is_never_loaded(cache, caplog):
     codegen.compiled(f)
     so = next(cache.glob("*.so"))
     so.write_bytes(so.read_bytes()[:-16] + b"\0" * 16)  # someone altered it
-    with caplog.at_level(logging.WARNING, logger="equipoise.codegen"):
+    with caplog.at_level(logging.WARNING, logger="equipoise.codegen.cache"):
         g = codegen.compiled(f)
     assert "does not match" in caplog.text
     x = np.linspace(-1, 1, 6)
@@ -94,7 +94,7 @@ def test_missing_compiler_falls_back_with_one_log_line(cache, monkeypatch, caplo
     monkeypatch.setattr(codegen, "find_compiler", lambda name=None: None)
     monkeypatch.setattr(codegen, "_fallback_logged", False)
     f = _step()
-    with caplog.at_level(logging.WARNING, logger="equipoise.codegen"):
+    with caplog.at_level(logging.WARNING, logger="equipoise.codegen.cache"):
         g1 = codegen.compiled(f)
         g2 = codegen.compiled(f)
     assert g1 is f and g2 is f
@@ -114,7 +114,7 @@ def test_simulation_compiled_and_vm_identical(cache):
 @needs_cc
 def test_generated_loop_equals_vm_loop(cache):
     """The generated C loop and ``mapaccum`` in the VM run the same steps: identical to 1e-12."""
-    from equipoise.fastrun import make_run
+    from equipoise.codegen.fastrun import make_run
 
     step = _step()
     fast, slow = make_run(step), make_run(step, compile=False)
@@ -127,7 +127,7 @@ def test_generated_loop_equals_vm_loop(cache):
 
 @pytest.mark.parametrize("compile_", [True, False])
 def test_loop_stops_at_first_non_finite_state(cache, compile_):
-    from equipoise.fastrun import make_run
+    from equipoise.codegen.fastrun import make_run
     from equipoise.integrate import NonFiniteStateError
 
     x, u, h = ca.SX.sym("x"), ca.SX.sym("u"), ca.SX.sym("h")
@@ -225,7 +225,7 @@ def test_library_writable_by_others_is_rebuilt(cache, caplog):
     codegen.compiled(f)
     so = next(cache.glob("*.so"))
     os.chmod(so, 0o722)
-    with caplog.at_level(logging.WARNING, logger="equipoise.codegen"):
+    with caplog.at_level(logging.WARNING, logger="equipoise.codegen.cache"):
         codegen.compiled(f)
     assert "writable" in caplog.text
     assert (so.stat().st_mode & 0o022) == 0

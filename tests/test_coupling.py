@@ -18,8 +18,8 @@ from equipoise.cases import get_case
 from equipoise.coupling import (CosimMaster, CouplingDivergedError, CouplingNotConvergedError, Implicit, Iterate,
                                 Partition, ZOH, cosimulate, initial_exchange)
 from equipoise.coupling.interface import lagrange_weights
-from equipoise.coupling.study import fit_order, parse_scheme, smd_variant, trajectory_errors
-from equipoise.monolithic import SystemFunctions
+from equipoise.studies.cosim import fit_order, parse_scheme, smd_variant, trajectory_errors
+from equipoise.system.monolithic import SystemFunctions
 
 T = 0.5
 DTS = (1e-2, 5e-3, 2.5e-3)
@@ -162,7 +162,7 @@ def test_master_steps_equal_the_one_call_run(thesis):
 
 def test_compiled_loop_equals_the_vm(thesis):
     """The generated C loop over the macro step gives the VM's ``mapaccum`` numbers exactly."""
-    from equipoise.codegen import find_compiler
+    from equipoise.codegen.cache import find_compiler
 
     if find_compiler() is None:
         pytest.skip("no C compiler: cosimulate runs in the VM")
@@ -214,7 +214,7 @@ def test_item_names_that_are_not_c_identifiers_cosimulate():
     """An item named 'my-smd' co-simulates (Function names are sanitized) and matches the monolithic run."""
     from equipoise import SpringMassDamper, assemble, planar_chain, simulate
     from equipoise.coupling import cosimulate
-    from equipoise.coupling.study import parse_scheme
+    from equipoise.studies.cosim import parse_scheme
 
     system = assemble(planar_chain([1.2, 0.9], [1.2, 0.8]), [SpringMassDamper("my-smd", "tip2", mass=0.2, k=1000, c=30)])
     x0 = system.initial_state([-0.7, 0.0])

@@ -19,7 +19,7 @@ import pytest
 from equipoise.driven.closed_form import regime, transition_function
 from equipoise.driven.secondary import UnsupportedEquipmentError, drive_equipment, frozen_smd_step
 from equipoise.equipment.types import Pendulum, SpringMassDamper
-from equipoise.subsystems import EquipmentSubsystem
+from equipoise.system.subsystems import EquipmentSubsystem
 
 getcontext().prec = 60
 TRANSITION = transition_function()

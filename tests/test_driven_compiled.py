@@ -8,12 +8,12 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from equipoise import codegen
+from equipoise.codegen import cache as codegen
 from equipoise.cases import get_case
 from equipoise.driven import SampledMotion, drive_primary, drive_secondary
-from equipoise.fastrun import make_run
+from equipoise.codegen.fastrun import make_run
 from equipoise.integrate import NonFiniteStateError
-from equipoise.simulate import simulate
+from equipoise.simulation.run import simulate
 
 needs_cc = pytest.mark.skipif(codegen.find_compiler() is None, reason="no C compiler on this machine")
 

@@ -13,8 +13,8 @@ from equipoise import Pendulum, PointMassSpring, RigidPayload, SpringMassDamper,
 from equipoise.cases import get_case
 from equipoise.driven import SampledMotion, drive_primary, prescribed_load_function
 from equipoise.integrate.tableau import TABLEAUX
-from equipoise.monolithic import SystemFunctions
-from equipoise.simulate import simulate
+from equipoise.system.monolithic import SystemFunctions
+from equipoise.simulation.run import simulate
 
 
 def _four_items():
@@ -49,8 +49,8 @@ def test_prescribed_load_is_exact_at_random_states():
 
 def test_feedthrough_matters():
     """The check above can fail: a wrench computed at the unloaded site acceleration is far off."""
-    from equipoise.subsystems import PrimarySubsystem
-    from equipoise.records import AttachmentKinematics
+    from equipoise.system.subsystems import PrimarySubsystem
+    from equipoise.dynamics.records import AttachmentKinematics
 
     system = _four_items()
     rng = np.random.default_rng(6)

@@ -13,7 +13,7 @@ from equipoise import Pendulum, PointMassSpring, RigidPayload, SpringMassDamper,
 from equipoise.cases import get_case
 from equipoise.driven import SampledMotion, UnsupportedEquipmentError, drive_secondary, frozen_coefficients
 from equipoise.driven.secondary import site_kinematics_function
-from equipoise.simulate import simulate
+from equipoise.simulation.run import simulate
 
 L1, L2, M, K, C, G = 1.2, 0.9, 0.2, 1000.0, 30.0, 9.81
 

@@ -1,4 +1,4 @@
-"""Column-wise generated C loops (equipoise.fastmap) and their use in simulate.
+"""Column-wise generated C loops (equipoise.codegen.fastmap) and their use in simulate.
 
 CasADi's own ``Function.map`` in the VM is the independent reference: the
 generated loop must give the same numbers (1e-12; in practice identical,
@@ -9,11 +9,11 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from equipoise import fastmap, fastrun
+from equipoise.codegen import fastmap, fastrun
 from equipoise.cases import get_case
-from equipoise.codegen import find_compiler
-from equipoise.monolithic import SystemFunctions
-from equipoise.simulate import simulate
+from equipoise.codegen.cache import find_compiler
+from equipoise.system.monolithic import SystemFunctions
+from equipoise.simulation.run import simulate
 
 needs_cc = pytest.mark.skipif(find_compiler() is None, reason="no C compiler on this machine")
 

@@ -37,7 +37,7 @@ from equipoise.cases import get_case
 from equipoise.dynamics import kernel as K
 from equipoise.dynamics.functions import model_functions
 from equipoise.model.random_tree import random_tree
-from equipoise.records import KIN_SIZE, AttachmentKinematics
+from equipoise.dynamics.records import KIN_SIZE, AttachmentKinematics
 
 H_KIN, TOL_KIN = 1e-5, 1e-7
 H_DYN, TOL_DYN = 1e-6, 1e-6

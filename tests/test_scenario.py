@@ -14,12 +14,12 @@ import yaml
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-import equipoise.model.scenario as scenario_mod
+import equipoise.scenario.loader as scenario_mod
 from equipoise import simulate
 from equipoise.cases import get_case
 from equipoise.model import InvalidModelError
-from equipoise.model.scenario import load_scenario, scenario_from_dict
-from equipoise.model.schema import rotation_rpy
+from equipoise.scenario.loader import load_scenario, scenario_from_dict
+from equipoise.scenario.schema import rotation_rpy
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = sorted(glob.glob(str(ROOT / "examples" / "scenarios" / "*.yaml")))

@@ -6,7 +6,7 @@ import pytest
 from equipoise import SpringMassDamper, assemble, planar_chain, simulate
 from equipoise.cases import get_case
 from equipoise.integrate import NonFiniteStateError
-from equipoise.simulate import time_grid
+from equipoise.integrate.time_grid import time_grid
 
 
 def test_grid_includes_every_multiple_of_dt():
@@ -84,7 +84,7 @@ def test_divergence_is_raised_not_returned():
 
 
 def test_reference_that_cannot_finish_raises_typed_error():
-    from equipoise.simulate import IntegrationError
+    from equipoise.simulation.run import IntegrationError
 
     c = get_case("two-link-smd", "horizontal")
     with pytest.raises(IntegrationError, match="CV_TOO_MUCH_WORK"):
@@ -94,7 +94,7 @@ def test_reference_that_cannot_finish_raises_typed_error():
 def test_repeated_runs_share_one_set_of_functions():
     """A system's Functions are built once (systems are immutable): a second simulate() rebuilds
     nothing and gives the same numbers; another system gets its own."""
-    from equipoise.monolithic import SystemFunctions
+    from equipoise.system.monolithic import SystemFunctions
 
     c = get_case("two-link-smd", "horizontal")
     assert SystemFunctions.of(c.system) is SystemFunctions.of(c.system)

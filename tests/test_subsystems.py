@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from equipoise import Pendulum, PointMassSpring, RigidPayload, SpringMassDamper, assemble, planar_chain
-from equipoise.monolithic import SystemFunctions
-from equipoise.subsystems import EquipmentSubsystem, PrimarySubsystem
+from equipoise.system.monolithic import SystemFunctions
+from equipoise.system.subsystems import EquipmentSubsystem, PrimarySubsystem
 
 
 def _systems():
@@ -81,7 +81,7 @@ def test_names_that_are_not_identifiers_build_every_function():
     from equipoise.dynamics import model_functions
     from equipoise.driven import SampledMotion, drive_primary, drive_secondary
     from equipoise.model import Body, Inertial, Joint, Model, Site
-    from equipoise.simulate import simulate
+    from equipoise.simulation.run import simulate
 
     arm = Model("arm", (Body("link", Inertial(1.0, [0.5, 0, 0], np.diag([0, 0.1, 0.1]))),),
                 (Joint("theta", "revolute", None, "link"),), (Site("hand-L", "link", [1.0, 0, 0]),))

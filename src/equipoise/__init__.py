@@ -5,12 +5,12 @@ attached at sites.  One dynamics kernel, written once on CasADi symbols,
 serves the monolithic reference, co-simulation and predictive dynamics.
 """
 
-from .assembly import System, assemble
-from .equipment import Equipment, Pendulum, PointMassSpring, RigidPayload, SpringMassDamper
-from .model import Body, Inertial, InvalidModelError, Joint, JointSpring, Model, Site, planar_chain
-from .records import AttachmentKinematics, Wrench
-from .results import Trajectory
-from .simulate import simulate
+from equipoise.system.assembly import System, assemble
+from equipoise.equipment import Equipment, Pendulum, PointMassSpring, RigidPayload, SpringMassDamper
+from equipoise.model import Body, Inertial, InvalidModelError, Joint, JointSpring, Model, Site, planar_chain
+from equipoise.dynamics.records import AttachmentKinematics, Wrench
+from equipoise.results import Trajectory
+from equipoise.simulation.run import simulate
 
 __version__ = "0.1.0"
 

@@ -1,3 +1,3 @@
-from .cli import main
+from equipoise.cli import main
 
 main()

@@ -14,10 +14,10 @@ import pytest
 
 from equipoise import assemble, planar_chain
 from equipoise.cases import get_case
-from equipoise.predict import (BSpline, Effort, HermiteSimpson, PredictionProblem, Simultaneous, Staggered,
+from equipoise.prediction import (BSpline, Effort, HermiteSimpson, PredictionProblem, Simultaneous, Staggered,
                                StateTarget, Trapezoidal, predict)
-from equipoise.predict.formulation import Formulation
-from equipoise.predict.nlp import check_derivatives
+from equipoise.prediction.formulation import Formulation
+from equipoise.prediction.nlp import check_derivatives
 
 I, THF, T = 1.0 / 3.0, 1.0, 1.0
 J_STAR = 12 * I**2 * THF**2 / T**3

@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 from equipoise.cases import get_case
-from equipoise.predict import CouplingDivergedError, HermiteSimpson, Simultaneous, Staggered, predict
-from equipoise.predict.tasks import deviations, reference_free_fall, thesis_free_fall
+from equipoise.prediction import CouplingDivergedError, HermiteSimpson, Simultaneous, Staggered, predict
+from equipoise.prediction.tasks import deviations, reference_free_fall, thesis_free_fall
 
 VARIANTS = ("vertical", "intermediate", "horizontal")
 THETA_TOL, R_TOL, TAU_TOL = 1e-5, 1e-6, 1e-3

@@ -12,8 +12,8 @@ feasible, not an optimal, point of the coupled problem).
 import numpy as np
 import pytest
 
-from equipoise.predict import BSpline, HermiteSimpson, Staggered, Trapezoidal, predict
-from equipoise.predict.tasks import lift_problem
+from equipoise.prediction import BSpline, HermiteSimpson, Staggered, Trapezoidal, predict
+from equipoise.prediction.tasks import lift_problem
 
 
 @pytest.fixture(scope="module")

@@ -5,10 +5,10 @@ import textwrap
 import numpy as np
 import pytest
 
-from equipoise.predict import InvalidProblemError, MotionFileError, Staggered, Tracking, read_motion
-from equipoise.predict.problem import static_equilibrium
-from equipoise.predict.spec import is_prediction_file, load_prediction
-from equipoise.predict.tasks import lift_system
+from equipoise.prediction import InvalidProblemError, MotionFileError, Staggered, Tracking, read_motion
+from equipoise.prediction.problem import static_equilibrium
+from equipoise.prediction.spec import is_prediction_file, load_prediction
+from equipoise.prediction.tasks import lift_system
 
 
 def _write(path, text):

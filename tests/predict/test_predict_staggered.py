@@ -12,11 +12,11 @@ import numpy as np
 import pytest
 
 from equipoise.cases import get_case
-from equipoise.predict import (CouplingDivergedError, CouplingError, HermiteSimpson, SolverFailedError, Staggered,
+from equipoise.prediction import (CouplingDivergedError, CouplingError, HermiteSimpson, SolverFailedError, Staggered,
                                predict)
-from equipoise.predict.staggered import EquipmentResimulation
-from equipoise.predict.tasks import lift_problem, lift_system, reference_free_fall
-from equipoise.predict.transcription import Interpolant, hermite
+from equipoise.prediction.staggered import EquipmentResimulation
+from equipoise.prediction.tasks import lift_problem, lift_system, reference_free_fall
+from equipoise.prediction.transcription import Interpolant, hermite
 
 
 def test_resimulation_reproduces_the_monolithic_equipment():

@@ -5,7 +5,7 @@ from __future__ import annotations
 import functools
 
 from equipoise.cases import get_case
-from equipoise.simulate import simulate
+from equipoise.simulation.run import simulate
 
 
 @functools.lru_cache(maxsize=None)

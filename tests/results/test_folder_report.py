@@ -7,8 +7,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from equipoise.results.folder_report import write_folder_report  # noqa: E402
-from equipoise.results.plots import save_figure  # noqa: E402
+from equipoise.report.folder import write_folder_report  # noqa: E402
+from equipoise.report.plots import save_figure  # noqa: E402
 
 
 def test_folder_report_embeds_tables_figures_and_links(tmp_path):

@@ -9,7 +9,7 @@ import pytest
 from matplotlib import animation as mpl_animation
 from PIL import Image, ImageChops
 
-from equipoise.results.animation import animate, mechanism_frames
+from equipoise.report.animation import animate, mechanism_frames
 
 from results_runs import short_run
 

@@ -13,7 +13,7 @@ from typer.testing import CliRunner
 from equipoise.cli import app
 from equipoise.cli.common import UserError, resolve_record
 from equipoise.results import Trajectory
-from equipoise.results.rundir import load_run
+from equipoise.report.rundir import load_run
 
 runner = CliRunner()
 

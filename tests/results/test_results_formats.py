@@ -239,7 +239,7 @@ def test_atomic_output_publishes_only_complete_files(tmp_path):
 def test_a_run_that_cannot_be_written_whole_writes_nothing(tmp_path):
     """Column labels OpenSim cannot hold are refused before any file of the run folder is written
     (it used to leave trajectory.csv and .h5 behind, then fail on .sto)."""
-    from equipoise.results.rundir import write_run
+    from equipoise.report.rundir import write_run
 
     t = np.linspace(0.0, 1.0, 5)
     traj = Trajectory(t, {"my smd.r": t}, {"my smd.r": "m"})

@@ -14,7 +14,7 @@ from equipoise.cases import CASES
 from equipoise.dynamics.functions import model_functions
 from equipoise.results import Trajectory
 from equipoise.results.compare import compare, fit_order
-from equipoise.results.plots import (color_for, figure_png, plot_coordinates, plot_error_time, plot_error_vs_step,
+from equipoise.report.plots import (color_for, figure_png, plot_coordinates, plot_error_time, plot_error_vs_step,
                                      plot_overlay, plot_torques, plot_wrenches, save_figure)
 
 from results_runs import short_run

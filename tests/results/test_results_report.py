@@ -20,8 +20,8 @@ from pathlib import Path
 
 import pytest
 
-from equipoise.results.report import Image, KeyValues, Links, Section, Table, Text, render_report, write_report
-from equipoise.results.rundir import write_run
+from equipoise.report.html import Image, KeyValues, Links, Section, Table, Text, render_report, write_report
+from equipoise.report.rundir import write_run
 
 from results_runs import short_run
 

@@ -30,7 +30,7 @@ import equipoise as eq
 from equipoise.cases.builtin import INITIAL_ANGLES, SMD_PARAMETERS
 from equipoise.model import planar_chain
 from equipoise.model.random_tree import random_tree
-from equipoise.monolithic import SystemFunctions
+from equipoise.system.monolithic import SystemFunctions
 
 T_END, DT = 3.0, 5e-4
 

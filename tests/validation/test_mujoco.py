@@ -17,7 +17,7 @@ Two MuJoCo builds of each system: ``exported`` is :func:`to_mjcf` of the
 assembled tree; ``independent`` exports only the primary and writes every
 item of equipment in MJCF from its parameters (not from ``subtree()``),
 grafted at its site by MuJoCo's own ``<frame>`` composition, so that the
-subtree definitions and :func:`~equipoise.assembly.assemble` are checked too.
+subtree definitions and :func:`~equipoise.system.assembly.assemble` are checked too.
 
 Tolerances (measured figures in docs/validation-mujoco.md;
 ``python tests/validation/test_mujoco.py`` prints them)
@@ -56,7 +56,7 @@ from equipoise.cases import get_case  # noqa: E402
 from equipoise.dynamics import kernel as K  # noqa: E402
 from equipoise.export.mujoco import (MJ_MINVAL, load, quat_from_matrix, simulate_mujoco,  # noqa: E402
                                      state_map, subtree_wrench, to_mjcf)
-from equipoise.monolithic import SystemFunctions  # noqa: E402
+from equipoise.system.monolithic import SystemFunctions  # noqa: E402
 
 ACC_RTOL = 1e-10
 POS_TOL = {"rad": 1e-6, "m": 1e-7}

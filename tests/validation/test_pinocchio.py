@@ -31,7 +31,7 @@ from equipoise.cases import get_case  # noqa: E402
 from equipoise.dynamics import kernel as K  # noqa: E402
 from equipoise.export.pinocchio import to_pinocchio  # noqa: E402
 from equipoise.model.random_tree import random_rotation, random_tree  # noqa: E402
-from equipoise.records import KIN_SIZE, AttachmentKinematics, Wrench  # noqa: E402
+from equipoise.dynamics.records import KIN_SIZE, AttachmentKinematics, Wrench  # noqa: E402
 
 TOL = 1e-9
 

@@ -23,7 +23,7 @@ import pytest
 from _thesis_support import N_STATES, assert_close, evaluate, parameter_sets, smd
 
 from equipoise.cases import thesis_equations as T
-from equipoise.records import KIN_SIZE, AttachmentKinematics
+from equipoise.dynamics.records import KIN_SIZE, AttachmentKinematics
 
 SETS = parameter_sets(212, T.Parameters.table_2_2())
 

@@ -9,10 +9,10 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from equipoise.cases import get_case  # noqa: E402
-from equipoise.predict import (BSpline, CouplingError, HermiteSimpson, Simultaneous, Staggered,  # noqa: E402
+from equipoise.prediction import (BSpline, CouplingError, HermiteSimpson, Simultaneous, Staggered,  # noqa: E402
                                Trapezoidal, predict)
-from equipoise.predict.tasks import lift_problem, reference_free_fall, thesis_free_fall  # noqa: E402
-from equipoise.results.plots import plot_overlay, save_figure  # noqa: E402
+from equipoise.prediction.tasks import lift_problem, reference_free_fall, thesis_free_fall  # noqa: E402
+from equipoise.report.plots import plot_overlay, save_figure  # noqa: E402
 
 HERE = Path(__file__).parent
 

@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..batch import simulate_batch
-from ..cases import get_case
-from .common import BenchTable, median_time
+from equipoise.simulation.batch import simulate_batch
+from equipoise.cases import get_case
+from equipoise.bench.common import BenchTable, median_time
 
 TARGET_PER_MINUTE = 10_000
 

@@ -4,7 +4,7 @@ Target: ≤ 1.5× a monolithic step.  Both sides run the thesis model
 (two-link + SMD, intermediate start) for 3,000 steps of 1 ms through the same
 machinery, measured in the same process: the monolithic RK4 step of the
 assembled system and each scheme's macro step, each as one generated C loop
-(:mod:`equipoise.fastrun`; the CasADi VM without a compiler).  The whole
+(:mod:`equipoise.codegen.fastrun`; the CasADi VM without a compiler).  The whole
 ``cosimulate`` call (start-up block, checks and outputs included) is shown
 beside the loop, and every run's error against the reference, so that a
 cheap wrong scheme cannot look good.
@@ -14,16 +14,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..cases import get_case
-from ..coupling import Partition, cosimulate, initial_exchange
-from ..coupling.errors import CouplingError
-from ..coupling.master import _loop
-from ..coupling.study import parse_scheme
-from ..fastrun import make_run
-from ..integrate.steppers import rk_step_function
-from ..monolithic import SystemFunctions
-from ..simulate import _augmented, simulate
-from .common import BenchTable, median_time
+from equipoise.cases import get_case
+from equipoise.coupling import Partition, cosimulate, initial_exchange
+from equipoise.coupling.errors import CouplingError
+from equipoise.coupling.master import _loop
+from equipoise.studies.cosim import parse_scheme
+from equipoise.codegen.fastrun import make_run
+from equipoise.integrate.steppers import rk_step_function
+from equipoise.system.monolithic import SystemFunctions
+from equipoise.simulation.run import _augmented, simulate
+from equipoise.bench.common import BenchTable, median_time
 
 TARGET_RATIO = 1.5
 SCHEMES = ("zoh-jacobi", "zoh-gauss-seidel", "extrapolate2", "iterate3-aitken", "implicit3-c0", "implicit3-c1")

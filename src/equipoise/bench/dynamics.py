@@ -7,7 +7,7 @@ algorithms, not Python:
 
 * equipoise: CasADi-generated C of the kernel's ``forward_dynamics`` (its
   recursive O(N) ABA) and ``inverse_dynamics`` (RNEA), gcc ``-O2``, called in
-  a generated C loop (:mod:`equipoise.fastmap`);
+  a generated C loop (:mod:`equipoise.codegen.fastmap`);
 * Pinocchio: ``aba``/``rnea`` in a C++ loop compiled against the ``pin``
   wheel's headers at ``-O3`` (:mod:`equipoise.bench.pinocchio_loop`), with
   the joint springs added around the call so both compute the same thing.
@@ -32,14 +32,14 @@ import time
 import casadi as ca
 import numpy as np
 
-from ..cases import get_case
-from ..codegen import find_compiler, generate_source
-from ..dynamics import kernel as K
-from ..fastmap import make_map
-from ..model.builders import planar_chain
-from ..model.description import Model
-from . import pinocchio_loop
-from .common import BenchTable, median_times
+from equipoise.cases import get_case
+from equipoise.codegen.cache import find_compiler, generate_source
+from equipoise.dynamics import kernel as K
+from equipoise.codegen.fastmap import make_map
+from equipoise.model.builders import planar_chain
+from equipoise.model.description import Model
+from equipoise.bench import pinocchio_loop
+from equipoise.bench.common import BenchTable, median_times
 
 log = logging.getLogger("equipoise.bench")
 
@@ -145,7 +145,7 @@ def _measure_model(model: Model, loop, rng, *, quick: bool) -> list[dict]:
     """Both calls (fd/aba, id/rnea) on ``model``: times in µs per call, agreement, code size, build time."""
     import pinocchio as pin
 
-    from ..export.pinocchio import to_pinocchio
+    from equipoise.export.pinocchio import to_pinocchio
 
     repeats = 1 if quick else REPEATS
     nv = model.nv

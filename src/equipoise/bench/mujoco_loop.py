@@ -13,7 +13,7 @@ from __future__ import annotations
 import ctypes
 from pathlib import Path
 
-from ..codegen import find_compiler, load_library
+from equipoise.codegen.cache import find_compiler, load_library
 
 _SOURCE = r"""
 /* equipoise benchmark 2: mj_step in a C loop (@VERSION@) */

@@ -11,8 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..export.mujoco import MIN_INERTIA, StateMap, load, state_map
-from ..model.description import Model
+from equipoise.export.mujoco import MIN_INERTIA, StateMap, load, state_map
+from equipoise.model.description import Model
 
 
 @dataclass(frozen=True, eq=False)

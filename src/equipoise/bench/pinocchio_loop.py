@@ -3,7 +3,7 @@
 A small C++ library (the source below) is compiled once against the
 headers that the ``pin`` wheel ships (``cmeel.prefix/include``; Eigen from
 there or from CasADi's bundled copy) and cached like every generated kernel
-(:func:`equipoise.codegen.load_library`: private directory, hash-verified, the verified file loaded).
+(:func:`equipoise.codegen.cache.load_library`: private directory, hash-verified, the verified file loaded).
 Pinocchio is header-only templates here, compiled with ``-O3 -DNDEBUG``
 (its own release flags) and hidden visibility (so nothing binds to the
 Python module's copy of the same templates).  The build takes one and a
@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..codegen import Compiler, find_compiler, load_library, lookup_library
+from equipoise.codegen.cache import Compiler, find_compiler, load_library, lookup_library
 
 SOURCE = r"""
 // equipoise benchmark 1: Pinocchio aba / rnea over many inputs (@VERSION@)

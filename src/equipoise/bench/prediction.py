@@ -14,9 +14,9 @@ from __future__ import annotations
 import statistics
 import time
 
-from ..predict import BSpline, HermiteSimpson, Simultaneous, Staggered, Trapezoidal, predict
-from ..predict.tasks import deviations, lift_problem, thesis_free_fall
-from .common import BenchTable
+from equipoise.prediction import BSpline, HermiteSimpson, Simultaneous, Staggered, Trapezoidal, predict
+from equipoise.prediction.tasks import deviations, lift_problem, thesis_free_fall
+from equipoise.bench.common import BenchTable
 
 LIFT_TARGET_S = 0.15
 MOCO_LIFT_S = 3.1

@@ -4,7 +4,7 @@ The thesis model (two links + SMD, intermediate start) over 3 s, RK4 at
 dt = 1e-4 (30,000 steps) on both sides:
 
 * equipoise states only: one generated C loop over the compiled RK4 step of
-  the monolithic ``ode`` (:func:`equipoise.fastrun.make_run`), the same
+  the monolithic ``ode`` (:func:`equipoise.codegen.fastrun.make_run`), the same
   work ``mujoco.rollout`` does (states at every step);
 * equipoise ``simulate(..., method="rk4")``: the user-facing call, which
   also integrates the energy quadratures and computes every output column
@@ -27,14 +27,14 @@ import time
 
 import numpy as np
 
-from ..cases import get_case
-from ..fastrun import make_run
-from ..integrate.steppers import rk_step_function
-from ..monolithic import SystemFunctions
-from ..simulate import simulate
-from .common import BenchTable, median_times
-from .mujoco_loop import mj_step_loop
-from .mujoco_model import benchmark_model
+from equipoise.cases import get_case
+from equipoise.codegen.fastrun import make_run
+from equipoise.integrate.steppers import rk_step_function
+from equipoise.system.monolithic import SystemFunctions
+from equipoise.simulation.run import simulate
+from equipoise.bench.common import BenchTable, median_times
+from equipoise.bench.mujoco_loop import mj_step_loop
+from equipoise.bench.mujoco_model import benchmark_model
 
 TARGET_RATIO = 15.0
 T_END, DT = 3.0, 1e-4

@@ -1,5 +1,5 @@
 """Built-in validation cases."""
 
-from .builtin import CASES, INITIAL_ANGLES, SMD_PARAMETERS, Case, get_case
+from equipoise.cases.builtin import CASES, INITIAL_ANGLES, SMD_PARAMETERS, Case, get_case
 
 __all__ = ["CASES", "INITIAL_ANGLES", "SMD_PARAMETERS", "Case", "get_case"]

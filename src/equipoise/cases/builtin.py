@@ -11,9 +11,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..assembly import System, assemble
-from ..equipment.types import SpringMassDamper
-from ..model.builders import planar_chain
+from equipoise.system.assembly import System, assemble
+from equipoise.equipment.types import SpringMassDamper
+from equipoise.model.builders import planar_chain
 
 INITIAL_ANGLES = {"vertical": -np.pi / 2, "intermediate": -np.pi / 4, "horizontal": 0.0}
 

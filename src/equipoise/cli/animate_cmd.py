@@ -2,7 +2,7 @@
 
 The model is rebuilt from ``summary.json``'s ``target`` (a built-in case and
 its initial position, or a scenario file checked by its SHA-256; see
-:mod:`equipoise.results.rundir`), the coordinates come from the run's
+:mod:`equipoise.report.rundir`), the coordinates come from the run's
 ``trajectory.h5`` (or ``trajectory.csv``).
 """
 
@@ -12,9 +12,9 @@ from pathlib import Path
 
 from rich.console import Console
 
-from ..results.animation import animate
-from ..results.rundir import load_run, read_summary
-from .common import UserError, resolve_record
+from equipoise.report.animation import animate
+from equipoise.report.rundir import load_run, read_summary
+from equipoise.cli.common import UserError, resolve_record
 
 FORMATS = ("gif", "mp4")
 

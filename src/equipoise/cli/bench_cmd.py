@@ -6,9 +6,9 @@ from pathlib import Path
 
 from rich.console import Console
 
-from ..bench import BENCHMARKS, run_benchmark
-from ..results.trajectory import write_json
-from .common import UserError
+from equipoise.bench import BENCHMARKS, run_benchmark
+from equipoise.results.jsonable import write_json
+from equipoise.cli.common import UserError
 
 
 def run_bench(names: list[str], *, quick: bool, out: Path | None, console: Console) -> None:

@@ -11,12 +11,12 @@ import typer
 from rich.console import Console
 from rich.markup import escape
 
-from ..assembly import System
-from ..coupling.errors import CouplingError
-from ..integrate.steppers import NonFiniteStateError
-from ..model.description import InvalidModelError
-from ..predict.result import PredictionError
-from ..simulate import IntegrationError
+from equipoise.system.assembly import System
+from equipoise.coupling.errors import CouplingError
+from equipoise.integrate.steppers import NonFiniteStateError
+from equipoise.model.description import InvalidModelError
+from equipoise.prediction.result import PredictionError
+from equipoise.simulation.run import IntegrationError
 
 _err = Console(stderr=True)
 
@@ -49,7 +49,7 @@ class Target:
 
 def resolve(target: str, variant: str | None) -> Target:
     """A built-in case name or a scenario YAML path → :class:`Target`."""
-    from ..cases import CASES, get_case
+    from equipoise.cases import CASES, get_case
 
     if target in CASES:
         try:
@@ -64,7 +64,7 @@ def resolve(target: str, variant: str | None) -> Target:
             raise UserError(f"no such scenario file: {path}")
         if variant is not None:
             raise UserError("--case applies to built-in cases only; a scenario file sets its own initial state")
-        from ..model.scenario import load_scenario
+        from equipoise.scenario.loader import load_scenario
 
         sc = load_scenario(path)
         return Target(sc.name, sc.system, sc.x0, sc.t_end, sc.dt, None, None, path)

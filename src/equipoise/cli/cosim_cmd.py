@@ -1,7 +1,7 @@
 """``equipoise simulate --method cosim``, ``equipoise study cosim`` and ``equipoise study stability``.
 
-The two study commands register themselves on :data:`~equipoise.cli.study_cmd.study_app` (imported
-there); heavy imports happen inside the commands.
+:mod:`equipoise.cli.app` registers the two study commands on ``study_app``; heavy imports happen
+inside the commands.
 """
 
 from __future__ import annotations
@@ -15,9 +15,8 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from ..results.folder_report import write_folder_report
-from .common import Target, UserError, resolve, run_guarded
-from .study_cmd import study_app
+from equipoise.report.folder import write_folder_report
+from equipoise.cli.common import Target, UserError, resolve, run_guarded
 
 console = Console()
 
@@ -44,7 +43,7 @@ _SCHEME_HELP = ("scheme label(s): zoh, zoh-gauss-seidel, extrapolateP, extrapola
 
 
 def _schemes(specs, *, degree=None, ordering=None):
-    from ..coupling.study import parse_scheme
+    from equipoise.studies.cosim import parse_scheme
 
     try:
         return [parse_scheme(str(getattr(s, "value", s)), degree=degree, ordering=ordering) for s in specs]
@@ -55,9 +54,9 @@ def _schemes(specs, *, degree=None, ordering=None):
 def run_cosim_simulate(target: Target, *, t_end, dt, scheme: str, degree, ordering, substeps: int, out: Path,
                        console: Console, animation: bool = True):
     """One co-simulation run: the monolithic run's files plus ``coupling.csv`` (per-step residual, energy)."""
-    from ..coupling import SubsystemMethod, cosimulate
-    from ..results.rundir import write_run
-    from .simulate_cmd import DEFAULT_DT
+    from equipoise.coupling import SubsystemMethod, cosimulate
+    from equipoise.report.rundir import write_run
+    from equipoise.cli.simulate_cmd import DEFAULT_DT
 
     sch = _schemes([scheme], degree=degree, ordering=ordering)[0]
     t_end = target.t_end if t_end is None else t_end
@@ -83,9 +82,9 @@ def run_cosim_study(target: str, *, variants, schemes, dts, t_end, degree, order
     """Errors of every scheme at every step against the reference, per initial position; figures."""
     import numpy as np
 
-    from ..coupling.study import convergence_study
-    from ..results.compare import write_errors_csv
-    from ..results.trajectory import write_json
+    from equipoise.studies.cosim import convergence_study
+    from equipoise.results.compare import write_errors_csv
+    from equipoise.results.jsonable import write_json
 
     if not dts or any(not (d > 0 and np.isfinite(d)) for d in dts):
         raise UserError("--dt needs one or more finite steps > 0")
@@ -125,7 +124,7 @@ def _study_figures(st, where: Path, label: str, quantities) -> None:
     """Overlays in the manner of Figures 5-2, 5-4, 5-6, errors in time, and convergence with fitted orders."""
     import numpy as np
 
-    from ..results.plots import plot_error_time, plot_error_vs_step, plot_overlay, save_figure
+    from equipoise.report.plots import plot_error_time, plot_error_vs_step, plot_overlay, save_figure
 
     ref0 = next(iter(st.references.values()))
     names = [q for q in FIGURE_QUANTITIES if q in ref0]
@@ -179,10 +178,10 @@ def _print_table(title, st, quantities, schs, dts) -> None:
 def run_stability_study(*, schemes, mass_ratios, stiffnesses, steps: int, substeps: int, h_min: float,
                         h_max: float, iterations: int, out: Path, plots: bool = True) -> list[dict]:
     """Largest stable macro step per scheme over equipment mass ratio × stiffness; CSV, table, figure."""
-    from ..coupling.study import stability_study
-    from ..results.cosim_plots import plot_stability
-    from ..results.plots import save_figure
-    from ..results.trajectory import write_json
+    from equipoise.studies.cosim import stability_study
+    from equipoise.report.cosim_plots import plot_stability
+    from equipoise.report.plots import save_figure
+    from equipoise.results.jsonable import write_json
 
     schs = _schemes(schemes or DEFAULT_STABILITY_SCHEMES)
     if not (0 < h_min < h_max):
@@ -224,7 +223,7 @@ def _write_rows(path: Path, rows, columns) -> Path:
     import csv
     import io
 
-    from ..results.atomic import atomic_write_text
+    from equipoise.results.atomic import atomic_write_text
 
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
@@ -234,7 +233,6 @@ def _write_rows(path: Path, rows, columns) -> Path:
     return atomic_write_text(path, buf.getvalue())
 
 
-@study_app.command("cosim")
 def study_cosim_cmd(
     target: str = typer.Argument(..., metavar="CASE_OR_YAML", help="a built-in case or scenario with equipment"),
     case: Optional[List[Variant]] = typer.Option(None, "--case", help="initial position(s), one or more (default: the case's own, see `equipoise cases`)"),
@@ -255,7 +253,6 @@ def study_cosim_cmd(
                                         plots=plots))
 
 
-@study_app.command("stability")
 def study_stability_cmd(
     scheme: Optional[List[SchemeName]] = typer.Option(None, "--scheme", show_choices=False,
                                                       help=_SCHEME_HELP + "; default zoh extrapolate iterate implicit"),

@@ -21,14 +21,14 @@ from rich import box
 from rich.console import Console
 from rich.table import Table
 
-from ..results.folder_report import write_folder_report
-from .common import Target, UserError, resolve
+from equipoise.report.folder import write_folder_report
+from equipoise.cli.common import Target, UserError, resolve
 
 DEFAULT_NODES = {"hermite-simpson": 180, "trapezoidal": 180, "bspline": 180}
 
 
 def _transcription(kind: str, nodes: int | None, control_points: int | None):
-    from ..predict import TRANSCRIPTIONS, BSpline
+    from equipoise.prediction import TRANSCRIPTIONS, BSpline
 
     if kind not in TRANSCRIPTIONS:
         raise UserError(f"unknown --transcription '{kind}'; choose one of {', '.join(TRANSCRIPTIONS)}")
@@ -46,7 +46,7 @@ def _transcription(kind: str, nodes: int | None, control_points: int | None):
 
 
 def _coupling(kind: str, relaxation: str | None, exchange: str | None, omega: float | None):
-    from ..predict import Simultaneous, Staggered
+    from equipoise.prediction import Simultaneous, Staggered
 
     if kind == "simultaneous":
         if relaxation or exchange or omega is not None:
@@ -60,8 +60,8 @@ def _coupling(kind: str, relaxation: str | None, exchange: str | None, omega: fl
 
 def _task(target: Target, task: str, objective: str, track: Path | None):
     """``(problem, start state for the reference, or None)`` for a case or scenario."""
-    from ..predict import Tracking, read_motion
-    from ..predict.tasks import TASKS, free_fall_problem, lift_problem, reference_free_fall
+    from equipoise.prediction import Tracking, read_motion
+    from equipoise.prediction.tasks import TASKS, free_fall_problem, lift_problem, reference_free_fall
 
     if task not in TASKS:
         raise UserError(f"unknown --task '{task}'; choose one of {', '.join(TASKS)}")
@@ -85,7 +85,7 @@ def _task(target: Target, task: str, objective: str, track: Path | None):
 
 
 def _plots(traj, ref, out: Path) -> list[Path]:
-    from ..results.plots import plot_overlay, plot_torques, save_figure
+    from equipoise.report.plots import plot_overlay, plot_torques, save_figure
 
     runs = {"prediction": traj}
     coords = traj.meta.get("coordinates", [])
@@ -123,11 +123,11 @@ class _Display:
 
 def run_predict(target_arg: str, *, case, task, transcription, nodes, control_points, coupling, relaxation,
                 exchange, omega, objective, track, starts, out: Path, console: Console) -> dict:
-    from ..predict import predict
-    from ..predict.spec import is_prediction_file, load_prediction
-    from ..predict.tasks import deviations
-    from ..results.trajectory import write_json
-    from ..simulate import simulate
+    from equipoise.prediction import predict
+    from equipoise.prediction.spec import is_prediction_file, load_prediction
+    from equipoise.prediction.tasks import deviations
+    from equipoise.results.jsonable import write_json
+    from equipoise.simulation.run import simulate
 
     for opt, v in (("--starts", starts), ("--nodes", nodes), ("--control-points", control_points)):
         if v is not None and v < 1:
@@ -210,9 +210,9 @@ def _cell(row) -> str:
 
 
 def run_sweep(*, masses, stiffnesses, nodes: int, starts: int, omega: float, out: Path, console: Console) -> list:
-    from ..predict.study import lift_sweep
-    from ..results.atomic import atomic_write_text
-    from ..results.trajectory import write_json
+    from equipoise.studies.prediction import lift_sweep
+    from equipoise.results.atomic import atomic_write_text
+    from equipoise.results.jsonable import write_json
 
     def show(row):
         console.print(f"  m = {row.mass:g} kg, k = {row.k:g} N/m: {row.coupling:24s} {_cell(row)}")
@@ -243,7 +243,7 @@ def run_sweep(*, masses, stiffnesses, nodes: int, starts: int, omega: float, out
 
 def register(app, console: Console) -> None:
     """Add ``predict`` and ``predict-sweep`` to the typer ``app`` (imports stay lazy)."""
-    from .common import run_guarded
+    from equipoise.cli.common import run_guarded
 
     @app.command("predict")
     def predict_cmd(

@@ -8,13 +8,13 @@ from rich.console import Console
 from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from ..cases import INITIAL_ANGLES
-from ..results.plots import plot_overlay
-from ..results.report import Image, Links, Section, Table as ReportTable, Text, write_report
-from ..results.rundir import write_run
-from ..results.trajectory import Trajectory
-from ..simulate import METHODS, simulate
-from .common import Target, UserError, resolve
+from equipoise.cases import INITIAL_ANGLES
+from equipoise.report.plots import plot_overlay
+from equipoise.report.html import Image, Links, Section, Table as ReportTable, Text, write_report
+from equipoise.report.rundir import write_run
+from equipoise.results.trajectory import Trajectory
+from equipoise.simulation.run import METHODS, simulate
+from equipoise.cli.common import Target, UserError, resolve
 
 DEFAULT_DT = 1e-3
 

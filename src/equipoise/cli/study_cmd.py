@@ -1,9 +1,9 @@
 """``equipoise study ...``: studies against the monolithic reference.
 
-A typer sub-app (``study_app``), registered in :mod:`equipoise.cli` as
-``study``.  Commands: ``secondary`` (§3.4) and ``primary`` (§3.5); a new
-study is one more ``@study_app.command(...)`` here (or in its own module,
-imported here).
+A typer sub-app (``study_app``), registered in :mod:`equipoise.cli.app` as
+``study``.  Commands: ``secondary`` (§3.4) and ``primary`` (§3.5) here; ``cosim``
+and ``stability`` from :mod:`equipoise.cli.cosim_cmd`, registered in
+:mod:`equipoise.cli.app`.
 
 Options that take several values (``multiple=True``: ``List[...]`` in typer)
 accept them either by repeating the flag, ``--dt 0.01 --dt 0.001``, or listed
@@ -25,8 +25,8 @@ from rich.console import Console
 from rich.table import Table
 from typer.core import TyperGroup
 
-from ..results.folder_report import write_folder_report
-from .common import run_guarded
+from equipoise.report.folder import write_folder_report
+from equipoise.cli.common import run_guarded
 
 
 def _value_test(param):
@@ -136,9 +136,9 @@ def _print_result(res, files) -> None:
 
 
 def _run(kind: str, target: str, case, dt, solver, t_end, rtol, out: Path, plots: bool) -> None:
-    from ..studies import DEFAULT_DTS, PRIMARY_SOLVERS, study_primary, study_secondary, write_study
-    from ..studies.driven import REFERENCE_RTOL
-    from .common import resolve
+    from equipoise.studies import DEFAULT_DTS, PRIMARY_SOLVERS, study_primary, study_secondary, write_study
+    from equipoise.studies.driven import REFERENCE_RTOL
+    from equipoise.cli.common import resolve
 
     tgt = resolve(target, case)
     rtol = REFERENCE_RTOL if rtol is None else rtol
@@ -182,6 +182,3 @@ def primary_cmd(
 ) -> None:
     """§3.5: the body driven by the reference's equipment motion; errors.csv, orders.csv and figures."""
     run_guarded(lambda: _run("primary", target, case, dt, solver or [], t_end, rtol, out, plots))
-
-
-from . import cosim_cmd  # noqa: E402,F401  (registers `study cosim` and `study stability`)

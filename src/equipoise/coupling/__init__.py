@@ -4,13 +4,12 @@
 * :mod:`.schemes`: ``zoh`` (the thesis), ``extrapolate``, ``iterate``, ``implicit``;
 * :mod:`.master`: :func:`cosimulate` (a whole run in two calls, no Python per step) and :class:`CosimMaster`;
 * :mod:`.errors`: typed failures with their likely cause;
-* :mod:`.study`: convergence (errors against the monolithic reference, fitted orders) and stability.
 """
 
-from .errors import CouplingDivergedError, CouplingError, CouplingNotConvergedError
-from .interface import Partition, SubsystemMethod
-from .master import CosimMaster, CosimResult, cosimulate, initial_exchange
-from .schemes import SCHEMES, ZOH, CouplingScheme, Extrapolate, Implicit, Iterate, make_scheme
+from equipoise.coupling.errors import CouplingDivergedError, CouplingError, CouplingNotConvergedError
+from equipoise.coupling.interface import Partition, SubsystemMethod
+from equipoise.coupling.master import CosimMaster, CosimResult, cosimulate, initial_exchange
+from equipoise.coupling.schemes import SCHEMES, ZOH, CouplingScheme, Extrapolate, Implicit, Iterate, make_scheme
 
 __all__ = ["CosimMaster", "CosimResult", "CouplingDivergedError", "CouplingError", "CouplingNotConvergedError",
            "CouplingScheme", "Extrapolate", "Implicit", "Iterate", "Partition", "SCHEMES", "SubsystemMethod", "ZOH",

@@ -23,7 +23,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from ..records import KIN_SIZE
+from equipoise.dynamics.records import KIN_SIZE
 
 # |λ h| extent of explicit RK stability regions on the negative real axis, by order
 RK_REAL_LIMIT = {1: 2.0, 2: 2.0, 3: 2.51, 4: 2.79}

@@ -1,8 +1,8 @@
 """What a co-simulation master sees of the subsystems: steppers over polynomial inputs.
 
-A :class:`Partition` splits an assembled :class:`~equipoise.assembly.System`
-into the body (:class:`~equipoise.subsystems.PrimarySubsystem`) and one
-:class:`~equipoise.subsystems.EquipmentSubsystem` per item.  Each subsystem
+A :class:`Partition` splits an assembled :class:`~equipoise.system.assembly.System`
+into the body (:class:`~equipoise.system.subsystems.PrimarySubsystem`) and one
+:class:`~equipoise.system.subsystems.EquipmentSubsystem` per item.  Each subsystem
 keeps its *own* stepper — an explicit Runge–Kutta tableau and a number of
 internal sub-steps per macro step — and sees only its input record as a
 polynomial in time over the macro step:
@@ -35,13 +35,13 @@ from functools import cached_property
 import casadi as ca
 import numpy as np
 
-from ..assembly import System
-from ..dynamics import kernel as Kern
-from ..dynamics.functions import function_name
-from ..integrate.steppers import explicit_rk
-from ..integrate.tableau import RK4, ButcherTableau
-from ..records import KIN_SIZE, WRENCH_SIZE
-from ..subsystems import ACC_SLICE, EquipmentSubsystem, PrimarySubsystem
+from equipoise.system.assembly import System
+from equipoise.dynamics import kernel as Kern
+from equipoise.dynamics.functions import function_name
+from equipoise.integrate.steppers import explicit_rk
+from equipoise.integrate.tableau import RK4, ButcherTableau
+from equipoise.dynamics.records import KIN_SIZE, WRENCH_SIZE
+from equipoise.system.subsystems import ACC_SLICE, EquipmentSubsystem, PrimarySubsystem
 
 
 def lagrange_weights(nodes, sigma):

@@ -2,7 +2,7 @@
 
 :func:`cosimulate` runs a horizon as two calls: the scheme's startup block
 (its first ``degree`` steps, solved together) and ONE loop over its
-macro-step Function — a generated C loop (:mod:`equipoise.fastrun`), or
+macro-step Function — a generated C loop (:mod:`equipoise.codegen.fastrun`), or
 ``mapaccum`` in CasADi's VM without a compiler — with no Python per macro
 step.  :class:`CosimMaster` offers the same Functions through
 ``init``/``step``/``snapshot``/``restore`` for drivers and tests (one
@@ -31,16 +31,17 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ..assembly import System
-from ..fastrun import make_run
-from ..integrate.steppers import NonFiniteStateError
-from ..monolithic import SystemFunctions
-from ..records import KIN_SIZE
-from ..results.trajectory import Trajectory
-from ..simulate import time_grid, trajectory_from_states
-from .errors import CouplingDivergedError, CouplingNotConvergedError, diagnose
-from .interface import Partition, SubsystemMethod
-from .schemes import CouplingScheme
+from equipoise.system.assembly import System
+from equipoise.codegen.fastrun import make_run
+from equipoise.integrate.steppers import NonFiniteStateError
+from equipoise.system.monolithic import SystemFunctions
+from equipoise.dynamics.records import KIN_SIZE
+from equipoise.results.trajectory import Trajectory
+from equipoise.integrate.time_grid import time_grid
+from equipoise.simulation.run import trajectory_from_states
+from equipoise.coupling.errors import CouplingDivergedError, CouplingNotConvergedError, diagnose
+from equipoise.coupling.interface import Partition, SubsystemMethod
+from equipoise.coupling.schemes import CouplingScheme
 
 ENERGY_BLOWUP = 0.5       # |energy balance error| / energy scale of the run
 RESIDUAL_BLOWUP = 1000.0  # |interface residual| / wrench scale (initial wrench, or the equipment's weight)
@@ -149,7 +150,7 @@ def _outputs(part, scheme, Z, tau):
 
 
 def _loop(part: Partition, scheme: CouplingScheme, compile: bool | None):
-    """The regular macro steps as one :func:`~equipoise.fastrun.make_run` loop (``diag`` carried in the state)."""
+    """The regular macro steps as one :func:`~equipoise.codegen.fastrun.make_run` loop (``diag`` carried in the state)."""
     def build():
         f = scheme.macro_step(part)
         nz = f.size1_in(0)
@@ -171,7 +172,7 @@ def cosimulate(system: System, x0, *, t_end: float, dt: float, scheme: CouplingS
     tableau and sub-steps); pass a ``partition`` to reuse compiled Functions
     across runs of one system.  The regular steps run as one generated C loop
     over the macro-step Function when a C compiler is present
-    (:mod:`equipoise.fastrun`; ``compile=False``: CasADi's ``mapaccum`` in the
+    (:mod:`equipoise.codegen.fastrun`; ``compile=False``: CasADi's ``mapaccum`` in the
     VM, identical numbers).  Raises :class:`~.errors.CouplingDivergedError` or
     :class:`~.errors.CouplingNotConvergedError` rather than return a bad run.
     """

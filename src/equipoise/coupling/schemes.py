@@ -41,8 +41,8 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ..records import KIN_SIZE, WRENCH_SIZE
-from .interface import Partition, lagrange_weights
+from equipoise.dynamics.records import KIN_SIZE, WRENCH_SIZE
+from equipoise.coupling.interface import Partition, lagrange_weights
 
 STARTUP_PASSES = 4
 ORDERINGS = ("jacobi", "gauss-seidel")

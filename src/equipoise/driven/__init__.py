@@ -8,14 +8,14 @@
 
 Prescribed motion is a :class:`SampledMotion` (``q, q̇, q̈`` samples, quintic
 Hermite in between).  Every run is one call: a generated C loop over the
-compiled step (:mod:`equipoise.fastrun`), ``mapaccum`` in the VM without a
+compiled step (:mod:`equipoise.codegen.fastrun`), ``mapaccum`` in the VM without a
 compiler.
 """
 
-from .closed_form import smd_transition
-from .motion import SampledMotion
-from .primary import drive_primary, prescribed_load_function
-from .secondary import SOLVERS, UnsupportedEquipmentError, drive_equipment, drive_secondary, frozen_coefficients
+from equipoise.driven.closed_form import smd_transition
+from equipoise.driven.motion import SampledMotion
+from equipoise.driven.primary import drive_primary, prescribed_load_function
+from equipoise.driven.secondary import SOLVERS, UnsupportedEquipmentError, drive_equipment, drive_secondary, frozen_coefficients
 
 __all__ = ["SOLVERS", "SampledMotion", "UnsupportedEquipmentError", "drive_equipment", "drive_primary",
            "drive_secondary", "frozen_coefficients", "prescribed_load_function", "smd_transition"]

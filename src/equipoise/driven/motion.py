@@ -20,7 +20,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ..results.trajectory import Trajectory
+from equipoise.results.trajectory import Trajectory
 
 # Quintic Hermite basis on s ∈ [0, 1]: rows are the coefficient vectors (powers s^0..s^5) of the
 # weights of q0, h v0, h² a0, h² a1, h v1, q1.

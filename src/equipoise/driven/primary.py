@@ -31,7 +31,7 @@ The body is integrated with an explicit Runge–Kutta method (RK4 by default)
 whose stages see the equipment motion at the stage times, interpolated by
 quintic Hermite (:mod:`.motion`), so the method keeps its order.  The whole
 run is one call: a generated C loop over the compiled step
-(:mod:`equipoise.fastrun`), or ``mapaccum`` in the VM without a compiler.
+(:mod:`equipoise.codegen.fastrun`), or ``mapaccum`` in the VM without a compiler.
 """
 
 from __future__ import annotations
@@ -41,14 +41,14 @@ import time as _time
 import casadi as ca
 import numpy as np
 
-from ..assembly import System
-from ..integrate.staged import rk_staged_step_function, stage_inputs, stage_nodes
-from ..fastrun import make_run
-from ..integrate.tableau import RK4, ButcherTableau
-from ..records import KIN_SIZE, WRENCH_SIZE, AttachmentKinematics
-from ..results.trajectory import Trajectory, contract_columns
-from ..subsystems import ACC_SLICE, PrimarySubsystem
-from .motion import SampledMotion
+from equipoise.system.assembly import System
+from equipoise.integrate.staged import rk_staged_step_function, stage_inputs, stage_nodes
+from equipoise.codegen.fastrun import make_run
+from equipoise.integrate.tableau import RK4, ButcherTableau
+from equipoise.dynamics.records import KIN_SIZE, WRENCH_SIZE, AttachmentKinematics
+from equipoise.results.trajectory import Trajectory, contract_columns
+from equipoise.system.subsystems import ACC_SLICE, PrimarySubsystem
+from equipoise.driven.motion import SampledMotion
 
 
 def _equipment_names(system: System) -> tuple[str, ...]:

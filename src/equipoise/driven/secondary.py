@@ -4,7 +4,7 @@ The body's motion is given (samples of ``q, q̇, q̈``, :class:`SampledMotion`);
 the site kinematics follow from the kernel, mapped over the whole grid in one
 call, and each item of equipment is stepped over the grid.  Two solvers, both
 applying one step Function over the whole run in one call per item (a
-generated C loop over the compiled step, :mod:`equipoise.fastrun`; ``mapaccum``
+generated C loop over the compiled step, :mod:`equipoise.codegen.fastrun`; ``mapaccum``
 in the VM without a compiler):
 
 ``"integrated"``
@@ -54,19 +54,19 @@ from typing import Mapping
 import casadi as ca
 import numpy as np
 
-from ..assembly import System
-from ..dynamics import kernel as K
-from ..dynamics.functions import function_name
-from ..equipment.types import SpringMassDamper
-from ..integrate.staged import rk_staged_step_function, stage_inputs, stage_nodes
-from ..fastrun import make_run
-from ..integrate.tableau import RK4, ButcherTableau
-from ..model.description import Model
-from ..records import KIN_SIZE
-from ..results.trajectory import Trajectory, contract_columns
-from ..subsystems import EquipmentSubsystem
-from .closed_form import smd_transition
-from .motion import SampledMotion
+from equipoise.system.assembly import System
+from equipoise.dynamics import kernel as K
+from equipoise.dynamics.functions import function_name
+from equipoise.equipment.types import SpringMassDamper
+from equipoise.integrate.staged import rk_staged_step_function, stage_inputs, stage_nodes
+from equipoise.codegen.fastrun import make_run
+from equipoise.integrate.tableau import RK4, ButcherTableau
+from equipoise.model.description import Model
+from equipoise.dynamics.records import KIN_SIZE
+from equipoise.results.trajectory import Trajectory, contract_columns
+from equipoise.system.subsystems import EquipmentSubsystem
+from equipoise.driven.closed_form import smd_transition
+from equipoise.driven.motion import SampledMotion
 
 SOLVERS = ("frozen", "integrated")
 
@@ -155,7 +155,7 @@ def drive_equipment(sub: EquipmentSubsystem, time, samples, *, solver: str = "in
 
     The run is one generated C loop over the compiled step when a compiler is
     present (``compile=None``), ``mapaccum`` in CasADi's VM otherwise or with
-    ``compile=False``: the same numbers (:mod:`equipoise.fastrun`).
+    ``compile=False``: the same numbers (:mod:`equipoise.codegen.fastrun`).
     """
     if solver not in SOLVERS:
         raise ValueError(f"unknown solver '{solver}'; choose one of {', '.join(SOLVERS)}")

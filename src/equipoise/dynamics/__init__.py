@@ -1,7 +1,7 @@
 """The primary kernel on CasADi symbols (Featherstone's recursive algorithms)."""
 
-from .functions import model_functions
-from .kernel import (Base, aba, crba, forward_dynamics, forward_kinematics, inverse_dynamics, kinetic_energy,
+from equipoise.dynamics.functions import model_functions
+from equipoise.dynamics.kernel import (Base, aba, crba, forward_dynamics, forward_kinematics, inverse_dynamics, kinetic_energy,
                      passive_forces, potential_energy, rnea, site_jacobian, site_kinematics)
 
 __all__ = ["Base", "aba", "crba", "forward_dynamics", "forward_kinematics", "inverse_dynamics",

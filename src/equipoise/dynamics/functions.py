@@ -12,8 +12,8 @@ import re
 
 import casadi as ca
 
-from ..model.description import Model
-from . import kernel as K
+from equipoise.model.description import Model
+import equipoise.dynamics.kernel as K
 
 
 def function_name(*parts: str) -> str:

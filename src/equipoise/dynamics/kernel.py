@@ -11,7 +11,7 @@ whose base is its attachment site, is driven by the body's kinematics.  For
 a primary system the base is the world at rest.
 
 External wrenches are given per site, in world axes, with the moment about
-the site point (:class:`equipoise.records.Wrench`).
+the site point (:class:`equipoise.dynamics.records.Wrench`).
 """
 
 from __future__ import annotations
@@ -22,9 +22,9 @@ from typing import Mapping
 import casadi as ca
 import numpy as np
 
-from ..model.description import Joint, Model
-from ..records import AttachmentKinematics, Wrench
-from . import spatial as sp
+from equipoise.model.description import Joint, Model
+from equipoise.dynamics.records import AttachmentKinematics, Wrench
+import equipoise.dynamics.spatial as sp
 
 
 @dataclass(frozen=True, eq=False)

@@ -6,9 +6,9 @@ site (Featherstone's moving base).  A type only has to say what that tree is
 kernel, so the *same* definition serves
 
 1. the monolithic assembly (the subtree is grafted onto the body,
-   :func:`equipoise.assembly.assemble`);
+   :func:`equipoise.system.assembly.assemble`);
 2. the driven, separate solve (:meth:`Equipment.rhs` from the site's
-   :class:`~equipoise.records.AttachmentKinematics`);
+   :class:`~equipoise.dynamics.records.AttachmentKinematics`);
 3. optimization (the same symbolic expressions inside an NLP).
 
 Contract for implementers
@@ -24,7 +24,7 @@ Contract for implementers
    attribute raises ``AttributeError``, and array parameters are read-only.
 
 Everything crossing the boundary is the attachment kinematics record (in)
-and the :class:`~equipoise.records.Wrench` on the body (out).
+and the :class:`~equipoise.dynamics.records.Wrench` on the body (out).
 """
 
 from __future__ import annotations
@@ -34,9 +34,9 @@ from abc import ABCMeta, abstractmethod
 import casadi as ca
 import numpy as np
 
-from ..dynamics import kernel as K
-from ..model.description import GRAVITY_Y_DOWN, Model
-from ..records import AttachmentKinematics, Wrench
+from equipoise.dynamics import kernel as K
+from equipoise.model.description import GRAVITY_Y_DOWN, Model
+from equipoise.dynamics.records import AttachmentKinematics, Wrench
 
 
 class _FrozenAfterInit(ABCMeta):

@@ -15,8 +15,8 @@ from typing import Sequence
 
 import numpy as np
 
-from ..model.description import GRAVITY_Y_DOWN, Body, Inertial, Joint, JointSpring, Model
-from .base import Equipment
+from equipoise.model.description import GRAVITY_Y_DOWN, Body, Inertial, Joint, JointSpring, Model
+from equipoise.equipment.base import Equipment
 
 _POINT = np.zeros((3, 3))
 

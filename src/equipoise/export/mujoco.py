@@ -45,7 +45,7 @@ relative in accelerations on the test models, whereas a floor of 1e-12
 State layout
 ------------
 MuJoCo numbers joints in depth-first order of the body tree, equipoise in
-the model's body order; an assembled :class:`~equipoise.assembly.System`
+the model's body order; an assembled :class:`~equipoise.system.assembly.System`
 appends equipment bodies after the primary ones, so the two orders differ.
 :func:`state_map` pairs the coordinates by joint name (and checks the joint
 types) and converts ``[q; v]`` to and from ``qpos``/``qvel``.
@@ -63,7 +63,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ..model.description import Model
+from equipoise.model.description import Model
 
 MJ_MINVAL = 1e-15
 """MuJoCo's ``mjMINVAL``: the least mass or principal inertia of a moving body."""
@@ -262,7 +262,7 @@ def subtree_wrench(mj_model, mj_data, bodies: Sequence[str], point_W) -> np.ndar
     first): the spatial force a parent exerts on the subtree, world axes, about
     the centre of mass of the kinematic tree's root.  The reaction, with its
     moment moved to ``point_W``, is what the subtree exerts on its parent, in
-    the layout of :class:`equipoise.records.Wrench` (``Fx Fy Fz Mx My Mz``).
+    the layout of :class:`equipoise.dynamics.records.Wrench` (``Fx Fy Fz Mx My Mz``).
     """
     import mujoco
 
@@ -291,8 +291,8 @@ def simulate_mujoco(mj_model, smap: StateMap, x0, *, t_end: float, dt: float, ta
     import mujoco
     from mujoco import rollout
 
-    from ..results.trajectory import Trajectory
-    from ..simulate import time_grid
+    from equipoise.results.trajectory import Trajectory
+    from equipoise.integrate.time_grid import time_grid
 
     t = time_grid(t_end, dt)
     h = float(mj_model.opt.timestep)

@@ -34,8 +34,8 @@ from typing import Mapping
 
 import numpy as np
 
-from ..model.description import Model
-from ..records import Wrench
+from equipoise.model.description import Model
+from equipoise.dynamics.records import Wrench
 
 FREE_BASE_JOINT = "free_base"
 
@@ -95,7 +95,7 @@ class PinocchioExport:
     def fext(self, data, wrenches: Mapping[str, Wrench]) -> list:
         """Pinocchio's per-joint external forces for site wrenches ``{site: Wrench}``.
 
-        A :class:`~equipoise.records.Wrench` is world axes with the moment about
+        A :class:`~equipoise.dynamics.records.Wrench` is world axes with the moment about
         the site point; Pinocchio wants each force in its joint's local frame,
         about the joint origin.  Needs ``forwardKinematics`` on ``data`` first.
         """

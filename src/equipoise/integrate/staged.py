@@ -21,8 +21,8 @@ from typing import Mapping
 import casadi as ca
 import numpy as np
 
-from .steppers import explicit_rk
-from .tableau import RK4, ButcherTableau
+from equipoise.integrate.steppers import explicit_rk
+from equipoise.integrate.tableau import RK4, ButcherTableau
 
 
 def stage_nodes(tableau: ButcherTableau) -> tuple[float, ...]:

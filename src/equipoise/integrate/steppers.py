@@ -20,7 +20,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from .tableau import RK4, ButcherTableau
+from equipoise.integrate.tableau import RK4, ButcherTableau
 
 
 class NonFiniteStateError(FloatingPointError):

@@ -6,7 +6,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .description import GRAVITY_Y_DOWN, Body, Inertial, Joint, JointSpring, Model, Site
+from equipoise.model.description import GRAVITY_Y_DOWN, Body, Inertial, Joint, JointSpring, Model, Site
 
 
 def rod_inertia(mass: float, length: float, *, radius_ratio: float = 0.0) -> np.ndarray:

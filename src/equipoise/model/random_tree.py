@@ -13,7 +13,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .description import Body, Inertial, Joint, JointSpring, Model, Site
+from equipoise.model.description import Body, Inertial, Joint, JointSpring, Model, Site
 
 
 def random_rotation(rng: np.random.Generator) -> np.ndarray:

@@ -24,8 +24,8 @@ from typing import Iterable, Mapping, Sequence
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from .atomic import atomic_write_text
-from .trajectory import Trajectory
+from equipoise.results.atomic import atomic_write_text
+from equipoise.results.trajectory import Trajectory
 
 # two times closer than this (relative to the span) are the same grid point
 GRID_MATCH_RTOL = 1e-9

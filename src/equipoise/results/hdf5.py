@@ -21,14 +21,14 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from .atomic import atomic_output
-from .trajectory import Trajectory, _json
+from equipoise.results.atomic import atomic_output
+from equipoise.results.jsonable import json_default
 
 FORMAT = "equipoise-trajectory"
 FORMAT_VERSION = 1
 
 
-def write_hdf5(traj: Trajectory, path: str | Path) -> Path:
+def write_hdf5(traj, path: str | Path) -> Path:
     """Write ``traj`` to ``path`` (``.h5``) atomically."""
     bad = [n for n in traj.names if "/" in n]
     if bad:
@@ -39,7 +39,7 @@ def write_hdf5(traj: Trajectory, path: str | Path) -> Path:
             f.attrs["format"] = FORMAT
             f.attrs["format_version"] = FORMAT_VERSION
             f.attrs["status"] = traj.status
-            f.attrs["meta"] = json.dumps(traj.meta, default=_json)
+            f.attrs["meta"] = json.dumps(traj.meta, default=json_default)
             f.attrs["columns"] = json.dumps(traj.names)
             t = f.create_dataset("time", data=traj.time, dtype="f8")
             t.attrs["unit"] = traj.units.get("time", "s")
@@ -50,8 +50,8 @@ def write_hdf5(traj: Trajectory, path: str | Path) -> Path:
     return path
 
 
-def read_hdf5(path: str | Path) -> Trajectory:
-    """Read a file written by :func:`write_hdf5`."""
+def read_hdf5(path: str | Path) -> tuple:
+    """Read a file written by :func:`write_hdf5`: ``(time, columns, units, meta, status)``."""
     with h5py.File(path, "r") as f:
         if f.attrs.get("format") != FORMAT:
             raise ValueError(f"{path}: not an equipoise trajectory file (format attribute "
@@ -68,5 +68,5 @@ def read_hdf5(path: str | Path) -> Trajectory:
         cols = {n: np.asarray(g[n][()], float) for n in names}
         units = {n: str(g[n].attrs.get("unit", "")) for n in names}
         units["time"] = str(f["time"].attrs.get("unit", "s"))
-        return Trajectory(np.asarray(f["time"][()], float), cols, units, json.loads(f.attrs["meta"]),
-                          str(f.attrs["status"]))
+        return (np.asarray(f["time"][()], float), cols, units, json.loads(f.attrs["meta"]),
+                str(f.attrs["status"]))

@@ -46,8 +46,8 @@ from typing import Sequence
 
 import numpy as np
 
-from .atomic import atomic_write_text
-from .trajectory import Trajectory, _json
+from equipoise.results.atomic import atomic_write_text
+from equipoise.results.jsonable import json_default
 
 RAD_TO_DEG = 180.0 / math.pi
 ANGULAR_UNITS = {"rad": "deg", "rad/s": "deg/s", "rad/s²": "deg/s²", "rad/s^2": "deg/s^2"}
@@ -62,7 +62,7 @@ def check_sto_labels(names) -> None:
         raise ValueError(f"OpenSim column labels cannot contain whitespace: {bad}")
 
 
-def write_sto(traj: Trajectory, path: str | Path, *, in_degrees: bool | None = None, name: str | None = None,
+def write_sto(traj, path: str | Path, *, in_degrees: bool | None = None, name: str | None = None,
               columns: Sequence[str] | None = None) -> Path:
     """Write ``traj`` as an OpenSim storage file, atomically.
 
@@ -102,7 +102,7 @@ def write_sto(traj: Trajectory, path: str | Path, *, in_degrees: bool | None = N
         f"inDegrees={'yes' if in_degrees else 'no'}",
         f"equipoise_status={traj.status}",
         "equipoise_units=" + json.dumps(units, ensure_ascii=True),
-        "equipoise_meta=" + json.dumps(traj.meta, ensure_ascii=True, default=_json),
+        "equipoise_meta=" + json.dumps(traj.meta, ensure_ascii=True, default=json_default),
         "endheader",
         "\t".join(["time", *names]),
     ]
@@ -128,7 +128,7 @@ def parse_storage(path: str | Path) -> StorageTable:
     """Parse an OpenSim storage file (version 0 or 1 header, tab- or blank-separated columns).
 
     The one parser of the format: :func:`read_sto` and the follow-mocap
-    reader (:mod:`equipoise.predict.mocap`) both build on it.  Errors name the
+    reader (:mod:`equipoise.prediction.mocap`) both build on it.  Errors name the
     file and line (blank lines counted).
     """
     path = Path(path)
@@ -169,8 +169,10 @@ def parse_storage(path: str | Path) -> StorageTable:
     return StorageTable(title, header, labels, np.array(values, float).reshape(-1, len(labels)))
 
 
-def read_sto(path: str | Path, *, angles: Sequence[str] | None = None) -> Trajectory:
-    """Read an OpenSim ``.sto`` / ``.mot`` file (version 0 or 1 header, tab- or blank-separated).
+def read_sto(path: str | Path, *, angles: Sequence[str] | None = None) -> tuple:
+    """Read an OpenSim ``.sto`` / ``.mot`` file: ``(time, columns, units, meta, status)``.
+
+    Version 0 or 1 header, tab- or blank-separated.
 
     A file written by equipoise comes back with its units, metadata and status,
     angles in radians.  For other files with ``inDegrees=yes``, name the
@@ -202,4 +204,4 @@ def read_sto(path: str | Path, *, angles: Sequence[str] | None = None) -> Trajec
             v = v / RAD_TO_DEG
             units[lab] = _DEGREE_UNITS.get(u, "rad")
         cols[lab] = v
-    return Trajectory(table[:, 0], cols, units, meta, header.get("equipoise_status", "success"))
+    return table[:, 0], cols, units, meta, header.get("equipoise_status", "success")

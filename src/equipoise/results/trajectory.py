@@ -33,7 +33,8 @@ from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 
-from .atomic import atomic_write_text
+from equipoise.results.atomic import atomic_write_text
+from equipoise.results.jsonable import json_default
 
 WRENCH_COMPONENTS = ("Fx", "Fy", "Fz", "Mx", "My", "Mz")
 WRENCH_UNITS = ("N", "N", "N", "N·m", "N·m", "N·m")
@@ -95,7 +96,7 @@ class Trajectory:
         self.units = {"time": "s", **{str(k): str(v) for k, v in dict(self.units).items()}}
         if not isinstance(self.status, str) or not self.status:
             raise ValueError(f"status must be a non-empty string, got {self.status!r}")
-        meta = json.loads(json.dumps(dict(self.meta), default=_json))
+        meta = json.loads(json.dumps(dict(self.meta), default=json_default))
         if "versions" not in meta:
             meta["versions"] = package_versions()
         self.meta = meta
@@ -188,11 +189,11 @@ class Trajectory:
         if suffix == ".csv":
             return self.to_csv(path, **options)
         if suffix in (".h5", ".hdf5"):
-            from .hdf5 import write_hdf5
+            from equipoise.results.hdf5 import write_hdf5
 
             return write_hdf5(self, path, **options)
         if suffix in (".sto", ".mot"):
-            from .opensim import write_sto
+            from equipoise.results.opensim import write_sto
 
             return write_sto(self, path, **options)
         raise ValueError(f"{path}: unknown result format '{suffix}' (use .csv, .h5, .sto or .mot)")
@@ -204,25 +205,23 @@ class Trajectory:
         if suffix == ".csv":
             return cls.from_csv(path, **options)
         if suffix in (".h5", ".hdf5"):
-            from .hdf5 import read_hdf5
+            from equipoise.results.hdf5 import read_hdf5
 
-            return read_hdf5(path, **options)
+            return cls(*read_hdf5(path, **options))
         if suffix in (".sto", ".mot"):
-            from .opensim import read_sto
+            from equipoise.results.opensim import read_sto
 
-            return read_sto(path, **options)
+            return cls(*read_sto(path, **options))
         raise ValueError(f"{path}: unknown result format '{suffix}' (use .csv, .h5, .sto or .mot)")
 
     def to_json_summary(self) -> str:
-        return json.dumps({"status": self.status, "meta": self.meta, "units": self.units}, indent=2, default=_json)
+        return json.dumps({"status": self.status, "meta": self.meta, "units": self.units}, indent=2, default=json_default)
 
 
 @functools.lru_cache(maxsize=1)
 def _versions() -> tuple[tuple[str, str | None], ...]:
-    import equipoise
-
-    out = [("equipoise", getattr(equipoise, "__version__", None))]
-    for dist in ("casadi", "numpy"):
+    out = []
+    for dist in ("equipoise", "casadi", "numpy"):
         try:
             out.append((dist, metadata.version(dist)))
         except metadata.PackageNotFoundError:
@@ -234,18 +233,3 @@ def _versions() -> tuple[tuple[str, str | None], ...]:
 def package_versions() -> dict[str, str | None]:
     """Versions of equipoise, CasADi, NumPy and Python in this process (``None``: not installed)."""
     return dict(_versions())
-
-
-def _json(o):
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, (np.floating, np.integer, np.bool_)):
-        return o.item()
-    if isinstance(o, Path):
-        return str(o)
-    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
-
-
-def write_json(path: str | Path, obj) -> Path:
-    """Write ``obj`` as indented JSON, atomically (NumPy values converted)."""
-    return atomic_write_text(path, json.dumps(obj, indent=2, default=_json, allow_nan=False) + "\n")

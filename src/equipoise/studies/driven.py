@@ -32,16 +32,17 @@ from typing import Sequence
 
 import numpy as np
 
-from ..assembly import System
-from ..driven.motion import SampledMotion
-from ..driven.primary import drive_primary
-from ..driven.secondary import SOLVERS as SECONDARY_SOLVERS
-from ..driven.secondary import drive_secondary
-from ..equipment.types import SpringMassDamper
-from ..integrate.tableau import TABLEAUX
-from ..results.atomic import atomic_write_text
-from ..results.trajectory import WRENCH_COMPONENTS, Trajectory, write_json
-from ..simulate import simulate
+from equipoise.system.assembly import System
+from equipoise.driven.motion import SampledMotion
+from equipoise.driven.primary import drive_primary
+from equipoise.driven.secondary import SOLVERS as SECONDARY_SOLVERS
+from equipoise.driven.secondary import drive_secondary
+from equipoise.equipment.types import SpringMassDamper
+from equipoise.integrate.tableau import TABLEAUX
+from equipoise.results.atomic import atomic_write_text
+from equipoise.results.jsonable import write_json
+from equipoise.results.trajectory import WRENCH_COMPONENTS, Trajectory
+from equipoise.simulation.run import simulate
 
 PRIMARY_SOLVERS = tuple(TABLEAUX)  # euler, heun, rk3, rk4
 DEFAULT_DTS = (0.01, 0.001, 0.0001)
@@ -210,8 +211,8 @@ def _csv_text(rows: Sequence[dict], columns: Sequence[str]) -> str:
 def write_study(result: StudyResult, out: str | Path, *, plots: bool = True) -> dict[str, Path]:
     """``errors.csv``, ``orders.csv``, ``summary.json`` and (``plots``) one overlay figure per step
     (``<kind>_dt<dt>.png``) and the convergence figure (``convergence.png``)."""
-    from .figures import plot_error_vs_step, plot_overlay
-    from ..results.plots import save_figure
+    from equipoise.studies.figures import plot_error_vs_step, plot_overlay
+    from equipoise.report.plots import save_figure
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

@@ -11,8 +11,8 @@ from __future__ import annotations
 import math
 from typing import Mapping, Sequence
 
-from ..results.plots import PALETTE, plot_columns, plt
-from ..results.trajectory import Trajectory
+from equipoise.report.plots import PALETTE, plot_columns, plt
+from equipoise.results.trajectory import Trajectory
 
 
 def plot_overlay(runs: Mapping[str, Trajectory], quantities: Sequence[str], *, reference: Trajectory,

@@ -1,0 +1,15 @@
+"""Generated C: the hash-verified compile cache and the generated loops.
+
+* :mod:`.cache`: ``compiled(f)``, ``load_library``; a private, verified cache of shared libraries;
+* :mod:`.fastrun`: ``make_run(step)``, a whole fixed-step run as one generated C loop;
+* :mod:`.fastmap`: ``make_map(f)``, a Function over many input columns as one generated C loop.
+
+Without a C compiler every caller falls back to CasADi's virtual machine, with the same numbers.
+"""
+
+from equipoise.codegen.cache import CacheSecurityError, CompilationError, compiled, find_compiler, load_library
+from equipoise.codegen.fastmap import make_map
+from equipoise.codegen.fastrun import make_run
+
+__all__ = ["CacheSecurityError", "CompilationError", "compiled", "find_compiler", "load_library", "make_map",
+           "make_run"]

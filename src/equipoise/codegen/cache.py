@@ -1,0 +1,307 @@
+"""Compiled kernels: CasADi code generation, gcc, and a cache that cannot be poisoned.
+
+:func:`compiled` turns a ``casadi.Function`` into a Function backed by a
+shared library generated from it (``casadi.CodeGenerator`` + the C compiler),
+or returns the original (CasADi's virtual machine) when no compiler is
+present or compilation is switched off.  Both paths give the same numbers.
+
+The cache
+---------
+* It lives in the user's cache directory (``$EQUIPOISE_CACHE_DIR``, else
+  ``$XDG_CACHE_HOME/equipoise/kernels``, else ``~/.cache/equipoise/kernels``),
+  created with mode 0700.  A directory that is not owned by the current user
+  or that others can write to is refused (:class:`CacheSecurityError`).
+* A library's key is the SHA-256 of the generated C source, the compiler's
+  identity (path and ``--version``), the flags and the CasADi version.  Its
+  file is ``<key>.so``, beside ``<key>.json`` which records the key and the
+  SHA-256 of the library's bytes.
+* A library is loaded only when the recorded key equals the requested key,
+  the file is a regular file owned by the current user that nobody else can
+  write, and its SHA-256 equals the recorded one.  Otherwise it is rebuilt.
+* What is hashed is what is loaded: the file is opened once, hashed through
+  that descriptor and loaded through it (``/proc/self/fd``), so replacing
+  the directory entry after the check changes nothing (no time-of-check to
+  time-of-use window).  A freshly built library is likewise loaded through
+  the descriptor of the file the compiler wrote.  Where ``/proc/self/fd``
+  does not exist (not Linux), the verified path is loaded.
+* Builds are reproducible (the source is compiled under a fixed name in a
+  private temporary folder), so two processes building the same kernel at
+  once write identical bytes; each renames its result into place
+  atomically.
+* Generated code is for one step or one evaluation, never for a long
+  unrolled loop: loops stay in ``mapaccum``/``map`` over the compiled step.
+
+Environment: ``EQUIPOISE_COMPILE=0`` forces the VM; ``EQUIPOISE_CC`` picks
+the compiler (default ``gcc``, then ``cc``).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import os
+import shutil
+import stat
+import subprocess
+import tempfile
+import threading
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+import casadi as ca
+
+log = logging.getLogger("equipoise.codegen.cache")
+
+# -Bsymbolic: calls inside a library bind to its own symbols (glibc exports a legacy `step`)
+DEFAULT_FLAGS = ("-O2", "-fPIC", "-shared", "-fno-math-errno", "-Wl,-Bsymbolic")
+
+
+class CacheSecurityError(RuntimeError):
+    """The kernel cache directory is not private to the current user."""
+
+
+class CompilationError(RuntimeError):
+    """The C compiler failed on generated code (its stderr is attached)."""
+
+
+@dataclass(frozen=True)
+class Compiler:
+    path: str
+    version: str
+
+
+def cache_dir() -> Path:
+    env = os.environ.get("EQUIPOISE_CACHE_DIR")
+    if env:
+        return Path(env)
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "equipoise" / "kernels"
+
+
+def ensure_private_dir(path: Path) -> Path:
+    """Create ``path`` with mode 0700 if needed; refuse it unless it is ours and private."""
+    path.mkdir(mode=0o700, parents=True, exist_ok=True)
+    st = path.lstat()
+    if stat.S_ISLNK(st.st_mode) or not stat.S_ISDIR(st.st_mode):
+        raise CacheSecurityError(f"kernel cache {path} is not a plain directory")
+    if st.st_uid != os.getuid():
+        raise CacheSecurityError(f"kernel cache {path} is owned by uid {st.st_uid}, not by you ({os.getuid()})")
+    if st.st_mode & 0o077:
+        raise CacheSecurityError(
+            f"kernel cache {path} has mode {oct(st.st_mode & 0o777)}; it must be private (0700): chmod 700 {path}")
+    return path
+
+
+@lru_cache(maxsize=4)
+def find_compiler(name: str | None = None) -> Compiler | None:
+    """The C compiler to use, or ``None`` when there is none."""
+    if os.environ.get("EQUIPOISE_COMPILE", "1").strip().lower() in ("0", "no", "false", "off"):
+        return None
+    candidates = [name] if name else [os.environ.get("EQUIPOISE_CC") or "gcc", "cc"]
+    for c in candidates:
+        p = shutil.which(c) if c else None
+        if p:
+            try:
+                v = subprocess.run([p, "--version"], capture_output=True, text=True, timeout=30).stdout.splitlines()
+            except (OSError, subprocess.SubprocessError):
+                continue
+            return Compiler(p, v[0] if v else "unknown")
+    return None
+
+
+def _sha256_fd(fd: int) -> str:
+    """SHA-256 of the whole file behind ``fd`` (read from offset 0; the offset is left unchanged)."""
+    h = hashlib.sha256()
+    offset = 0
+    while True:
+        chunk = os.pread(fd, 1 << 20, offset)
+        if not chunk:
+            return h.hexdigest()
+        h.update(chunk)
+        offset += len(chunk)
+
+
+def generate_source(f: ca.Function) -> str:
+    """The C source of ``f`` alone (one call, no loops added)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        name = f"{f.name()}.c"
+        cg = ca.CodeGenerator(name, {"with_header": False, "casadi_real": "double"})
+        cg.add(f)
+        cg.generate(tmp + os.sep)  # a prefix, not a chdir: the process's working directory never moves
+        return Path(tmp, name).read_text()
+
+
+def cache_key(source: str, compiler: Compiler, flags) -> str:
+    h = hashlib.sha256()
+    for part in (source, compiler.path, compiler.version, " ".join(flags), ca.__version__):
+        h.update(part.encode())
+        h.update(b"\0")
+    return h.hexdigest()
+
+
+_O_NOFOLLOW = getattr(os, "O_NOFOLLOW", 0)
+_O_CLOEXEC = getattr(os, "O_CLOEXEC", 0)
+
+
+def _open_verified(directory: Path, key: str) -> tuple[int, str] | None:
+    """``(descriptor, sha256)`` of the cached library for ``key`` if, and only if, it may be loaded.
+
+    The file must be a regular file (not a link) owned by the current user and
+    writable by nobody else, and the SHA-256 of the bytes behind the returned
+    descriptor must equal the one recorded for ``key``.  The caller owns the
+    descriptor (see :func:`_loaded`).
+    """
+    so, meta = directory / f"{key}.so", directory / f"{key}.json"
+    try:
+        rec = json.loads(meta.read_text())
+    except (OSError, ValueError):
+        return None
+    try:
+        fd = os.open(so, os.O_RDONLY | _O_NOFOLLOW | _O_CLOEXEC)
+    except OSError:
+        return None
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode) or st.st_uid != os.getuid() or st.st_mode & 0o022:
+            log.warning("equipoise: ignoring cached kernel %s: not a regular file of yours, or writable by "
+                        "others (mode %s); rebuilding", so.name, oct(st.st_mode & 0o777))
+        elif rec.get("key") != key or rec.get("so_sha256") != (digest := _sha256_fd(fd)):
+            log.warning("equipoise: ignoring cached kernel %s: its recorded hash does not match; rebuilding",
+                        so.name)
+        else:
+            return fd, digest
+    except OSError:
+        pass
+    os.close(fd)
+    return None
+
+
+def _verified_path(directory: Path, key: str) -> Path | None:
+    """The cached library for ``key`` if its checks pass (see :func:`_open_verified`); loads nothing."""
+    found = _open_verified(directory, key)
+    if found is None:
+        return None
+    os.close(found[0])
+    return directory / f"{key}.so"
+
+
+# Descriptors of the libraries loaded through /proc/self/fd, by file identity: they stay open for the
+# life of the process, so that no other library is ever opened under the same name (the dynamic loader
+# returns an already loaded library when the name matches).
+_HELD: dict[tuple[int, int], tuple[int, str]] = {}
+_HELD_LOCK = threading.Lock()
+
+
+def _loaded(fd: int, digest: str, path: Path, loader):
+    """``loader(name)`` on the verified file behind ``fd`` (whose SHA-256 is ``digest``).
+
+    ``name`` is ``/proc/self/fd/./<n>`` for a descriptor of that very file,
+    whatever happened to ``path`` since (the ``./`` gives the name a dot, so
+    that CasADi adds no ``.so`` suffix).  Without ``/proc`` it is ``path``.
+    """
+    if not os.path.isdir("/proc/self/fd"):
+        os.close(fd)
+        return loader(str(path))
+    st = os.fstat(fd)
+    ident = (st.st_dev, st.st_ino)
+    with _HELD_LOCK:
+        held = _HELD.get(ident)
+        if held is not None and held[1] == digest:
+            os.close(fd)  # the same verified file is already held: load it under its held name
+            fd = held[0]
+        else:
+            _HELD[ident] = (fd, digest)
+    return loader(f"/proc/self/fd/./{fd}")
+
+
+def _build(source: str, *, label: str, flags, directory: Path, key: str, compiler: Compiler) -> tuple[int, str]:
+    """Compile ``source`` reproducibly, rename the library to ``<key>.so``, record it; return ``(fd, sha256)``."""
+    final = directory / f"{key}.so"
+    with tempfile.TemporaryDirectory(prefix=".build-", dir=directory) as tmp:
+        # a fixed file name compiled from inside the folder: no temporary name ends up in the library
+        Path(tmp, "kernel.c").write_text(source)
+        res = subprocess.run([compiler.path, *flags, "kernel.c", "-o", "kernel.so", "-lm"], cwd=tmp,
+                             capture_output=True, text=True)
+        if res.returncode != 0:
+            raise CompilationError(f"{compiler.path} failed on generated code for '{label}':\n{res.stderr[-4000:]}")
+        built = Path(tmp, "kernel.so")
+        os.chmod(built, 0o700)
+        fd = os.open(built, os.O_RDONLY | _O_CLOEXEC)
+        try:
+            digest = _sha256_fd(fd)
+            os.replace(built, final)
+            fd_m, tmp_m = tempfile.mkstemp(prefix=".meta-", suffix=".json", dir=directory)
+            with os.fdopen(fd_m, "w") as fh:
+                json.dump({"key": key, "so_sha256": digest, "function": label, "compiler": compiler.version,
+                           "flags": list(flags), "casadi": ca.__version__}, fh)
+            os.replace(tmp_m, directory / f"{key}.json")
+        except BaseException:
+            os.close(fd)
+            raise
+    log.debug("equipoise: compiled kernel %s (%s)", label, key[:12])
+    return fd, digest
+
+
+def _library_fd(source: str, *, label: str, flags, directory: Path | None,
+                compiler: Compiler) -> tuple[int, str, Path]:
+    d = ensure_private_dir(directory or cache_dir())
+    key = cache_key(source, compiler, flags)
+    found = _open_verified(d, key)
+    if found is None:
+        found = _build(source, label=label, flags=flags, directory=d, key=key, compiler=compiler)
+    return (*found, d / f"{key}.so")
+
+
+def load_library(source: str, loader, *, label: str, flags=DEFAULT_FLAGS, directory: Path | None = None,
+                 compiler: Compiler):
+    """Compile C ``source`` (or reuse a verified cached build) and return ``loader(name)``.
+
+    ``loader`` opens a shared library by name (``ctypes.CDLL``, or
+    ``lambda name: casadi.external(f, name)``); it receives a name of the very
+    file that was verified or built, so nothing can be swapped in between.
+    """
+    fd, digest, path = _library_fd(source, label=label, flags=flags, directory=directory, compiler=compiler)
+    return _loaded(fd, digest, path, loader)
+
+
+def lookup_library(source: str, *, flags=DEFAULT_FLAGS, directory: Path | None = None,
+                   compiler: Compiler) -> Path | None:
+    """The verified cached library of ``source``, or ``None`` when it is not built (compiles nothing)."""
+    d = ensure_private_dir(directory or cache_dir())
+    return _verified_path(d, cache_key(source, compiler, flags))
+
+
+def build_library(source: str, *, label: str, flags=DEFAULT_FLAGS, directory: Path | None = None,
+                  compiler: Compiler) -> Path:
+    """Compile C ``source`` into the private cache (or reuse a verified build); return the library's path.
+
+    For loading, prefer :func:`load_library`: opening the path again later
+    re-opens whatever the directory holds then.
+    """
+    fd, _, path = _library_fd(source, label=label, flags=flags, directory=directory, compiler=compiler)
+    os.close(fd)
+    return path
+
+
+def compiled(f: ca.Function, *, flags=DEFAULT_FLAGS, directory: Path | None = None,
+             compiler: Compiler | None = None) -> ca.Function:
+    """``f`` compiled to C and loaded from the private cache; ``f`` itself without a compiler."""
+    cc = compiler or find_compiler()
+    if cc is None:
+        _log_fallback_once()
+        return f
+    return load_library(generate_source(f), lambda name: ca.external(f.name(), name), label=f.name(),
+                        flags=flags, directory=directory, compiler=cc)
+
+
+_fallback_logged = False
+
+
+def _log_fallback_once() -> None:
+    global _fallback_logged
+    if not _fallback_logged:
+        _fallback_logged = True
+        log.warning("equipoise: no C compiler found (or EQUIPOISE_COMPILE=0); "
+                    "kernels run in CasADi's virtual machine: same results, slower")

@@ -1,0 +1,106 @@
+"""What a prediction returns, and the typed errors it raises.
+
+:class:`PredictionResult` holds the status, IPOPT's return status, the
+objective (and each weighted term), the constraint violation, iteration
+counts (NLP, summed over coupling iterations, and coupling), wall times,
+the staggered residual history, the other starts of a multi-start, and the
+trajectory on a fine grid as a :class:`~equipoise.results.Trajectory`
+(``trajectory.csv`` columns plus ``tau_<joint>``).  The raw decision vector
+and multipliers are kept for warm starts.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from equipoise.results.trajectory import Trajectory
+
+
+class PredictionError(RuntimeError):
+    """Base class of the prediction's failures."""
+
+
+class SolverFailedError(PredictionError):
+    """IPOPT did not solve the NLP: ``return_status`` and ``stats`` say how it ended."""
+
+    def __init__(self, return_status: str, stats: dict, *, where: str = "NLP"):
+        self.return_status = str(return_status)
+        self.stats = dict(stats)
+        it = stats.get("iter_count", "?")
+        super().__init__(f"{where}: IPOPT ended with '{self.return_status}' after {it} iterations")
+
+
+class CouplingError(PredictionError):
+    """The staggered iteration failed; ``residuals`` is the history of ``max|W̃ − W|`` (N, N·m)."""
+
+    def __init__(self, message: str, residuals, omegas=(), cause: Exception | None = None):
+        self.residuals = [float(r) for r in residuals]
+        self.omegas = [float(w) for w in omegas]
+        self.cause = cause
+        super().__init__(message)
+
+
+class CouplingDivergedError(CouplingError):
+    """The staggered residual grew (or an inner solve failed as the iterates ran away)."""
+
+
+class CouplingStalledError(CouplingError):
+    """The staggered iteration ran out of iterations without converging."""
+
+
+@dataclass(frozen=True)
+class StartReport:
+    """One start of a multi-start solve."""
+
+    index: int
+    status: str
+    return_status: str
+    objective: float
+    iterations: int
+    wall_time_s: float
+    best: bool = False
+
+    def to_dict(self) -> dict:
+        return {"index": self.index, "status": self.status, "return_status": self.return_status,
+                "objective": self.objective, "iterations": self.iterations, "wall_time_s": self.wall_time_s,
+                "best": self.best}
+
+
+@dataclass(eq=False)
+class PredictionResult:
+    """A solved prediction (see the module docstring)."""
+
+    status: str
+    return_status: str
+    objective: float
+    objective_terms: dict[str, float]
+    constraint_violation: float
+    iterations: int
+    coupling_iterations: int
+    wall_time_s: float
+    build_time_s: float
+    trajectory: Trajectory
+    transcription: str
+    coupling: str
+    layout: str
+    w: np.ndarray
+    lam_x: np.ndarray
+    lam_g: np.ndarray
+    residual_history: list[float] = field(default_factory=list)
+    omega_history: list[float] = field(default_factory=list)
+    starts: list[StartReport] = field(default_factory=list)
+    stats: dict = field(default_factory=dict)
+
+    def summary(self) -> dict:
+        """The JSON-ready statistics (``summary.json``)."""
+        return {
+            "status": self.status, "return_status": self.return_status, "objective": self.objective,
+            "objective_terms": dict(self.objective_terms), "constraint_violation": self.constraint_violation,
+            "iterations": self.iterations, "coupling_iterations": self.coupling_iterations,
+            "wall_time_s": self.wall_time_s, "build_time_s": self.build_time_s,
+            "transcription": self.transcription, "coupling": self.coupling, "layout": self.layout,
+            "residual_history": list(self.residual_history), "omega_history": list(self.omega_history),
+            "starts": [s.to_dict() for s in self.starts],
+        }

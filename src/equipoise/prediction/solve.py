@@ -1,0 +1,292 @@
+"""Solving a prediction: IPOPT on the structured NLP, multi-start, warm starts, coupling.
+
+:func:`predict` is the entry point::
+
+    result = predict(problem, transcription=HermiteSimpson(100), coupling=Simultaneous())
+
+It builds the :class:`~equipoise.prediction.formulation.Formulation` once, makes
+the initial guess (interpolated through the targets, a given
+:class:`~equipoise.results.Trajectory`, or a previous
+:class:`~equipoise.prediction.result.PredictionResult` as a warm start with its
+multipliers), solves (for staggered coupling, the whole iteration of
+:mod:`.staggered`), optionally from several perturbed starts keeping the
+best, and returns a :class:`~equipoise.prediction.result.PredictionResult`.
+IPOPT uses the exact Hessian, assembled from the pointwise derivatives
+(:mod:`.nlp`).  A failed solve raises
+:class:`~equipoise.prediction.result.SolverFailedError`.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Mapping
+
+import casadi as ca
+import numpy as np
+
+from equipoise.results.trajectory import Trajectory
+from equipoise.prediction.collocation import HermiteSimpson
+from equipoise.prediction.coupling import Coupling, Simultaneous, Staggered
+from equipoise.prediction.formulation import Formulation
+from equipoise.prediction.guess import interpolated_guess, perturbed_guess, trajectory_guess
+from equipoise.prediction.output import solution_trajectory
+from equipoise.prediction.problem import PredictionProblem
+from equipoise.prediction.result import CouplingError, PredictionResult, SolverFailedError, StartReport
+from equipoise.prediction.staggered import EquipmentResimulation, run_staggered
+from equipoise.prediction.transcription import Transcription
+
+SUCCESS = {"Solve_Succeeded": "success", "Solved_To_Acceptable_Level": "acceptable",
+           "Search_Direction_Becomes_Too_Small": "acceptable"}
+# IPOPT's acceptable level, used to accept a stop on a too-small search direction (see _classify)
+ACCEPTABLE_DUAL_INF = 1e-6
+ACCEPTABLE_CONSTR_VIOL = 1e-8
+
+
+def _classify(status: str, stats: dict) -> bool:
+    """Whether IPOPT's outcome is a solution.
+
+    ``Search_Direction_Becomes_Too_Small`` is IPOPT's stop when it cannot
+    improve on an iterate, typically one solved to round-off on an
+    ill-conditioned problem (B-spline least squares near zero effort).  It
+    counts as ``"acceptable"`` only when the last iterate meets IPOPT's
+    default acceptable levels (dual infeasibility ≤ 1e-6, constraint
+    violation ≤ 1e-8); otherwise it is a failure like any other.
+    """
+    if status in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
+        return True
+    if status == "Search_Direction_Becomes_Too_Small":
+        it = stats.get("iterations") or {}
+        inf_pr, inf_du = it.get("inf_pr") or [np.inf], it.get("inf_du") or [np.inf]
+        return inf_pr[-1] <= ACCEPTABLE_CONSTR_VIOL and inf_du[-1] <= ACCEPTABLE_DUAL_INF
+    return False
+
+
+@dataclass(frozen=True)
+class SolverOptions:
+    """IPOPT settings.  ``structured=False`` lets CasADi differentiate the NLP itself (slower)."""
+
+    tol: float = 1e-10
+    max_iter: int = 1000
+    print_level: int = 0
+    linear_solver: str = "mumps"
+    structured: bool = True
+    ipopt: Mapping[str, object] = field(default_factory=dict)
+
+    def options(self, *, warm: bool) -> dict:
+        ip = {"tol": self.tol, "max_iter": self.max_iter, "print_level": self.print_level,
+              "linear_solver": self.linear_solver, "sb": "yes"}
+        if warm:
+            ip.update({"warm_start_init_point": "yes", "warm_start_bound_push": 1e-9,
+                       "warm_start_mult_bound_push": 1e-9, "mu_init": 1e-6})
+        ip.update(dict(self.ipopt))
+        return {"ipopt": ip, "print_time": False}
+
+
+@dataclass(frozen=True, eq=False)
+class RawSolution:
+    """One IPOPT solve."""
+
+    w: np.ndarray
+    lam_x: np.ndarray
+    lam_g: np.ndarray
+    objective: float
+    violation: float
+    iterations: int
+    return_status: str
+    wall_time_s: float
+    stats: dict
+
+
+class _Progress(ca.Callback):
+    """IPOPT iteration callback: calls ``fn(iteration, objective, constraint_violation)``."""
+
+    def __init__(self, nx: int, ng: int, lbg: np.ndarray, ubg: np.ndarray, fn: Callable):
+        ca.Callback.__init__(self)
+        self.nx, self.ng, self.lbg, self.ubg, self.fn, self.k = nx, ng, lbg, ubg, fn, 0
+        self.construct("progress", {})
+
+    def get_n_in(self):
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self):
+        return 1
+
+    def get_name_in(self, i):
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i):
+        return "ret"
+
+    def get_sparsity_in(self, i):
+        n = ca.nlpsol_out(i)
+        if n == "f":
+            return ca.Sparsity.scalar()
+        if n in ("x", "lam_x"):
+            return ca.Sparsity.dense(self.nx)
+        if n in ("g", "lam_g"):
+            return ca.Sparsity.dense(self.ng)
+        return ca.Sparsity(0, 0)
+
+    def eval(self, arg):
+        g = np.asarray(arg[2], float).ravel()
+        viol = float(np.max(np.r_[0.0, self.lbg - g, g - self.ubg]))
+        self.fn(self.k, float(arg[1]), viol)
+        self.k += 1
+        return [0]
+
+
+class NLPSolver:
+    """IPOPT for one :class:`Formulation`: built once, solved many times (cold or warm)."""
+
+    def __init__(self, form: Formulation, options: SolverOptions, on_iteration: Callable | None = None):
+        self.form, self.options, self.on_iteration = form, options, on_iteration
+        self._solvers: dict[bool, ca.Function] = {}
+        self._callback = None
+        t0 = time.perf_counter()
+        self.lbx, self.ubx = form.bounds_x
+        self.lbg, self.ubg = form.bounds_g
+        self._get(False)
+        self.build_time_s = time.perf_counter() - t0
+
+    def _get(self, warm: bool) -> ca.Function:
+        if warm not in self._solvers:
+            opts = self.options.options(warm=warm)
+            if self.on_iteration is not None:
+                if self._callback is None:
+                    self._callback = _Progress(self.form.grid.nw, self.form.nlp.ng, self.lbg, self.ubg,
+                                               self.on_iteration)
+                opts["iteration_callback"] = self._callback
+            self._solvers[warm] = self.form.nlp.solver(opts, structured=self.options.structured)
+        return self._solvers[warm]
+
+    def solve(self, w0, p, *, warm: RawSolution | None = None) -> RawSolution:
+        solver = self._get(warm is not None)
+        args = dict(x0=w0, p=p, lbx=self.lbx, ubx=self.ubx, lbg=self.lbg, ubg=self.ubg)
+        if warm is not None:
+            args.update(lam_x0=warm.lam_x, lam_g0=warm.lam_g)
+        if self._callback is not None:
+            self._callback.k = 0
+        t0 = time.perf_counter()
+        out = solver(**args)
+        wall = time.perf_counter() - t0
+        st = solver.stats()
+        status = st.get("return_status", "unknown")
+        if not _classify(status, st):
+            raise SolverFailedError(status, _plain(st))
+        w = np.asarray(out["x"], float).ravel()
+        g = np.asarray(out["g"], float).ravel()
+        viol = float(np.max(np.r_[0.0, self.lbg - g, g - self.ubg, self.lbx - w, w - self.ubx]))
+        return RawSolution(w, np.asarray(out["lam_x"], float).ravel(), np.asarray(out["lam_g"], float).ravel(),
+                           float(out["f"]), viol, int(st.get("iter_count", 0)), status, wall, _plain(st))
+
+
+def _plain(stats: dict) -> dict:
+    """IPOPT statistics without the per-iteration arrays, JSON-ready."""
+    out = {}
+    for k, v in stats.items():
+        if isinstance(v, (bool, int, float, str)):
+            out[k] = v
+    return out
+
+
+@dataclass
+class _Outcome:
+    sol: RawSolution
+    W: np.ndarray | None = None
+    resim: object = None
+    residuals: list = field(default_factory=list)
+    omegas: list = field(default_factory=list)
+    nlp_iterations: int = 0
+    coupling_iterations: int = 0
+    wall_time_s: float = 0.0
+
+
+def _solve_once(form: Formulation, solver: NLPSolver, w0, warm, on_coupling) -> _Outcome:
+    t0 = time.perf_counter()
+    if isinstance(form.coupling, Simultaneous) or not form.problem.system.equipment:
+        sol = solver.solve(w0, form.parameters(), warm=warm)
+        return _Outcome(sol, nlp_iterations=sol.iterations, coupling_iterations=0,
+                        wall_time_s=time.perf_counter() - t0)
+    resim = EquipmentResimulation(form.problem.system, form.coupling.substeps)
+    res = run_staggered(form.coupling, lambda w, Z, wm: solver.solve(w, form.parameters(Z), warm=wm),
+                        form.grid.unpack, form.grid.times, resim, form.problem.equipment_x0(), w0,
+                        on_iteration=on_coupling)
+    return _Outcome(res.solution, res.Z, res.resim, res.residuals, res.omegas, res.nlp_iterations,
+                    len(res.residuals), time.perf_counter() - t0)
+
+
+def _base_guess(form: Formulation, guess):
+    """``(guess function, warm RawSolution or None, w0 or None)``."""
+    if guess is None:
+        return interpolated_guess(form), None, None
+    if isinstance(guess, PredictionResult):
+        if guess.layout == form.layout and guess.coupling == form.coupling.name:
+            warm = RawSolution(guess.w, guess.lam_x, guess.lam_g, guess.objective, guess.constraint_violation,
+                               guess.iterations, guess.return_status, 0.0, {})
+            return trajectory_guess(form, guess.trajectory), warm, guess.w
+        return trajectory_guess(form, guess.trajectory), None, None
+    if isinstance(guess, Trajectory):
+        return trajectory_guess(form, guess), None, None
+    raise TypeError(f"guess must be None, a Trajectory or a PredictionResult, not {type(guess).__name__}")
+
+
+def predict(problem: PredictionProblem, *, transcription: Transcription | None = None,
+            coupling: Coupling | None = None, guess=None, starts: int = 1, seed: int = 0,
+            perturbation: float = 0.5, solver: SolverOptions | None = None, output_times=None,
+            on_iteration: Callable | None = None, on_coupling: Callable | None = None) -> PredictionResult:
+    """Solve ``problem`` (see the module docstring).
+
+    ``starts > 1`` adds perturbed starts (:func:`~equipoise.prediction.guess.perturbed_guess`,
+    ``perturbation`` rad, generator seeded by ``seed``); the best successful
+    one is returned and every start is reported in ``result.starts``.
+    ``on_iteration(k, objective, violation)`` is called at each IPOPT
+    iteration, ``on_coupling(k, residual, omega, solution)`` at each
+    staggered iteration.  ``output_times`` defaults to the grid's fine grid.
+    """
+    if int(starts) != starts or starts < 1:
+        raise ValueError(f"starts must be a positive integer, got {starts}")
+    transcription = transcription or HermiteSimpson()
+    coupling = coupling or Simultaneous()
+    t_build = time.perf_counter()
+    form = Formulation(problem, transcription, coupling)
+    nlp_solver = NLPSolver(form, solver or SolverOptions(), on_iteration)
+    build_time = time.perf_counter() - t_build
+    base, warm, w_warm = _base_guess(form, guess)
+    rng = np.random.default_rng(seed)
+    reports, outcomes, errors = [], [], []
+    wall0 = time.perf_counter()
+    for s in range(int(starts)):
+        g = base if s == 0 else perturbed_guess(form, base, rng, perturbation)
+        w0 = w_warm if (s == 0 and w_warm is not None) else form.grid.pack(g)
+        t0 = time.perf_counter()
+        try:
+            oc = _solve_once(form, nlp_solver, w0, warm if s == 0 else None, on_coupling)
+        except (SolverFailedError, CouplingError) as exc:
+            if starts == 1:
+                raise
+            status = exc.return_status if isinstance(exc, SolverFailedError) else type(exc).__name__
+            reports.append(StartReport(s, "failed", status, float("nan"), 0, time.perf_counter() - t0))
+            errors.append(exc)
+            continue
+        reports.append(StartReport(s, SUCCESS[oc.sol.return_status], oc.sol.return_status, oc.sol.objective,
+                                   oc.nlp_iterations, oc.wall_time_s))
+        outcomes.append((s, oc))
+    if not outcomes:
+        raise errors[0]
+    s_best, best = min(outcomes, key=lambda so: so[1].sol.objective)
+    reports = [StartReport(**{**r.__dict__, "best": r.index == s_best}) for r in reports]
+    wall = time.perf_counter() - wall0
+    p_final = form.parameters(best.W)
+    traj = solution_trajectory(form, best.sol.w, best.W, best.resim,
+                               form.grid.output_times() if output_times is None else np.asarray(output_times, float))
+    traj.meta.update(problem=problem.name, transcription=transcription.name, coupling=coupling.name,
+                     layout=form.layout)
+    return PredictionResult(
+        status=SUCCESS[best.sol.return_status], return_status=best.sol.return_status, objective=best.sol.objective,
+        objective_terms=form.objective_breakdown(best.sol.w, p_final), constraint_violation=best.sol.violation,
+        iterations=best.nlp_iterations, coupling_iterations=best.coupling_iterations,
+        wall_time_s=best.wall_time_s if starts == 1 else wall, build_time_s=build_time, trajectory=traj,
+        transcription=transcription.name, coupling=coupling.name, layout=form.layout, w=best.sol.w,
+        lam_x=best.sol.lam_x, lam_g=best.sol.lam_g, residual_history=best.residuals, omega_history=best.omegas,
+        starts=reports, stats={**best.sol.stats, "nlp_solve_wall_time_s": best.sol.wall_time_s})

@@ -1,0 +1,40 @@
+"""Figures of co-simulation stability studies (never drawn by the solvers).
+
+Convergence, overlays (the thesis's Figures 5-2, 5-4, 5-6) and errors in
+time use :mod:`equipoise.report.plots`.
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+from equipoise.report.plots import PALETTE, plt
+
+MARKERS = ("o", "s", "^", "D", "v", "P", "*", "X")
+
+
+def plot_stability(rows: Sequence[dict], *, h_min: float, title: str = "") -> "plt.Figure":
+    """Largest stable macro step against the equipment/link mass ratio, one panel per stiffness.
+
+    Rows with ``H_max == 0`` (unstable even at ``h_min``) are drawn as crosses on ``h_min``.
+    """
+    ks = sorted({r["k"] for r in rows})
+    labels = list(dict.fromkeys(r["scheme"] for r in rows))
+    fig, axes = plt.subplots(1, len(ks), figsize=(3.9 * len(ks), 4.0), sharey=True, squeeze=False)
+    for ax, k in zip(axes[0], ks):
+        for j, lab in enumerate(labels):
+            pts = sorted((r["mass_ratio"], r["H_max"]) for r in rows if r["k"] == k and r["scheme"] == lab)
+            x, h = np.array([p[0] for p in pts]), np.array([p[1] for p in pts])
+            style = {"color": PALETTE[j % len(PALETTE)], "marker": MARKERS[j % len(MARKERS)]}
+            ax.loglog(x, np.where(h > 0, h, np.nan), "-", label=lab, **style)
+            ax.loglog(x[h <= 0], np.full(int((h <= 0).sum()), h_min), "x", ms=9, color=style["color"])
+        ax.set_title(f"k = {k:g} N/m")
+        ax.set_xlabel("equipment mass / link-2 mass")
+        ax.grid(alpha=0.3, which="both")
+    axes[0, 0].set_ylabel("largest stable macro step [s]")
+    axes[0, -1].legend(fontsize=7)
+    fig.suptitle(title or "stability limits")
+    fig.tight_layout()
+    return fig

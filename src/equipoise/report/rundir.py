@@ -1,0 +1,153 @@
+"""The folder of one run: what :func:`write_run` writes and :func:`load_run` reads back.
+
+``DIR/`` after a run::
+
+    trajectory.csv      the column contract (see :mod:`.trajectory`), full precision
+    trajectory.h5       the same columns with units, metadata and status (:mod:`.hdf5`)
+    trajectory.sto      every column for OpenSim, radians (:mod:`.opensim`)
+    coordinates.mot     the coordinates for OpenSim, angles in degrees (inDegrees=yes)
+    summary.json        status, metadata (model, options, solver statistics, energy
+                        balance, versions, ``target``), units, final state, files
+    coordinates.png     coordinates and rates against time
+    equipment_loads.png the equipment's wrench on the body (when there is equipment)
+    joint_torques.png   the ``tau_<joint>`` columns (when there are any)
+    animation.gif       the mechanism and its equipment (when the system is given)
+    report.html         all of the above in one self-contained page
+
+``summary.json``'s ``target`` says how to rebuild the model, which
+``equipoise animate DIR`` needs: ``{"label", "case", "variant"}`` for a
+built-in case, ``{"label", "scenario", "scenario_sha256"}`` for a scenario
+file (its absolute path and the SHA-256 of its bytes at run time).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Mapping
+
+import numpy as np
+
+from equipoise.results.opensim import check_sto_labels
+from equipoise.report.plots import plot_coordinates, plot_torques, plot_wrenches, save_figure, torque_columns
+from equipoise.report.html import Image, KeyValues, Links, Section, Table, write_report
+from equipoise.results.jsonable import write_json
+from equipoise.results.trajectory import Trajectory
+
+ANIMATION = "animation.gif"
+
+
+def write_run(traj: Trajectory, out: str | Path, *, system=None, reference: Trajectory | None = None,
+              extra: Mapping | None = None, animation: bool = True, title: str | None = None) -> dict[str, Path]:
+    """Write every file of one run to ``out`` (all atomically); return ``{kind: path}``.
+
+    ``system`` (the assembled :class:`~equipoise.system.assembly.System` that made
+    ``traj``) enables the animation; ``reference`` is drawn as its ghost.
+    ``extra`` entries are added to ``summary.json``.
+    """
+    out = Path(out)
+    check_sto_labels(traj.names)  # before anything is written: no half-written run folder
+    out.mkdir(parents=True, exist_ok=True)
+    files: dict[str, Path] = {
+        "trajectory": traj.to_csv(out / "trajectory.csv"),
+        "trajectory_h5": traj.save(out / "trajectory.h5"),
+        "trajectory_sto": traj.save(out / "trajectory.sto"),
+    }
+    coords = [c for c in traj.meta.get("coordinates", []) if c in traj]
+    if coords:
+        files["coordinates_mot"] = traj.save(out / "coordinates.mot", columns=coords, in_degrees=True)
+    files["coordinates_png"] = save_figure(plot_coordinates(traj), out / "coordinates.png")
+    if any(n.endswith(".Fx") for n in traj.names):
+        files["wrenches_png"] = save_figure(plot_wrenches(traj), out / "equipment_loads.png")
+    if torque_columns(traj):
+        files["torques_png"] = save_figure(plot_torques({"equipoise": traj}), out / "joint_torques.png")
+    if system is not None and animation:
+        from equipoise.report.animation import animate
+
+        files["animation"] = animate(system, traj, out / ANIMATION, reference=reference,
+                                     title=title or traj.meta.get("target", {}).get("label"))
+    summary = {"status": traj.status, **traj.meta, "units": traj.units, "final_state": traj.final(),
+               **dict(extra or {}), "files": sorted([p.name for p in files.values()] + ["summary.json", "report.html"])}
+    files["summary"] = write_json(out / "summary.json", summary)
+    files["report"] = write_report(out, title or run_title(traj), run_sections(traj, files, extra=extra),
+                                   subtitle=f"status: {traj.status}")
+    return files
+
+
+def run_title(traj: Trajectory) -> str:
+    label = traj.meta.get("target", {}).get("label") or traj.meta.get("model", "run")
+    method = traj.meta.get("options", {}).get("method")
+    return f"{label}: {method}" if method else str(label)
+
+
+def _range_rows(traj: Trajectory, names) -> list[list]:
+    rows = []
+    for n in names:
+        v = traj[n]
+        rows.append([n, traj.units.get(n, ""), float(v[0]), float(v[-1]), float(v.min()), float(v.max())])
+    return rows
+
+
+def run_sections(traj: Trajectory, files: Mapping[str, Path], *, extra: Mapping | None = None) -> list[Section]:
+    """The report of one run: what was run, key numbers, figures, animation and files."""
+    m = traj.meta
+    what = {k: m[k] for k in ("target", "model", "coordinates", "options", "solver") if k in m}
+    for i, e in enumerate(m.get("equipment", [])):
+        what[f"equipment[{i}]"] = e
+    what["versions"] = m.get("versions")
+    if extra:
+        what["extra"] = dict(extra)
+    sections = [Section("What was run", [KeyValues(what, "target, model, options and solver statistics")])]
+    coords = [c for c in m.get("coordinates", []) if c in traj]
+    numbers = [Table(("quantity", "unit", "initial", "final", "min", "max"),
+                     _range_rows(traj, coords + [c + "_dot" for c in coords if c + "_dot" in traj]),
+                     "coordinates and rates")]
+    loads = []
+    for e in m.get("equipment", []):
+        name = e["name"]
+        if f"{name}.Fx" in traj:
+            F = np.sqrt(sum(traj[f"{name}.{c}"] ** 2 for c in ("Fx", "Fy", "Fz")))
+            M = np.sqrt(sum(traj[f"{name}.{c}"] ** 2 for c in ("Mx", "My", "Mz")))
+            loads.append([name, e.get("type", ""), float(F.max()), float(M.max())])
+    if loads:
+        numbers.append(Table(("equipment", "type", "max |F| [N]", "max |M| [N·m]"), loads,
+                             "largest reaction on the body"))
+    if "energy" in m:
+        numbers.append(KeyValues(m["energy"],
+                                 "energy balance E(t) − E(0) + W_diss − W_in (zero for exact dynamics)"))
+    sections.append(Section("Key numbers", numbers))
+    captions = {"coordinates_png": "coordinates and rates against time",
+                "wrenches_png": "the equipment's wrench on the body (world axes, moment about the site)",
+                "torques_png": "joint torques"}
+    figs = [Image(files[k], c) for k, c in captions.items() if k in files]
+    if figs:
+        sections.append(Section("Figures", figs))
+    if "animation" in files:
+        sections.append(Section("Animation", [Image(files["animation"], "the mechanism and its equipment")]))
+    links = {p.name: p.name for k, p in files.items() if k != "report"}
+    sections.append(Section("Files", [Links(links, "data files beside this report")]))
+    return sections
+
+
+def load_run(out: str | Path) -> Trajectory:
+    """The trajectory of a run folder: ``trajectory.h5`` if present, else ``trajectory.csv`` + ``summary.json``."""
+    out = Path(out)
+    if (out / "trajectory.h5").exists():
+        return Trajectory.load(out / "trajectory.h5")
+    csv_path, summary_path = out / "trajectory.csv", out / "summary.json"
+    if not csv_path.exists():
+        raise FileNotFoundError(f"{out}: no trajectory.h5 or trajectory.csv: not a run folder")
+    summary = json.loads(summary_path.read_text()) if summary_path.exists() else {}
+    status = summary.pop("status", "success")
+    units = summary.pop("units", {})
+    for k in ("final_state", "files"):
+        summary.pop(k, None)
+    summary.setdefault("versions", None)
+    return Trajectory.from_csv(csv_path, units=units, meta=summary, status=status)
+
+
+def read_summary(out: str | Path) -> dict:
+    path = Path(out) / "summary.json"
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: no summary.json: not a run folder")
+    return json.loads(path.read_text())

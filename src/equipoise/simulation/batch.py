@@ -1,0 +1,146 @@
+"""Batches: many parameter variants of one system, built and compiled once.
+
+The varied parameters (equipment mass, stiffness, damping, named as
+``<equipment>.<parameter>``, e.g. ``smd.k``; see each type's
+``parameter_paths``) become CasADi symbols in the dynamics
+(:meth:`equipoise.model.Model.with_symbolic`), so one step Function serves
+every variant: ``step(x, [tau; p], h)``.  Runs go through the generated C
+loop (:mod:`equipoise.codegen.fastrun`), spread over threads (the loop releases the
+GIL); single evaluations over many variants use ``Function.map`` with the
+``"thread"`` parallelization.
+"""
+
+from __future__ import annotations
+
+import os
+import time as _time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from typing import Mapping, Sequence
+
+import casadi as ca
+import numpy as np
+
+from equipoise.system.assembly import System
+from equipoise.dynamics import kernel as K
+from equipoise.codegen.fastrun import make_run
+from equipoise.integrate.steppers import rk_step_function
+from equipoise.integrate.tableau import TABLEAUX
+from equipoise.integrate.time_grid import time_grid
+
+
+def parameter_overrides(system: System, names: Sequence[str]) -> tuple[ca.SX, dict]:
+    """Symbols ``p`` for ``names`` and the model overrides that put them in the dynamics."""
+    p = ca.SX.sym("p", len(names))
+    over = {}
+    by_name = {e.name: e for e in system.equipment}
+    for k, full in enumerate(names):
+        item, _, par = full.partition(".")
+        if item not in by_name:
+            raise KeyError(f"batch parameter '{full}': no equipment '{item}' (have {', '.join(by_name) or 'none'})")
+        paths = by_name[item].parameter_paths()
+        if par not in paths:
+            raise KeyError(f"batch parameter '{full}': '{item}' can vary {', '.join(paths) or 'nothing'}")
+        kind, element = paths[par]
+        over[(kind, f"{item}.{element}")] = p[k]
+    return p, over
+
+
+def _variant_table(system: System, variants: Mapping[str, Sequence[float]]) -> np.ndarray:
+    """``B × len(variants)`` parameter values, each checked as the item's own constructor would."""
+    names = list(variants)
+    if not names:
+        return np.zeros((1, 0))
+    columns = [np.asarray(variants[k], float).reshape(-1) for k in names]
+    if len({c.size for c in columns}) != 1 or columns[0].size == 0:
+        raise ValueError("batch variants: every parameter needs the same number of values (at least one), got "
+                         + ", ".join(f"{k}: {c.size}" for k, c in zip(names, columns)))
+    _, over = parameter_overrides(system, names)  # unknown names raise here
+    kinds = [kind for kind, _ in over]
+    for name, kind, col in zip(names, kinds, columns):
+        for b, x in enumerate(col):
+            if kind == "mass" and not (np.isfinite(x) and x > 0):
+                raise ValueError(f"batch variant {name}[{b}] = {x}: must be > 0 (and finite)")
+            if kind in ("k", "c") and not (np.isfinite(x) and x >= 0):
+                raise ValueError(f"batch variant {name}[{b}] = {x}: must be finite and >= 0")
+    return np.column_stack(columns)
+
+
+def parametric_ode(system: System, names: Sequence[str]) -> ca.Function:
+    """``ode(x, u) -> xdot`` with ``u = [tau; p]``, ``p`` the parameters ``names``."""
+    p, over = parameter_overrides(system, names)
+    model = system.model.with_symbolic(over)
+    n, m = system.nq, system.primary.nq
+    x, tau = ca.SX.sym("x", 2 * n), ca.SX.sym("tau", m)
+    tau_full = ca.vertcat(tau, ca.DM.zeros(n - m, 1)) if n > m else tau
+    a = K.forward_dynamics(model, x[:n], x[n:], tau_full)
+    return ca.Function("ode_p", [x, ca.vertcat(tau, p)], [ca.vertcat(x[n:], a)], ["x", "u"], ["xdot"])
+
+
+@dataclass(frozen=True, eq=False)
+class BatchResult:
+    """States of every variant on the common grid: ``states[b]`` is nx × len(time)."""
+
+    time: np.ndarray
+    states: np.ndarray
+    parameters: dict[str, np.ndarray]
+    coordinate_names: tuple[str, ...]
+    wall_time_s: float
+    compiled: bool
+    status: str = "success"
+
+    def coordinate(self, name: str) -> np.ndarray:
+        """Samples of coordinate ``name`` for every variant (B × N)."""
+        try:
+            i = self.coordinate_names.index(name)
+        except ValueError:
+            raise KeyError(f"no coordinate '{name}'") from None
+        return self.states[:, i, :]
+
+
+def simulate_batch(system: System, *, variants: Mapping[str, Sequence[float]], t_end: float, dt: float,
+                   x0=None, method: str = "rk4", tau=None, threads: int | None = None,
+                   compile: bool | None = None) -> BatchResult:
+    """Simulate every variant (equal-length arrays in ``variants``) with a fixed-step method.
+
+    ``x0`` is one initial state (nx) or one per variant (B × nx).
+    """
+    names = list(variants)
+    P = _variant_table(system, variants)
+    B = P.shape[0]
+    if method not in TABLEAUX:
+        raise ValueError(f"unknown fixed-step method '{method}'; choose one of {', '.join(TABLEAUX)}")
+    t = time_grid(t_end, dt)
+    nx, m = system.nx, system.primary.nq
+    X0 = np.tile(system.initial_state() if x0 is None else np.asarray(x0, float).reshape(-1, nx), (1, 1))
+    if X0.shape[0] == 1:
+        X0 = np.repeat(X0, B, axis=0)
+    if X0.shape != (B, nx):
+        raise ValueError(f"x0 must be ({nx},) or ({B}, {nx}); got {X0.shape}")
+    tau_c = np.zeros(m) if tau is None else np.asarray(tau, float).reshape(m)
+    run = make_run(rk_step_function(parametric_ode(system, names), TABLEAUX[method]), compile=compile)
+    out = np.empty((B, nx, t.size))
+    out[:, :, 0] = X0
+
+    def one(b: int) -> None:
+        out[b, :, 1:] = run(X0[b], np.r_[tau_c, P[b]], dt, t.size - 1, where=f"batch variant {b}")
+
+    wall = _time.perf_counter()
+    workers = threads or min(os.cpu_count() or 1, 8)
+    if workers > 1 and B > 1:
+        with ThreadPoolExecutor(workers) as pool:
+            list(pool.map(one, range(B)))
+    else:
+        for b in range(B):
+            one(b)
+    wall = _time.perf_counter() - wall
+    return BatchResult(t, out, {k: P[:, i] for i, k in enumerate(names)}, system.coordinate_names, wall,
+                       run.compiled)
+
+
+def evaluate_batch(f: ca.Function, *args, threads: int | None = None):
+    """Evaluate ``f`` column-wise over many inputs in one call (``map`` with threads)."""
+    n = max(np.asarray(a).reshape(np.asarray(a).shape[0], -1).shape[1] if np.ndim(a) > 1 else 1 for a in args)
+    fm = f.map(n, "thread", threads or min(os.cpu_count() or 1, 8))
+    res = fm(*args)
+    return [np.asarray(r) for r in res] if isinstance(res, (list, tuple)) else np.asarray(res)

@@ -1,0 +1,181 @@
+"""Simulation drivers for the monolithic system.
+
+Two methods, both running the whole horizon inside CasADi in one call:
+
+* ``"reference"``: the adaptive high-accuracy reference, CVODES (CasADi's
+  ``integrator``) at ``rtol = 1e-10`` by default, sampled on the output grid;
+* an explicit Runge–Kutta tableau (``"rk4"``, ``"rk3"``, ``"heun"``,
+  ``"euler"``) at fixed step ``dt``, one generated C loop over the compiled step (``mapaccum`` in the VM without a compiler).
+
+The state is augmented with two quadratures, the dissipated work and the
+input work, so that every run reports its energy balance
+``E(t) - E(0) + W_diss(t) - W_in(t)`` (zero for exact dynamics).
+"""
+
+from __future__ import annotations
+
+import time as _time
+import weakref
+
+import casadi as ca
+import numpy as np
+
+from equipoise.system.assembly import System
+from equipoise.codegen.fastmap import make_map
+from equipoise.codegen.fastrun import make_run
+from equipoise.system.monolithic import SystemFunctions
+from equipoise.integrate.steppers import NonFiniteStateError, rk_step_function
+from equipoise.integrate.tableau import TABLEAUX
+from equipoise.integrate.time_grid import time_grid
+from equipoise.results.trajectory import Trajectory, contract_columns
+
+METHODS = ("reference", *TABLEAUX)
+
+
+class IntegrationError(RuntimeError):
+    """The adaptive reference integrator could not complete the run."""
+
+
+def _input(tau, m: int) -> np.ndarray:
+    """The constant actuator input: zeros by default, else ``m`` finite numbers."""
+    if tau is None:
+        return np.zeros(m)
+    t = np.asarray(tau, float).reshape(-1)
+    if t.size != m or not np.all(np.isfinite(t)):
+        raise ValueError(f"tau must be {m} finite number{'s' if m != 1 else ''} (one per primary coordinate), "
+                         f"got {t.tolist()}")
+    return t
+
+
+def _augmented(fns: SystemFunctions) -> ca.Function:
+    x, tau = ca.SX.sym("x", fns.system.nx), ca.SX.sym("tau", fns.system.primary.nq)
+    w = ca.SX.sym("w", 2)
+    n, m = fns.system.nq, fns.system.primary.nq
+    xdot = fns.ode(x, tau)
+    _, _, p_diss = fns.energy(x)
+    p_in = ca.dot(tau, x[n:n + m]) if m else 0
+    return ca.Function("ode_aug", [ca.vertcat(x, w), tau], [ca.vertcat(xdot, p_diss, p_in)])
+
+
+# compiled runs and column maps per SystemFunctions (immutable, so they never go stale): a repeated
+# simulate() generates and hashes nothing
+_COMPILED: "weakref.WeakKeyDictionary[SystemFunctions, dict]" = weakref.WeakKeyDictionary()
+
+
+def _compiled(fns: SystemFunctions, key, build):
+    per = _COMPILED.setdefault(fns, {})
+    if key not in per:
+        per[key] = build()
+    return per[key]
+
+
+def _columns(fns: SystemFunctions, name: str, *args, compile: bool | None = None) -> list[np.ndarray]:
+    """``fns.<name>`` on every column of ``args``: one generated C loop (CasADi ``map`` without a compiler)."""
+    return _compiled(fns, ("map", name, compile), lambda: make_map(getattr(fns, name), compile=compile))(*args)
+
+
+def trajectory_from_states(system: System, fns: SystemFunctions, t: np.ndarray, X: np.ndarray,
+                           tau: np.ndarray, *, meta: dict | None = None, compile: bool | None = None,
+                           outputs=None) -> Trajectory:
+    """Build the ``trajectory.csv`` columns from states ``X`` (nx × N) and inputs ``tau`` (m × N).
+
+    ``outputs = (A, W)`` (accelerations nq × N, wrenches 6E × N) replaces the
+    monolithic outputs, for producers that computed their own (a
+    co-simulation reports the wrenches it exchanged).
+    """
+    N = t.size
+    A, Wr = _columns(fns, "outputs", X, tau, compile=compile) if outputs is None else outputs
+    A, Wr = np.asarray(A, float).reshape(system.nq, N), np.asarray(Wr, float).reshape(-1, N)
+    n = system.nq
+    cols, units = contract_columns(system.coordinate_names, system.model.coordinate_units, X[:n], X[n:2 * n], A,
+                                   [e.name for e in system.equipment], Wr)
+    return Trajectory(t, cols, units, dict(meta or {}))
+
+
+def simulate(system: System, x0, *, t_end: float, dt: float, method: str = "reference",
+             tau=None, rtol: float = 1e-10, atol: float = 1e-12,
+             functions: SystemFunctions | None = None, compile: bool | None = None,
+             max_steps_per_output: int = 50_000) -> Trajectory:
+    """Simulate the assembled ``system`` from ``x0`` over ``[0, t_end]``.
+
+    ``dt`` is the output interval for ``"reference"`` and the step for the
+    fixed-step methods.  ``tau`` is a constant actuator input (primary
+    coordinates, zeros by default).  Returns a :class:`Trajectory` whose
+    ``meta`` holds the options, solver statistics and the energy balance.
+    Raises :class:`NonFiniteStateError` rather than return non-finite states.
+
+    Fixed-step runs are one generated C loop over the compiled step
+    (:mod:`equipoise.codegen.fastrun`) when a C compiler is present (``compile=None``,
+    the default), CasADi's ``mapaccum`` in the VM otherwise or with
+    ``compile=False``; both give identical numbers.  The output columns
+    (accelerations, wrenches) and the energy are evaluated over the whole grid
+    by one generated C loop each (:mod:`equipoise.codegen.fastmap`).  Compiled runs
+    and loops are kept per ``functions`` object, by default
+    :meth:`SystemFunctions.of(system) <SystemFunctions.of>` (shared by repeated
+    calls on the same system), so a repeated call generates nothing.
+    """
+    if method not in METHODS:
+        raise ValueError(f"unknown method '{method}'; choose one of {', '.join(METHODS)}")
+    fns = functions or SystemFunctions.of(system)
+    t = time_grid(t_end, dt)
+    x0 = np.asarray(x0, float).reshape(-1)
+    if x0.size != system.nx:
+        raise ValueError(f"x0 has {x0.size} entries, the system has {system.nx} states")
+    if not np.all(np.isfinite(x0)):
+        raise NonFiniteStateError("initial state", 0.0)
+    m = system.primary.nq
+    tau_c = _input(tau, m)
+    if method == "reference":
+        for name, tol in (("rtol", rtol), ("atol", atol)):
+            if not (np.isfinite(tol) and tol > 0):
+                raise ValueError(f"{name} must be finite and > 0, got {tol}")
+        if int(max_steps_per_output) < 1:
+            raise ValueError(f"max_steps_per_output must be >= 1, got {max_steps_per_output}")
+    aug = _compiled(fns, "ode_aug", lambda: _augmented(fns))
+    xa0 = np.concatenate([x0, [0.0, 0.0]])
+    stats: dict = {"method": method}
+    wall = _time.perf_counter()
+    if method == "reference":
+        xa, u = ca.SX.sym("xa", aug.size1_in(0)), ca.SX.sym("u", m)
+        # max_num_steps bounds the internal steps between two output samples: a healthy run
+        # needs a few dozen; a run that needs 50,000 is stiff or broken, and is reported.
+        opts = {"abstol": atol, "reltol": rtol, "max_num_steps": max_steps_per_output}
+        integ = ca.integrator("reference", "cvodes", {"x": xa, "p": u, "ode": aug(xa, u)}, 0.0, t[1:], opts)
+        try:
+            res = integ(x0=xa0, p=tau_c)
+        except RuntimeError as exc:
+            raise IntegrationError(f"reference integrator (CVODES, rtol={rtol}) failed: "
+                                   f"{str(exc).strip().splitlines()[-1]}; the model may be very stiff, "
+                                   "or raise max_steps_per_output") from None
+        XA = np.column_stack([xa0, np.asarray(res["xf"], float)])
+        st = integ.stats()
+        stats.update(solver="cvodes", rtol=rtol, atol=atol,
+                     steps=int(st.get("nsteps", -1)) if "nsteps" in st else None,
+                     rhs_evaluations=int(st["nfevals"]) if "nfevals" in st else None)
+    else:
+        tab = TABLEAUX[method]
+        run = _compiled(fns, ("run", method, compile), lambda: make_run(rk_step_function(aug, tab), compile=compile))
+        XA = np.column_stack([xa0, run(xa0, tau_c, dt, t.size - 1, where=f"{tab.name} simulation")])
+        stats.update(solver="explicit-rk", tableau=tab.name, order=tab.order, step=dt, steps=t.size - 1,
+                     compiled=run.compiled)
+    stats["wall_time_s"] = _time.perf_counter() - wall
+    if not np.all(np.isfinite(XA)):
+        bad = int(np.argmax(~np.all(np.isfinite(XA), axis=0)))
+        raise NonFiniteStateError(f"{method} simulation", float(t[bad]))
+    X, W = XA[:-2], XA[-2:]
+    T, V, _ = (v.reshape(-1) for v in _columns(fns, "energy", X, compile=compile))
+    E = T + V
+    residual = E - E[0] + W[0] - W[1]
+    scale = max(abs(E[0]), float(np.max(np.abs(T))), 1e-300)
+    energy = {
+        "E0_J": float(E[0]), "E_end_J": float(E[-1]),
+        "dissipated_J": float(W[0, -1]), "input_work_J": float(W[1, -1]),
+        "max_abs_balance_error_J": float(np.max(np.abs(residual))),
+        "max_rel_balance_error": float(np.max(np.abs(residual)) / scale),
+    }
+    meta = {"model": system.model.name, "coordinates": list(system.coordinate_names),
+            "equipment": [{"name": e.name, "type": e.kind, "site": e.site, **e.parameters()} for e in system.equipment],
+            "options": {"t_end": t_end, "dt": dt, "method": method, "tau": tau_c.tolist()},
+            "solver": stats, "energy": energy}
+    return trajectory_from_states(system, fns, t, X, np.tile(tau_c[:, None], (1, t.size)), meta=meta,
+                                  compile=compile)

@@ -1,0 +1,94 @@
+"""Studies on the lift task: simultaneous against staggered over equipment mass and stiffness.
+
+For every ``(mass, k)`` the simultaneous problem is solved from several
+starts (the best kept: the lift has distinct local minima, elbow folded or
+not), then staggered coupling for each exchange (``wrench``, the thesis's;
+``state``) and relaxation (``none``, ``fixed``, ``aitken``), warm-started
+from the simultaneous solution's motion with the thesis's zero initial
+wrench.  Each row records whether it converged, how (or why not), the
+iterations, the effort and its gap to the simultaneous optimum.
+
+This is a study (minutes), run from the command line
+(``equipoise predict-sweep``), not a unit test.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Callable, Sequence
+
+import numpy as np
+
+from equipoise.prediction.collocation import HermiteSimpson
+from equipoise.prediction.coupling import RELAXATIONS, Staggered
+from equipoise.prediction.result import CouplingError, SolverFailedError
+from equipoise.prediction.solve import predict
+from equipoise.prediction.tasks import lift_problem, lift_system
+
+EXCHANGES = ("wrench", "state")
+
+
+@dataclass(frozen=True)
+class SweepRow:
+    mass: float
+    k: float
+    coupling: str          # "simultaneous" or "staggered/<exchange>/<relaxation>"
+    converged: bool
+    outcome: str           # "converged", an error type, or a solver status
+    objective: float
+    gap: float             # objective minus the simultaneous optimum (nan when not converged)
+    iterations: int        # NLP iterations (summed over coupling iterations)
+    coupling_iterations: int
+    wall_time_s: float
+    detail: str = ""
+
+    def to_dict(self) -> dict:
+        return dict(self.__dict__)
+
+
+def lift_sweep(masses: Sequence[float] = (0.2, 0.5, 1.0, 1.5, 2.0), stiffnesses: Sequence[float] = (1e2, 1e3, 1e4),
+               *, intervals: int = 100, starts: int = 4, omega: float = 0.5,
+               exchanges: Sequence[str] = EXCHANGES, relaxations: Sequence[str] = RELAXATIONS,
+               on_row: Callable[[SweepRow], None] | None = None) -> list[SweepRow]:
+    """The sweep of the module docstring; ``on_row`` sees each row as it is done."""
+    rows: list[SweepRow] = []
+
+    def emit(row):
+        rows.append(row)
+        if on_row is not None:
+            on_row(row)
+
+    tr = HermiteSimpson(intervals)
+    for mass in masses:
+        for k in stiffnesses:
+            problem = lift_problem(lift_system(mass=mass, k=k))
+            t0 = time.perf_counter()
+            try:
+                sim = predict(problem, transcription=tr, starts=starts, perturbation=1.0)
+            except SolverFailedError as exc:
+                emit(SweepRow(mass, k, "simultaneous", False, exc.return_status, np.nan, np.nan, 0, 0,
+                              time.perf_counter() - t0))
+                continue
+            others = sorted({round(s.objective, 6) for s in sim.starts if s.status != "failed"})
+            emit(SweepRow(mass, k, "simultaneous", True, "converged", sim.objective, 0.0, sim.iterations, 0,
+                          time.perf_counter() - t0, detail=f"local minima found: {others}"))
+            for ex in exchanges:
+                for rel in relaxations:
+                    t0 = time.perf_counter()
+                    label = f"staggered/{ex}/{rel}"
+                    try:
+                        r = predict(problem, transcription=tr, guess=sim.trajectory,
+                                    coupling=Staggered(relaxation=rel, omega=omega, exchange=ex))
+                    except CouplingError as exc:
+                        emit(SweepRow(mass, k, label, False, type(exc).__name__, np.nan, np.nan, 0,
+                                      len(exc.residuals), time.perf_counter() - t0,
+                                      detail=f"last residual {exc.residuals[-1]:.3e}" if exc.residuals else str(exc)))
+                        continue
+                    except SolverFailedError as exc:
+                        emit(SweepRow(mass, k, label, False, exc.return_status, np.nan, np.nan, 0, 0,
+                                      time.perf_counter() - t0))
+                        continue
+                    emit(SweepRow(mass, k, label, True, "converged", r.objective, r.objective - sim.objective,
+                                  r.iterations, r.coupling_iterations, time.perf_counter() - t0))
+    return rows
