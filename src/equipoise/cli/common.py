@@ -12,17 +12,13 @@ from rich.console import Console
 from rich.markup import escape
 
 from equipoise.system.assembly import System
-from equipoise.coupling.errors import CouplingError
-from equipoise.integrate.steppers import NonFiniteStateError
-from equipoise.model.description import InvalidModelError
-from equipoise.prediction.result import PredictionError
-from equipoise.simulation.run import IntegrationError
+from equipoise.errors import InputError, RunError
 
 _err = Console(stderr=True)
 
 
-class UserError(Exception):
-    """A mistake in the user's input: reported as one message, no traceback."""
+class UserError(InputError):
+    """A mistake in the user's command line: reported as one message, no traceback."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -95,12 +91,9 @@ def run_guarded(fn) -> None:
     """Run ``fn``; user-facing errors become one red message and exit status 2."""
     try:
         fn()
-    except (UserError, InvalidModelError, OSError) as exc:  # OSError: a path that cannot be read or made
+    except (UserError, InputError, ValueError, OSError) as exc:  # OSError: a path that cannot be read or made
         _err.print(f"[red]error:[/red] {escape(str(exc))}")
         raise typer.Exit(2) from None
-    except ValueError as exc:
-        _err.print(f"[red]error:[/red] {escape(str(exc))}")
-        raise typer.Exit(2) from None
-    except (NonFiniteStateError, IntegrationError, CouplingError, PredictionError) as exc:  # failed: nothing written
+    except RunError as exc:  # a valid run failed: nothing written
         _err.print(f"[red]run failed:[/red] {escape(str(exc))}")
         raise typer.Exit(1) from None

@@ -51,6 +51,7 @@ from functools import lru_cache
 from pathlib import Path
 
 import casadi as ca
+from equipoise.errors import CacheSecurityError, CompilationError
 
 log = logging.getLogger("equipoise.codegen.cache")
 
@@ -58,12 +59,6 @@ log = logging.getLogger("equipoise.codegen.cache")
 DEFAULT_FLAGS = ("-O2", "-fPIC", "-shared", "-fno-math-errno", "-Wl,-Bsymbolic")
 
 
-class CacheSecurityError(RuntimeError):
-    """The kernel cache directory is not private to the current user."""
-
-
-class CompilationError(RuntimeError):
-    """The C compiler failed on generated code (its stderr is attached)."""
 
 
 @dataclass(frozen=True)

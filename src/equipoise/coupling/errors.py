@@ -24,33 +24,13 @@ import casadi as ca
 import numpy as np
 
 from equipoise.dynamics.records import KIN_SIZE
+from equipoise.errors import CouplingDivergedError, CouplingError, CouplingNotConvergedError
 
 # |λ h| extent of explicit RK stability regions on the negative real axis, by order
 RK_REAL_LIMIT = {1: 2.0, 2: 2.0, 3: 2.51, 4: 2.79}
 
 
-class CouplingError(RuntimeError):
-    """A co-simulation failed; ``scheme``, ``macro_step``, ``t``, ``cause``, ``suggestion`` say how."""
 
-    kind = "failed"
-
-    def __init__(self, scheme: str, macro_step: int, t: float, cause: str, suggestion: str):
-        self.scheme, self.macro_step, self.t = scheme, int(macro_step), float(t)
-        self.cause, self.suggestion = cause, suggestion
-        super().__init__(f"co-simulation ({scheme}) {self.kind} at macro step {self.macro_step} "
-                         f"(t = {self.t:.6g} s): {cause}. Suggestion: {suggestion}")
-
-
-class CouplingDivergedError(CouplingError):
-    """Non-finite states, or an energy or residual blow-up."""
-
-    kind = "diverged"
-
-
-class CouplingNotConvergedError(CouplingError):
-    """An iterative scheme's final residual missed its tolerance."""
-
-    kind = "did not converge"
 
 
 def loop_ratio(part, z_plant, tau) -> float:

@@ -66,8 +66,9 @@ def initial_exchange(part: Partition, x0, tau, *, scheme: str = "initial exchang
             if dr @ dr > 0:
                 omega = -omega * (r_prev @ dr) / (dr @ dr)
         W, r_prev = W + omega * r, r
-    raise CouplingNotConvergedError(scheme, 0, 0.0, f"the initial exchange did not converge in {max_iterations} "
-                                    "Aitken iterations", "check the initial state and the equipment parameters")
+    raise CouplingNotConvergedError.at_macro_step(
+        scheme, 0, 0.0, f"the initial exchange did not converge in {max_iterations} Aitken iterations",
+        "check the initial state and the equipment parameters")
 
 
 @dataclass(frozen=True, eq=False)
@@ -90,7 +91,8 @@ def _fail(cls, part, scheme, Z, n, t, tau, H, why: str, *, report: int | None = 
     cols = [scheme.unpack(part, Z[:, j:j + 1]) for j in (0, good[0] if good else 0)]
     cause, suggestion = diagnose(part, scheme, [c[0].ravel() for c in cols], cols[-1][1].ravel(),
                                  cols[-1][2].ravel(), tau, H, convergence=cls is CouplingNotConvergedError)
-    raise cls(scheme.label, n if report is None else report, t, f"{why}; likely cause: {cause}", suggestion)
+    raise cls.at_macro_step(scheme.label, n if report is None else report, t, f"{why}; likely cause: {cause}",
+                            suggestion)
 
 
 def _first(mask) -> int | None:

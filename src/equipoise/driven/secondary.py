@@ -67,12 +67,10 @@ from equipoise.results.trajectory import Trajectory, contract_columns
 from equipoise.system.subsystems import EquipmentSubsystem
 from equipoise.driven.closed_form import smd_transition
 from equipoise.driven.motion import SampledMotion
+from equipoise.errors import UnsupportedEquipmentError
 
 SOLVERS = ("frozen", "integrated")
 
-
-class UnsupportedEquipmentError(ValueError):
-    """The requested solver does not apply to this equipment type."""
 
 
 def frozen_coefficients(equipment: SpringMassDamper, Kv, gravity):

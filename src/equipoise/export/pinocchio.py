@@ -36,11 +36,12 @@ import numpy as np
 
 from equipoise.model.description import Model
 from equipoise.dynamics.records import Wrench
+from equipoise.errors import PeerUnavailableError
 
 FREE_BASE_JOINT = "free_base"
 
 
-class PinocchioUnavailableError(ImportError):
+class PinocchioUnavailableError(PeerUnavailableError):
     """Pinocchio (PyPI package ``pin``) is not installed."""
 
 

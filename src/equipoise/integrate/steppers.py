@@ -21,14 +21,8 @@ import casadi as ca
 import numpy as np
 
 from equipoise.integrate.tableau import RK4, ButcherTableau
+from equipoise.errors import NonFiniteStateError
 
-
-class NonFiniteStateError(FloatingPointError):
-    """A state became NaN or infinite."""
-
-    def __init__(self, where: str, t: float):
-        self.where, self.t = where, t
-        super().__init__(f"{where}: non-finite state at t = {t:.6g} s; reduce the step or check the model")
 
 
 def explicit_rk(stage_rhs, x, h, tableau: ButcherTableau):

@@ -27,6 +27,8 @@ from typing import Literal, Mapping
 
 import numpy as np
 
+from equipoise.errors import InvalidModelError
+
 JointKind = Literal["revolute", "prismatic", "fixed"]
 
 GRAVITY_Y_DOWN = (0.0, -9.81, 0.0)
@@ -133,17 +135,6 @@ class Site:
         object.__setattr__(self, "p_BS", _vec3(self.p_BS, f"site {self.name}.p_BS"))
         object.__setattr__(self, "R_BS", _mat3(self.R_BS, f"site {self.name}.R_BS"))
 
-
-class InvalidModelError(ValueError):
-    """A model or scenario description is invalid.  ``problems`` lists every problem found."""
-
-    def __init__(self, problems: list[str], source: str | None = None):
-        self.problems = list(problems)
-        self.source = source
-        head = f"{source}: " if source else ""
-        n = len(self.problems)
-        lines = "\n".join(f"  - {p}" for p in self.problems)
-        super().__init__(f"{head}{n} problem{'s' if n != 1 else ''} in model description:\n{lines}")
 
 
 @dataclass(frozen=True, eq=False)

@@ -25,10 +25,8 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from equipoise.results.opensim import StorageFormatError, parse_storage
+from equipoise.errors import MotionFileError
 
-
-class MotionFileError(ValueError):
-    """A motion file cannot be read; the message says where and why."""
 
 
 @dataclass(frozen=True, eq=False)

@@ -32,20 +32,8 @@ from equipoise.system.assembly import System
 from equipoise.dynamics import kernel as K
 from equipoise.model.description import InvalidModelError
 from equipoise.prediction.objectives import Objective
+from equipoise.errors import InvalidProblemError
 
-
-class InvalidProblemError(InvalidModelError):
-    """A prediction problem is invalid; ``problems`` lists every problem found."""
-
-    def __init__(self, problems: list[str], source: str | None = None):
-        super().__init__(problems, source)
-        head = f"{source}: " if source else ""
-        n = len(self.problems)
-        lines = "\n".join(f"  - {p}" for p in self.problems)
-        self.args = (f"{head}{n} problem{'s' if n != 1 else ''} in prediction problem:\n{lines}",)
-
-    def __str__(self) -> str:
-        return self.args[0]
 
 
 @dataclass(frozen=True)

@@ -16,38 +16,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from equipoise.results.trajectory import Trajectory
+from equipoise.errors import CouplingDivergedError, CouplingError, CouplingStalledError, PredictionError, SolverFailedError
 
 
-class PredictionError(RuntimeError):
-    """Base class of the prediction's failures."""
 
 
-class SolverFailedError(PredictionError):
-    """IPOPT did not solve the NLP: ``return_status`` and ``stats`` say how it ended."""
 
-    def __init__(self, return_status: str, stats: dict, *, where: str = "NLP"):
-        self.return_status = str(return_status)
-        self.stats = dict(stats)
-        it = stats.get("iter_count", "?")
-        super().__init__(f"{where}: IPOPT ended with '{self.return_status}' after {it} iterations")
-
-
-class CouplingError(PredictionError):
-    """The staggered iteration failed; ``residuals`` is the history of ``max|W̃ − W|`` (N, N·m)."""
-
-    def __init__(self, message: str, residuals, omegas=(), cause: Exception | None = None):
-        self.residuals = [float(r) for r in residuals]
-        self.omegas = [float(w) for w in omegas]
-        self.cause = cause
-        super().__init__(message)
-
-
-class CouplingDivergedError(CouplingError):
-    """The staggered residual grew (or an inner solve failed as the iterates ran away)."""
-
-
-class CouplingStalledError(CouplingError):
-    """The staggered iteration ran out of iterations without converging."""
 
 
 @dataclass(frozen=True)

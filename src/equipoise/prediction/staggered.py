@@ -179,11 +179,11 @@ def _check(coupling: Staggered, residuals: list[float], k: int, omegas) -> None:
     if not np.isfinite(res) or res > coupling.divergence_factor * residuals[0] or growing:
         why = f"growing for {n} iterations" if growing else f"first {residuals[0]:.3e}"
         raise CouplingDivergedError(f"staggered coupling diverged: residual {res:.3e} after {k} iterations ({why})",
-                                    residuals, omegas)
+                                    residuals=residuals, omegas=omegas)
     last = residuals[-n:]
     if len(last) == n and max(last) - min(last) <= 1e-3 * max(last):
         raise CouplingStalledError(f"staggered coupling stalled: the residual stayed at {res:.3e} "
-                                   f"(within 0.1 %) for {n} iterations", residuals, omegas)
+                                   f"(within 0.1 %) for {n} iterations", residuals=residuals, omegas=omegas)
 
 
 def run_staggered(coupling: Staggered, solve_inner: Callable, unpack: Callable, sample_times: np.ndarray,
@@ -211,14 +211,14 @@ def run_staggered(coupling: Staggered, solve_inner: Callable, unpack: Callable, 
             if k == 1:
                 raise
             raise CouplingDivergedError(f"staggered coupling: the body's NLP failed at iteration {k} "
-                                        f"('{exc.return_status}') as the iterates ran away", residuals,
-                                        omegas, cause=exc) from exc
+                                        f"('{exc.return_status}') as the iterates ran away",
+                                        residuals=residuals, omegas=omegas) from exc
         iters += sol.iterations
         try:
             rs = resim.run(unpack(sol.w), sample_times, x0)
         except FloatingPointError as exc:
-            raise CouplingDivergedError(f"staggered coupling: {exc} at iteration {k}", residuals, omegas,
-                                        cause=exc) from exc
+            raise CouplingDivergedError(f"staggered coupling: {exc} at iteration {k}",
+                                        residuals=residuals, omegas=omegas) from exc
         Z_new = interface_of(rs, ex, sub)
         r = Z_new - Z
         res = float(np.max(np.abs(r))) if r.size else 0.0
@@ -233,11 +233,11 @@ def run_staggered(coupling: Staggered, solve_inner: Callable, unpack: Callable, 
             dr = (r - r_prev).reshape(-1)
             if not float(dr @ dr) > 0.0:
                 raise CouplingStalledError(f"staggered coupling stalled: the residual stopped changing at "
-                                           f"iteration {k}", residuals, omegas)
+                                           f"iteration {k}", residuals=residuals, omegas=omegas)
             omega = -omega * float(r_prev.reshape(-1) @ dr) / float(dr @ dr)
         omegas.append(omega)
         Z = Z + omega * r
         r_prev = r
         w0, warm = sol.w, sol
     raise CouplingStalledError(f"staggered coupling did not converge in {coupling.max_iterations} iterations "
-                               f"(residual {residuals[-1]:.3e}, tolerance {coupling.tol:g})", residuals, omegas)
+                               f"(residual {residuals[-1]:.3e}, tolerance {coupling.tol:g})", residuals=residuals, omegas=omegas)

@@ -48,6 +48,7 @@ import numpy as np
 
 from equipoise.results.atomic import atomic_write_text
 from equipoise.results.jsonable import json_default
+from equipoise.errors import StorageFormatError
 
 RAD_TO_DEG = 180.0 / math.pi
 ANGULAR_UNITS = {"rad": "deg", "rad/s": "deg/s", "rad/s²": "deg/s²", "rad/s^2": "deg/s^2"}
@@ -109,9 +110,6 @@ def write_sto(traj, path: str | Path, *, in_degrees: bool | None = None, name: s
     lines += ["\t".join(repr(float(x)) for x in row) for row in table]
     return atomic_write_text(path, "\n".join(lines) + "\n")
 
-
-class StorageFormatError(ValueError):
-    """A file is not a well-formed OpenSim storage file; the message says where (``file:line``)."""
 
 
 @dataclass(frozen=True, eq=False)

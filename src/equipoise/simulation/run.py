@@ -28,12 +28,10 @@ from equipoise.integrate.steppers import NonFiniteStateError, rk_step_function
 from equipoise.integrate.tableau import TABLEAUX
 from equipoise.integrate.time_grid import time_grid
 from equipoise.results.trajectory import Trajectory, contract_columns
+from equipoise.errors import IntegrationError
 
 METHODS = ("reference", *TABLEAUX)
 
-
-class IntegrationError(RuntimeError):
-    """The adaptive reference integrator could not complete the run."""
 
 
 def _input(tau, m: int) -> np.ndarray:
