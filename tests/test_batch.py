@@ -15,7 +15,7 @@ from equipoise.cases import get_case
 def test_variants_equal_rebuilt_models():
     c = get_case("two-link-smd", "horizontal")
     var = {"smd.k": [200.0, 1000.0, 5000.0], "smd.c": [1.0, 30.0, 10.0], "smd.mass": [0.1, 0.2, 1.5]}
-    res = simulate_batch(c.system, variants=var, t_end=0.5, dt=1e-3, x0=c.x0, threads=2)
+    res = simulate_batch(c.system, c.x0, variants=var, t_end=0.5, dt=1e-3, threads=2)
     for b in range(3):
         s = assemble(c.system.primary, [SpringMassDamper("smd", "tip2", mass=var["smd.mass"][b],
                                                          k=var["smd.k"][b], c=var["smd.c"][b])])
@@ -28,7 +28,7 @@ def test_pendulum_and_initial_states_per_variant():
     arm = planar_chain([1.0], [1.0])
     system = assemble(arm, [Pendulum("p", "tip1", mass=0.5, length=0.4, c_hinge=0.1)])
     X0 = np.array([[0.1, 0.0, 0.0, 0.0], [0.2, 0.3, 0.0, 0.0]])
-    res = simulate_batch(system, variants={"p.mass": [0.5, 2.0]}, x0=X0, t_end=0.2, dt=1e-3)
+    res = simulate_batch(system, X0, variants={"p.mass": [0.5, 2.0]}, t_end=0.2, dt=1e-3)
     s2 = assemble(arm, [Pendulum("p", "tip1", mass=2.0, length=0.4, c_hinge=0.1)])
     tr = simulate(s2, X0[1], t_end=0.2, dt=1e-3, method="rk4")
     np.testing.assert_allclose(res.coordinate("p.phi")[1], tr["p.phi"], rtol=1e-12, atol=1e-12)
@@ -61,7 +61,7 @@ def test_variant_values_are_checked_like_the_items_own():
                          ({"smd.c": [1.0, -3.0]}, r"smd.c\[1\] = -3.0: must be finite and >= 0"),
                          ({"smd.k": [1.0, 2.0], "smd.c": [1.0]}, "same number of values")):
         with pytest.raises(ValueError, match=message):
-            simulate_batch(c.system, variants=bad, t_end=0.01, dt=1e-3, x0=c.x0)
+            simulate_batch(c.system, c.x0, variants=bad, t_end=0.01, dt=1e-3)
 
 
 def test_payload_mass_variant_equals_the_payload_built_with_that_mass():
@@ -78,7 +78,7 @@ def test_payload_mass_variant_equals_the_payload_built_with_that_mass():
 
     system = assemble(arm, [payload(0.5)])
     x0 = system.initial_state([0.3, -0.2])
-    res = simulate_batch(system, variants={"tool.mass": [0.5, 3.0]}, x0=x0, t_end=0.3, dt=1e-3, threads=1)
+    res = simulate_batch(system, x0, variants={"tool.mass": [0.5, 3.0]}, t_end=0.3, dt=1e-3, threads=1)
     for b, mass in enumerate((0.5, 3.0)):
         tr = simulate(assemble(arm, [payload(mass)]), x0, t_end=0.3, dt=1e-3, method="rk4")
         for name in ("theta1", "theta2"):

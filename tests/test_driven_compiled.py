@@ -35,8 +35,9 @@ def test_drive_secondary_compiled_equals_vm(cache, solver):
     c = get_case("two-link-smd", "horizontal")
     ref = simulate(c.system, c.x0, t_end=0.5, dt=1e-3)
     motion = SampledMotion.from_trajectory(ref, ["theta1", "theta2"])
-    fast = drive_secondary(c.system, motion, solver=solver)
-    slow = drive_secondary(c.system, motion, solver=solver, compile=False)
+    fast = drive_secondary(c.system, motion=motion, method="frozen" if solver == "frozen" else "rk4")
+    slow = drive_secondary(c.system, motion=motion, method="frozen" if solver == "frozen" else "rk4",
+                           compile=False)
     assert fast.meta["driven"]["smd"]["compiled"] and not slow.meta["driven"]["smd"]["compiled"]
     _assert_same(fast, slow)
     assert {n: fast.units[n] for n in fast.names} == {n: ref.units[n] for n in fast.names}
@@ -51,8 +52,8 @@ def test_drive_primary_compiled_equals_vm_on_a_non_uniform_grid(cache):
     keep = keep[keep < len(ref)]
     motion = SampledMotion(ref.time[keep], ("smd.r",), ref["smd.r"][keep], ref["smd.r_dot"][keep],
                            ref["smd.r_ddot"][keep])
-    fast = drive_primary(c.system, motion, x0=c.x0)
-    slow = drive_primary(c.system, motion, x0=c.x0, compile=False)
+    fast = drive_primary(c.system, c.x0, motion=motion)
+    slow = drive_primary(c.system, c.x0, motion=motion, compile=False)
     assert fast.meta["compiled"] and not slow.meta["compiled"]
     _assert_same(fast, slow)
     assert {n: fast.units[n] for n in fast.names} == {n: ref.units[n] for n in fast.names}

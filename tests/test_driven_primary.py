@@ -73,7 +73,7 @@ def test_driven_primary_reproduces_the_monolithic_motion(variant):
     (observed ≤ 6.1e-10, horizontal), θ̇ within 5e-8 rad/s (1.2e-8), force 2e-7 N (4.4e-8)."""
     c = get_case("two-link-smd", variant)
     ref = simulate(c.system, c.x0, t_end=3.0, dt=1e-3, rtol=1e-13, atol=1e-15)
-    tr = drive_primary(c.system, SampledMotion.from_trajectory(ref, ["smd.r"]), x0=c.x0)
+    tr = drive_primary(c.system, c.x0, motion=SampledMotion.from_trajectory(ref, ["smd.r"]))
     for q, tol in (("theta1", 2e-9), ("theta2", 2e-9), ("theta1_dot", 5e-8), ("theta2_dot", 5e-8),
                    ("smd.Fx", 2e-7), ("smd.Fy", 2e-7)):
         assert np.abs(tr[q] - ref[q]).max() < tol, q
@@ -88,7 +88,7 @@ def test_driven_primary_reaches_each_methods_order(method):
     dts, errs = [0.01, 0.005, 0.0025], []
     for dt in dts:
         ref = simulate(c.system, c.x0, t_end=1.0, dt=dt, rtol=1e-13, atol=1e-15)
-        tr = drive_primary(c.system, SampledMotion.from_trajectory(ref, ["smd.r"]), x0=c.x0, tableau=tab)
+        tr = drive_primary(c.system, c.x0, motion=SampledMotion.from_trajectory(ref, ["smd.r"]), method=tab)
         errs.append(max(np.abs(tr[q] - ref[q]).max() for q in ("theta1", "theta2")))
     order = float(np.polyfit(np.log(dts), np.log(errs), 1)[0])
     assert abs(order - tab.order) < 0.35, (errs, order)
@@ -99,11 +99,11 @@ def test_driven_primary_input_errors():
     t = np.linspace(0.0, 0.1, 11)
     z = np.zeros((1, t.size))
     with pytest.raises(ValueError, match="the equipment has"):
-        drive_primary(c.system, SampledMotion(t, ("r",), z, z, z), x0=c.x0)
-    with pytest.raises(ValueError, match="x0 must be"):
-        drive_primary(c.system, SampledMotion(t, ("smd.r",), z, z, z), x0=[0.0, 0.0, 0.0])
+        drive_primary(c.system, c.x0, motion=SampledMotion(t, ("r",), z, z, z))
+    with pytest.raises(ValueError, match="x0 has 3 entries"):
+        drive_primary(c.system, [0.0, 0.0, 0.0], motion=SampledMotion(t, ("smd.r",), z, z, z))
     with pytest.raises(ValueError, match="tau must be 2 finite"):
-        drive_primary(c.system, SampledMotion(t, ("smd.r",), z, z, z), x0=c.x0, tau=[0.0, np.inf])
+        drive_primary(c.system, c.x0, motion=SampledMotion(t, ("smd.r",), z, z, z), tau=[0.0, np.inf])
 
 
 @pytest.mark.parametrize("items", [[RigidPayload("tool", "tip2", mass=0.5, com=(0.05, 0.0, 0.0),
@@ -116,7 +116,7 @@ def test_driven_primary_with_no_equipment_coordinates(items):
     system = assemble(planar_chain([1.0, 0.8], [1.0, 0.5]), items)
     x0 = system.initial_state([0.3, 0.1])
     ref = simulate(system, x0, t_end=0.5, dt=1e-3, rtol=1e-12, atol=1e-14)
-    tr = drive_primary(system, SampledMotion.from_trajectory(ref, []), x0=x0)
+    tr = drive_primary(system, x0, motion=SampledMotion.from_trajectory(ref, []))
     for q in ("theta1", "theta2"):
         np.testing.assert_allclose(tr[q], ref[q], atol=1e-9)
     for comp in ("Fx", "Fy", "Mz") if items else ():

@@ -81,7 +81,8 @@ def test_convergence_orders_on_a_smooth_drive(thesis_system):
         motion = SampledMotion(t, ("theta1", "theta2"), *_smooth_drive(t))
         ref = _thesis_reference(t)
         for s in errs:
-            errs[s].append(np.abs(drive_secondary(thesis_system, motion, solver=s)["smd.r"] - ref).max())
+            tr = drive_secondary(thesis_system, motion=motion, method="frozen" if s == "frozen" else "rk4")
+            errs[s].append(np.abs(tr["smd.r"] - ref).max())
     p_frozen, p_rk4 = _order(dts, errs["frozen"]), _order(dts, errs["integrated"])
     assert 0.9 <= p_frozen <= 1.1, (errs, p_frozen)
     assert p_rk4 >= 3.5, (errs, p_rk4)
@@ -103,13 +104,13 @@ def test_driven_secondary_reproduces_the_monolithic_solution(horizontal):
     """
     c, ref = horizontal
     motion = SampledMotion.from_trajectory(ref, ("theta1", "theta2"))
-    tr = drive_secondary(c.system, motion, solver="integrated")
+    tr = drive_secondary(c.system, motion=motion, method="rk4")
     for q, tol in (("smd.r", 1e-8), ("smd.r_dot", 1e-6), ("smd.r_ddot", 1e-4), ("smd.Fx", 2.5e-5),
                    ("smd.Fy", 2.5e-5), ("smd.Mz", 2e-7)):
         assert np.abs(tr[q] - ref[q]).max() < tol, q
     coarse = SampledMotion(ref.time[::2], motion.names, motion.q[:, ::2], motion.v[:, ::2], motion.a[:, ::2])
-    e1 = np.abs(drive_secondary(c.system, motion, solver="frozen")["smd.r"] - ref["smd.r"]).max()
-    e2 = np.abs(drive_secondary(c.system, coarse, solver="frozen")["smd.r"] - ref["smd.r"][::2]).max()
+    e1 = np.abs(drive_secondary(c.system, motion=motion, method="frozen")["smd.r"] - ref["smd.r"]).max()
+    e2 = np.abs(drive_secondary(c.system, motion=coarse, method="frozen")["smd.r"] - ref["smd.r"][::2]).max()
     assert 1.8 <= e2 / e1 <= 2.2, (e1, e2)
 
 
@@ -130,15 +131,15 @@ def test_pendulum_with_the_integrated_solver():
     errs = {q: [] for q in ("pend.phi", "pend.s", "pend.phi_dot", "pend.Fx", "pend.Fy")}
     for dt in dts:
         ref = simulate(system, x0, t_end=1.0, dt=dt, rtol=1e-13, atol=1e-15)
-        tr = drive_secondary(system, SampledMotion.from_trajectory(ref, system.primary.coordinate_names))
+        tr = drive_secondary(system, motion=SampledMotion.from_trajectory(ref, system.primary.coordinate_names))
         for q in errs:
             errs[q].append(np.abs(tr[q] - ref[q]).max())
     for q, e in errs.items():
         assert _order(dts, e) >= 3.5, (q, e)
     assert errs["pend.phi"][-1] < 1e-6 and errs["pend.s"][-1] < 1e-6
     with pytest.raises(UnsupportedEquipmentError, match="pendulum"):
-        drive_secondary(system, SampledMotion.from_trajectory(ref, system.primary.coordinate_names),
-                        solver="frozen")
+        drive_secondary(system, motion=SampledMotion.from_trajectory(ref, system.primary.coordinate_names),
+                        method="frozen")
 
 
 def test_several_items_on_several_sites():
@@ -153,7 +154,7 @@ def test_several_items_on_several_sites():
     system = _arm_with(items)
     x0 = system.initial_state([0.2, -0.5])
     ref = simulate(system, x0, t_end=0.5, dt=1e-3, rtol=1e-13, atol=1e-15)
-    tr = drive_secondary(system, SampledMotion.from_trajectory(ref, system.primary.coordinate_names))
+    tr = drive_secondary(system, motion=SampledMotion.from_trajectory(ref, system.primary.coordinate_names))
     for q in ("smd.r", "pack.x", "pack.y", "pack.z"):
         assert np.abs(tr[q] - ref[q]).max() < 3e-9, q
     for q in ("tool.Fx", "tool.Fy", "tool.Mz"):
@@ -185,12 +186,12 @@ def test_motion_and_solver_errors(thesis_system):
     with pytest.raises(ValueError, match="strictly increasing"):
         SampledMotion(t[::-1], ("theta1", "theta2"), *_smooth_drive(t))
     motion = SampledMotion(t, ("theta1", "theta2"), *_smooth_drive(t))
-    with pytest.raises(ValueError, match="unknown solver"):
-        drive_secondary(thesis_system, motion, solver="euler")
+    with pytest.raises(ValueError, match="unknown fixed-step method"):
+        drive_secondary(thesis_system, motion=motion, method="midpoint")
     wrong = SampledMotion(t, ("a", "b"), *_smooth_drive(t))
     with pytest.raises(ValueError, match="the primary has"):
-        drive_secondary(thesis_system, wrong)
-    with pytest.raises(KeyError, match=r"x0 names no item 'smdd'"):  # a typo is not ignored
-        drive_secondary(thesis_system, motion, x0={"smdd": np.array([0.01, 0.0])})
+        drive_secondary(thesis_system, motion=wrong)
+    with pytest.raises(ValueError, match=r"x0 names no item 'smdd'"):  # a typo is not ignored
+        drive_secondary(thesis_system, {"smdd": np.array([0.01, 0.0])}, motion=motion)
     with pytest.raises(ValueError, match="x0 of 'smd'"):
-        drive_secondary(thesis_system, motion, x0={"smd": np.array([0.01, 0.0, 0.0])})
+        drive_secondary(thesis_system, {"smd": np.array([0.01, 0.0, 0.0])}, motion=motion)

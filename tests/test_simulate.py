@@ -5,6 +5,7 @@ import pytest
 
 from equipoise import SpringMassDamper, assemble, planar_chain, simulate
 from equipoise.cases import get_case
+from equipoise.errors import InputError
 from equipoise.integrate import NonFiniteStateError
 from equipoise.integrate.time_grid import time_grid
 
@@ -60,7 +61,7 @@ def test_bad_inputs():
     c = get_case("one-link")
     with pytest.raises(ValueError, match="entries"):
         simulate(c.system, np.zeros(5), t_end=1.0, dt=0.1)
-    with pytest.raises(NonFiniteStateError):
+    with pytest.raises(InputError, match=r"x0\[0\] = nan"):  # a bad input, not a failed run
         simulate(c.system, [np.nan, 0.0], t_end=1.0, dt=0.1)
     with pytest.raises(ValueError, match="unknown method"):
         simulate(c.system, c.x0, t_end=1.0, dt=0.1, method="rk45")

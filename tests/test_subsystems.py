@@ -93,14 +93,14 @@ def test_names_that_are_not_identifiers_build_every_function():
         assert sub.ode.n_out() == 1 and sub.wrench.n_out() == 1 and sub.feedthrough.n_out() == 1
     x0 = system.initial_state([0.3])
     ref = simulate(system, x0, t_end=0.05, dt=1e-3)
-    tr = drive_secondary(system, SampledMotion.from_trajectory(ref, ["theta"]))
+    tr = drive_secondary(system, motion=SampledMotion.from_trajectory(ref, ["theta"]))
     # RK4 at 1 ms (spring pole ~45/s) against CVODES at rtol 1e-10: observed 4e-11, bound 1e-9
     np.testing.assert_allclose(tr["2nd-pack.phi"], ref["2nd-pack.phi"], atol=1e-9)
     np.testing.assert_allclose(tr["my smd.r"], ref["my smd.r"], atol=1e-9)
     one = assemble(arm, [system.equipment[0]])
     ref1 = simulate(one, one.initial_state([0.3]), t_end=0.05, dt=1e-3)
-    fr = drive_secondary(one, SampledMotion.from_trajectory(ref1, ["theta"]), solver="frozen")
+    fr = drive_secondary(one, motion=SampledMotion.from_trajectory(ref1, ["theta"]), method="frozen")
     # the frozen closed form is first order: at 1 ms its error is 1.5e-3 of the motion (observed)
     assert np.max(np.abs(fr["my smd.r"] - ref1["my smd.r"])) < 5e-3 * np.max(np.abs(ref1["my smd.r"]))
-    tp = drive_primary(system, SampledMotion.from_trajectory(ref, ["my smd.r", "2nd-pack.phi"]), x0=x0)
+    tp = drive_primary(system, x0, motion=SampledMotion.from_trajectory(ref, ["my smd.r", "2nd-pack.phi"]))
     np.testing.assert_allclose(tp["theta"], ref["theta"], atol=1e-9)  # observed 2e-13

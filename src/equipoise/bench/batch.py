@@ -24,8 +24,8 @@ def run(*, variants: int = 1000, quick: bool = False) -> BenchTable:
     rng = np.random.default_rng(0)
     var = {"smd.k": rng.uniform(1e2, 1e4, variants), "smd.c": rng.uniform(1.0, 50.0, variants),
            "smd.mass": rng.uniform(0.05, 2.0, variants)}
-    res = simulate_batch(c.system, variants=var, t_end=3.0, dt=1e-3, x0=c.x0)  # warm-up: compiles once
-    t_batch = median_time(lambda: simulate_batch(c.system, variants=var, t_end=3.0, dt=1e-3, x0=c.x0),
+    res = simulate_batch(c.system, c.x0, variants=var, t_end=3.0, dt=1e-3)  # warm-up: compiles once
+    t_batch = median_time(lambda: simulate_batch(c.system, c.x0, variants=var, t_end=3.0, dt=1e-3),
                           repeats=3 if not quick else 1, warmup=0)
     per_min = variants / t_batch * 60
     table = BenchTable("4. batch throughput (two-link + SMD, RK4 dt=1e-3, 3 s)",

@@ -39,7 +39,7 @@ from equipoise.system.assembly import System
 from equipoise.dynamics import kernel as Kern
 from equipoise.dynamics.functions import function_name
 from equipoise.integrate.steppers import explicit_rk
-from equipoise.integrate.tableau import RK4, ButcherTableau
+from equipoise.integrate.tableau import RK4, ButcherTableau, resolve_tableau
 from equipoise.dynamics.records import KIN_SIZE, WRENCH_SIZE
 from equipoise.system.subsystems import ACC_SLICE, EquipmentSubsystem, PrimarySubsystem
 
@@ -69,6 +69,11 @@ class SubsystemMethod:
     def __post_init__(self):
         if int(self.substeps) != self.substeps or self.substeps < 1:
             raise ValueError(f"substeps must be an integer >= 1, got {self.substeps}")
+
+
+def subsystem_method(method) -> SubsystemMethod:
+    """A subsystem's stepper from a fixed-step method's name, a tableau, or a :class:`SubsystemMethod`."""
+    return method if isinstance(method, SubsystemMethod) else SubsystemMethod(resolve_tableau(method))
 
 
 def _substepped(ode, method: SubsystemMethod, y, U, nodes, H):

@@ -40,8 +40,11 @@ from equipoise.results.trajectory import Trajectory
 from equipoise.integrate.time_grid import time_grid
 from equipoise.simulation.run import trajectory_from_states
 from equipoise.coupling.errors import CouplingDivergedError, CouplingNotConvergedError, diagnose
-from equipoise.coupling.interface import Partition, SubsystemMethod
-from equipoise.coupling.schemes import CouplingScheme
+from equipoise.coupling.interface import Partition, SubsystemMethod, subsystem_method
+from equipoise.coupling.schemes import CouplingScheme, resolve_scheme
+from equipoise.errors import InputError
+from equipoise.integrate.tableau import ButcherTableau
+from equipoise.system.inputs import check_state, check_tau
 
 ENERGY_BLOWUP = 0.5       # |energy balance error| / energy scale of the run
 RESIDUAL_BLOWUP = 1000.0  # |interface residual| / wrench scale (initial wrench, or the equipment's weight)
@@ -164,30 +167,31 @@ def _loop(part: Partition, scheme: CouplingScheme, compile: bool | None):
     return part.cached((scheme, "loop", compile), build)
 
 
-def cosimulate(system: System, x0, *, t_end: float, dt: float, scheme: CouplingScheme, tau=None,
-               primary: SubsystemMethod = SubsystemMethod(), equipment: SubsystemMethod = SubsystemMethod(),
-               partition: Partition | None = None, functions: SystemFunctions | None = None,
-               compile: bool | None = None) -> CosimResult:
+def cosimulate(system: System, x0, *, t_end: float, dt: float, scheme: str | CouplingScheme = "implicit",
+               tau=None, primary: str | ButcherTableau | SubsystemMethod = "rk4",
+               equipment: str | ButcherTableau | SubsystemMethod = "rk4", partition: Partition | None = None,
+               functions: SystemFunctions | None = None, compile: bool | None = None) -> CosimResult:
     """Co-simulate ``system`` from ``x0`` over ``[0, t_end]`` with macro step ``dt``, in two calls.
 
-    Each subsystem is stepped by its own method (``primary``/``equipment``:
-    tableau and sub-steps); pass a ``partition`` to reuse compiled Functions
-    across runs of one system.  The regular steps run as one generated C loop
+    ``scheme`` is a scheme label (``"zoh"``, ``"extrapolate1"``, ``"implicit2-c1"``, ...; see
+    :func:`~.schemes.parse_scheme`) or a :class:`~.schemes.CouplingScheme`.  Each subsystem
+    is stepped by its own method (``primary``/``equipment``: a fixed-step method's name or
+    tableau, or a :class:`SubsystemMethod` with sub-steps); pass a ``partition`` to reuse
+    compiled Functions across runs of one system (it then fixes both methods).  The regular steps run as one generated C loop
     over the macro-step Function when a C compiler is present
     (:mod:`equipoise.codegen.fastrun`; ``compile=False``: CasADi's ``mapaccum`` in the
     VM, identical numbers).  Raises :class:`~.errors.CouplingDivergedError` or
     :class:`~.errors.CouplingNotConvergedError` rather than return a bad run.
     """
-    part = partition or Partition(system, primary=primary, equipment=equipment)
+    scheme = resolve_scheme(scheme)
+    part = partition or Partition(system, primary=subsystem_method(primary), equipment=subsystem_method(equipment))
     if part.system is not system:
-        raise ValueError("partition was built for another system")
+        raise InputError("partition was built for another system")
     fns = functions or SystemFunctions(system)
     t = time_grid(t_end, dt)
     N = t.size - 1
-    x0 = np.asarray(x0, float).reshape(-1)
-    if x0.size != system.nx or not np.all(np.isfinite(x0)):
-        raise ValueError(f"x0 must be {system.nx} finite values")
-    tau_c = np.zeros(part.m) if tau is None else np.asarray(tau, float).reshape(part.m)
+    x0 = check_state(x0, system.nx)
+    tau_c = check_tau(tau, part.m)
     W0, K0 = initial_exchange(part, x0, tau_c, scheme=scheme.label)
     z = scheme.initial_state(part, x0, W0, K0)
     n_b = min(scheme.degree, N)
@@ -250,16 +254,18 @@ class CosimMaster:
     3. ``snapshot()``/``restore(s)`` save and roll back the master's state.
     """
 
-    def __init__(self, system: System, scheme: CouplingScheme, *, dt: float, tau=None,
-                 primary: SubsystemMethod = SubsystemMethod(), equipment: SubsystemMethod = SubsystemMethod()):
+    def __init__(self, system: System, scheme: str | CouplingScheme = "implicit", *, dt: float, tau=None,
+                 primary: str | ButcherTableau | SubsystemMethod = "rk4",
+                 equipment: str | ButcherTableau | SubsystemMethod = "rk4"):
         if not (np.isfinite(dt) and dt > 0):
-            raise ValueError(f"dt must be finite and > 0, got {dt}")
-        self.part = Partition(system, primary=primary, equipment=equipment)
-        self.scheme, self.H = scheme, float(dt)
-        self.tau = np.zeros(self.part.m) if tau is None else np.asarray(tau, float).reshape(self.part.m)
+            raise InputError(f"dt must be finite and > 0, got {dt}")
+        self.part = Partition(system, primary=subsystem_method(primary), equipment=subsystem_method(equipment))
+        self.scheme, self.H = resolve_scheme(scheme), float(dt)
+        self.tau = check_tau(tau, self.part.m)
         self.t, self.n, self.z, self.residual, self._ahead = 0.0, 0, None, 0.0, []
 
     def init(self, t0: float, x0) -> np.ndarray:
+        x0 = check_state(x0, self.part.system.nx)
         W0, K0 = initial_exchange(self.part, x0, self.tau, scheme=self.scheme.label)
         self.t, self.n, self.residual, self._ahead = float(t0), 0, 0.0, []
         self.z = self.scheme.initial_state(self.part, x0, W0, K0)

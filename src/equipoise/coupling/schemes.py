@@ -42,6 +42,7 @@ import casadi as ca
 import numpy as np
 
 from equipoise.dynamics.records import KIN_SIZE, WRENCH_SIZE
+from equipoise.errors import InputError
 from equipoise.coupling.interface import Partition, lagrange_weights
 
 STARTUP_PASSES = 4
@@ -438,5 +439,14 @@ def make_scheme(name: str, **options) -> CouplingScheme:
     try:
         cls = SCHEMES[name]
     except KeyError:
-        raise ValueError(f"unknown scheme '{name}'; choose one of {', '.join(SCHEMES)}") from None
+        raise InputError(f"unknown scheme '{name}'; choose one of {', '.join(SCHEMES)}") from None
     return cls(**options)
+
+
+def resolve_scheme(scheme) -> CouplingScheme:
+    """A scheme given as an object, or by name with its default options (``"implicit"``, ``"zoh"``, ...)."""
+    if isinstance(scheme, CouplingScheme):
+        return scheme
+    if isinstance(scheme, str):
+        return make_scheme(scheme)
+    raise InputError(f"scheme must be a scheme name ({', '.join(SCHEMES)}) or a CouplingScheme, got {scheme!r}")

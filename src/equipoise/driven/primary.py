@@ -44,7 +44,9 @@ import numpy as np
 from equipoise.system.assembly import System
 from equipoise.integrate.staged import rk_staged_step_function, stage_inputs, stage_nodes
 from equipoise.codegen.fastrun import make_run
-from equipoise.integrate.tableau import RK4, ButcherTableau
+from equipoise.errors import InputError
+from equipoise.integrate.tableau import ButcherTableau, resolve_tableau
+from equipoise.system.inputs import check_state, check_tau
 from equipoise.dynamics.records import KIN_SIZE, WRENCH_SIZE, AttachmentKinematics
 from equipoise.results.trajectory import Trajectory, contract_columns
 from equipoise.system.subsystems import ACC_SLICE, PrimarySubsystem
@@ -64,10 +66,7 @@ def prescribed_load_function(system: System, tau=None) -> ca.Function:
     g = tuple(float(x) for x in system.primary.gravity)
     m = system.primary.nq
     ne = sum(e.nq for e in system.equipment)
-    tau = np.zeros(m) if tau is None else np.asarray(tau, float).reshape(-1)
-    if tau.size != m or not np.all(np.isfinite(tau)):
-        raise ValueError(f"tau must be {m} finite numbers (one per primary coordinate), got {tau.tolist()}")
-    tau = ca.DM(tau.reshape(m, 1))
+    tau = ca.DM(check_tau(tau, m).reshape(m, 1))
     x, u = ca.SX.sym("x_p", 2 * m), ca.SX.sym("u", 3 * ne)
     qe, ve, ae = u[:ne], u[ne:2 * ne], u[2 * ne:]
     K0, G = P.coupling(x, tau)
@@ -91,10 +90,13 @@ def prescribed_load_function(system: System, tau=None) -> ca.Function:
     return ca.Function("prescribed_load", [x, u], [P.ode(x, tau, W), W], ["x", "u"], ["xdot", "W"])
 
 
-def drive_primary(system: System, motion: SampledMotion, *, x0, tau=None,
-                  tableau: ButcherTableau = RK4, compile: bool | None = None) -> Trajectory:
+def drive_primary(system: System, x0, *, motion: SampledMotion, method: str | ButcherTableau = "rk4", tau=None,
+                  compile: bool | None = None) -> Trajectory:
     """The body of ``system`` from ``x0`` (its ``[q; v]``), loaded by the prescribed equipment ``motion`` (§3.5).
 
+    ``method`` names the fixed-step method (``"rk4"``, ...) or is a
+    :class:`~equipoise.integrate.ButcherTableau`; its stages see the motion
+    interpolated (quintic Hermite) at their own times.
     ``motion`` holds every item's coordinates (in system order, named
     ``<item>.<coord>``) on the output grid; ``x0`` is the body's initial
     state, or an assembled state from which the body's part is taken.
@@ -105,13 +107,13 @@ def drive_primary(system: System, motion: SampledMotion, *, x0, tau=None,
     """
     names = _equipment_names(system)
     if tuple(motion.names) != names:
-        raise ValueError(f"motion has coordinates {list(motion.names)}; the equipment has {list(names)}")
+        raise InputError(f"motion has coordinates {list(motion.names)}; the equipment has {list(names)}")
+    tableau = resolve_tableau(method)
     m = system.primary.nq
-    x0 = np.asarray(x0, float).reshape(-1)
-    if x0.size == system.nx:  # an assembled state: keep the body's part
+    if np.size(x0) == system.nx != 2 * m:  # an assembled state: keep the body's part
+        x0 = np.asarray(x0, float).reshape(-1)
         x0 = np.r_[x0[:m], x0[system.nq:system.nq + m]]
-    if x0.size != 2 * m or not np.all(np.isfinite(x0)):
-        raise ValueError(f"x0 must be the body's {2 * m} finite states (or the system's {system.nx})")
+    x0 = check_state(x0, 2 * m, alternatives=f" (the body's [q; v]), or the system's {system.nx}")
     t = motion.time
     h = np.diff(t)
     f = prescribed_load_function(system, tau)

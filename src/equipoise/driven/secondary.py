@@ -60,14 +60,14 @@ from equipoise.dynamics.functions import function_name
 from equipoise.equipment.types import SpringMassDamper
 from equipoise.integrate.staged import rk_staged_step_function, stage_inputs, stage_nodes
 from equipoise.codegen.fastrun import make_run
-from equipoise.integrate.tableau import RK4, ButcherTableau
+from equipoise.integrate.tableau import ButcherTableau, resolve_tableau
 from equipoise.model.description import Model
 from equipoise.dynamics.records import KIN_SIZE
 from equipoise.results.trajectory import Trajectory, contract_columns
 from equipoise.system.subsystems import EquipmentSubsystem
 from equipoise.driven.closed_form import smd_transition
 from equipoise.driven.motion import SampledMotion
-from equipoise.errors import UnsupportedEquipmentError
+from equipoise.errors import InputError, UnsupportedEquipmentError
 
 SOLVERS = ("frozen", "integrated")
 
@@ -102,7 +102,7 @@ def frozen_smd_step(sub: EquipmentSubsystem, kinematics: ca.Function | None = No
     if not isinstance(eq, SpringMassDamper):
         raise UnsupportedEquipmentError(
             f"the frozen closed-form solver applies to the 1-DOF spring-mass-damper only; "
-            f"'{eq.name}' is a {eq.kind}: use solver='integrated'")
+            f"'{eq.name}' is a {eq.kind}: use an integrated method such as method='rk4'")
     nu, kin = _kinematics_map(kinematics)
     x, u, h = ca.SX.sym("x_e", 2), ca.SX.sym("u", nu), ca.SX.sym("h")
     kbar, F = frozen_coefficients(eq, kin(u), sub.gravity)
@@ -138,14 +138,21 @@ def _item_columns(sub: EquipmentSubsystem, X, A, W) -> tuple[dict, dict]:
     return contract_columns(eq.coordinate_names, units, X[:eq.nq], X[eq.nq:2 * eq.nq], A, [eq.name], W)
 
 
-def drive_equipment(sub: EquipmentSubsystem, time, samples, *, solver: str = "integrated",
+def _solver(method) -> tuple[str, ButcherTableau | None]:
+    """``("frozen", None)`` or ``("integrated", tableau)`` from a ``method=`` argument."""
+    if isinstance(method, str) and method == "frozen":
+        return "frozen", None
+    return "integrated", resolve_tableau(method)
+
+
+def drive_equipment(sub: EquipmentSubsystem, time, samples, *, method: str | ButcherTableau = "rk4",
                     interior: Mapping[float, np.ndarray] | None = None, kinematics: ca.Function | None = None,
-                    x0=None, tableau: ButcherTableau = RK4, compile: bool | None = None) -> Trajectory:
+                    x0=None, compile: bool | None = None) -> Trajectory:
     """Step one item over ``time`` (N+1) driven by its site's kinematics.
 
     ``samples`` (nu × (N+1)) is the driving input at the samples and
     ``interior[c]`` (nu × N) at ``t_i + c h_i`` for every interior node ``c``
-    of ``tableau`` (``"integrated"`` only; RK4 needs ``c = 0.5``).  The input
+    of the method's tableau (not for ``"frozen"``; RK4 needs ``c = 0.5``).  The input
     is the site's kinematics record (nu = 24), or whatever ``kinematics(u) ->
     K`` maps to it (the primary's ``[q; v; a]`` in :func:`drive_secondary`).
     ``x0`` defaults to the item's initial state.  Returns the item's columns
@@ -155,8 +162,7 @@ def drive_equipment(sub: EquipmentSubsystem, time, samples, *, solver: str = "in
     present (``compile=None``), ``mapaccum`` in CasADi's VM otherwise or with
     ``compile=False``: the same numbers (:mod:`equipoise.codegen.fastrun`).
     """
-    if solver not in SOLVERS:
-        raise ValueError(f"unknown solver '{solver}'; choose one of {', '.join(SOLVERS)}")
+    solver, tableau = _solver(method)
     t = np.asarray(time, float).reshape(-1)
     h = np.diff(t)
     nu, _ = _kinematics_map(kinematics)
@@ -184,29 +190,30 @@ def drive_equipment(sub: EquipmentSubsystem, time, samples, *, solver: str = "in
     return Trajectory(t, cols, units, {"driven": {eq.name: meta}})
 
 
-def drive_secondary(system: System, motion: SampledMotion, *, solver: str = "integrated",
-                    tableau: ButcherTableau = RK4, x0: Mapping[str, np.ndarray] | None = None,
-                    compile: bool | None = None) -> Trajectory:
+def drive_secondary(system: System, x0: Mapping[str, np.ndarray] | None = None, *, motion: SampledMotion,
+                    method: str | ButcherTableau = "rk4", compile: bool | None = None) -> Trajectory:
     """Every item of ``system`` driven by the prescribed primary ``motion`` (§3.4).
 
     ``motion`` holds the primary's coordinates (in model order) on the output
     grid; ``x0`` maps item names to initial states (default: each item's
-    own).  Returns the items' columns, named as in ``trajectory.csv``.
-    ``compile`` as in :func:`drive_equipment`.
+    own).  ``method`` is ``"frozen"`` (the thesis's per-step closed form,
+    spring-mass-dampers only) or a fixed-step method by name (``"rk4"``, ...)
+    or as a :class:`~equipoise.integrate.ButcherTableau`, whose stages see the
+    interpolated motion.  Returns the items' columns, named as in
+    ``trajectory.csv``.  ``compile`` as in :func:`drive_equipment`.
     """
     names = system.primary.coordinate_names
     if tuple(motion.names) != tuple(names):
-        raise ValueError(f"motion has coordinates {list(motion.names)}; the primary has {list(names)}")
-    if solver not in SOLVERS:
-        raise ValueError(f"unknown solver '{solver}'; choose one of {', '.join(SOLVERS)}")
+        raise InputError(f"motion has coordinates {list(motion.names)}; the primary has {list(names)}")
+    solver, tableau = _solver(method)
     subs = [EquipmentSubsystem.of(system, e.name) for e in system.equipment]
     x0 = dict(x0 or {})
     unknown = sorted(set(x0) - {e.name for e in system.equipment})
     if unknown:
-        raise KeyError(f"x0 names no item '{unknown[0]}'; the items are {', '.join(e.name for e in system.equipment)}")
+        raise InputError(f"x0 names no item '{unknown[0]}'; the items are {', '.join(e.name for e in system.equipment)}")
     for e in system.equipment:
         if e.name in x0 and np.size(x0[e.name]) != e.nx:
-            raise ValueError(f"x0 of '{e.name}' must have its {e.nx} states [q_e; v_e], got {np.size(x0[e.name])}")
+            raise InputError(f"x0 of '{e.name}' must have its {e.nx} states [q_e; v_e], got {np.size(x0[e.name])}")
     if solver == "frozen":
         for s in subs:
             frozen_smd_step(s)  # raises a clear error for other types, before any work
@@ -216,7 +223,7 @@ def drive_secondary(system: System, motion: SampledMotion, *, solver: str = "int
         interior = {c: np.vstack(motion.at_fraction(c)) for c in stage_nodes(tableau) if 0.0 < c < 1.0}
     cols, units, meta = {}, {}, {}
     for s in subs:
-        tr = drive_equipment(s, motion.time, samples, solver=solver, tableau=tableau, interior=interior,
+        tr = drive_equipment(s, motion.time, samples, method=method, interior=interior,
                              kinematics=site_kinematics_function(system.primary, s.equipment.site),
                              x0=x0.get(s.equipment.name), compile=compile)
         cols.update(tr.columns)

@@ -6,6 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from equipoise.errors import InputError
+
 
 @dataclass(frozen=True, eq=False)
 class ButcherTableau:
@@ -45,3 +47,17 @@ RK4 = ButcherTableau(
 )
 
 TABLEAUX = {t.name: t for t in (EULER, HEUN, RK3, RK4)}
+
+
+def resolve_tableau(method) -> ButcherTableau:
+    """A fixed-step method given by name (``"rk4"``, ``"rk3"``, ``"heun"``, ``"euler"``) or as a tableau.
+
+    Every mode names its integrator this way (``method=``), so a user-defined
+    :class:`ButcherTableau` goes wherever a built-in name does.
+    """
+    if isinstance(method, ButcherTableau):
+        return method
+    if isinstance(method, str) and method in TABLEAUX:
+        return TABLEAUX[method]
+    raise InputError(f"unknown fixed-step method {method!r}; choose one of {', '.join(TABLEAUX)} or pass a "
+                     "ButcherTableau")

@@ -25,7 +25,8 @@ from equipoise.system.assembly import System
 from equipoise.dynamics import kernel as K
 from equipoise.codegen.fastrun import make_run
 from equipoise.integrate.steppers import rk_step_function
-from equipoise.integrate.tableau import TABLEAUX
+from equipoise.integrate.tableau import ButcherTableau, resolve_tableau
+from equipoise.system.inputs import check_state, check_tau
 from equipoise.integrate.time_grid import time_grid
 
 
@@ -97,28 +98,33 @@ class BatchResult:
             raise KeyError(f"no coordinate '{name}'") from None
         return self.states[:, i, :]
 
+    def __getitem__(self, name: str) -> np.ndarray:
+        """``result["smd.r"]``: the samples of a coordinate for every variant (B × N), like a Trajectory's column."""
+        return self.coordinate(name)
 
-def simulate_batch(system: System, *, variants: Mapping[str, Sequence[float]], t_end: float, dt: float,
-                   x0=None, method: str = "rk4", tau=None, threads: int | None = None,
+
+def simulate_batch(system: System, x0=None, *, variants: Mapping[str, Sequence[float]], t_end: float,
+                   dt: float, method: str | ButcherTableau = "rk4", tau=None, threads: int | None = None,
                    compile: bool | None = None) -> BatchResult:
     """Simulate every variant (equal-length arrays in ``variants``) with a fixed-step method.
 
-    ``x0`` is one initial state (nx) or one per variant (B × nx).
+    ``x0`` is one initial state (nx) or one per variant (B × nx); by default the
+    system's own initial state.  ``method`` names a fixed-step method
+    (``"rk4"``, ...) or is a :class:`~equipoise.integrate.ButcherTableau`.
     """
     names = list(variants)
     P = _variant_table(system, variants)
     B = P.shape[0]
-    if method not in TABLEAUX:
-        raise ValueError(f"unknown fixed-step method '{method}'; choose one of {', '.join(TABLEAUX)}")
+    tab = resolve_tableau(method)
     t = time_grid(t_end, dt)
     nx, m = system.nx, system.primary.nq
-    X0 = np.tile(system.initial_state() if x0 is None else np.asarray(x0, float).reshape(-1, nx), (1, 1))
-    if X0.shape[0] == 1:
-        X0 = np.repeat(X0, B, axis=0)
-    if X0.shape != (B, nx):
-        raise ValueError(f"x0 must be ({nx},) or ({B}, {nx}); got {X0.shape}")
-    tau_c = np.zeros(m) if tau is None else np.asarray(tau, float).reshape(m)
-    run = make_run(rk_step_function(parametric_ode(system, names), TABLEAUX[method]), compile=compile)
+    X0 = np.asarray(system.initial_state() if x0 is None else x0, float)
+    if X0.ndim == 2 and X0.shape[0] == B:
+        X0 = check_state(X0, B * nx, what="x0", alternatives=f" ({nx},) or ({B}, {nx})").reshape(B, nx)
+    else:
+        X0 = np.repeat(check_state(X0, nx, alternatives=f", or one state per variant ({B}, {nx})")[None, :], B, axis=0)
+    tau_c = check_tau(tau, m)
+    run = make_run(rk_step_function(parametric_ode(system, names), tab), compile=compile)
     out = np.empty((B, nx, t.size))
     out[:, :, 0] = X0
 

@@ -25,24 +25,14 @@ from equipoise.codegen.fastmap import make_map
 from equipoise.codegen.fastrun import make_run
 from equipoise.system.monolithic import SystemFunctions
 from equipoise.integrate.steppers import NonFiniteStateError, rk_step_function
-from equipoise.integrate.tableau import TABLEAUX
+from equipoise.integrate.tableau import TABLEAUX, ButcherTableau, resolve_tableau
+from equipoise.system.inputs import check_state, check_tau
 from equipoise.integrate.time_grid import time_grid
 from equipoise.results.trajectory import Trajectory, contract_columns
-from equipoise.errors import IntegrationError
+from equipoise.errors import InputError, IntegrationError
 
 METHODS = ("reference", *TABLEAUX)
 
-
-
-def _input(tau, m: int) -> np.ndarray:
-    """The constant actuator input: zeros by default, else ``m`` finite numbers."""
-    if tau is None:
-        return np.zeros(m)
-    t = np.asarray(tau, float).reshape(-1)
-    if t.size != m or not np.all(np.isfinite(t)):
-        raise ValueError(f"tau must be {m} finite number{'s' if m != 1 else ''} (one per primary coordinate), "
-                         f"got {t.tolist()}")
-    return t
 
 
 def _augmented(fns: SystemFunctions) -> ca.Function:
@@ -90,14 +80,16 @@ def trajectory_from_states(system: System, fns: SystemFunctions, t: np.ndarray, 
     return Trajectory(t, cols, units, dict(meta or {}))
 
 
-def simulate(system: System, x0, *, t_end: float, dt: float, method: str = "reference",
+def simulate(system: System, x0, *, t_end: float, dt: float, method: str | ButcherTableau = "reference",
              tau=None, rtol: float = 1e-10, atol: float = 1e-12,
              functions: SystemFunctions | None = None, compile: bool | None = None,
              max_steps_per_output: int = 50_000) -> Trajectory:
     """Simulate the assembled ``system`` from ``x0`` over ``[0, t_end]``.
 
-    ``dt`` is the output interval for ``"reference"`` and the step for the
-    fixed-step methods.  ``tau`` is a constant actuator input (primary
+    ``method`` is ``"reference"`` (adaptive CVODES) or a fixed-step method by
+    name (``"rk4"``, ``"rk3"``, ``"heun"``, ``"euler"``) or as a
+    :class:`~equipoise.integrate.ButcherTableau`.  ``dt`` is the output
+    interval for ``"reference"`` and the step for the fixed-step methods.  ``tau`` is a constant actuator input (primary
     coordinates, zeros by default).  Returns a :class:`Trajectory` whose
     ``meta`` holds the options, solver statistics and the energy balance.
     Raises :class:`NonFiniteStateError` rather than return non-finite states.
@@ -112,18 +104,15 @@ def simulate(system: System, x0, *, t_end: float, dt: float, method: str = "refe
     :meth:`SystemFunctions.of(system) <SystemFunctions.of>` (shared by repeated
     calls on the same system), so a repeated call generates nothing.
     """
-    if method not in METHODS:
-        raise ValueError(f"unknown method '{method}'; choose one of {', '.join(METHODS)}")
+    if not (isinstance(method, ButcherTableau) or method in METHODS):
+        raise InputError(f"unknown method {method!r}; choose one of {', '.join(METHODS)} or pass a ButcherTableau")
+    tab = None if method == "reference" else resolve_tableau(method)
     fns = functions or SystemFunctions.of(system)
     t = time_grid(t_end, dt)
-    x0 = np.asarray(x0, float).reshape(-1)
-    if x0.size != system.nx:
-        raise ValueError(f"x0 has {x0.size} entries, the system has {system.nx} states")
-    if not np.all(np.isfinite(x0)):
-        raise NonFiniteStateError("initial state", 0.0)
+    x0 = check_state(x0, system.nx)
     m = system.primary.nq
-    tau_c = _input(tau, m)
-    if method == "reference":
+    tau_c = check_tau(tau, m)
+    if tab is None:
         for name, tol in (("rtol", rtol), ("atol", atol)):
             if not (np.isfinite(tol) and tol > 0):
                 raise ValueError(f"{name} must be finite and > 0, got {tol}")
@@ -131,9 +120,10 @@ def simulate(system: System, x0, *, t_end: float, dt: float, method: str = "refe
             raise ValueError(f"max_steps_per_output must be >= 1, got {max_steps_per_output}")
     aug = _compiled(fns, "ode_aug", lambda: _augmented(fns))
     xa0 = np.concatenate([x0, [0.0, 0.0]])
-    stats: dict = {"method": method}
+    label = "reference" if tab is None else tab.name
+    stats: dict = {"method": label}
     wall = _time.perf_counter()
-    if method == "reference":
+    if tab is None:
         xa, u = ca.SX.sym("xa", aug.size1_in(0)), ca.SX.sym("u", m)
         # max_num_steps bounds the internal steps between two output samples: a healthy run
         # needs a few dozen; a run that needs 50,000 is stiff or broken, and is reported.
@@ -151,15 +141,14 @@ def simulate(system: System, x0, *, t_end: float, dt: float, method: str = "refe
                      steps=int(st.get("nsteps", -1)) if "nsteps" in st else None,
                      rhs_evaluations=int(st["nfevals"]) if "nfevals" in st else None)
     else:
-        tab = TABLEAUX[method]
-        run = _compiled(fns, ("run", method, compile), lambda: make_run(rk_step_function(aug, tab), compile=compile))
+        run = _compiled(fns, ("run", tab, compile), lambda: make_run(rk_step_function(aug, tab), compile=compile))
         XA = np.column_stack([xa0, run(xa0, tau_c, dt, t.size - 1, where=f"{tab.name} simulation")])
         stats.update(solver="explicit-rk", tableau=tab.name, order=tab.order, step=dt, steps=t.size - 1,
                      compiled=run.compiled)
     stats["wall_time_s"] = _time.perf_counter() - wall
     if not np.all(np.isfinite(XA)):
         bad = int(np.argmax(~np.all(np.isfinite(XA), axis=0)))
-        raise NonFiniteStateError(f"{method} simulation", float(t[bad]))
+        raise NonFiniteStateError(f"{label} simulation", float(t[bad]))
     X, W = XA[:-2], XA[-2:]
     T, V, _ = (v.reshape(-1) for v in _columns(fns, "energy", X, compile=compile))
     E = T + V
@@ -173,7 +162,7 @@ def simulate(system: System, x0, *, t_end: float, dt: float, method: str = "refe
     }
     meta = {"model": system.model.name, "coordinates": list(system.coordinate_names),
             "equipment": [{"name": e.name, "type": e.kind, "site": e.site, **e.parameters()} for e in system.equipment],
-            "options": {"t_end": t_end, "dt": dt, "method": method, "tau": tau_c.tolist()},
+            "options": {"t_end": t_end, "dt": dt, "method": label, "tau": tau_c.tolist()},
             "solver": stats, "energy": energy}
     return trajectory_from_states(system, fns, t, X, np.tile(tau_c[:, None], (1, t.size)), meta=meta,
                                   compile=compile)

@@ -175,7 +175,8 @@ def study_secondary(system: System, x0, *, t_end: float = 3.0, dts: Sequence[flo
                               sys_x0[system.nq:][system.equipment_slice(e.name)]] for e in system.equipment}
 
     def solve(ref, solver):
-        return drive_secondary(system, SampledMotion.from_trajectory(ref, prim), solver=solver, x0=x0_items)
+        return drive_secondary(system, x0_items, motion=SampledMotion.from_trajectory(ref, prim),
+                               method="frozen" if solver == "frozen" else "rk4")
 
     res = _run_study("secondary", label, system, refs, solvers, quantities, solve)
     res.meta.update(t_end=t_end, reference={"solver": "cvodes", "rtol": rtol, "atol": atol})
@@ -192,7 +193,7 @@ def study_primary(system: System, x0, *, t_end: float = 3.0, dts: Sequence[float
     items = [c for e in system.equipment for c in e.coordinate_names]
 
     def solve(ref, solver):
-        return drive_primary(system, SampledMotion.from_trajectory(ref, items), x0=x0, tableau=TABLEAUX[solver])
+        return drive_primary(system, x0, motion=SampledMotion.from_trajectory(ref, items), method=solver)
 
     res = _run_study("primary", label, system, refs, solvers, quantities, solve)
     res.meta.update(t_end=t_end, reference={"solver": "cvodes", "rtol": rtol, "atol": atol})
