@@ -30,6 +30,7 @@ LAYERS = [
     ["prediction"],
     ["report"],
     ["studies"],
+    ["sweeps"],
     ["bench"],
     ["cli"],
 ]

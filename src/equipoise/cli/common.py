@@ -92,8 +92,8 @@ def run_guarded(fn) -> None:
     try:
         fn()
     except (UserError, InputError, ValueError, OSError) as exc:  # OSError: a path that cannot be read or made
-        _err.print(f"[red]error:[/red] {escape(str(exc))}")
+        _err.print(f"[red]error:[/red] {escape(str(exc))}", soft_wrap=True)
         raise typer.Exit(2) from None
     except RunError as exc:  # a valid run failed: nothing written
-        _err.print(f"[red]run failed:[/red] {escape(str(exc))}")
+        _err.print(f"[red]run failed:[/red] {escape(str(exc))}", soft_wrap=True)
         raise typer.Exit(1) from None
