@@ -18,7 +18,7 @@ def _all_types():
 def test_equipment_is_immutable(item):
     """Its subtree is built once and cached: a parameter changed afterwards would silently not
     take effect (the cached tree kept the old mass), so changing one is refused."""
-    mass = item.tree().total_mass()
+    mass = item.tree((0.0, 0.0, -9.81)).total_mass()
     with pytest.raises(AttributeError, match="immutable"):
         item.mass = 5.0
     with pytest.raises(AttributeError, match="immutable"):
@@ -27,7 +27,7 @@ def test_equipment_is_immutable(item):
         if isinstance(value, np.ndarray):
             with pytest.raises(ValueError, match="read-only"):
                 value.reshape(-1)[0] = 1.0
-    assert item.tree().total_mass() == mass == pytest.approx(item.mass)
+    assert item.tree((0.0, 0.0, -9.81)).total_mass() == mass == pytest.approx(item.mass)
 
 
 @pytest.mark.parametrize("build, message", [

@@ -109,6 +109,21 @@ class KernelFns:
         return ca.Function("sites", [q, v, a], outs)
 
     @cached_property
+    def sites_one_pass(self) -> ca.Function:
+        """Every site from one forward pass at ``(q, v, a)``, and every site from ABA's own pass at ``(q, v, tau)``.
+
+        The second reads the bodies' accelerations that ABA computed on a
+        gravity base, with gravity taken out again; its ``qdd`` is returned too.
+        """
+        q, v, a, w, wr = self._sym
+        m, names = self.model, [s.name for s in self.model.sites]
+        one = K.sites_kinematics(m, K.forward_kinematics(m, q, v, a), names)
+        qdd, fk = K.forward_dynamics_kinematics(m, q, v, a, wrenches=wr)
+        from_aba = K.sites_kinematics(m, fk, names)
+        return ca.Function("sites1", [q, v, a, w], [ca.vertcat(*[k.to_vector() for k in one]),
+                                                    ca.vertcat(*[k.to_vector() for k in from_aba]), qdd])
+
+    @cached_property
     def moving_base(self) -> ca.Function:
         """rnea (tau, base force), aba and kinetic energy with the base moving as a site does."""
         q, v, a, w, wr = self._sym
@@ -196,6 +211,37 @@ def test_site_kinematics_and_jacobians(name, seed):
         assert_close(kin.a_WS, acc.linear, f"{s.name} a_WS (classical)")
         assert_close(kin.alpha_WS, acc.angular, f"{s.name} alpha_WS")
         assert_close(J, np.vstack([Jp[3:], Jp[:3]]), f"{s.name} site Jacobian [J_w; J_v]")
+
+
+@pytest.mark.parametrize("seed", range(2))
+@pytest.mark.parametrize("name", MODELS)
+def test_sites_from_one_forward_pass(name, seed):
+    """All sites read from one pass equal the per-site passes (1e-14), and Pinocchio's frames.
+
+    Also the sites read from ABA's own pass (``forward_dynamics_kinematics``):
+    Pinocchio's frames at the accelerations ABA returned.
+    """
+    f, model, ex, pm, data, (q, v, a, w) = _setup(name, seed)
+    one, from_aba, qdd = (np.asarray(o, float).ravel() for o in f.sites_one_pass(q, v, a, w))
+    per_site = f.sites(q, v, a)
+    qp = ex.q_to_pin(q)
+    LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    for k, s in enumerate(model.sites):
+        rows = slice(KIN_SIZE * k, KIN_SIZE * (k + 1))
+        assert_close(one[rows], np.asarray(per_site[2 * k], float).ravel(), f"{s.name}: one pass vs per site", 1e-14)
+    pin.forwardKinematics(pm, data, qp, ex.v_to_pin(v), ex.v_to_pin(qdd))
+    pin.updateFramePlacements(pm, data)
+    for k, s in enumerate(model.sites):
+        kin = AttachmentKinematics.from_vector(from_aba[KIN_SIZE * k:KIN_SIZE * (k + 1)])
+        fid = ex.site_frames[s.name]
+        vel = pin.getFrameVelocity(pm, data, fid, LWA)
+        acc = pin.getFrameClassicalAcceleration(pm, data, fid, LWA)
+        assert_close(kin.p_WS, data.oMf[fid].translation, f"{s.name} p_WS from ABA's pass")
+        assert_close(kin.R_WS, data.oMf[fid].rotation, f"{s.name} R_WS from ABA's pass")
+        assert_close(kin.v_WS, vel.linear, f"{s.name} v_WS from ABA's pass")
+        assert_close(kin.w_WS, vel.angular, f"{s.name} w_WS from ABA's pass")
+        assert_close(kin.a_WS, acc.linear, f"{s.name} a_WS from ABA's pass")
+        assert_close(kin.alpha_WS, acc.angular, f"{s.name} alpha_WS from ABA's pass")
 
 
 @pytest.mark.parametrize("name", ["random5-seed2", "fixed-chains", "equipment"])

@@ -28,9 +28,9 @@ from equipoise.dynamics.records import KIN_SIZE, AttachmentKinematics
 SETS = parameter_sets(212, T.Parameters.table_2_2())
 
 
-def _driven_acceleration(item):
+def _driven_acceleration(item, p):
     x_e, kin = ca.SX.sym("x_e", 2), ca.SX.sym("kin", KIN_SIZE)
-    a = item.accelerations(x_e, AttachmentKinematics.from_vector(kin))
+    a = item.accelerations(x_e, AttachmentKinematics.from_vector(kin), gravity=(0.0, -p.g, 0.0))
     return ca.Function("a_e", [x_e, kin], [a])
 
 
@@ -55,7 +55,7 @@ def test_driven_smd_matches_2_12(label, p):
     w[:, 2], alpha[:, 2] = th_d, th_dd
     r, rd = rng.uniform(-0.3, 0.3, n), rng.uniform(-3, 3, n)
     kin = _kin_vectors(p_WS, _rot_z(th), v_WS, w, a_WS, alpha)
-    (a_e,) = evaluate(_driven_acceleration(smd(p, "tip1")), np.c_[r, rd], kin)
+    (a_e,) = evaluate(_driven_acceleration(smd(p, "tip1"), p), np.c_[r, rd], kin)
     ref = T.driven_smd_2_12(r, rd, theta=th, theta_d=th_d, xdd=a_WS[:, 0], ydd=a_WS[:, 1], p=p)
     assert_close(a_e[:, 0], ref, what=f"(2.12) {label}")
 
@@ -68,7 +68,8 @@ def test_driven_smd_in_3d_matches_the_radial_balance():
     R *= np.sign(np.linalg.det(R))[:, None, None]  # proper rotations
     p_WS, v_WS, w, a_WS, alpha = (rng.uniform(-s, s, (n, 3)) for s in (2, 5, 6, 60, 50))
     r, rd = rng.uniform(-0.3, 0.3, n), rng.uniform(-3, 3, n)
-    (a_e,) = evaluate(_driven_acceleration(smd(p, "tip1")), np.c_[r, rd], _kin_vectors(p_WS, R, v_WS, w, a_WS, alpha))
+    kin = _kin_vectors(p_WS, R, v_WS, w, a_WS, alpha)
+    (a_e,) = evaluate(_driven_acceleration(smd(p, "tip1"), p), np.c_[r, rd], kin)
     e = R[:, :, 0]
     g = np.array([0.0, -p.g, 0.0])
     we = np.einsum("ni,ni->n", w, e)

@@ -168,7 +168,7 @@ class Partition:
 
         def ode(y, Kv):
             x = y[:it.nx]
-            return ca.vertcat(it.ode(x, Kv), it.equipment.dissipation(x, gravity=it.gravity))
+            return ca.vertcat(it.ode(x, Kv), it.equipment.dissipation(x))
 
         out = _substepped(ode, self.equipment_method, xa, ca.reshape(Kn, KIN_SIZE, nn), nodes, H)
         return ca.Function(function_name(it.equipment.name, "step"), [xa, Kn, H], [out])

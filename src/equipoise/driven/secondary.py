@@ -134,7 +134,7 @@ def _driven_functions(sub: EquipmentSubsystem, kinematics: ca.Function | None):
 
 def _item_columns(sub: EquipmentSubsystem, X, A, W) -> tuple[dict, dict]:
     eq = sub.equipment
-    units = dict(zip(eq.coordinate_names, eq.tree().coordinate_units.values()))
+    units = dict(zip(eq.coordinate_names, eq.tree(sub.gravity).coordinate_units.values()))
     return contract_columns(eq.coordinate_names, units, X[:eq.nq], X[eq.nq:2 * eq.nq], A, [eq.name], W)
 
 

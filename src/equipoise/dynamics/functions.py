@@ -30,7 +30,12 @@ def function_name(*parts: str) -> str:
 
 
 def model_functions(model: Model) -> dict[str, ca.Function]:
-    """Per-call Functions of a primary model: ``fd, id, M, energy`` and one ``kin_<site>``, ``jac_<site>`` per site."""
+    """Per-call Functions of a primary model.
+
+    ``fd, id, M, energy``; ``kin``: the kinematics records of every site
+    (24 per site, in ``model.sites`` order) from one forward pass; and one
+    ``kin_<site>``, ``jac_<site>`` per site.
+    """
     n = model.nv
     q, v, a, tau = (ca.SX.sym(s, n) for s in ("q", "v", "a", "tau"))
     out = {
@@ -40,6 +45,10 @@ def model_functions(model: Model) -> dict[str, ca.Function]:
         "energy": ca.Function("energy", [q, v], [K.kinetic_energy(model, q, v), K.potential_energy(model, q)],
                               ["q", "v"], ["T", "V"]),
     }
+    names = [s.name for s in model.sites]
+    kins = K.sites_kinematics(model, K.forward_kinematics(model, q, v, a), names)
+    out["kin"] = ca.Function("kin", [q, v, a], [ca.vertcat(*[k.to_vector() for k in kins]) if kins else ca.SX(0, 1)],
+                             ["q", "v", "a"], ["K"])
     for s in model.sites:
         kin = K.site_kinematics(model, s.name, q, v, a)
         out[f"kin_{s.name}"] = ca.Function(function_name("kin", s.name), [q, v, a], [kin.to_vector()],

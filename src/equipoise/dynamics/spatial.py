@@ -3,8 +3,10 @@
 Motion vectors are ``[omega; v]`` and force vectors ``[n; f]``, both 6×1,
 angular part first.  A frame-to-frame transform is stored as the pose
 ``(R, p)`` of the child frame C in the parent frame P (``R = R_PC``,
-``p = p_PC``) instead of a 6×6 matrix, which keeps the symbolic graphs small.
-Every function works on ``casadi.SX``/``MX`` and on NumPy arrays.
+``p = p_PC``) instead of a 6×6 matrix, as Pinocchio's ``SE3`` is: motions,
+forces and inertias are carried across it by :func:`motion_to_child`,
+:func:`force_to_parent` and :func:`inertia_to_parent`, which keeps the
+symbolic graphs small.  Every function works on ``casadi.SX``/``MX``/``DM``.
 """
 
 from __future__ import annotations
@@ -49,11 +51,20 @@ def force_to_parent(R, p, f):
     return ca.vertcat(ca.mtimes(R, ang(f)) + ca.cross(p, fl), fl)
 
 
-def X_child_from_parent(R, p):
-    """The 6×6 motion transform ``X_CP`` (used where matrices are needed, as in ABA)."""
-    Rt = R.T
-    Z = ca.SX.zeros(3, 3) if isinstance(R, ca.SX) else ca.DM.zeros(3, 3)
-    return ca.vertcat(ca.horzcat(Rt, Z), ca.horzcat(-ca.mtimes(Rt, skew(p)), Rt))
+def inertia_to_parent(R, p, I):
+    """Express spatial inertia ``I`` (child coordinates) in parent coordinates: ``X_CPᵀ I X_CP``.
+
+    Blockwise, as Featherstone (2008) transforms inertias: rotate the three
+    3×3 blocks into parent axes, then shift them by ``p``.  ``I`` is
+    symmetric, so the lower-left block is the transpose of the upper-right.
+    """
+    A = ca.mtimes([R, I[0:3, 0:3], R.T])
+    B = ca.mtimes([R, I[0:3, 3:6], R.T])
+    C = ca.mtimes([R, I[3:6, 3:6], R.T])
+    P = skew(p)
+    upper_right = B + ca.mtimes(P, C)
+    upper_left = A + ca.mtimes(P, B.T) - ca.mtimes(upper_right, P)
+    return ca.vertcat(ca.horzcat(upper_left, upper_right), ca.horzcat(upper_right.T, C))
 
 
 def cross_motion(v, m):

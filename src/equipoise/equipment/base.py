@@ -14,9 +14,12 @@ kernel, so the *same* definition serves
 Contract for implementers
 -------------------------
 1. ``name`` and ``site`` identify the item and where it is attached.
-2. :meth:`subtree` returns a :class:`~equipoise.model.Model` whose root joints
-   have ``parent=None``: the base is the site frame (x, y, z of the site).
-   Joint names become coordinates ``<name>.<joint>`` in assembled results.
+2. :meth:`subtree(gravity) <Equipment.subtree>` returns a
+   :class:`~equipoise.model.Model` whose root joints have ``parent=None``: the
+   base is the site frame (x, y, z of the site).  Joint names become
+   coordinates ``<name>.<joint>`` in assembled results.  ``gravity`` is the
+   world gravity of the body's model, passed through: an item has none of its
+   own, and every method that depends on it takes it as a required argument.
 3. Passive elements (springs, dampers) are joint springs of the subtree.
 4. :meth:`initial_state` returns ``[q_e; v_e]`` for the default start.
 5. ``__init__`` checks and stores the parameters.  Once it returns, the item
@@ -35,7 +38,7 @@ import casadi as ca
 import numpy as np
 
 from equipoise.dynamics import kernel as K
-from equipoise.model.description import GRAVITY_Y_DOWN, Model
+from equipoise.model.description import Model
 from equipoise.dynamics.records import AttachmentKinematics, Wrench
 
 
@@ -44,7 +47,7 @@ class _FrozenAfterInit(ABCMeta):
 
     def __call__(cls, *args, **kwargs):
         item = super().__call__(*args, **kwargs)
-        item.tree()  # a parameter the subtree refuses is reported now, not at assembly
+        item._layout()  # a parameter the subtree refuses is reported now, not at assembly
         for value in vars(item).values():
             if isinstance(value, np.ndarray):
                 value.setflags(write=False)
@@ -68,17 +71,24 @@ class Equipment(metaclass=_FrozenAfterInit):
                                  f"cached): make a new one instead of setting '{attr}'")
         object.__setattr__(self, attr, value)
 
-    def tree(self, gravity=GRAVITY_Y_DOWN) -> Model:
-        """:meth:`subtree`, built once per gravity vector."""
-        key = tuple(float(g) for g in np.asarray(gravity, float).reshape(-1))
+    def tree(self, gravity) -> Model:
+        """:meth:`subtree` under ``gravity`` (the body model's, world axes), built once per gravity vector."""
+        key = tuple(float(g) for g in np.asarray(gravity, float).reshape(3))
         if key not in self._trees:
             self._trees[key] = self.subtree(np.array(key))
         return self._trees[key]
 
+    def _layout(self) -> Model:
+        """The subtree for the questions gravity does not change: coordinates, names, units, masses.
+
+        Built without gravity so that nothing physical can be read from it by mistake.
+        """
+        return self.tree(np.zeros(3))
+
     # -- what a type provides -------------------------------------------------
     @abstractmethod
-    def subtree(self, gravity=GRAVITY_Y_DOWN) -> Model:
-        """The equipment as a tree whose base is the site frame."""
+    def subtree(self, gravity) -> Model:
+        """The equipment as a tree whose base is the site frame, under world ``gravity``."""
 
     def initial_state(self) -> np.ndarray:
         """Default initial ``[q_e; v_e]``: every coordinate zero, at rest."""
@@ -95,7 +105,7 @@ class Equipment(metaclass=_FrozenAfterInit):
     # -- what follows from the subtree --------------------------------------
     @property
     def nq(self) -> int:
-        return self.tree().nq
+        return self._layout().nq
 
     @property
     def nx(self) -> int:
@@ -104,21 +114,21 @@ class Equipment(metaclass=_FrozenAfterInit):
     @property
     def coordinate_names(self) -> tuple[str, ...]:
         """Coordinates as they appear in results: ``<name>.<joint>``."""
-        return tuple(f"{self.name}.{c}" for c in self.tree().coordinate_names)
+        return tuple(f"{self.name}.{c}" for c in self._layout().coordinate_names)
 
-    def accelerations(self, x_e, kin: AttachmentKinematics, *, gravity=GRAVITY_Y_DOWN):
-        """``a_e``: the equipment's accelerations when its site moves as ``kin``."""
+    def accelerations(self, x_e, kin: AttachmentKinematics, *, gravity):
+        """``a_e``: the equipment's accelerations when its site moves as ``kin`` under world ``gravity``."""
         tree = self.tree(gravity)
         n = tree.nq
         q, v = x_e[:n], x_e[n:]
         return K.forward_dynamics(tree, q, v, ca.DM.zeros(n, 1), base=K.Base.from_site(kin))
 
-    def rhs(self, x_e, kin: AttachmentKinematics, *, gravity=GRAVITY_Y_DOWN):
+    def rhs(self, x_e, kin: AttachmentKinematics, *, gravity):
         """Continuous right-hand side ``d/dt [q_e; v_e]`` driven by the site kinematics."""
         n = self.tree(gravity).nq
         return ca.vertcat(x_e[n:], self.accelerations(x_e, kin, gravity=gravity))
 
-    def wrench(self, x_e, kin: AttachmentKinematics, *, a_e=None, gravity=GRAVITY_Y_DOWN) -> Wrench:
+    def wrench(self, x_e, kin: AttachmentKinematics, *, gravity, a_e=None) -> Wrench:
         """The wrench the equipment exerts on the body at the site (world axes).
 
         ``a_e`` defaults to the equipment's own driven accelerations; pass a
@@ -135,16 +145,16 @@ class Equipment(metaclass=_FrozenAfterInit):
         R = base.R_W0
         return Wrench(f_W=-ca.mtimes(R, f0[3:6]), n_W=-ca.mtimes(R, f0[0:3]))
 
-    def energy(self, x_e, kin: AttachmentKinematics, *, gravity=GRAVITY_Y_DOWN):
+    def energy(self, x_e, kin: AttachmentKinematics, *, gravity):
         """Kinetic, gravitational and spring energy of the equipment (J), absolute."""
         tree = self.tree(gravity)
         n = tree.nq
         base = K.Base.from_site(kin)
         return K.kinetic_energy(tree, x_e[:n], x_e[n:], base=base) + K.potential_energy(tree, x_e[:n], base=base)
 
-    def dissipation(self, x_e, *, gravity=GRAVITY_Y_DOWN):
-        """Power dissipated in the equipment's dampers (W, ≥ 0)."""
-        tree = self.tree(gravity)
+    def dissipation(self, x_e):
+        """Power dissipated in the equipment's dampers (W, ≥ 0); gravity does not enter."""
+        tree = self._layout()
         return K.dissipated_power(tree, x_e[tree.nq:])
 
     def __repr__(self) -> str:

@@ -15,7 +15,7 @@ from typing import Sequence
 
 import numpy as np
 
-from equipoise.model.description import GRAVITY_Y_DOWN, Body, Inertial, Joint, JointSpring, Model
+from equipoise.model.description import Body, Inertial, Joint, JointSpring, Model
 from equipoise.equipment.base import Equipment
 
 _POINT = np.zeros((3, 3))
@@ -84,7 +84,7 @@ class SpringMassDamper(Equipment):
         self.r0 = _finite(r0, f"{name}.r0")
         self.axis = _unit(axis, f"{name}.axis")
 
-    def subtree(self, gravity=GRAVITY_Y_DOWN) -> Model:
+    def subtree(self, gravity) -> Model:
         body = Body("mass", Inertial(self.mass, np.zeros(3), _POINT))
         joint = Joint("r", "prismatic", None, "mass", axis=self.axis,
                       spring=JointSpring(k=self.k, c=self.c, q0=self.r0))
@@ -120,7 +120,7 @@ class PointMassSpring(Equipment):
         self.c = np.array([_nonneg(x, f"{name}.c") for x in cc])
         self.rest = _finite_array(rest, f"{name}.rest", (3,))
 
-    def subtree(self, gravity=GRAVITY_Y_DOWN) -> Model:
+    def subtree(self, gravity) -> Model:
         axes = np.eye(3)[: self.dims]
         labels = "xyz"[: self.dims]
         bodies, joints = [], []
@@ -178,7 +178,7 @@ class Pendulum(Equipment):
         if self.elastic and self.k_rod <= 0:
             raise ValueError(f"{name}.k_rod: an elastic rod needs k_rod > 0")
 
-    def subtree(self, gravity=GRAVITY_Y_DOWN) -> Model:
+    def subtree(self, gravity) -> Model:
         hinge_spring = JointSpring(k=self.k_hinge, c=self.c_hinge, q0=self.phi0) \
             if (self.k_hinge or self.c_hinge) else None
         tip = self.length * self.direction
@@ -217,7 +217,7 @@ class RigidPayload(Equipment):
         self.com = _finite_array(com, f"{name}.com", (3,))
         self.I_c = np.zeros((3, 3)) if I_c is None else _finite_array(I_c, f"{name}.I_c", (3, 3))
 
-    def subtree(self, gravity=GRAVITY_Y_DOWN) -> Model:
+    def subtree(self, gravity) -> Model:
         body = Body("payload", Inertial(self.mass, self.com, self.I_c))
         return Model(self.name, (body,), (Joint("weld", "fixed", None, "payload"),), (), gravity=gravity)
 

@@ -146,8 +146,8 @@ def point_dynamics(system: System, coupling: Coupling) -> PointDynamics:
 
     def fn(q, v, a, p):
         W, o = [], 0
-        for e in system.equipment:
-            kin = K.site_kinematics(primary, e.site, q, v, a)
+        kins = K.sites_kinematics(primary, K.forward_kinematics(primary, q, v, a), sites)  # one pass, every site
+        for e, kin in zip(system.equipment, kins):
             W.append(e.wrench(p[o:o + e.nx], kin, gravity=gravity).to_vector())
             o += e.nx
         wr = site_wrenches(sites, ca.vertcat(*W)) if sites else None

@@ -101,7 +101,9 @@ class EquipmentResimulation:
         prim = self.system.primary
         n = prim.nq
         q, v, a = (ca.SX.sym(s, n) for s in "qva")
-        kin = ca.vertcat(*[K.site_kinematics(prim, e.site, q, v, a).to_vector() for e in self.system.equipment])
+        fk = K.forward_kinematics(prim, q, v, a)  # one pass serves every site
+        sites = [e.site for e in self.system.equipment]
+        kin = ca.vertcat(*[k.to_vector() for k in K.sites_kinematics(prim, fk, sites)])
         kinf = ca.Function("site_kin", [q, v, a], [kin])
         nx = sum(it.nx for it in self.items)
         x, Kv, h = ca.SX.sym("x", nx), ca.SX.sym("K", KIN_SIZE * len(self.items)), ca.SX.sym("h")

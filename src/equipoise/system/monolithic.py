@@ -46,26 +46,36 @@ class SystemFunctions:
         return ca.vertcat(tau, ca.DM.zeros(n - m, 1)) if n > m else tau
 
     @cached_property
-    def _accel(self):
+    def _dynamics(self):
+        """The accelerations and the bodies' kinematics, from one ABA pass over the assembled tree."""
         x, tau = self._symbols
         M = self.system.model
         n = M.nq
-        return K.forward_dynamics(M, x[:n], x[n:], self._tau_full(tau))
+        return K.forward_dynamics_kinematics(M, x[:n], x[n:], self._tau_full(tau))
 
     @cached_property
     def ode(self) -> ca.Function:
         x, tau = self._symbols
         n = self.system.nq
-        return ca.Function("ode", [x, tau], [ca.vertcat(x[n:], self._accel)], ["x", "tau"], ["xdot"])
+        a, _ = self._dynamics
+        return ca.Function("ode", [x, tau], [ca.vertcat(x[n:], a)], ["x", "tau"], ["xdot"])
 
-    def wrench_expr(self, x, a):
-        """Each item's wrench on the body (6E×1), from the assembled state and accelerations."""
+    def wrench_expr(self, x, a, fk=None):
+        """Each item's wrench on the body (6E×1), from the assembled state and accelerations.
+
+        ``fk``: the assembled tree's :class:`~equipoise.dynamics.kernel.BodyKinematics` at ``(x, a)``
+        if the caller has it (the sites are read from it); otherwise one forward pass is made here.
+        """
         sysm = self.system
-        n, npq = sysm.nq, sysm.primary.nq
+        M = sysm.model
+        n = sysm.nq
         q, v = x[:n], x[n:]
+        if fk is None:
+            fk = K.forward_kinematics(M, q, v, a)
+        # the assembled tree keeps the primary's bodies and sites, so its pass serves the sites
+        kins = K.sites_kinematics(M, fk, [e.site for e in sysm.equipment])
         ws = []
-        for e in sysm.equipment:
-            kin = K.site_kinematics(sysm.primary, e.site, q[:npq], v[:npq], a[:npq])
+        for e, kin in zip(sysm.equipment, kins):
             s = sysm.equipment_slice(e.name)
             x_e = ca.vertcat(q[s], v[s])
             ws.append(e.wrench(x_e, kin, a_e=a[s], gravity=sysm.primary.gravity).to_vector())
@@ -74,8 +84,8 @@ class SystemFunctions:
     @cached_property
     def outputs(self) -> ca.Function:
         x, tau = self._symbols
-        a = self._accel
-        return ca.Function("outputs", [x, tau], [a, self.wrench_expr(x, a)], ["x", "tau"], ["a", "wrenches"])
+        a, fk = self._dynamics
+        return ca.Function("outputs", [x, tau], [a, self.wrench_expr(x, a, fk)], ["x", "tau"], ["a", "wrenches"])
 
     @cached_property
     def energy(self) -> ca.Function:

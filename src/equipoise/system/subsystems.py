@@ -81,31 +81,30 @@ class PrimarySubsystem:
         return ca.SX.sym("x_p", 2 * n), ca.SX.sym("tau", n), ca.SX.sym("W", WRENCH_SIZE * len(self.sites))
 
     @cached_property
-    def _accel(self):
+    def _dynamics(self):
+        """The accelerations and, from the same ABA pass, the stacked kinematics records of the sites."""
         x, tau, W = self._sym
         n = self.model.nq
-        return K.forward_dynamics(self.model, x[:n], x[n:], tau, wrenches=site_wrenches(self.sites, W))
-
-    def _kin_expr(self, x, a):
-        n = self.model.nq
-        parts = [K.site_kinematics(self.model, s, x[:n], x[n:], a).to_vector() for s in self.sites]
-        return ca.vertcat(*parts) if parts else ca.SX.zeros(0, 1)
+        a, fk = K.forward_dynamics_kinematics(self.model, x[:n], x[n:], tau, wrenches=site_wrenches(self.sites, W))
+        parts = [kin.to_vector() for kin in K.sites_kinematics(self.model, fk, self.sites)]
+        return a, (ca.vertcat(*parts) if parts else ca.SX.zeros(0, 1))
 
     @cached_property
     def ode(self) -> ca.Function:
         x, tau, W = self._sym
         n = self.model.nq
-        return ca.Function("primary_ode", [x, tau, W], [ca.vertcat(x[n:], self._accel)], ["x", "tau", "W"], ["xdot"])
+        a, _ = self._dynamics
+        return ca.Function("primary_ode", [x, tau, W], [ca.vertcat(x[n:], a)], ["x", "tau", "W"], ["xdot"])
 
     @cached_property
     def kin(self) -> ca.Function:
         x, tau, W = self._sym
-        return ca.Function("primary_kin", [x, tau, W], [self._kin_expr(x, self._accel)], ["x", "tau", "W"], ["K"])
+        return ca.Function("primary_kin", [x, tau, W], [self._dynamics[1]], ["x", "tau", "W"], ["K"])
 
     @cached_property
     def coupling(self) -> ca.Function:
         x, tau, W = self._sym
-        Kx = self._kin_expr(x, self._accel)
+        Kx = self._dynamics[1]
         acc = ca.vertcat(*[Kx[KIN_SIZE * k + ACC_SLICE.start:KIN_SIZE * k + ACC_SLICE.stop]
                            for k in range(len(self.sites))]) if self.sites else ca.SX.zeros(0, 1)
         G = ca.jacobian(acc, W)  # exact: the accelerations are affine in W
