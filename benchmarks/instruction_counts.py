@@ -58,8 +58,9 @@ def counts(system: System) -> dict[str, int]:
         "primary.kin": prim.kin.n_instructions(),
         "primary.coupling": prim.coupling.n_instructions(),
     }
-    out["equipment.wrench (sum)"] = sum(EquipmentSubsystem.of(system, e.name).wrench.n_instructions()
-                                        for e in system.equipment)
+    items = [EquipmentSubsystem.of(system, e.name) for e in system.equipment]
+    out["equipment.wrench (sum)"] = sum(it.wrench.n_instructions() for it in items)
+    out["equipment.feedthrough (sum)"] = sum(it.feedthrough.n_instructions() for it in items)
     out["prediction site_kin"] = EquipmentResimulation(system, 4)._functions[0].n_instructions()
     pd = point_dynamics(system, Staggered(exchange="state"))
     q, v, a, p = (ca.SX.sym(s, n) for s, n in (("q", pd.nc), ("v", pd.nc), ("a", pd.nc), ("p", pd.n_param)))

@@ -1,4 +1,4 @@
-"""One forward pass serves every site, and ABA's own pass serves the sites at its accelerations.
+"""One forward pass serves every site, and ABA's own pass serves the sites and the base force.
 
 Checks of the shared pass against the per-site and per-call passes it
 replaces (the physics of both is checked against Pinocchio in
@@ -74,3 +74,17 @@ def test_primary_kin_equals_per_site_kinematics_at_its_accelerations():
     for k, s in enumerate(P.sites):
         ref = K.site_kinematics(prim, s, ca.DM(x[:n]), ca.DM(x[n:]), a).to_vector()
         _close(Kx[KIN_SIZE * k:KIN_SIZE * (k + 1)], ref, 1e-12, f"item {k} at {s}")
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_aba_pass_gives_the_base_force_that_rnea_gives(seed):
+    """The equipment's driven wrench: ABA's pass and RNEA's force pass agree with RNEA at ABA's accelerations."""
+    rng = np.random.default_rng(10 + seed)
+    model = random_tree(rng, 6, p_fixed=0.2, springs=True, sites_per_body=1)
+    n = model.nv
+    q, v, tau = (ca.DM(rng.normal(size=n)) for _ in range(3))
+    base = _moving_base(rng)
+    qdd, f0 = K.forward_dynamics_base_force(model, q, v, tau, base=base)
+    _close(qdd, K.forward_dynamics(model, q, v, tau, base=base), 1e-14, "qdd")
+    _, f0_ref = K.rnea(model, q, v, qdd, base=base, return_base_force=True)
+    _close(f0, f0_ref, 1e-12, "base force")

@@ -20,13 +20,13 @@ they are re-exported here, so that ``kernel`` is the one module to call.
 from __future__ import annotations
 
 from dataclasses import replace
-from typing import Mapping
+from typing import Mapping, NamedTuple
 
 import casadi as ca
 import numpy as np
 
 from equipoise.model.description import JointSpring, Model
-from equipoise.dynamics.kinematics import (Base, BodyKinematics, _col, forward_kinematics, joint_transform,
+from equipoise.dynamics.kinematics import (Base, BodyKinematics, as_column, forward_kinematics, joint_transform,
                                            motion_subspace, point_kinematics, site_jacobian, site_kinematics,
                                            sites_kinematics)
 from equipoise.dynamics.records import Wrench
@@ -34,8 +34,8 @@ from equipoise.dynamics.spatial import (cross_force, cross_motion, force_to_pare
                                         motion_to_child, spatial_inertia)
 
 __all__ = ["Base", "BodyKinematics", "aba", "crba", "dissipated_power", "forward_dynamics",
-           "forward_dynamics_kinematics", "forward_kinematics", "inverse_dynamics", "joint_transform",
-           "kinetic_energy", "motion_subspace", "passive_forces", "point_kinematics", "potential_energy", "rnea",
+           "forward_dynamics_base_force", "forward_dynamics_kinematics", "forward_kinematics", "inverse_dynamics",
+           "joint_transform", "kinetic_energy", "motion_subspace", "passive_forces", "point_kinematics", "potential_energy", "rnea",
            "site_jacobian", "site_kinematics", "sites_kinematics"]
 
 
@@ -71,9 +71,9 @@ def _site_forces_in_bodies(model: Model, fk: BodyKinematics, wrenches: Mapping[s
         s = model.site(name)
         i = model.body_index(s.body)
         Rt = fk.R_WB[i].T
-        fB = ca.mtimes(Rt, _col(w.f_W))
+        fB = ca.mtimes(Rt, as_column(w.f_W))
         p = ca.DM(s.p_BS.reshape(3, 1))
-        nB = ca.mtimes(Rt, _col(w.n_W)) + ca.cross(p, fB)
+        nB = ca.mtimes(Rt, as_column(w.n_W)) + ca.cross(p, fB)
         fi = ca.vertcat(nB, fB)
         f_ext[i] = fi if f_ext[i] is None else f_ext[i] + fi
     return f_ext
@@ -110,7 +110,12 @@ def rnea(model: Model, q, v, a, *, wrenches: Mapping[str, Wrench] | None = None,
     base = base or Base.world()
     base_g = _gravity_base(model, base) if gravity else base
     fk = forward_kinematics(model, q, v, a, base=base_g)
-    f_ext = _site_forces_in_bodies(model, fk, wrenches)
+    tau_v, f_base = _rnea_backward(model, fk, _site_forces_in_bodies(model, fk, wrenches))
+    return (tau_v, f_base) if return_base_force else tau_v
+
+
+def _rnea_backward(model: Model, fk: BodyKinematics, f_ext):
+    """RNEA's force pass over a forward pass ``fk`` (gravity folded into its accelerations): ``(tau, f_base)``."""
     f = []
     for i in range(model.nbodies):
         I = _body_inertia(model, i)
@@ -130,8 +135,7 @@ def rnea(model: Model, q, v, a, *, wrenches: Mapping[str, Wrench] | None = None,
             f[lam] = f[lam] + fp
         else:
             f_base = f_base + fp
-    tau_v = ca.vertcat(*tau) if model.nv else ca.DM.zeros(0, 1)
-    return (tau_v, f_base) if return_base_force else tau_v
+    return (ca.vertcat(*tau) if model.nv else ca.DM.zeros(0, 1)), f_base
 
 
 def passive_forces(model: Model, q, v):
@@ -176,8 +180,16 @@ def crba(model: Model, q):
     return ca.vertcat(*[ca.horzcat(*row) for row in M])
 
 
-def _aba(model: Model, q, v, tau, wrenches, base: Base | None, gravity: bool):
-    """Articulated-body algorithm: ``(qdd, BodyKinematics)``, the bodies' accelerations being the true ones."""
+class _ABAPass(NamedTuple):
+    """What one ABA pass leaves: ``qdd``, the bodies' kinematics on the (gravity) base it ran on, their external forces."""
+
+    qdd: object
+    fk: BodyKinematics
+    f_ext: list
+
+
+def _aba(model: Model, q, v, tau, wrenches, base: Base | None, gravity: bool) -> _ABAPass:
+    """Articulated-body algorithm (Featherstone 2008, Table 7.1), in three passes over the tree."""
     base = base or Base.world()
     base_g = _gravity_base(model, base) if gravity else base
     fk = forward_kinematics(model, q, v, base=base_g)
@@ -225,9 +237,7 @@ def _aba(model: Model, q, v, tau, wrenches, base: Base | None, gravity: bool):
             qdd[k] = (u[i] - ca.dot(U[i], ai)) / d[i]
             ai = ai + motion_subspace(j) * qdd[k]
         acc[i] = ai
-    qdd_v = ca.vertcat(*qdd) if model.nv else ca.DM.zeros(0, 1)
-    a_true = [_without_gravity(model, fk, i, acc[i]) for i in range(nb)] if gravity else acc
-    return qdd_v, replace(fk, a=a_true)
+    return _ABAPass(ca.vertcat(*qdd) if model.nv else ca.DM.zeros(0, 1), replace(fk, a=acc), f_ext)
 
 
 def aba(model: Model, q, v, tau, *, wrenches: Mapping[str, Wrench] | None = None,
@@ -237,7 +247,7 @@ def aba(model: Model, q, v, tau, *, wrenches: Mapping[str, Wrench] | None = None
     ``tau`` is the total applied generalized force; add :func:`passive_forces`
     for joint springs (as :func:`forward_dynamics` does).
     """
-    return _aba(model, q, v, tau, wrenches, base, gravity)[0]
+    return _aba(model, q, v, tau, wrenches, base, gravity).qdd
 
 
 def forward_dynamics(model: Model, q, v, tau, *, wrenches: Mapping[str, Wrench] | None = None,
@@ -254,7 +264,20 @@ def forward_dynamics_kinematics(model: Model, q, v, tau, *, wrenches: Mapping[st
     accelerations (gravity not included) that ABA computed on its way; read
     sites from it with :func:`sites_kinematics` instead of walking the tree again.
     """
-    return _aba(model, q, v, tau + passive_forces(model, q, v), wrenches, base, True)
+    qdd, fk, _ = _aba(model, q, v, tau + passive_forces(model, q, v), wrenches, base, True)
+    return qdd, replace(fk, a=[_without_gravity(model, fk, i, a_i) for i, a_i in enumerate(fk.a)])
+
+
+def forward_dynamics_base_force(model: Model, q, v, tau, *, base: Base,
+                                wrenches: Mapping[str, Wrench] | None = None) -> tuple[object, object]:
+    """:func:`forward_dynamics` and the spatial force the moving ``base`` exerts on the tree, from one pass.
+
+    The force is what :func:`rnea` returns with ``return_base_force`` at the
+    accelerations found (base coordinates, about the base origin), computed by
+    RNEA's force pass over ABA's own bodies instead of a second walk down the tree.
+    """
+    qdd, fk, f_ext = _aba(model, q, v, tau + passive_forces(model, q, v), wrenches, base, True)
+    return qdd, _rnea_backward(model, fk, f_ext)[1]
 
 
 def inverse_dynamics(model: Model, q, v, a, *, wrenches: Mapping[str, Wrench] | None = None,

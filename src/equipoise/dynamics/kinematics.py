@@ -43,23 +43,25 @@ class Base:
     @classmethod
     def from_site(cls, kin: AttachmentKinematics) -> "Base":
         """The base frame moving as the attachment site does."""
-        R = _col33(kin.R_WS)
+        R = as_matrix(kin.R_WS)
         Rt = R.T
-        w = ca.mtimes(Rt, _col(kin.w_WS))
-        v = ca.mtimes(Rt, _col(kin.v_WS))
-        alpha = ca.mtimes(Rt, _col(kin.alpha_WS))
-        acc = ca.mtimes(Rt, _col(kin.a_WS))
+        w = ca.mtimes(Rt, as_column(kin.w_WS))
+        v = ca.mtimes(Rt, as_column(kin.v_WS))
+        alpha = ca.mtimes(Rt, as_column(kin.alpha_WS))
+        acc = ca.mtimes(Rt, as_column(kin.a_WS))
         # spatial acceleration (body coordinates) = [alpha; a_point - w x v]
-        return cls(R, _col(kin.p_WS), ca.vertcat(w, v), ca.vertcat(alpha, acc - ca.cross(w, v)))
+        return cls(R, as_column(kin.p_WS), ca.vertcat(w, v), ca.vertcat(alpha, acc - ca.cross(w, v)))
 
 
-def _col(x):
+def as_column(x):
+    """``x`` as a CasADi column (symbols pass through; numbers become a ``DM``)."""
     if isinstance(x, (ca.SX, ca.MX, ca.DM)):
         return x
     return ca.DM(np.asarray(x, float).reshape(-1, 1))
 
 
-def _col33(x):
+def as_matrix(x):
+    """``x`` as a CasADi matrix (symbols pass through; numbers become a ``DM``)."""
     if isinstance(x, (ca.SX, ca.MX, ca.DM)):
         return x
     return ca.DM(np.asarray(x, float))

@@ -138,9 +138,10 @@ class Equipment(metaclass=_FrozenAfterInit):
         n = tree.nq
         q, v = x_e[:n], x_e[n:]
         base = K.Base.from_site(kin)
-        if a_e is None:
-            a_e = self.accelerations(x_e, kin, gravity=gravity)
-        _, f0 = K.rnea(tree, q, v, a_e, base=base, return_base_force=True)
+        if a_e is None:  # driven: one ABA pass gives the accelerations and the force on the base
+            _, f0 = K.forward_dynamics_base_force(tree, q, v, ca.DM.zeros(n, 1), base=base)
+        else:
+            _, f0 = K.rnea(tree, q, v, a_e, base=base, return_base_force=True)
         # f0: force of the base (body) on the tree, base coordinates about the site.
         R = base.R_W0
         return Wrench(f_W=-ca.mtimes(R, f0[3:6]), n_W=-ca.mtimes(R, f0[0:3]))
