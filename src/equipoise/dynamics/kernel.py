@@ -35,8 +35,8 @@ from equipoise.dynamics.spatial import (cross_force, cross_motion, force_to_pare
 
 __all__ = ["Base", "BodyKinematics", "aba", "crba", "dissipated_power", "forward_dynamics",
            "forward_dynamics_base_force", "forward_dynamics_kinematics", "forward_kinematics", "inverse_dynamics",
-           "joint_transform", "kinetic_energy", "motion_subspace", "passive_forces", "point_kinematics", "potential_energy", "rnea",
-           "site_jacobian", "site_kinematics", "sites_kinematics"]
+           "joint_transform", "kinetic_energy", "motion_subspace", "passive_forces", "point_kinematics",
+           "potential_energy", "rnea", "site_jacobian", "site_kinematics", "sites_kinematics"]
 
 
 def _body_inertia(model: Model, i: int):
@@ -181,7 +181,10 @@ def crba(model: Model, q):
 
 
 class _ABAPass(NamedTuple):
-    """What one ABA pass leaves: ``qdd``, the bodies' kinematics on the (gravity) base it ran on, their external forces."""
+    """What one ABA pass leaves: ``qdd``, the bodies' kinematics on the base it ran on, their external forces.
+
+    With gravity, the base is the gravity base, so ``fk.a`` has gravity folded in (as in RNEA).
+    """
 
     qdd: object
     fk: BodyKinematics

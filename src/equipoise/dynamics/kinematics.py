@@ -180,4 +180,5 @@ def site_jacobian(model: Model, site: str, q):
         return ca.DM.zeros(6, 0)
     # The twist is linear in v; its Jacobian is exact and free of v.
     J = ca.jacobian(tw, vsym)
-    return ca.substitute(J, vsym, ca.DM.zeros(model.nv, 1)) if isinstance(J, ca.SX) else ca.substitute(J, vsym, ca.MX.zeros(model.nv, 1))
+    zero = ca.DM.zeros(model.nv, 1) if isinstance(J, ca.SX) else ca.MX.zeros(model.nv, 1)
+    return ca.substitute(J, vsym, zero)
