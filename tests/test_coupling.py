@@ -18,7 +18,9 @@ from equipoise.cases import get_case
 from equipoise.coupling import (CosimMaster, CouplingDivergedError, CouplingNotConvergedError, Implicit, Iterate,
                                 Partition, ZOH, cosimulate, initial_exchange)
 from equipoise.coupling.interface import lagrange_weights
-from equipoise.studies.cosim import fit_order, parse_scheme, smd_variant, trajectory_errors
+from equipoise.coupling.schemes import parse_scheme
+from equipoise.results.compare import compare, fit_order
+from equipoise.studies.cosim import smd_variant
 from equipoise.system.monolithic import SystemFunctions
 
 T = 0.5
@@ -44,7 +46,7 @@ def light():
 
 
 def _max_theta_error(tr, ref):
-    return max(r["max_abs_error"] for r in trajectory_errors(tr, ref, ["theta1", "theta2"]))
+    return compare(tr, ref, ["theta1", "theta2"]).max_abs_error()
 
 
 # (scheme label, documented order, fixture).  extrapolate cannot run the thesis's case (ρ = 0.83 > 1/3).
@@ -70,10 +72,10 @@ def test_implicit_meets_the_target_where_zoh_drifts(thesis):
     """At H = 1e-3 implicit (p = 3) is within 1e-8 rad of the reference; zoh is off by > 1e-5 (first order)."""
     system, x0, part, _ = thesis
     ref = _ref(system, x0, 1e-3)
-    e_imp = trajectory_errors(cosimulate(system, x0, t_end=T, dt=1e-3, scheme=Implicit(), partition=part).trajectory,
-                              ref, ["theta1", "theta2", "smd.r"])
+    e_imp = compare(cosimulate(system, x0, t_end=T, dt=1e-3, scheme=Implicit(), partition=part).trajectory,
+                    ref, ["theta1", "theta2", "smd.r"])
     e_zoh = _max_theta_error(cosimulate(system, x0, t_end=T, dt=1e-3, scheme=ZOH(), partition=part).trajectory, ref)
-    assert max(r["max_abs_error"] for r in e_imp) < 1e-8
+    assert e_imp.max_abs_error() < 1e-8
     assert e_zoh > 1e-5
 
 
@@ -117,15 +119,15 @@ def test_several_items_on_different_bodies():
     part = Partition(s)
     ref = _ref(s, x0, 1e-3, t_end=0.3)
     res = cosimulate(s, x0, t_end=0.3, dt=1e-3, scheme=Implicit(), partition=part)
-    errs = trajectory_errors(res.trajectory, ref, list(s.coordinate_names))
-    assert max(r["max_abs_error"] for r in errs) < 1e-8, errs
+    errs = compare(res.trajectory, ref, list(s.coordinate_names))
+    assert errs.max_abs_error() < 1e-8, errs
     # the exchanged wrenches are the monolithic ones at the co-simulated states, to the coupling accuracy
     for e in s.equipment:
         for comp in ("Fx", "Fy", "Fz", "Mz"):
             name = f"{e.name}.{comp}"
             assert np.max(np.abs(res.trajectory[name] - ref[name])) < 1e-5
     zoh = cosimulate(s, x0, t_end=0.3, dt=1e-3, scheme=ZOH(), partition=part)
-    assert max(r["max_abs_error"] for r in trajectory_errors(zoh.trajectory, ref, list(s.coordinate_names))) > 1e-5
+    assert compare(zoh.trajectory, ref, list(s.coordinate_names)).max_abs_error() > 1e-5
 
 
 def test_iterate_raises_when_its_tolerance_is_missed(thesis):
@@ -214,7 +216,7 @@ def test_item_names_that_are_not_c_identifiers_cosimulate():
     """An item named 'my-smd' co-simulates (Function names are sanitized) and matches the monolithic run."""
     from equipoise import SpringMassDamper, assemble, planar_chain, simulate
     from equipoise.coupling import cosimulate
-    from equipoise.studies.cosim import parse_scheme
+    from equipoise.coupling import parse_scheme
 
     system = assemble(planar_chain([1.2, 0.9], [1.2, 0.8]), [SpringMassDamper("my-smd", "tip2", mass=0.2, k=1000, c=30)])
     x0 = system.initial_state([-0.7, 0.0])

@@ -14,8 +14,9 @@ from typer.testing import CliRunner
 from equipoise.cases import get_case
 from equipoise.cli import app
 from equipoise.cli.study_cmd import expand_multi_values
-from equipoise.studies import error_rows, fit_orders, study_primary, study_secondary, write_study
+from equipoise.studies import study_primary, study_secondary, write_study
 from equipoise.results import Trajectory
+from equipoise.results.compare import ERRORS_CSV_COLUMNS, compare, fit_orders
 
 runner = CliRunner()
 
@@ -30,9 +31,9 @@ def test_error_rows_and_fitted_order_on_known_data():
     t = np.linspace(0.0, 1.0, 5)
     ref = Trajectory(t, {"x": np.zeros(5)})
     res = Trajectory(t, {"x": np.array([0.0, 3.0, -4.0, 0.0, 0.0])})
-    (row,) = error_rows(ref, res, ["x"], dt=0.25, solver="s")
+    (row,) = compare(res, ref, ["x"]).rows(method="s", dt=0.25)
     assert row["max_abs_error"] == 4.0 and row["rms_error"] == pytest.approx(np.sqrt(25 / 5))
-    rows = [{"dt": d, "solver": "s", "quantity": "x", "max_abs_error": 7 * d**3, "rms_error": 0.0}
+    rows = [{"case": "", "dt": d, "method": "s", "quantity": "x", "max_abs_error": 7 * d**3, "rms_error": 0.0}
             for d in (0.1, 0.05, 0.025)]
     (o,) = fit_orders(rows)
     assert o["fitted_order"] == pytest.approx(3.0, abs=1e-12)
@@ -48,7 +49,8 @@ def test_study_secondary_writes_errors_in_the_trajectory_column_names(tmp_path):
     assert res.order("integrated", "smd.r") > 3.3
     files = write_study(res, tmp_path)
     rows = _rows(files["errors"])
-    assert list(rows[0]) == ["dt", "solver", "quantity", "max_abs_error", "rms_error"]
+    assert tuple(rows[0]) == ERRORS_CSV_COLUMNS  # the one errors.csv schema
+    assert {r["case"] for r in rows} == {"horizontal"}
     assert len(rows) == 2 * 2 * 6
     assert {r["quantity"] for r in rows} == set(res.quantities)
     for name in ("orders.csv", "summary.json", "convergence.png", "secondary_dt0.004.png", "secondary_dt0.002.png"):
@@ -69,6 +71,10 @@ def test_list_values_after_one_flag_expand_like_repeated_flags():
     args = ["two-link-smd", "--dt", "0.01", "0.001", "--solver", "frozen", "integrated", "--out", "x"]
     assert expand_multi_values(sec, args) == ["two-link-smd", "--dt", "0.01", "--dt", "0.001", "--solver",
                                               "frozen", "--solver", "integrated", "--out", "x"]
+    # commas: the same as a list
+    assert expand_multi_values(sec, ["--dt", "0.01,0.001", "--solver=frozen,integrated", "x"]) == [
+        "--dt", "0.01", "--dt", "0.001", "--solver", "frozen", "--solver", "integrated", "x"]
+    assert expand_multi_values(sec, ["--dt", "0.01", "0.02,0.03"]) == ["--dt", "0.01", "--dt", "0.02", "--dt", "0.03"]
     # a positional after the list is not swallowed; '=' forms and repeated flags pass through
     assert expand_multi_values(sec, ["--dt=0.01", "0.02", "two-link-smd"]) == ["--dt=0.01", "--dt", "0.02",
                                                                                "two-link-smd"]
@@ -110,3 +116,20 @@ def test_study_secondary_with_other_equipment_defaults_to_integrated():
     assert res.order("integrated", "pend.phi") > 3.3
     with pytest.raises(ValueError, match="spring-mass-damper only"):
         study_secondary(system, x0, t_end=0.2, dts=[0.01], solvers=["frozen"])
+
+
+def test_study_primary_order_leaves_out_the_reference_floor(tmp_path):
+    """RK4 at 0.01, 0.001, 0.0001 s: its last θ1 error (≈1.5e-12 rad) is the reference's own; fitted over
+    all three steps the slope is 3.06, above the floor it is 3.95.  The table marks it and says why."""
+    r = runner.invoke(app, ["study", "primary", "two-link-smd", "--case", "horizontal", "--solver", "rk4",
+                            "--no-plots", "--out", str(tmp_path)])
+    assert r.exit_code == 0, r.output
+    orders = {o["quantity"]: o for o in _rows(tmp_path / "orders.csv")}
+    assert abs(float(orders["theta1"]["fitted_order"]) - 4.0) < 0.1
+    assert orders["theta1"]["steps_at_floor"] == "1" and orders["theta1"]["steps_fitted"] == "2"
+    text = " ".join(r.output.split())
+    assert "3.95*" in text and "at the reference's own error floor" in text
+    import json
+
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert 1e-13 < s["error_floor"]["theta1"] < 1e-10

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from equipoise.results import Trajectory
-from equipoise.results.compare import (compare, error_series, fit_order, order_series, read_errors_csv, sample,
-                                       write_errors_csv)
+from equipoise.results.compare import (ERRORS_CSV_COLUMNS, compare, error_series, fit_order, fit_orders,
+                                       order_series, orders_csv_rows, read_errors_csv, sample, write_errors_csv)
 
 
 def traj(t, **cols):
@@ -105,13 +105,14 @@ def test_errors_csv_round_trip_and_order_series(tmp_path):
     for solver, p in (("rk4", 4), ("euler", 1)):
         for dt in (0.1, 0.05, 0.025):
             res = traj(t, a=np.sin(t) + dt ** p * t)
-            rows += compare(res, ref).rows(dt=dt, solver=solver)
-    path = write_errors_csv(rows, tmp_path / "errors.csv", key_columns=["dt", "solver"])
+            rows += compare(res, ref).rows(method=solver, dt=dt, case="sine")
+    path = write_errors_csv(rows, tmp_path / "errors.csv")
     lines = path.read_text().splitlines()
-    assert lines[0] == "dt,solver,quantity,unit,max_abs_error,rms_error,t_at_max"
+    assert lines[0] == "case,method,dt,quantity,unit,max_abs_error,rms_error,t_at_max"
+    assert tuple(lines[0].split(",")) == ERRORS_CSV_COLUMNS
     back = read_errors_csv(path)
-    assert [{k: r[k] for k in ("dt", "solver", "max_abs_error")} for r in back] == \
-        [{k: r[k] for k in ("dt", "solver", "max_abs_error")} for r in rows]  # repr: exact floats
+    assert [{k: r[k] for k in ("dt", "method", "max_abs_error")} for r in back] == \
+        [{k: r[k] for k in ("dt", "method", "max_abs_error")} for r in rows]  # repr: exact floats
     series = order_series(back, quantity="a")
     assert set(series) == {"rk4", "euler"}
     steps, errs = series["euler"]
@@ -119,7 +120,25 @@ def test_errors_csv_round_trip_and_order_series(tmp_path):
     assert fit_order(*series["rk4"]) == pytest.approx(4.0, abs=1e-9)
     assert fit_order(*series["euler"]) == pytest.approx(1.0, abs=1e-9)
     with pytest.raises(ValueError, match="lacks"):
-        write_errors_csv(rows, tmp_path / "e2.csv", key_columns=["dt", "solver", "tolerance"])
+        write_errors_csv([{k: v for k, v in rows[0].items() if k != "case"}], tmp_path / "e2.csv")
+
+
+def test_fit_orders_leave_out_steps_at_the_reference_floor():
+    """Errors C h^4 that flatten onto a floor of 1e-12: the fit over every step bends below 4, the fit
+    above the floor is 4 (a floor of None keeps every step)."""
+    hs = [0.01, 0.001, 0.0001]
+    errs = [2.0e-6, 2.0e-10, 1.5e-12]  # the last is the reference's own error, not the method's
+    rows = [{"case": "c", "method": "rk4", "dt": h, "quantity": "theta1", "max_abs_error": e} for h, e in zip(hs, errs)]
+    (plain,) = fit_orders(rows)
+    assert plain["fitted_order"] < 3.5 and plain["steps_at_floor"] == []
+    (o,) = fit_orders(rows, floors={"theta1": 1e-11})
+    assert o["fitted_order"] == pytest.approx(4.0, abs=1e-9)
+    assert o["steps_at_floor"] == [0.0001] and o["steps_fitted"] == [0.001, 0.01]
+    assert o["orders_between_steps"] == pytest.approx([4.0])
+    (none,) = fit_orders(rows, floors={"theta1": 1e-9})  # one step left: no order
+    assert none["fitted_order"] is None
+    assert orders_csv_rows([o])[0] == {"case": "c", "method": "rk4", "quantity": "theta1", "fitted_order": o["fitted_order"],
+                                       "steps_fitted": 2, "steps_at_floor": 1}
 
 
 def test_max_error_reports_its_time():

@@ -13,7 +13,7 @@ from PIL import Image
 from equipoise.cases import CASES
 from equipoise.dynamics.functions import model_functions
 from equipoise.results import Trajectory
-from equipoise.results.compare import compare, fit_order
+from equipoise.results.compare import compare, fit_order, fit_orders, order_series
 from equipoise.report.plots import (color_for, figure_png, plot_coordinates, plot_error_time, plot_error_vs_step,
                                      plot_overlay, plot_torques, plot_wrenches, save_figure)
 
@@ -48,26 +48,23 @@ def check_axes(fig, *, legend=True):
 
 @pytest.mark.parametrize("name", list(CASES))
 def test_every_plot_on_every_builtin_case(name, tmp_path):
-    assert matplotlib.get_backend().lower() == "agg"  # headless
     case, ref = short_run(name)
     runs = {m: short_run(name, method=m, dt=0.01)[1] for m in ("rk4", "euler")}
     coords = list(ref.meta["coordinates"])
     check_axes(plot_overlay(runs, coords, reference=ref, title=name))
     check_axes(plot_coordinates(ref, reference=runs["rk4"]))
     if ref.meta["equipment"]:
-        check_axes(plot_wrenches(ref))
+        check_axes(plot_wrenches(ref), legend=False)  # one series: no legend
     else:
         with pytest.raises(ValueError, match="wrench"):
             plot_wrenches(ref)
     check_axes(plot_error_time(runs, ref, coords))
-    series = {}
-    for m in ("rk4", "euler"):
-        errs = [compare(short_run(name, method=m, dt=h)[1], ref, [coords[0]])[coords[0]].max_abs_error
-                for h in STEPS]
-        series[m] = (STEPS, errs)
-    fig = plot_error_vs_step(series, quantity=coords[0], unit="rad")
+    rows = [row for m in ("rk4", "euler") for h in STEPS
+            for row in compare(short_run(name, method=m, dt=h)[1], ref, [coords[0]]).rows(method=m, dt=h)]
+    fig = plot_error_vs_step(rows)
     legend = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
     # the legend states each method's least-squares order (the integrators' orders are tested elsewhere)
+    series = order_series(rows, quantity=coords[0])
     assert legend == [f"{m}: order {fit_order(*series[m]):.2f}" for m in ("rk4", "euler")]
     assert fig.axes[0].get_xscale() == "log" and fig.axes[0].get_yscale() == "log"
     check_axes(fig)
@@ -108,3 +105,46 @@ def test_colours_follow_labels_across_figures():
     assert c1["my scheme"] == c2["my scheme"] == color_for("my scheme")
     assert c1["heun"] == color_for("heun") != c1["my scheme"]
     assert c1["reference"] == "#000000"
+
+
+def test_error_vs_step_draws_the_floor_and_leaves_its_steps_out():
+    rows = [{"case": "", "method": "rk4", "dt": h, "quantity": "theta1", "unit": "rad", "max_abs_error": e}
+            for h, e in ((0.01, 2e-6), (0.001, 2e-10), (0.0001, 1.5e-12))]
+    fig = plot_error_vs_step(rows, orders=fit_orders(rows, floors={"theta1": 1e-11}))
+    ax = fig.axes[0]
+    legend = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert legend == ["rk4: order 4.00", "reference's error floor"]
+    assert "left out of the fit" in fig._suptitle.get_text()
+    hollow = [ln for ln in ax.get_lines() if ln.get_markerfacecolor() == "none"]
+    assert len(hollow) == 1 and list(hollow[0].get_xdata()) == [0.0001]
+
+
+def test_single_series_has_no_legend_and_roundoff_is_called_constant():
+    t = np.linspace(0.0, 1.0, 50)
+    noise = 3e-16 * np.sin(40 * t)  # the vertical case's θ2: round-off about 0
+    tr = Trajectory(t, {"theta1": np.cos(t), "theta2": noise}, {"theta1": "rad", "theta2": "rad"})
+    fig = plot_overlay({"equipoise": tr}, ["theta1", "theta2"])
+    assert all(ax.get_legend() is None for ax in fig.axes)
+    notes = [x.get_text() for x in fig.axes[1].texts]
+    assert notes == ["constant within round-off (max |Δ| = 3.0e-16)"]
+    lo, hi = fig.axes[1].get_ylim()
+    assert hi - lo > 1e-3  # not autoscaled to the noise
+    assert not fig.axes[0].texts  # a moving signal is drawn as it is
+    two = plot_overlay({"a": tr, "b": tr}, ["theta1"])
+    assert two.axes[0].get_legend() is not None
+
+
+def test_importing_plots_and_animation_leaves_the_users_backend():
+    """A user who chose a backend keeps it after importing equipoise's figure modules (a fresh interpreter)."""
+    import subprocess
+    import sys
+
+    code = ("import matplotlib; matplotlib.use('svg'); before = matplotlib.get_backend(); "
+            "import equipoise.report.plots, equipoise.report.animation, equipoise.report.cosim_plots; "
+            "import equipoise.studies.driven, equipoise.cli.app; "
+            "from equipoise.report.plots import plot_overlay, figure_png; from equipoise.results import Trajectory; "
+            "import numpy as np; t = np.linspace(0, 1, 5); "
+            "figure_png(plot_overlay({'a': Trajectory(t, {'x': t})}, ['x'])); "
+            "print(before, matplotlib.get_backend())")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    assert out == ["svg", "svg"]

@@ -12,13 +12,18 @@ from pathlib import Path
 from typing import List, Optional
 
 import typer
+from rich import box
 from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
+from rich.text import Text
 
 from equipoise.report.folder import write_folder_report
 from equipoise.cli.common import Target, UserError, resolve, run_guarded
+from equipoise.cli.study_cmd import FLOOR_NOTE, order_cell
 
 console = Console()
+progress_console = Console(stderr=True)  # progress never mixes with the results on stdout
 
 FIGURE_QUANTITIES = ("theta1", "theta2", "smd.r", "smd.r_dot", "smd.Fx", "smd.Fy")
 DEFAULT_STUDY_SCHEMES = ("zoh", "extrapolate", "implicit")
@@ -43,7 +48,7 @@ _SCHEME_HELP = ("scheme label(s): zoh, zoh-gauss-seidel, extrapolateP, extrapola
 
 
 def _schemes(specs, *, degree=None, ordering=None):
-    from equipoise.studies.cosim import parse_scheme
+    from equipoise.coupling.schemes import parse_scheme
 
     try:
         return [parse_scheme(str(getattr(s, "value", s)), degree=degree, ordering=ordering) for s in specs]
@@ -82,9 +87,10 @@ def run_cosim_study(target: str, *, variants, schemes, dts, t_end, degree, order
     """Errors of every scheme at every step against the reference, per initial position; figures."""
     import numpy as np
 
-    from equipoise.studies.cosim import convergence_study
-    from equipoise.results.compare import write_errors_csv
+    from equipoise.results.compare import ORDER_COLUMNS, orders_csv_rows, write_errors_csv
     from equipoise.results.jsonable import write_json
+    from equipoise.results.table import write_rows_csv
+    from equipoise.studies.cosim import FAILURE_COLUMNS, convergence_study
 
     if not dts or any(not (d > 0 and np.isfinite(d)) for d in dts):
         raise UserError("--dt needs one or more finite steps > 0")
@@ -97,33 +103,37 @@ def run_cosim_study(target: str, *, variants, schemes, dts, t_end, degree, order
         where = out if len(variants) == 1 else out / (variant or "default")
         where.mkdir(parents=True, exist_ok=True)
         T = tgt.t_end if t_end is None else t_end
-        st = convergence_study(tgt.system, tgt.x0, t_end=T, schemes=schs, dts=sorted(dts, reverse=True),
-                               substeps=substeps)
-        write_errors_csv(st.rows, where / "errors.csv", key_columns=("scheme", "dt"))
-        _write_rows(where / "failures.csv", st.failures, ("scheme", "dt", "error", "macro_step", "t", "cause"))
-        all_rows += [{"case": tgt.label, **r} for r in st.rows]
+        with progress_console.status(f"{tgt.label}: {len(schs)} schemes × {len(dts)} steps"):
+            st = convergence_study(tgt.system, tgt.x0, t_end=T, schemes=schs, dts=sorted(dts, reverse=True),
+                                   substeps=substeps, label=tgt.label)
         quantities = [q for q in ("theta1", "theta2", "smd.r") if any(r["quantity"] == q for r in st.rows)]
+        orders = st.order_records(quantities)
+        write_errors_csv(st.rows, where / "errors.csv")
+        write_rows_csv(orders_csv_rows(orders), where / "orders.csv", ORDER_COLUMNS)
+        write_rows_csv(st.failures, where / "failures.csv", FAILURE_COLUMNS)
+        all_rows += st.rows
         if plots:
-            _study_figures(st, where, tgt.label, quantities)
-        summary["runs"][tgt.label] = {"orders": st.orders(quantities), "failures": st.failures,
+            _study_figures(st, where, tgt.label, quantities, orders)
+        summary["runs"][tgt.label] = {"orders": st.orders(quantities), "order_fits": orders,
+                                      "error_floor": {q: st.floors.get(q) for q in quantities},
+                                      "failures": st.failures,
                                       "wall_per_macro_step_us": {f"{lab} {d:g}": r.trajectory.meta["solver"]
                                                                  ["wall_per_macro_step_us"]
                                                                  for (lab, d), r in st.runs.items()}}
         _print_table(f"{tgt.label}: max |error| against the monolithic reference over {T:g} s", st, quantities,
-                     schs, dts)
+                     schs, dts, orders)
     if len(variants) > 1:
-        write_errors_csv(all_rows, out / "errors_all.csv", key_columns=("case", "scheme", "dt"))
+        write_errors_csv(all_rows, out / "errors_all.csv")
     write_json(out / "summary.json", _finite(summary))
     report = write_folder_report(out, "co-simulation study: " + ", ".join(s.label for s in schs))
-    console.print(f"wrote {out}/ (errors.csv, failures.csv, summary.json{', figures' if plots else ''})")
-    console.print(f"report: {report}")
+    console.print(f"wrote {out}/ (errors.csv, orders.csv, failures.csv, summary.json{', figures' if plots else ''})",
+                  soft_wrap=True, highlight=False)
+    console.print(f"report: {report}", soft_wrap=True, highlight=False)
     return summary
 
 
-def _study_figures(st, where: Path, label: str, quantities) -> None:
+def _study_figures(st, where: Path, label: str, quantities, orders) -> None:
     """Overlays in the manner of Figures 5-2, 5-4, 5-6, errors in time, and convergence with fitted orders."""
-    import numpy as np
-
     from equipoise.report.plots import plot_error_time, plot_error_vs_step, plot_overlay, save_figure
 
     ref0 = next(iter(st.references.values()))
@@ -135,15 +145,10 @@ def _study_figures(st, where: Path, label: str, quantities) -> None:
                         where / f"comparison_dt{d:g}.png")
             save_figure(plot_error_time(runs, ref, quantities, title=f"{label}, H = {d:g} s: error"),
                         where / f"error_time_dt{d:g}.png")
-    for q in quantities:
-        series = {}
-        for lab in dict.fromkeys(r["scheme"] for r in st.rows):
-            h, e = st.errors(lab, q)
-            if np.unique(h).size >= 2 and np.all(e > 0):
-                series[lab] = (h, e)
-        if series:
-            save_figure(plot_error_vs_step(series, quantity=q, step_label="macro step H [s]",
-                                           title=f"{label}: convergence of {q}"), where / f"convergence_{q}.png")
+    rows = [r for r in st.rows if r["quantity"] in quantities]
+    if rows:
+        save_figure(plot_error_vs_step(rows, quantities, orders=orders, step_label="macro step H [s]",
+                                       title=f"{label}: convergence"), where / "convergence.png")
 
 
 def _finite(obj):
@@ -157,22 +162,39 @@ def _finite(obj):
     return None if isinstance(obj, float) and not math.isfinite(obj) else obj
 
 
-def _print_table(title, st, quantities, schs, dts) -> None:
-    table = Table(title=title)
+def _compact_table(title: str, **kw) -> Table:
+    """A table that fits an 80-column terminal: a rule under the header only, one space between columns."""
+    return Table(title=title, box=box.SIMPLE_HEAD, padding=(0, 1), pad_edge=False, **kw)
+
+
+def _print_table(title, st, quantities, schs, dts, orders) -> None:
+    table = _compact_table(title)
     table.add_column("scheme", no_wrap=True)
-    table.add_column("H [s]", justify="right")
+    table.add_column(Text("H [s]"), justify="right", no_wrap=True)  # Text: "[s]" is not markup
     for q in quantities:
         table.add_column(q, justify="right", no_wrap=True)
-    failed = {(f["scheme"], f["dt"]): f["error"] for f in st.failures}
+    failed = {(f["method"], f["dt"]): f["error"] for f in st.failures}
     for s in schs:
         for d in sorted(dts, reverse=True):
             if (s.label, d) in failed:
                 table.add_row(s.label, f"{d:g}", *[failed[(s.label, d)].replace("Coupling", "").replace("Error", "")]
                               * len(quantities))
                 continue
-            vals = {r["quantity"]: r["max_abs_error"] for r in st.rows if r["scheme"] == s.label and r["dt"] == d}
+            vals = {r["quantity"]: r["max_abs_error"] for r in st.rows if r["method"] == s.label and r["dt"] == d}
             table.add_row(s.label, f"{d:g}", *[f"{vals[q]:.2e}" for q in quantities])
     console.print(table)
+    fits = {(o["method"], o["quantity"]): o for o in orders}
+    table = _compact_table("fitted order (least-squares slope of log error against log H)")
+    table.add_column("scheme", no_wrap=True)
+    for q in quantities:
+        table.add_column(q, justify="right", no_wrap=True)
+    for s in schs:
+        if any((s.label, q) in fits for q in quantities):
+            table.add_row(s.label, *[order_cell(fits[(s.label, q)]) if (s.label, q) in fits else "–"
+                                     for q in quantities])
+    console.print(table)
+    if any(o["steps_at_floor"] for o in orders):
+        console.print(FLOOR_NOTE)
 
 
 def run_stability_study(*, schemes, mass_ratios, stiffnesses, steps: int, substeps: int, h_min: float,
@@ -182,6 +204,7 @@ def run_stability_study(*, schemes, mass_ratios, stiffnesses, steps: int, subste
     from equipoise.report.cosim_plots import plot_stability
     from equipoise.report.plots import save_figure
     from equipoise.results.jsonable import write_json
+    from equipoise.results.table import write_rows_csv
 
     schs = _schemes(schemes or DEFAULT_STABILITY_SCHEMES)
     if not (0 < h_min < h_max):
@@ -190,47 +213,46 @@ def run_stability_study(*, schemes, mass_ratios, stiffnesses, steps: int, subste
     bad += [f"--k {k:g}" for k in stiffnesses if not (math.isfinite(k) and k > 0)]
     if bad:
         raise UserError(f"mass ratios and stiffnesses must be finite and > 0: {', '.join(bad)}")
-    rows = stability_study(schs, mass_ratios=mass_ratios, stiffnesses=stiffnesses, steps=steps, substeps=substeps,
-                           h_min=h_min, h_max=h_max, iterations=iterations,
-                           progress=lambda r, k, f: console.print(f"  mass ratio {r:g}, k = {k:g}: " + ", ".join(
-                               f"{a} {b:.2g}" for a, b in f.items()), highlight=False))
+    total = len(mass_ratios) * len(stiffnesses) * (len(schs) + 1)
+    with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                  console=progress_console, transient=True) as bar:
+        task = bar.add_task("stability limits", total=total)
+
+        def advance(row):
+            bar.update(task, advance=1, description=f"mass ratio {row['mass_ratio']:g}, k = {row['k']:g} N/m")
+
+        rows = stability_study(schs, mass_ratios=mass_ratios, stiffnesses=stiffnesses, steps=steps,
+                               substeps=substeps, h_min=h_min, h_max=h_max, iterations=iterations, progress=advance)
     out.mkdir(parents=True, exist_ok=True)
-    _write_rows(out / "stability.csv", rows, ("scheme", "mass_ratio", "mass", "k", "H_max"))
+    write_rows_csv(rows, out / "stability.csv", ("scheme", "mass_ratio", "mass", "k", "H_max"))
     write_json(out / "summary.json", {"schemes": [s.label for s in schs], "steps": steps, "substeps": substeps,
                                       "h_min": h_min, "h_max": h_max, "iterations": iterations, "rows": rows})
     if plots:
         save_figure(plot_stability(rows, h_min=h_min, title=f"largest stable macro step ({steps} steps, equipment "
                                                            f"sub-steps {substeps}; x: unstable at {h_min:g} s)"),
                     out / "stability.png")
-    labels = list(dict.fromkeys(r["scheme"] for r in rows))
-    table = Table(title=f"largest stable macro step [s] (0: unstable at {h_min:g} s; {h_max:g}: the cap)")
-    table.add_column("mass ratio")
-    table.add_column("k [N/m]", justify="right")
-    for lab in labels:
-        table.add_column(lab, justify="right")
-    for ratio in mass_ratios:
-        for k in stiffnesses:
-            vals = {r["scheme"]: r["H_max"] for r in rows if r["mass_ratio"] == ratio and r["k"] == k}
-            table.add_row(f"{ratio:g}", f"{k:g}", *[f"{vals[lab]:.2g}" for lab in labels])
-    console.print(table)
+    _print_stability(rows, mass_ratios, stiffnesses, h_min, h_max)
     report = write_folder_report(out, "co-simulation stability study")
-    console.print(f"wrote {out}/ (stability.csv, summary.json{', stability.png' if plots else ''})")
-    console.print(f"report: {report}")
+    console.print(f"wrote {out}/ (stability.csv, summary.json{', stability.png' if plots else ''})",
+                  soft_wrap=True, highlight=False)
+    console.print(f"report: {report}", soft_wrap=True, highlight=False)
     return rows
 
 
-def _write_rows(path: Path, rows, columns) -> Path:
-    import csv
-    import io
-
-    from equipoise.results.atomic import atomic_write_text
-
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(columns)
-    for r in rows:
-        w.writerow([repr(v) if isinstance(v, float) else v for v in (r[c] for c in columns)])
-    return atomic_write_text(path, buf.getvalue())
+def _print_stability(rows, mass_ratios, stiffnesses, h_min: float, h_max: float) -> None:
+    """Each result once: one table per stiffness, schemes down, equipment/link-2 mass ratios across."""
+    labels = list(dict.fromkeys(r["scheme"] for r in rows))
+    H = {(r["scheme"], r["mass_ratio"], r["k"]): r["H_max"] for r in rows}
+    console.print(f"largest stable macro step H [s] (0: unstable at {h_min:g} s; {h_max:g}: the cap)", markup=False,
+                  highlight=False)
+    for k in stiffnesses:
+        table = _compact_table(f"k = {k:g} N/m")
+        table.add_column("scheme \\ mass ratio", no_wrap=True)
+        for ratio in mass_ratios:
+            table.add_column(f"{ratio:g}", justify="right", no_wrap=True)
+        for lab in labels:
+            table.add_row(lab, *[f"{H[(lab, ratio, k)]:.2g}" for ratio in mass_ratios])
+        console.print(table)
 
 
 def study_cosim_cmd(

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from rich import box
 from rich.console import Console
 from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 from rich.table import Table
+from rich.text import Text as RichText
 
 from equipoise.cases import INITIAL_ANGLES
 from equipoise.report.plots import plot_overlay
@@ -46,9 +48,11 @@ DEMO_COLUMNS = ("case", "θ1(3 s) [rad]", "θ2(3 s) [rad]", "max |r| [m]", "max 
 
 def run_demo(*, out: Path, console: Console, animation: bool = True) -> list[Path]:
     """Simulate the three initial positions; write each run's folder and report, and an overview report."""
-    table = Table(title="two-link + spring-mass-damper, monolithic reference, 3 s")
-    for col in DEMO_COLUMNS:
-        table.add_column(col, justify="right")
+    table = Table(title="two-link + spring-mass-damper, monolithic reference, 3 s", box=box.SIMPLE_HEAD,
+                  padding=(0, 1), pad_edge=False)
+    for col in DEMO_COLUMNS:  # units on a line of their own (as Text: "[rad]" is not markup), within 80 columns
+        table.add_column(RichText(col.replace(" [", "\n[")), justify="left" if col == "case" else "right",
+                         no_wrap=col == "case")
     rows, runs, reports = [], {}, []
     for variant in INITIAL_ANGLES:
         target = resolve("two-link-smd", variant)

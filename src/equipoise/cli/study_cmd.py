@@ -6,11 +6,13 @@ and ``stability`` from :mod:`equipoise.cli.cosim_cmd`, registered in
 :mod:`equipoise.cli.app`.
 
 Options that take several values (``multiple=True``: ``List[...]`` in typer)
-accept them either by repeating the flag, ``--dt 0.01 --dt 0.001``, or listed
-after one flag, ``--dt 0.01 0.001``: :class:`MultiValueGroup` rewrites the
-second form into the first before parsing.  A listed value must be a number
-for a numeric option, or one of the choices for a choice option, so a
-positional argument after the list is not swallowed.
+accept them by repeating the flag, ``--dt 0.01 --dt 0.001``, listed after one
+flag, ``--dt 0.01 0.001`` (the documented form), or comma-separated,
+``--dt 0.01,0.001``: :class:`MultiValueGroup` rewrites the other forms into
+the first before parsing.  A listed value must be a number for a numeric
+option, or one of the choices for a choice option, so a positional argument
+after the list is not swallowed.  The root ``equipoise`` app uses the same
+group, so ``predict-sweep --masses 0.2 0.5`` reads like ``study --dt``.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from pathlib import Path
 from typing import List, Optional
 
 import typer
+from rich import box
 from rich.console import Console
 from rich.table import Table
 from typer.core import TyperGroup
@@ -58,8 +61,16 @@ def _value_test(param):
     return is_number
 
 
+def _split_commas(test, tok: str) -> list[str]:
+    """``"0.2,0.5"`` as ``["0.2", "0.5"]`` when every part is a value of the option, else ``[tok]``."""
+    if test is None or "," not in tok:
+        return [tok]
+    parts = [p.strip() for p in tok.split(",") if p.strip()]
+    return parts if parts and all(test(p) for p in parts) else [tok]
+
+
 def expand_multi_values(command, args: list[str]) -> list[str]:
-    """Rewrite ``--opt a b`` as ``--opt a --opt b`` for ``command``'s multiple-valued options."""
+    """Rewrite ``--opt a b`` and ``--opt a,b`` as ``--opt a --opt b`` for ``command``'s multiple-valued options."""
     multi = {o: _value_test(p) for p in getattr(command, "params", ()) if getattr(p, "multiple", False)
              for o in getattr(p, "opts", ())}
     out: list[str] = []
@@ -68,16 +79,26 @@ def expand_multi_values(command, args: list[str]) -> list[str]:
         if tok == "--":
             return out + args[k:]
         if need_value:
-            out.append(tok)
+            vals = _split_commas(multi[opt], tok)
+            out.append(vals[0])
+            for v in vals[1:]:
+                out += [opt, v]
             need_value = False
             continue
-        if opt is not None and multi[opt] is not None and not tok.startswith("--") and multi[opt](tok):
-            out += [opt, tok]
-            continue
+        if opt is not None and multi[opt] is not None and not tok.startswith("--"):
+            vals = _split_commas(multi[opt], tok)
+            if all(multi[opt](v) for v in vals):
+                for v in vals:
+                    out += [opt, v]
+                continue
         opt = None
-        name = tok.split("=", 1)[0]
+        name, eq, value = tok.partition("=")
         if name in multi:
-            opt, need_value = name, "=" not in tok
+            opt, need_value = name, not eq
+            if eq:
+                vals = _split_commas(multi[name], value)
+                out += [tok] if len(vals) == 1 else [t for v in vals for t in (name, v)]
+                continue
         out.append(tok)
     return out
 
@@ -116,23 +137,40 @@ _RTOL = typer.Option(None, "--rtol", help="reference (CVODES) relative tolerance
 _PLOTS = typer.Option(True, "--plots/--no-plots", help="write the overlay and convergence figures")
 
 
+def order_cell(record: dict) -> str:
+    """A fitted order for a table: ``–`` when none, ``*`` when steps at the reference's floor were left out."""
+    p = record["fitted_order"]
+    if p is None:
+        return "–*" if record["steps_at_floor"] else "–"
+    return f"{p:.2f}*" if record["steps_at_floor"] else f"{p:.2f}"
+
+
+FLOOR_NOTE = ("* fitted without the steps whose error is at the reference's own error floor "
+              "(the difference from a reference at 10× its tolerances)")
+
+
 def _print_result(res, files) -> None:
     """One table per solver: max |error| per quantity (rows) and step (columns), and the fitted order."""
+    floored = False
     for s in res.meta["solvers"]:
-        table = Table(title=f"{res.label}: driven {res.kind}, {s}: max |error| against the reference")
+        table = Table(title=f"{res.label}: driven {res.kind}, {s}: max |error|", box=box.SIMPLE_HEAD,
+                      padding=(0, 1), pad_edge=False)
         table.add_column("quantity", no_wrap=True)
         for dt in res.meta["dts"]:
-            table.add_column(f"dt = {dt:g} s", justify="right", no_wrap=True)
+            table.add_column(f"dt {dt:g} s", justify="right", no_wrap=True)
         table.add_column("order", justify="right", no_wrap=True)
         for q in res.quantities:
-            p = res.order(s, q)
+            rec = res.order_record(s, q)
+            floored = floored or bool(rec["steps_at_floor"])
             table.add_row(q, *(f"{res.error(dt, s, q)['max_abs_error']:.3e}" for dt in res.meta["dts"]),
-                          "–" if p is None else f"{p:.2f}")
+                          order_cell(rec))
         console.print(table)
+    if floored:
+        console.print(FLOOR_NOTE)
     what = "orders.csv, summary.json and figures" if "convergence" in files else "orders.csv and summary.json"
     report = write_folder_report(files["errors"].parent, f"{res.label}: driven {res.kind} study")
-    console.print(f"wrote {files['errors']}, {what} to {files['errors'].parent}/")
-    console.print(f"report: {report}")
+    console.print(f"wrote {files['errors']}, {what} to {files['errors'].parent}/", soft_wrap=True, highlight=False)
+    console.print(f"report: {report}", soft_wrap=True, highlight=False)
 
 
 def _run(kind: str, target: str, case, dt, solver, t_end, rtol, out: Path, plots: bool) -> None:

@@ -31,20 +31,16 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import casadi as ca
-import matplotlib
+import numpy as np
+from matplotlib import animation as mpl_animation
+from matplotlib.lines import Line2D
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib import animation as mpl_animation  # noqa: E402
-from matplotlib.lines import Line2D  # noqa: E402
-
-from equipoise.system.assembly import System  # noqa: E402
-from equipoise.dynamics.kernel import forward_kinematics  # noqa: E402
-from equipoise.results.atomic import atomic_output  # noqa: E402
-from equipoise.results.compare import sample  # noqa: E402
-from equipoise.report.plots import color_for  # noqa: E402
-from equipoise.results.trajectory import Trajectory  # noqa: E402
+from equipoise.system.assembly import System
+from equipoise.dynamics.kernel import forward_kinematics
+from equipoise.results.atomic import atomic_output
+from equipoise.results.compare import sample
+from equipoise.report.plots import color_for, new_figure
+from equipoise.results.trajectory import Trajectory
 
 SPRING_KINDS = ("spring-mass-damper", "point-mass-spring")
 PLANES = {"xy": (0, 1), "xz": (0, 2), "yz": (1, 2)}
@@ -243,7 +239,8 @@ def animate(system: System, traj: Trajectory, path: str | Path, *, reference: Tr
     scene = _scene(system, pts, layout, pl, rest_length=rest, exaggerate=exaggerate)
     ghost = None if ghost_pts is None else _scene(system, ghost_pts, layout, pl, rest_length=rest,
                                                   exaggerate=exaggerate)
-    fig, ax = plt.subplots(figsize=(5.2, 5.2))
+    fig = new_figure(figsize=(5.2, 5.2))  # its own Agg canvas: the user's backend is left alone
+    ax = fig.subplots()
     pad = 0.15 * size + rest
     ax.set_xlim(lo[0] - pad, hi[0] + pad)
     ax.set_ylim(lo[1] - pad, hi[1] + pad)
@@ -269,15 +266,12 @@ def animate(system: System, traj: Trajectory, path: str | Path, *, reference: Tr
         clock.set_text(f"t = {times[k]:.2f} s")
 
     dynamic = _all(artists) + (_all(ghost_artists) if ghost_artists else []) + [clock]
-    try:
-        with atomic_output(path) as tmp:
-            if suffix == ".gif":
-                _write_gif(fig, dynamic, update, n, fps, tmp, dpi)
-            else:
-                anim = mpl_animation.FuncAnimation(fig, lambda k: update(k) or [], frames=n, blit=False)
-                anim.save(str(tmp), writer=mpl_animation.FFMpegWriter(fps=fps), dpi=dpi)
-    finally:
-        plt.close(fig)
+    with atomic_output(path) as tmp:
+        if suffix == ".gif":
+            _write_gif(fig, dynamic, update, n, fps, tmp, dpi)
+        else:
+            anim = mpl_animation.FuncAnimation(fig, lambda k: update(k) or [], frames=n, blit=False)
+            anim.save(str(tmp), writer=mpl_animation.FFMpegWriter(fps=fps), dpi=dpi)
     return path
 
 

@@ -10,19 +10,20 @@ from typing import Sequence
 
 import numpy as np
 
-from equipoise.report.plots import PALETTE, plt
+from equipoise.report.plots import PALETTE, new_figure
 
 MARKERS = ("o", "s", "^", "D", "v", "P", "*", "X")
 
 
-def plot_stability(rows: Sequence[dict], *, h_min: float, title: str = "") -> "plt.Figure":
+def plot_stability(rows: Sequence[dict], *, h_min: float, title: str = "") -> "Figure":
     """Largest stable macro step against the equipment/link mass ratio, one panel per stiffness.
 
     Rows with ``H_max == 0`` (unstable even at ``h_min``) are drawn as crosses on ``h_min``.
     """
     ks = sorted({r["k"] for r in rows})
     labels = list(dict.fromkeys(r["scheme"] for r in rows))
-    fig, axes = plt.subplots(1, len(ks), figsize=(3.9 * len(ks), 4.0), sharey=True, squeeze=False)
+    fig = new_figure(figsize=(3.9 * len(ks), 4.0))
+    axes = fig.subplots(1, len(ks), sharey=True, squeeze=False)
     for ax, k in zip(axes[0], ks):
         for j, lab in enumerate(labels):
             pts = sorted((r["mass_ratio"], r["H_max"]) for r in rows if r["k"] == k and r["scheme"] == lab)
@@ -34,7 +35,8 @@ def plot_stability(rows: Sequence[dict], *, h_min: float, title: str = "") -> "p
         ax.set_xlabel("equipment mass / link-2 mass")
         ax.grid(alpha=0.3, which="both")
     axes[0, 0].set_ylabel("largest stable macro step [s]")
-    axes[0, -1].legend(fontsize=7)
+    if len(labels) > 1:
+        axes[0, -1].legend(fontsize=7)
     fig.suptitle(title or "stability limits")
     fig.tight_layout()
     return fig

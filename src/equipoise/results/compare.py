@@ -1,5 +1,12 @@
 """Comparing results: errors on a common time grid, ``errors.csv``, fitted orders.
 
+``errors.csv`` has one schema, whatever study writes it (driven solves,
+co-simulation, or a user's own comparison): :data:`ERRORS_CSV_COLUMNS`,
+``case, method, dt, quantity, unit, max_abs_error, rms_error, t_at_max``
+(one row per case, method, step and quantity).  :func:`fit_orders` turns such
+rows into fitted orders, leaving out the steps whose error is at the
+reference's own error floor.
+
 The common grid is always the *result's* grid: the reference is sampled onto
 it (:func:`sample`).  Where every result time is also a reference time (the
 same grid, or a finer reference that contains it), the reference samples are
@@ -15,8 +22,6 @@ samples, with the time of the largest error.
 
 from __future__ import annotations
 
-import csv
-import io
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable, Mapping, Sequence
@@ -24,13 +29,17 @@ from typing import Iterable, Mapping, Sequence
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from equipoise.results.atomic import atomic_write_text
+from equipoise.results.table import read_rows_csv, write_rows_csv
 from equipoise.results.trajectory import Trajectory
 
 # two times closer than this (relative to the span) are the same grid point
 GRID_MATCH_RTOL = 1e-9
 
 ERROR_COLUMNS = ("quantity", "unit", "max_abs_error", "rms_error", "t_at_max")
+# the key columns of every errors.csv: what was compared (the case's label), by which method, at which step
+ERROR_KEY_COLUMNS = ("case", "method", "dt")
+ERRORS_CSV_COLUMNS = (*ERROR_KEY_COLUMNS, *ERROR_COLUMNS)
+ORDER_COLUMNS = ("case", "method", "quantity", "fitted_order", "steps_fitted", "steps_at_floor")
 
 
 def sample(reference: Trajectory, t: np.ndarray, names: Sequence[str]) -> dict[str, np.ndarray]:
@@ -73,9 +82,9 @@ class QuantityError:
     rms_error: float
     t_at_max: float
 
-    def row(self, **keys) -> dict:
-        """This error as an ``errors.csv`` row, after the caller's key columns."""
-        return {**keys, "quantity": self.quantity, "unit": self.unit, "max_abs_error": self.max_abs_error,
+    def row(self, *, method: str, dt: float, case: str = "") -> dict:
+        """This error as an ``errors.csv`` row (:data:`ERRORS_CSV_COLUMNS`)."""
+        return {"case": case, "method": method, "dt": float(dt), "quantity": self.quantity, "unit": self.unit, "max_abs_error": self.max_abs_error,
                 "rms_error": self.rms_error, "t_at_max": self.t_at_max}
 
 
@@ -97,9 +106,13 @@ class ErrorTable:
                 return e
         raise KeyError(f"no error for '{quantity}'; compared {[e.quantity for e in self.errors]}")
 
-    def rows(self, **keys) -> list[dict]:
-        """``errors.csv`` rows, each starting with the key columns ``keys`` (e.g. ``dt=1e-3, solver="rk4"``)."""
-        return [e.row(**keys) for e in self.errors]
+    def rows(self, *, method: str, dt: float, case: str = "") -> list[dict]:
+        """``errors.csv`` rows (:data:`ERRORS_CSV_COLUMNS`) of this comparison of ``method`` at step ``dt``."""
+        return [e.row(method=method, dt=dt, case=case) for e in self.errors]
+
+    def max_abs_error(self) -> float:
+        """The largest ``max_abs_error`` over the quantities compared."""
+        return max(e.max_abs_error for e in self.errors)
 
 
 def compare(result: Trajectory, reference: Trajectory, quantities: Iterable[str] | None = None) -> ErrorTable:
@@ -123,34 +136,18 @@ def compare(result: Trajectory, reference: Trajectory, quantities: Iterable[str]
     return ErrorTable(tuple(out))
 
 
-def write_errors_csv(rows: Iterable[Mapping], path: str | Path, key_columns: Sequence[str] = ()) -> Path:
-    """Write ``errors.csv`` atomically: ``key_columns``, then ``quantity, unit, max_abs_error, rms_error, t_at_max``.
+def write_errors_csv(rows: Iterable[Mapping], path: str | Path) -> Path:
+    """Write ``errors.csv`` atomically, columns :data:`ERRORS_CSV_COLUMNS`, floats in ``repr`` (exact).
 
-    ``rows`` are mappings such as :meth:`ErrorTable.rows` gives; every row
-    must have every key column.  Floats are written with ``repr`` (exact).
+    ``rows`` are mappings such as :meth:`ErrorTable.rows` gives; a row that
+    lacks a column is a ``ValueError``.
     """
-    columns = [*key_columns, *ERROR_COLUMNS]
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(columns)
-    for i, r in enumerate(rows):
-        missing = [c for c in columns if c not in r]
-        if missing:
-            raise ValueError(f"errors row {i} lacks {missing}")
-        w.writerow([repr(v) if isinstance(v, float) else v for v in (r[c] for c in columns)])
-    return atomic_write_text(path, buf.getvalue())
+    return write_rows_csv(rows, path, ERRORS_CSV_COLUMNS)
 
 
 def read_errors_csv(path: str | Path) -> list[dict]:
     """Rows of an ``errors.csv``; fields that parse as numbers become floats."""
-    def value(s: str):
-        try:
-            return float(s)
-        except ValueError:
-            return s
-
-    with open(path, newline="") as fh:
-        return [{k: value(v) for k, v in r.items()} for r in csv.DictReader(fh)]
+    return read_rows_csv(path)
 
 
 def fit_loglog(steps: Sequence[float], errors: Sequence[float]) -> tuple[float, float]:
@@ -172,7 +169,7 @@ def fit_order(steps: Sequence[float], errors: Sequence[float]) -> float:
     return fit_loglog(steps, errors)[0]
 
 
-def order_series(rows: Iterable[Mapping], *, quantity: str, step_key: str = "dt", group_key: str = "solver",
+def order_series(rows: Iterable[Mapping], *, quantity: str, step_key: str = "dt", group_key: str = "method",
                  error_key: str = "max_abs_error") -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """``{group: (steps, errors)}`` for one quantity from ``errors.csv`` rows, sorted by step."""
     groups: dict[str, list[tuple[float, float]]] = {}
@@ -182,3 +179,40 @@ def order_series(rows: Iterable[Mapping], *, quantity: str, step_key: str = "dt"
     if not groups:
         raise KeyError(f"no rows for quantity '{quantity}'")
     return {g: tuple(np.array(v) for v in zip(*sorted(pts))) for g, pts in groups.items()}
+
+
+def fit_orders(rows: Iterable[Mapping], *, floors: Mapping[str, float] | None = None) -> list[dict]:
+    """Fitted orders of ``errors.csv`` rows, per case, method and quantity (:func:`fit_order` of max errors).
+
+    ``floors`` maps a quantity to the reference's error floor: a step whose
+    error is at or below it measures the reference, not the method, and is
+    left out of the fit (listed in ``steps_at_floor``).  Steps with a zero or
+    non-finite error are left out too.  ``fitted_order`` is ``None`` with
+    fewer than two distinct steps left; ``orders_between_steps`` are the
+    slopes between consecutive fitted steps.
+    """
+    floors = floors or {}
+    groups: dict[tuple, list[tuple[float, float]]] = {}
+    for r in rows:
+        groups.setdefault((r["case"], r["method"], r["quantity"]), []).append(
+            (float(r["dt"]), float(r["max_abs_error"])))
+    out = []
+    for (case, method, q), pts in groups.items():
+        pts.sort()
+        floor = floors.get(q)
+        usable = [(h, e) for h, e in pts if np.isfinite(e) and e > 0]
+        at_floor = [h for h, e in usable if floor is not None and e <= floor]
+        fitted = [(h, e) for h, e in usable if h not in at_floor]
+        h, e = np.array([p[0] for p in fitted]), np.array([p[1] for p in fitted])
+        order = fit_order(h, e) if np.unique(h).size >= 2 else None
+        between = [float(np.log(e[i + 1] / e[i]) / np.log(h[i + 1] / h[i])) for i in range(h.size - 1)]
+        out.append({"case": case, "method": method, "quantity": q, "fitted_order": order,
+                    "steps_fitted": h.tolist(), "steps_at_floor": at_floor, "orders_between_steps": between,
+                    "error_floor": floor})
+    return out
+
+
+def orders_csv_rows(orders: Iterable[Mapping]) -> list[dict]:
+    """:func:`fit_orders`'s records as ``orders.csv`` rows (:data:`ORDER_COLUMNS`: counts of steps)."""
+    return [{"case": o["case"], "method": o["method"], "quantity": o["quantity"], "fitted_order": o["fitted_order"],
+             "steps_fitted": len(o["steps_fitted"]), "steps_at_floor": len(o["steps_at_floor"])} for o in orders]
