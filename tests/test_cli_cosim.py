@@ -8,6 +8,7 @@ from typer.testing import CliRunner
 
 from equipoise.cli import app
 from equipoise.results import Trajectory
+from equipoise.results.compare import ERRORS_CSV_COLUMNS
 
 runner = CliRunner()
 
@@ -52,13 +53,17 @@ def test_study_cosim_writes_errors_and_figures(tmp_path):
     assert (out / "report.html").is_file()  # every study writes its report
     with open(out / "errors.csv", newline="") as fh:
         rows = list(csv.DictReader(fh))
-    assert set(("scheme", "dt", "quantity", "max_abs_error", "rms_error")) <= set(rows[0])
-    assert {r["scheme"] for r in rows} == {"zoh-jacobi", "implicit3-c1"}  # extrapolate1 diverges here
+    assert tuple(rows[0]) == ERRORS_CSV_COLUMNS  # the one schema, as the driven studies write it
+    assert {r["method"] for r in rows} == {"zoh-jacobi", "implicit3-c1"}  # extrapolate1 diverges here
+    assert {r["case"] for r in rows} == {"two-link-smd (intermediate)"}
     assert {float(r["dt"]) for r in rows} == {0.01, 0.005}
     with open(out / "failures.csv", newline="") as fh:
         fails = list(csv.DictReader(fh))
-    assert {f["scheme"] for f in fails} == {"extrapolate1-jacobi"} and len(fails) == 2
-    for name in ("comparison_dt0.01.png", "convergence_theta1.png", "error_time_dt0.005.png"):
+    assert {f["method"] for f in fails} == {"extrapolate1-jacobi"} and len(fails) == 2
+    with open(out / "orders.csv", newline="") as fh:
+        orders = {(o["method"], o["quantity"]): o for o in csv.DictReader(fh)}
+    assert 0.7 < float(orders[("zoh-jacobi", "theta1")]["fitted_order"]) < 1.4
+    for name in ("comparison_dt0.01.png", "convergence.png", "error_time_dt0.005.png"):
         assert (out / name).stat().st_size > 1000
     s = json.loads((out / "summary.json").read_text())
     order = s["runs"]["two-link-smd (intermediate)"]["orders"]["zoh-jacobi"]["theta1"]
@@ -75,6 +80,11 @@ def test_study_stability_tiny(tmp_path):
         rows = {r["scheme"]: float(r["H_max"]) for r in csv.DictReader(fh)}
     # heavy equipment (added-mass ratio ≈ 8): zoh is unstable at every step, implicit up to the cap
     assert rows["zoh-jacobi"] == 0.0 and rows["implicit3-c1"] == 0.01 and "monolithic-rk4" in rows
+    # each result is printed once, in the table (progress goes to stderr, as a bar)
+    out_lines = r.stdout.splitlines()
+    for label in ("zoh-jacobi", "implicit3-c1", "monolithic-rk4"):
+        assert sum(label in ln for ln in out_lines) == 1, r.stdout
+    assert "mass ratio 2.5, k" not in r.stdout
 
 
 def test_stability_study_refuses_non_positive_mass_ratio_or_stiffness(tmp_path):
@@ -82,3 +92,39 @@ def test_stability_study_refuses_non_positive_mass_ratio_or_stiffness(tmp_path):
     assert r.exit_code == 2
     text = " ".join(r.output.split())  # rich wraps long lines at the terminal width
     assert "--mass-ratio -1" in text and "--k 0" in text
+
+
+def _run80(*args):
+    """The CLI in a fresh process at 80 columns: (stdout lines, stdout)."""
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "COLUMNS": "80"}
+    p = subprocess.run([sys.executable, "-m", "equipoise", *args], capture_output=True, text=True, env=env,
+                       stdin=subprocess.DEVNULL, timeout=600)
+    assert p.returncode == 0, p.stdout + p.stderr
+    return p.stdout.splitlines(), p.stdout
+
+
+def test_tables_fit_80_columns_with_their_names_and_units_whole(tmp_path):
+    lines, text = _run80("demo", "--no-animation", "--out", str(tmp_path / "demo"))
+    table = [ln for ln in lines if "report:" not in ln and "results:" not in ln]
+    assert max(map(len, table)) <= 80
+    for word in ("intermediate", "horizontal", "θ1(3 s)", "[rad]", "[m]", "[N]", "[J]", "[s]"):
+        assert word in text, word
+    lines, text = _run80("study", "cosim", "two-link-smd", "--case", "intermediate", "--scheme", "zoh-gauss-seidel",
+                         "extrapolate2-gauss-seidel", "--dt", "0.01", "0.005", "--t-end", "0.1", "--no-plots",
+                         "--out", str(tmp_path / "cosim"))
+    assert max(len(ln) for ln in lines if not ln.startswith(("wrote", "report:"))) <= 80
+    for word in ("zoh-gauss-seidel", "extrapolate2-gauss-seidel", "H [s]", "theta1", "smd.r"):
+        assert word in text, word
+    assert "…" not in text
+    lines, text = _run80("study", "stability", "--scheme", "zoh", "extrapolate3-gauss-seidel", "iterate3-aitken",
+                         "implicit", "--mass-ratio", "0.01", "0.1", "0.25", "1", "10", "--k", "1e4", "--steps", "5",
+                         "--iterations", "1", "--h-min", "1e-3", "--h-max", "0.01", "--no-plots",
+                         "--out", str(tmp_path / "stab"))
+    assert max(len(ln) for ln in lines if not ln.startswith(("wrote", "report:"))) <= 80
+    for word in ("extrapolate3-gauss-seidel", "iterate3-aitken", "monolithic-rk4", "H [s]"):
+        assert word in text, word
+    assert "…" not in text

@@ -111,3 +111,19 @@ def test_nodes_override_a_problem_files_grid(tmp_path):
     assert res.exit_code == 0, res.output
     summary = json.loads((out / "summary.json").read_text())
     assert summary["layout"].startswith("hermite-simpson, N = 12:")
+
+
+def test_predict_sweep_lists_are_space_separated_like_study(monkeypatch, tmp_path):
+    """--masses 0.2 0.5 (as `study --dt 0.01 0.001`), repeated flags and commas all read the same list."""
+    import equipoise.cli.predict_cmd as predict_cmd
+
+    seen = []
+    monkeypatch.setattr(predict_cmd, "run_sweep", lambda **kw: seen.append((kw["masses"], kw["stiffnesses"])))
+    for args in (["--masses", "0.2", "0.5", "--stiffness", "1e3", "1e4"],
+                 ["--masses", "0.2", "--masses", "0.5", "--stiffness", "1e3", "--stiffness", "1e4"],
+                 ["--masses", "0.2,0.5", "--stiffness=1e3,1e4"]):
+        res = runner.invoke(app, ["predict-sweep", *args, "--out", str(tmp_path)])
+        assert res.exit_code == 0, res.output
+    assert [(list(m), list(k)) for m, k in seen] == [([0.2, 0.5], [1e3, 1e4])] * 3
+    res = runner.invoke(app, ["predict-sweep", "--masses", "heavy", "--out", str(tmp_path)])
+    assert res.exit_code == 2 and "Invalid value for '--masses'" in " ".join(res.output.split())  # typer's check

@@ -17,9 +17,10 @@ from rich.table import Table
 from equipoise.cli.common import UserError, resolve, run_guarded
 from equipoise.cli.cosim_cmd import study_cosim_cmd, study_stability_cmd
 from equipoise.cli.predict_cmd import register as register_predict
-from equipoise.cli.study_cmd import study_app
+from equipoise.cli.study_cmd import MultiValueGroup, study_app
 
-app = typer.Typer(add_completion=False, no_args_is_help=True,
+# MultiValueGroup: every multiple-valued option takes a space-separated list, as the study commands do
+app = typer.Typer(cls=MultiValueGroup, add_completion=False, no_args_is_help=True,
                   help="equipoise: bodies carrying equipment — monolithic reference, co-simulation, prediction.")
 console = Console()
 

@@ -13,7 +13,7 @@ from it) and plots of prediction against reference (the thesis's Figures
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Optional
+from typing import List, Optional
 
 import numpy as np
 import typer
@@ -210,19 +210,13 @@ def _cell(row) -> str:
 
 
 def run_sweep(*, masses, stiffnesses, nodes: int, starts: int, omega: float, out: Path, console: Console) -> list:
-    from equipoise.studies.prediction import lift_sweep
-    from equipoise.results.atomic import atomic_write_text
-    from equipoise.results.jsonable import write_json
+    from equipoise.studies.prediction import lift_sweep, write_sweep
 
     def show(row):
         console.print(f"  m = {row.mass:g} kg, k = {row.k:g} N/m: {row.coupling:24s} {_cell(row)}")
 
     rows = lift_sweep(masses, stiffnesses, intervals=nodes, starts=starts, omega=omega, on_row=show)
-    out.mkdir(parents=True, exist_ok=True)
-    write_json(out / "sweep.json", _finite([r.to_dict() for r in rows]))
-    keys = list(rows[0].to_dict()) if rows else []
-    atomic_write_text(out / "sweep.csv", "\n".join([",".join(keys)] + [",".join(
-        f'"{v}"' if isinstance(v, str) else repr(v) for v in r.to_dict().values()) for r in rows]) + "\n")
+    write_sweep(rows, out)
     schemes = list(dict.fromkeys(r.coupling for r in rows if r.coupling != "simultaneous"))
     table = Table(title=f"lift, Hermite–Simpson {nodes}", box=box.SIMPLE, padding=(0, 1),
                   caption="sim: simultaneous effort; W/X: staggered exchanging wrenches/states, "
@@ -273,19 +267,17 @@ def register(app, console: Console) -> None:
 
     @app.command("predict-sweep")
     def predict_sweep_cmd(
-        masses: str = typer.Option("0.2,0.5,1,1.5,2", "--masses", help="equipment masses in kg, comma-separated"),
-        stiffnesses: str = typer.Option("1e2,1e3,1e4", "--stiffness", help="spring stiffnesses [N/m], comma-separated"),
+        masses: Optional[List[float]] = typer.Option(
+            None, "--masses", help="equipment masses in kg, one or more: --masses 0.2 0.5 (default 0.2 0.5 1 1.5 2)"),
+        stiffnesses: Optional[List[float]] = typer.Option(
+            None, "--stiffness", help="spring stiffnesses in N/m, one or more (default 1e2 1e3 1e4)"),
         nodes: int = typer.Option(100, "--nodes", help="Hermite–Simpson intervals"),
         starts: int = typer.Option(4, "--starts", help="starts of each simultaneous solve"),
         omega: float = typer.Option(0.5, "--omega", help="relaxation factor (fixed) / first factor (Aitken)"),
         out: Path = typer.Option(Path("out/predict-sweep"), "--out", help="output folder"),
     ) -> None:
-        """Lift task: simultaneous vs staggered (each exchange and relaxation) over equipment mass and stiffness."""
-        def parse(text):
-            try:
-                return [float(x) for x in text.split(",") if x.strip()]
-            except ValueError:
-                raise UserError(f"not a comma-separated list of numbers: '{text}'") from None
+        """Lift task: simultaneous vs staggered (each exchange and relaxation) over equipment mass and stiffness.
 
-        run_guarded(lambda: run_sweep(masses=parse(masses), stiffnesses=parse(stiffnesses), nodes=nodes,
-                                      starts=starts, omega=omega, out=out, console=console))
+        Lists are space-separated as in `equipoise study` (--masses 0.2 0.5); commas are read the same."""
+        run_guarded(lambda: run_sweep(masses=masses or [0.2, 0.5, 1.0, 1.5, 2.0], stiffnesses=stiffnesses or [1e2, 1e3, 1e4],
+                                      nodes=nodes, starts=starts, omega=omega, out=out, console=console))

@@ -14,8 +14,10 @@ This is a study (minutes), run from the command line
 
 from __future__ import annotations
 
+import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
+from pathlib import Path
 from typing import Callable, Sequence
 
 import numpy as np
@@ -25,6 +27,8 @@ from equipoise.prediction.coupling import RELAXATIONS, Staggered
 from equipoise.prediction.result import CouplingError, SolverFailedError
 from equipoise.prediction.solve import predict
 from equipoise.prediction.tasks import lift_problem, lift_system
+from equipoise.results.jsonable import write_json
+from equipoise.results.table import write_rows_csv
 
 EXCHANGES = ("wrench", "state")
 
@@ -92,3 +96,13 @@ def lift_sweep(masses: Sequence[float] = (0.2, 0.5, 1.0, 1.5, 2.0), stiffnesses:
                     emit(SweepRow(mass, k, label, True, "converged", r.objective, r.objective - sim.objective,
                                   r.iterations, r.coupling_iterations, time.perf_counter() - t0))
     return rows
+
+
+def write_sweep(rows: Sequence[SweepRow], out: str | Path) -> dict[str, Path]:
+    """``sweep.json`` (NaN as null) and ``sweep.csv`` (one row per :class:`SweepRow`, empty cells for NaN)."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    dicts = [{k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in r.to_dict().items()}
+             for r in rows]
+    columns = [f.name for f in fields(SweepRow)]
+    return {"json": write_json(out / "sweep.json", dicts), "csv": write_rows_csv(dicts, out / "sweep.csv", columns)}
