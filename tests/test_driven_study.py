@@ -133,3 +133,15 @@ def test_study_primary_order_leaves_out_the_reference_floor(tmp_path):
 
     s = json.loads((tmp_path / "summary.json").read_text())
     assert 1e-13 < s["error_floor"]["theta1"] < 1e-10
+
+
+def test_error_floor_is_never_below_round_off():
+    """The vertical case hangs at rest: θ1 of the reference and of its loosened copy differ by round-off
+    only, which must not pass for a floor (a fit through errors of 4e-16 is no order)."""
+    from equipoise.studies.reference import error_floor
+
+    c = get_case("two-link-smd", "vertical")
+    ref = study_primary(c.system, c.x0, t_end=0.2, dts=[0.01]).references[0.01]
+    floors = error_floor(c.system, c.x0, ref, ["theta1", "smd.r"], t_end=0.2, dt=0.01, rtol=1e-14, atol=1e-16)
+    assert floors["theta1"] >= 100 * np.finfo(float).eps * np.pi / 2
+    assert floors["smd.r"] < 1e-12  # r moves: its floor is the measured one, still tiny

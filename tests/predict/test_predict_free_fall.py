@@ -4,7 +4,7 @@ Independent reference: the monolithic assembly integrated by CVODES (rtol
 1e-10), from which the start state and waypoints are taken, as the thesis
 took them from SimMechanics.  The free fall meets every constraint with zero
 torque, so it is the unique minimum-effort motion.  Thresholds are the
-issue's: max |θ − θ_ref| ≤ 1e-5 rad and |r − r_ref| ≤ 1e-6 m over [0, 0.9 s],
+required ones: max |θ − θ_ref| ≤ 1e-5 rad and |r − r_ref| ≤ 1e-6 m over [0, 0.9 s],
 max |τ| ≤ 1e-3 N·m.  The grid (Hermite–Simpson, 180 intervals, h = 5 ms)
 resolves the equipment's fast mode (eigenvalues −50 and −100 1/s): at 90
 intervals θ and τ already pass, r misses by 2×.

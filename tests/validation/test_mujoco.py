@@ -1,4 +1,4 @@
-"""MuJoCo cross-check of the monolithic reference (issues 2 and 3).
+"""MuJoCo cross-check of the monolithic reference.
 
 The same :class:`~equipoise.model.Model` (an assembled ``System.model``, with
 its equipment grafted on) is exported to MJCF by
@@ -29,7 +29,7 @@ Tolerances (measured figures in docs/validation-mujoco.md;
   (:func:`test_residual_is_the_floor`).  Measured ≤ 4.5e-12.
 * Mass matrix 1e-12 kg·m², energies 1e-11 J, site poses 1e-13: round-off
   plus the floor (measured ≤ 2e-14, ≤ 1e-13, ≤ 1.1e-15).
-* Trajectories ``1e-6`` rad and ``1e-7`` m (the issue's figures), velocities
+* Trajectories ``1e-6`` rad and ``1e-7`` m (the required accuracy), velocities
   ``1e-5`` rad/s and m/s (the position bound times the fastest frequency,
   ~70 rad/s for the thesis's spring-mass-damper).  MuJoCo steps RK4 at
   ``1e-4`` s: with ``ω h ≤ 0.01`` its error is far below the reference's,

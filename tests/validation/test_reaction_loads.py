@@ -1,4 +1,4 @@
-"""The thesis's reaction loads at B are the kernel's general wrench (issue 3).
+"""The thesis's reaction loads at B are the kernel's general wrench.
 
 The kernel computes one wrench for any equipment, ``Equipment.wrench``: the
 force ``f`` and moment ``n_B`` (about the site B) that the item exerts on

@@ -1,4 +1,4 @@
-"""The kernel's equations of motion equal the thesis's hand-derived ones (issue 2).
+"""The kernel's equations of motion equal the thesis's hand-derived ones.
 
 For every model, at 100 seeded random states: ``crba`` equals the thesis's
 mass matrix and ``inverse_dynamics(q, v, 0)`` (RNEA with ``a = 0``, joint

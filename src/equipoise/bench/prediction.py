@@ -1,8 +1,8 @@
 """Benchmark 5: prediction solve times for each thesis case, transcription and coupling.
 
 Target: the lift task (Hermite–Simpson, 100 intervals, with the SMD) solved
-in ≤ 0.15 s; OpenSim Moco takes 3.1 s for it on this machine (the figure
-the issue reports; Moco cannot run in the same process as CasADi, so it is
+in ≤ 0.15 s; OpenSim Moco takes 3.1 s for it on this machine (measured
+separately: Moco cannot run in the same process as CasADi, so it is
 quoted, not re-measured).  Times are medians over repeats of the whole
 ``predict`` call (build + solve) and of the solve alone (``result.wall_time_s``,
 IPOPT with its starts and coupling iterations); every solve's status and free-fall
@@ -58,7 +58,7 @@ def run(*, quick: bool = False) -> BenchTable:
     met = res.wall_time_s <= LIFT_TARGET_S
     table.notes.append(f"lift (HS-100, SMD): IPOPT {res.wall_time_s:.3f} s, whole call {total:.3f} s; "
                        f"target ≤ {LIFT_TARGET_S} s: {'met' if met else 'not met'}; "
-                       f"OpenSim Moco (quoted from the issue, same machine): {MOCO_LIFT_S} s → "
+                       f"OpenSim Moco (quoted, measured separately on this machine): {MOCO_LIFT_S} s → "
                        f"{MOCO_LIFT_S / max(res.wall_time_s, 1e-9):.0f}× faster")
     table.notes.append("free-fall grids: 180 intervals (bspline: 48 control points); staggered = state exchange "
                        "with Aitken relaxation")

@@ -131,7 +131,7 @@ def _flat_axis(ax, constant: float, spread: float) -> None:
     d = max(0.05 * abs(constant), 0.05)
     ax.set_ylim(constant - d, constant + d)
     ax.ticklabel_format(axis="y", useOffset=False, style="plain")
-    ax.text(0.5, 0.5, f"constant within round-off (max |Δ| = {spread:.1e})", transform=ax.transAxes,
+    ax.text(0.5, 0.62, f"constant within round-off (max |Δ| = {spread:.1e})", transform=ax.transAxes,
             ha="center", va="center", fontsize=8, color="0.3")
 
 

@@ -7,8 +7,9 @@ the order through such points bends (RK4's "order 3.06" over 0.01, 0.001,
 0.0001 s when its last error is 1.5e-12 rad).  :func:`error_floor` estimates
 that floor per quantity as the largest difference between the reference and a
 second one at ``FLOOR_LOOSENING`` times its tolerances, which is about that
-factor times the reference's own error; the order fits leave out the steps
-whose error is at or below it (:func:`equipoise.results.compare.fit_orders`).
+factor times the reference's own error, and never below round-off; the order
+fits leave out the steps whose error is at or below it
+(:func:`equipoise.results.compare.fit_orders`).
 """
 
 from __future__ import annotations
@@ -22,6 +23,9 @@ from equipoise.simulation.run import simulate
 from equipoise.system.assembly import System
 
 FLOOR_LOOSENING = 10.0
+# the floor is never below round-off: this many ulps of max(1, |quantity|) (a reference at rest, as the
+# vertical case's θ, differs from its loosened copy by round-off alone, which is no floor)
+ROUNDOFF_ULPS = 100.0
 
 
 def reference_runs(system: System, x0, *, t_end: float, dts: Sequence[float], rtol: float, atol: float,
@@ -32,7 +36,8 @@ def reference_runs(system: System, x0, *, t_end: float, dts: Sequence[float], rt
 
 def error_floor(system: System, x0, reference: Trajectory, quantities: Sequence[str], *, t_end: float, dt: float,
                 rtol: float, atol: float, functions=None) -> dict[str, float]:
-    """Per quantity, max |reference − the reference at ``FLOOR_LOOSENING`` × (rtol, atol)| on its grid.
+    """Per quantity, max |reference − the reference at ``FLOOR_LOOSENING`` × (rtol, atol)| on its grid,
+    and at least ``ROUNDOFF_ULPS`` · eps · max(1, max |reference|).
 
     Measured on the horizontal two-link case over 3 s at rtol 1e-14: 1.1e-11 rad in θ1, 2.7e-13 m in r.
     """
@@ -40,4 +45,6 @@ def error_floor(system: System, x0, reference: Trajectory, quantities: Sequence[
                      functions=functions)
     if loose.time.shape != reference.time.shape:
         raise ValueError("the loosened reference does not share the reference's grid")
-    return {q: float(np.max(np.abs(loose[q] - reference[q]))) for q in quantities}
+    eps = np.finfo(float).eps
+    return {q: max(float(np.max(np.abs(loose[q] - reference[q]))),
+                   ROUNDOFF_ULPS * eps * max(1.0, float(np.max(np.abs(reference[q]))))) for q in quantities}
