@@ -1,6 +1,7 @@
 """Prediction problem files (YAML): schema, validation, and the objects they describe.
 
-A file reads ``yaml.safe_load`` only, is checked against a pydantic schema
+A file reads plain YAML only (safe types, nesting and expanded size bounded:
+:func:`equipoise.scenario.yamlread.read_yaml`), is checked against a pydantic schema
 (unknown keys are errors) and then against the system it names; every
 problem of a stage is reported at once in one
 :class:`~equipoise.prediction.problem.InvalidProblemError`.  Example::
@@ -46,6 +47,7 @@ from equipoise.prediction.objectives import Effort, Objective, Tracking
 from equipoise.prediction.problem import EquipmentState, InvalidProblemError, PredictionProblem, StateTarget, equipment_state_from
 from equipoise.prediction.solve import SolverOptions
 from equipoise.prediction.transcription import Transcription
+from equipoise.scenario.yamlread import read_yaml
 
 
 class _Strict(BaseModel):
@@ -145,8 +147,8 @@ class PredictionSpec:
 def is_prediction_file(path: str | Path) -> bool:
     """Whether a YAML file is a prediction problem (it has ``objectives``), not a scenario."""
     try:
-        doc = yaml.safe_load(Path(path).read_text(encoding="utf-8"))
-    except (OSError, yaml.YAMLError, UnicodeDecodeError):
+        doc, _ = read_yaml(Path(path).read_text(encoding="utf-8"), source=str(path))
+    except (OSError, yaml.YAMLError, UnicodeDecodeError, InvalidProblemError, ValueError):
         return False
     return isinstance(doc, dict) and "objectives" in doc
 
@@ -260,9 +262,11 @@ def load_prediction(path: str | Path) -> PredictionSpec:
     """Read, validate and build the prediction problem file at ``path``."""
     path = Path(path)
     try:
-        doc = yaml.safe_load(path.read_text(encoding="utf-8"))
+        doc, _ = read_yaml(path.read_text(encoding="utf-8"), source=str(path), error=InvalidProblemError)
     except yaml.YAMLError as exc:
         raise InvalidProblemError([f"YAML: {exc}"], source=str(path)) from None
+    except UnicodeDecodeError as exc:
+        raise InvalidProblemError([f"cannot read as a UTF-8 text file ({exc})"], source=str(path)) from None
     if not isinstance(doc, dict):
         raise InvalidProblemError(["(document): a prediction file is a mapping"], source=str(path))
     try:

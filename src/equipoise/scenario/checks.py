@@ -24,7 +24,7 @@ from pydantic import TypeAdapter, ValidationError
 
 from equipoise.model.builders import planar_chain_parts
 from equipoise.model.description import GRAVITY_Y_DOWN, Body, Inertial, Joint, JointSpring, Site, check_model
-from equipoise.scenario.schema import (CONFIG, EQUIPMENT_TYPES, BodySpec, HorizonSpec, InitialSpec, JointSpec,
+from equipoise.scenario.schema import (CONFIG, number_literal, EQUIPMENT_TYPES, BodySpec, HorizonSpec, InitialSpec, JointSpec,
                      PlanarChainSpec, SiteSpec, Spec, Vec3)
 
 Problems = list[tuple[tuple, str]]
@@ -70,6 +70,12 @@ def _items(container: dict, key: str) -> tuple[list, bool]:
     """The raw list under ``key`` and whether it is a list (or absent)."""
     v = container.get(key)
     return (v, True) if isinstance(v, list) else ([], v is None)
+
+
+def equipment_kind(item):
+    """An item's ``type`` if it is a known equipment type, else ``None`` (a list or map is no type)."""
+    kind = item.get("type") if isinstance(item, dict) else None
+    return kind if isinstance(kind, str) and kind in EQUIPMENT_TYPES else None
 
 
 def _raw_name(item, key: str = "name"):
@@ -130,13 +136,53 @@ def _value_problems(raw: dict, p: Problems) -> None:
             for i, item in enumerate(_items(m, key)[0]):
                 one(cls, item, ("model", key, i))
     for i, item in enumerate(_items(raw, "equipment")[0]):
-        one(EQUIPMENT_TYPES.get(item.get("type")) if isinstance(item, dict) else None, item, ("equipment", i))
+        kind = equipment_kind(item)
+        one(EQUIPMENT_TYPES[kind] if kind else None, item, ("equipment", i))
     one(HorizonSpec, raw.get("horizon"), ("horizon",))
 
 
-def check_document(raw: dict) -> tuple[Plan | None, Problems]:
-    """Every value and reference problem of the raw document; a :class:`Plan` when there are none."""
+# Every number a scenario holds is an SI quantity of a body carrying equipment (m, kg, s, rad, N/m, ...):
+# beyond this a value is a typo or an attack, and squares of it overflow in the builders.
+LARGEST = 1e12
+
+
+def magnitude_problems(raw) -> Problems:
+    """Numbers larger than :data:`LARGEST` in magnitude, anywhere in the raw document."""
     p: Problems = []
+    stack, seen = [((), raw)], set()
+    while stack:
+        loc, node = stack.pop()
+        if isinstance(node, (dict, list)):
+            if id(node) in seen:  # an alias: its values are reported where first met
+                continue
+            seen.add(id(node))
+            items = node.items() if isinstance(node, dict) else enumerate(node)
+            stack.extend((loc + (k,), v) for k, v in items if isinstance(k, (str, int)))
+        elif isinstance(node, str) and loc[-1:] not in (("name",), ("description",)) and \
+                isinstance(number_literal(node), float):  # '1e200': a number to the schema
+            stack.append((loc, number_literal(node)))
+        elif isinstance(node, (int, float)) and not isinstance(node, bool) and node == node:
+            x = abs(node)  # an int may exceed any float; inf and nan are the schema's to report
+            if x > LARGEST and (isinstance(node, int) or x != float("inf")):
+                p.append((loc, f"implausible magnitude {float(min(x, 1e308)):g} (more than {LARGEST:g} in SI units)"))
+    return sorted(p, key=lambda e: str(e[0]))
+
+
+def check_document(raw: dict) -> tuple[Plan | None, Problems]:
+    """Every value and reference problem of the raw document; a :class:`Plan` when there are none.
+
+    Implausible magnitudes (:func:`magnitude_problems`) come first; the other
+    checks compute with the values (squares of lengths), and an overflow there
+    follows from a magnitude already reported.
+    """
+    p: Problems = magnitude_problems(raw)
+    try:
+        return _check_values(raw, p)
+    except ArithmeticError as exc:
+        return None, p or [((), f"numbers out of range ({exc})")]
+
+
+def _check_values(raw: dict, p: Problems) -> tuple[Plan | None, Problems]:
     _value_problems(raw, p)
     m = raw.get("model")
     draft = _check_model(m, p) if isinstance(m, dict) else None
@@ -357,8 +403,8 @@ def _check_equipment(raw, d: _Draft | None, p: Problems) -> tuple[list, set[str]
     specs, failed, first = [], set(), {}
     sites = {s.name: s.body for s in d.sites} if d is not None else {}
     for i, item in enumerate(items):
-        kind = item.get("type") if isinstance(item, dict) else None
-        e = salvage(EQUIPMENT_TYPES[kind], item) if kind in EQUIPMENT_TYPES else None
+        kind = equipment_kind(item)
+        e = salvage(EQUIPMENT_TYPES[kind], item) if kind else None
         name = _raw_name(item)
         if name is not None:
             if name in first:

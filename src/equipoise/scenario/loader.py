@@ -7,9 +7,10 @@ Loading runs in three stages, and every problem of every stage is gathered
 into one :class:`~equipoise.model.InvalidModelError` (``problems`` holds one
 ``file:line: key.path: message`` string each):
 
-1. YAML: ``yaml.safe_load`` only (a syntax error stops here, with its line).
-   Line numbers and duplicate keys come from the node tree of
-   ``yaml.compose`` with the safe loader, which builds no Python objects.
+1. YAML: plain types only (the safe loader), nesting and expanded size
+   bounded (:mod:`.yamlread`: an alias bomb or deep nesting is one error);
+   a syntax error stops here, with its line.  Line numbers and duplicate
+   keys come from the node tree, each node walked once.
 2. Form: the pydantic schema (types, unknown keys, finite numbers).
 3. Values and references: each item's ``problems()``, names and references
    across items, the tree, the initial state, and
@@ -34,8 +35,9 @@ from pydantic import BaseModel, ValidationError
 from equipoise.system.assembly import System, assemble
 from equipoise.equipment import Pendulum, PointMassSpring, RigidPayload, SpringMassDamper
 from equipoise.model.description import InvalidModelError, Model
-from equipoise.scenario.checks import check_document
+from equipoise.scenario.checks import check_document, equipment_kind
 from equipoise.scenario.schema import EQUIPMENT_TYPES, ScenarioDocument, field_names
+from equipoise.scenario.yamlread import read_yaml
 
 _BUILD = {"spring-mass-damper": SpringMassDamper, "point-mass-spring": PointMassSpring,
           "pendulum": Pendulum, "rigid-payload": RigidPayload}
@@ -72,8 +74,7 @@ def scenario_from_dict(doc: Mapping[str, Any], *, source: str | None = None) -> 
 # --- stage 1: YAML -------------------------------------------------------------------------------
 def _from_text(text: str, *, source: str, default_name: str) -> Scenario:
     try:
-        raw = yaml.safe_load(text)
-        root = yaml.compose(text, Loader=yaml.SafeLoader)
+        raw, root = read_yaml(text, source=source)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"{source}:{mark.line + 1}:{mark.column + 1}" if mark else source
@@ -85,15 +86,15 @@ def _from_text(text: str, *, source: str, default_name: str) -> Scenario:
     lines: dict[tuple, int] = {}
     early: list[tuple[tuple, str]] = []
     if root is not None:
-        _walk(root, (), lines, early, set())
+        _walk(root, (), lines, early, set())  # one set for the whole walk: an alias's node is walked once
     return _build(raw, source=source, lines=lines, early=early, default_name=default_name)
 
 
 def _walk(node, loc: tuple, lines: dict, dups: list, seen: set) -> None:
     """Line of every key path; duplicate keys (which ``safe_load`` would silently drop)."""
-    if id(node) in seen:  # an alias: visited once
+    if id(node) in seen:  # an alias of a node already walked (on another path): its lines are known
         return
-    seen = seen | {id(node)}
+    seen.add(id(node))
     lines.setdefault(loc, node.start_mark.line + 1)
     if isinstance(node, yaml.MappingNode):
         first: dict[str, int] = {}
@@ -159,8 +160,7 @@ def _keys_at(loc: tuple, raw) -> set[str]:
             else:
                 stack.extend(get_args(a))
     if len(found) > 1:  # the equipment union: the item's type says which
-        found = [EQUIPMENT_TYPES[node["type"]]] if isinstance(node, dict) and node.get("type") in EQUIPMENT_TYPES \
-            else []
+        found = [EQUIPMENT_TYPES[equipment_kind(node)]] if equipment_kind(node) else []
     return set(found[0].model_fields) if len(found) == 1 else field_names()
 
 
@@ -242,7 +242,7 @@ def _build(raw, *, source: str | None, lines: dict, early: list, default_name: s
         system = assemble(primary, equipment)
     except InvalidModelError as exc:  # not expected after stage 3: report, never hide
         _raise([((), f"building the model failed: {p}") for p in exc.problems], source=source, lines=lines)
-    except ValueError as exc:
+    except (ValueError, ArithmeticError) as exc:
         _raise([((), f"building the model failed: {exc}")], source=source, lines=lines)
     x0 = np.zeros(system.nx)
     for i, c in enumerate(system.coordinate_names):

@@ -31,7 +31,7 @@ Problem = tuple[tuple, str]  # (key path relative to the item, message)
 _NUMBER_TEXT = re.compile(r"\s*[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?\s*")
 
 
-def _number(x):
+def number_literal(x):
     """PyYAML reads ``1e-3`` (no dot, YAML 1.1) as a string: accept such number literals."""
     if isinstance(x, str) and _NUMBER_TEXT.fullmatch(x):
         return float(x)
@@ -46,7 +46,7 @@ def _sized(n: int):
     def convert(x):
         if isinstance(x, (list, tuple)) and len(x) != n:
             raise ValueError(f"expected {n} numbers, got {len(x)}")
-        return tuple(_number(v) for v in x) if isinstance(x, (list, tuple)) else x
+        return tuple(number_literal(v) for v in x) if isinstance(x, (list, tuple)) else x
     return convert
 
 
@@ -54,13 +54,13 @@ def _matrix(x):
     if isinstance(x, (list, tuple)) and (len(x) != 3 or not all(isinstance(r, (list, tuple)) and len(r) == 3
                                                                   for r in x)):
         raise ValueError("expected a 3x3 matrix: 3 rows of 3 numbers")
-    return tuple(tuple(_number(v) for v in r) for r in x) if isinstance(x, (list, tuple)) else x
+    return tuple(tuple(number_literal(v) for v in r) for r in x) if isinstance(x, (list, tuple)) else x
 
 
 def _inertia(x):
     """3 numbers (diagonal), 6 numbers ``[Ixx, Iyy, Izz, Ixy, Ixz, Iyz]`` or a 3×3 matrix."""
     if isinstance(x, (list, tuple)) and x and not isinstance(x[0], (list, tuple)):
-        v = [_number(e) for e in x]
+        v = [number_literal(e) for e in x]
         if len(v) == 3:
             return ((v[0], 0.0, 0.0), (0.0, v[1], 0.0), (0.0, 0.0, v[2]))
         if len(v) == 6:
@@ -71,7 +71,7 @@ def _inertia(x):
     return _matrix(x)
 
 
-Number = Annotated[float, BeforeValidator(_number)]
+Number = Annotated[float, BeforeValidator(number_literal)]
 Numbers = Annotated[tuple[Number, ...], BeforeValidator(_as_tuple)]
 Vec3 = Annotated[tuple[float, float, float], BeforeValidator(_sized(3))]
 Row = tuple[float, float, float]
@@ -406,8 +406,11 @@ class HorizonSpec(Spec):
         p = positive(self.t_end, "t_end")
         if self.dt is not None:
             p += positive(self.dt, "dt")
-            if self.t_end is not None and self.dt > 0 and self.t_end > 0:
-                n = round(self.t_end / self.dt)
+            ratio = self.t_end / self.dt if self.t_end is not None and self.dt > 0 and self.t_end > 0 else None
+            if ratio is not None and not ratio < 1e12:
+                p.append((("dt",), f"t_end / dt = {ratio:.3g} steps: too many to store"))
+            elif ratio is not None:
+                n = round(ratio)
                 if n < 1 or abs(n * self.dt - self.t_end) > 1e-9 * max(1.0, self.t_end):
                     p.append((("dt",), f"t_end = {self.t_end} is not a whole multiple of dt = {self.dt}"))
         return p
