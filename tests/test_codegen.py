@@ -92,7 +92,7 @@ def test_insecure_cache_dir_is_refused(tmp_path, monkeypatch):
 
 def test_missing_compiler_falls_back_with_one_log_line(cache, monkeypatch, caplog):
     monkeypatch.setattr(codegen, "find_compiler", lambda name=None: None)
-    monkeypatch.setattr(codegen, "_fallback_logged", False)
+    monkeypatch.setattr(codegen, "_fallback_logged", set())
     f = _step()
     with caplog.at_level(logging.WARNING, logger="equipoise.codegen.cache"):
         g1 = codegen.compiled(f)

@@ -31,8 +31,14 @@ The cache
 * Generated code is for one step or one evaluation, never for a long
   unrolled loop: loops stay in ``mapaccum``/``map`` over the compiled step.
 
-Environment: ``EQUIPOISE_COMPILE=0`` forces the VM; ``EQUIPOISE_CC`` picks
-the compiler (default ``gcc``, then ``cc``).
+* Every folder above the cache must be owned by root or the user and not
+  writable by others unless sticky (as OpenSSH checks ``~/.ssh``).
+* A cache that cannot be created or written (a read-only file system) is
+  not an error: the kernels run in the VM, and one warning says why.
+
+Environment: ``EQUIPOISE_COMPILE=0`` forces the VM (one warning says so);
+``EQUIPOISE_CC`` picks the compiler (default ``gcc``, then ``cc``); a
+compiler named there that does not exist is a :class:`CompilationError`.
 """
 
 from __future__ import annotations
@@ -75,9 +81,33 @@ def cache_dir() -> Path:
     return Path(base) / "equipoise" / "kernels"
 
 
+def check_ancestors(path: Path) -> None:
+    """Refuse ``path`` if any folder above it could let another user replace it (OpenSSH's StrictModes).
+
+    Each ancestor must be owned by root or the current user, and writable by
+    nobody else unless it is sticky (``/tmp``: others may add entries but not
+    rename or remove ours).
+    """
+    me = os.getuid()
+    for parent in Path(os.path.realpath(path)).parents:
+        st = parent.stat()
+        if st.st_uid not in (0, me):
+            raise CacheSecurityError(f"kernel cache {path}: the folder {parent} above it is owned by uid "
+                                     f"{st.st_uid}, neither root nor you ({me})")
+        if st.st_mode & 0o022 and not st.st_mode & stat.S_ISVTX:
+            raise CacheSecurityError(f"kernel cache {path}: the folder {parent} above it is writable by others "
+                                     f"(mode {oct(st.st_mode & 0o7777)}) and not sticky")
+
+
 def ensure_private_dir(path: Path) -> Path:
-    """Create ``path`` with mode 0700 if needed; refuse it unless it is ours and private."""
-    path.mkdir(mode=0o700, parents=True, exist_ok=True)
+    """Create ``path`` with mode 0700 if needed; refuse it unless it and every folder above it are safe.
+
+    ``path`` must be ours and private (0700), every ancestor as
+    :func:`check_ancestors` requires.  An ``OSError`` (a read-only file
+    system) is the caller's: :func:`load_library_or_none` falls back to the VM.
+    """
+    if not path.is_dir():
+        path.mkdir(mode=0o700, parents=True, exist_ok=True)
     st = path.lstat()
     if stat.S_ISLNK(st.st_mode) or not stat.S_ISDIR(st.st_mode):
         raise CacheSecurityError(f"kernel cache {path} is not a plain directory")
@@ -86,6 +116,7 @@ def ensure_private_dir(path: Path) -> Path:
     if st.st_mode & 0o077:
         raise CacheSecurityError(
             f"kernel cache {path} has mode {oct(st.st_mode & 0o777)}; it must be private (0700): chmod 700 {path}")
+    check_ancestors(path)
     return path
 
 
@@ -94,7 +125,10 @@ def find_compiler(name: str | None = None) -> Compiler | None:
     """The C compiler to use, or ``None`` when there is none."""
     if os.environ.get("EQUIPOISE_COMPILE", "1").strip().lower() in ("0", "no", "false", "off"):
         return None
-    candidates = [name] if name else [os.environ.get("EQUIPOISE_CC") or "gcc", "cc"]
+    chosen = None if name else os.environ.get("EQUIPOISE_CC", "").strip() or None
+    if chosen and not shutil.which(chosen):  # a compiler asked for by name is never silently replaced
+        raise CompilationError(f"EQUIPOISE_CC={chosen}: no such compiler (not found, or not executable)")
+    candidates = [name] if name else [chosen] if chosen else ["gcc", "cc"]
     for c in candidates:
         p = shutil.which(c) if c else None
         if p:
@@ -261,6 +295,23 @@ def load_library(source: str, loader, *, label: str, flags=DEFAULT_FLAGS, direct
     return _loaded(fd, digest, path, loader)
 
 
+def load_library_or_none(source: str, loader, *, label: str, flags=DEFAULT_FLAGS, directory: Path | None = None,
+                         compiler: Compiler):
+    """:func:`load_library`, or ``None`` (logged once) when the cache cannot be created or written.
+
+    A read-only file system is no reason to refuse a run: the caller falls back
+    to CasADi's VM.  A cache that is not safe (:class:`CacheSecurityError`) or a
+    compiler that fails (:class:`CompilationError`) still raise.
+    """
+    try:
+        return load_library(source, loader, label=label, flags=flags, directory=directory, compiler=compiler)
+    except CacheSecurityError:
+        raise
+    except OSError as exc:
+        log_fallback(f"the kernel cache {directory or cache_dir()} cannot be written ({exc.strerror or exc})")
+        return None
+
+
 def lookup_library(source: str, *, flags=DEFAULT_FLAGS, directory: Path | None = None,
                    compiler: Compiler) -> Path | None:
     """The verified cached library of ``source``, or ``None`` when it is not built (compiles nothing)."""
@@ -285,18 +336,18 @@ def compiled(f: ca.Function, *, flags=DEFAULT_FLAGS, directory: Path | None = No
     """``f`` compiled to C and loaded from the private cache; ``f`` itself without a compiler."""
     cc = compiler or find_compiler()
     if cc is None:
-        _log_fallback_once()
+        log_fallback()
         return f
-    return load_library(generate_source(f), lambda name: ca.external(f.name(), name), label=f.name(),
-                        flags=flags, directory=directory, compiler=cc)
+    lib = load_library_or_none(generate_source(f), lambda name: ca.external(f.name(), name), label=f.name(),
+                               flags=flags, directory=directory, compiler=cc)
+    return f if lib is None else lib
 
 
-_fallback_logged = False
+_fallback_logged: set[str] = set()
 
 
-def _log_fallback_once() -> None:
-    global _fallback_logged
-    if not _fallback_logged:
-        _fallback_logged = True
-        log.warning("equipoise: no C compiler found (or EQUIPOISE_COMPILE=0); "
-                    "kernels run in CasADi's virtual machine: same results, slower")
+def log_fallback(reason: str = "no C compiler found (or EQUIPOISE_COMPILE=0)") -> None:
+    """One warning per reason per process: kernels run in CasADi's VM (same results, slower)."""
+    if reason not in _fallback_logged:
+        _fallback_logged.add(reason)
+        log.warning("equipoise: %s; kernels run in CasADi's virtual machine: same results, slower", reason)

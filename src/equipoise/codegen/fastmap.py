@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from equipoise.codegen.cache import DEFAULT_FLAGS, find_compiler, generate_source, load_library
+from equipoise.codegen.cache import DEFAULT_FLAGS, find_compiler, generate_source, load_library_or_none, log_fallback
 
 _LOOP = r"""
 /* ---- equipoise: column-wise loop over the generated function ---- */
@@ -101,12 +101,17 @@ def make_map(f: ca.Function, *, compile: bool | None = None, flags=DEFAULT_FLAGS
     f = _dense(f)
     cc = find_compiler() if compile is not False else None
     if cc is None:
+        if compile is not False:  # asked for the VM: no warning
+            log_fallback()
         return Map(f, False)
     name = f.name()
     loop = (_LOOP.replace("@F@", name).replace("@NIN@", str(f.n_in())).replace("@NOUT@", str(f.n_out()))
             .replace("@IN_NNZ@", ", ".join(str(f.numel_in(i)) for i in range(f.n_in())))
             .replace("@OUT_NNZ@", ", ".join(str(f.numel_out(j)) for j in range(f.n_out()))))
-    lib = load_library(generate_source(f) + loop, ctypes.CDLL, label=f"{name}_map", flags=flags, compiler=cc)
+    lib = load_library_or_none(generate_source(f) + loop, ctypes.CDLL, label=f"{name}_map", flags=flags,
+                               compiler=cc)
+    if lib is None:
+        return Map(f, False)
     fn = lib.equipoise_map
     dptr = ctypes.POINTER(ctypes.c_double)
     fn.argtypes = [ctypes.POINTER(dptr), ctypes.POINTER(dptr), ctypes.c_longlong]

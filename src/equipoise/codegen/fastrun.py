@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from equipoise.codegen.cache import DEFAULT_FLAGS, find_compiler, generate_source, load_library
+from equipoise.codegen.cache import DEFAULT_FLAGS, find_compiler, generate_source, load_library_or_none, log_fallback
 from equipoise.integrate.steppers import NonFiniteStateError
 
 _LOOP = r"""
@@ -119,10 +119,14 @@ def make_run(step: ca.Function, *, compile: bool | None = None, flags=DEFAULT_FL
         raise ValueError(f"step must be (x, u, h) -> x_next; got {step}")
     cc = find_compiler() if compile is not False else None
     if cc is None:
+        if compile is not False:  # asked for the VM: no warning
+            log_fallback()
         return Run(step, False)
     name = step.name()
     src = generate_source(step) + _LOOP.replace("@STEP@", name).replace("@NX@", str(step.size1_in(0)))
-    lib = load_library(src, ctypes.CDLL, label=f"{name}_loop", flags=flags, compiler=cc)
+    lib = load_library_or_none(src, ctypes.CDLL, label=f"{name}_loop", flags=flags, compiler=cc)
+    if lib is None:
+        return Run(step, False)
     fn = lib.equipoise_run
     ptr = ctypes.POINTER(ctypes.c_double)
     fn.argtypes = [ptr, ptr, ctypes.c_longlong, ptr, ctypes.c_longlong, ctypes.c_longlong, ptr]
