@@ -14,11 +14,12 @@ from equipoise.cli import app
 from equipoise.cli.common import UserError, resolve_record
 from equipoise.results import Trajectory
 from equipoise.report.rundir import load_run
+from equipoise.results.runfolder import write_manifest
 
 runner = CliRunner()
 
 RUN_FILES = {"trajectory.csv", "trajectory.h5", "trajectory.sto", "coordinates.mot", "summary.json",
-             "coordinates.png", "equipment_loads.png", "animation.gif", "report.html"}
+             "coordinates.png", "equipment_loads.png", "animation.gif", "report.html", "manifest.json"}
 
 
 def simulate(out, *extra):
@@ -56,8 +57,11 @@ def test_animate_rebuilds_the_model_from_a_saved_run(tmp_path):
                               "--fps", "10"])
     assert res.exit_code == 0, res.output
     assert Image.open(tmp_path / "run" / "animation.gif").n_frames == 5
-    # a run folder with only the CSV and summary.json still animates
+    # a run folder with only the CSV and summary.json still animates (its manifest says so)
     (tmp_path / "ref" / "trajectory.h5").unlink()
+    res = runner.invoke(app, ["animate", str(tmp_path / "ref"), "--out", str(tmp_path / "x.gif"), "--fps", "5"])
+    assert res.exit_code == 2 and "trajectory.h5" in res.output and "missing" in res.output
+    write_manifest(tmp_path / "ref")
     res = runner.invoke(app, ["animate", str(tmp_path / "ref"), "--out", str(tmp_path / "x.gif"), "--fps", "5"])
     assert res.exit_code == 0, res.output
     assert (tmp_path / "x.gif").exists()
@@ -65,12 +69,15 @@ def test_animate_rebuilds_the_model_from_a_saved_run(tmp_path):
 
 def test_animate_explains_what_it_cannot_do(tmp_path):
     res = runner.invoke(app, ["animate", str(tmp_path)])
-    assert res.exit_code == 2 and "summary.json" in res.output
+    assert res.exit_code == 2 and "manifest.json" in res.output
     simulate(tmp_path / "run", "--no-animation")
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
     summary["target"]["case"] = "two-link-smd"  # a different model than the one that ran
     (tmp_path / "run" / "summary.json").write_text(json.dumps(summary))
+    res = runner.invoke(app, ["animate", str(tmp_path / "run")])
+    assert res.exit_code == 2 and "summary.json is not the file its run wrote" in res.output
     (tmp_path / "run" / "trajectory.h5").unlink()  # so that the edited summary is what is read
+    write_manifest(tmp_path / "run")  # as if the run had written them
     res = runner.invoke(app, ["animate", str(tmp_path / "run")])
     assert res.exit_code == 2 and "coordinates" in res.output
     res = runner.invoke(app, ["animate", str(tmp_path / "run"), "--format", "avi"])

@@ -3,17 +3,21 @@
 The model is rebuilt from ``summary.json``'s ``target`` (a built-in case and
 its initial position, or a scenario file checked by its SHA-256; see
 :mod:`equipoise.report.rundir`), the coordinates come from the run's
-``trajectory.h5`` (or ``trajectory.csv``).
+``trajectory.h5`` (or ``trajectory.csv``).  The folder must be complete (its
+``manifest.json`` matches its files); an animation written into it is added
+to the manifest.
 """
 
 from __future__ import annotations
 
+import contextlib
 from pathlib import Path
 
 from rich.console import Console
 
 from equipoise.report.animation import animate
 from equipoise.report.rundir import load_run, read_summary
+from equipoise.results.runfolder import amend_run_folder
 from equipoise.cli.common import UserError, resolve_record
 
 FORMATS = ("gif", "mp4")
@@ -34,9 +38,11 @@ def run_animate(run_dir: Path, *, out: Path | None, reference: Path | None, fps:
                         f"run's {recorded}")
     ref = load_run(reference) if reference is not None else None
     path = out if out is not None else run_dir / f"animation.{fmt}"
-    try:
-        animate(target.system, traj, path, reference=ref, fps=fps, speed=speed, title=target.label)
-    except RuntimeError as exc:  # no ffmpeg for MP4
-        raise UserError(str(exc)) from None
+    inside = path.resolve().parent == run_dir.resolve()
+    with amend_run_folder(run_dir) if inside else contextlib.nullcontext():  # the manifest lists it
+        try:
+            animate(target.system, traj, path, reference=ref, fps=fps, speed=speed, title=target.label)
+        except RuntimeError as exc:  # no ffmpeg for MP4
+            raise UserError(str(exc)) from None
     console.print(f"[green]{target.label}[/green]: wrote {path}")
     return path

@@ -16,6 +16,7 @@ from rich.console import Console
 from rich.table import Table
 
 from equipoise.report.folder import write_folder_report
+from equipoise.results.runfolder import run_folder
 from equipoise.cli.common import Target, UserError, resolve, run_guarded
 
 console = Console()
@@ -55,7 +56,8 @@ def run_cosim_simulate(target: Target, *, t_end, dt, scheme: str, degree, orderi
                        console: Console, animation: bool = True):
     """One co-simulation run: the monolithic run's files plus ``coupling.csv`` (per-step residual, energy)."""
     from equipoise.coupling import SubsystemMethod, cosimulate
-    from equipoise.report.rundir import write_run
+    from equipoise.report.rundir import write_run_files
+    from equipoise.results.runfolder import run_folder
     from equipoise.cli.simulate_cmd import DEFAULT_DT
 
     sch = _schemes([scheme], degree=degree, ordering=ordering)[0]
@@ -65,10 +67,11 @@ def run_cosim_simulate(target: Target, *, t_end, dt, scheme: str, degree, orderi
                      equipment=SubsystemMethod(substeps=substeps))
     traj = res.trajectory
     traj.meta["target"] = target.record()
-    out.mkdir(parents=True, exist_ok=True)
-    res.steps.to_csv(out / "coupling.csv")
-    files = write_run(traj, out, system=target.system, animation=animation,
-                      extra={"coupling_steps_csv": "coupling.csv"})
+    with run_folder(out) as tmp:  # the run and its coupling.csv: one unit
+        res.steps.to_csv(tmp / "coupling.csv")
+        files = write_run_files(traj, tmp, system=target.system, animation=animation,
+                                extra={"coupling_steps_csv": "coupling.csv"})
+    files = {k: out / p.relative_to(tmp) for k, p in files.items()}
     c, e = traj.meta["coupling"], traj.meta["energy"]
     console.print(f"[green]{target.label}[/green] ({sch.label}, H = {dt:g} s): {len(traj)} samples, max interface "
                   f"residual {c['interface_residual']['max']:.2e}, energy balance error "
@@ -82,14 +85,23 @@ def run_cosim_study(target: str, *, variants, schemes, dts, t_end, degree, order
     """Errors of every scheme at every step against the reference, per initial position; figures."""
     import numpy as np
 
-    from equipoise.studies.cosim import convergence_study
-    from equipoise.results.compare import write_errors_csv
-    from equipoise.results.jsonable import write_json
-
     if not dts or any(not (d > 0 and np.isfinite(d)) for d in dts):
         raise UserError("--dt needs one or more finite steps > 0")
     schs = _schemes(schemes or DEFAULT_STUDY_SCHEMES, degree=degree, ordering=ordering)
     variants = [getattr(v, "value", v) for v in variants] or [None]
+    with run_folder(out) as tmp:  # one unit: the report embeds only this study's files
+        summary = _cosim_study(target, tmp, variants=variants, schs=schs, dts=dts, t_end=t_end, substeps=substeps,
+                               plots=plots)
+    console.print(f"wrote {out}/ (errors.csv, failures.csv, summary.json{', figures' if plots else ''})")
+    console.print(f"report: {out / 'report.html'}")
+    return summary
+
+
+def _cosim_study(target, out: Path, *, variants, schs, dts, t_end, substeps: int, plots: bool) -> dict:
+    from equipoise.studies.cosim import convergence_study
+    from equipoise.results.compare import write_errors_csv
+    from equipoise.results.jsonable import write_json
+
     summary = {"target": target, "schemes": [s.label for s in schs], "dts": sorted(dts, reverse=True), "runs": {}}
     all_rows = []
     for variant in variants:
@@ -114,9 +126,7 @@ def run_cosim_study(target: str, *, variants, schemes, dts, t_end, degree, order
     if len(variants) > 1:
         write_errors_csv(all_rows, out / "errors_all.csv", key_columns=("case", "scheme", "dt"))
     write_json(out / "summary.json", _finite(summary))
-    report = write_folder_report(out, "co-simulation study: " + ", ".join(s.label for s in schs))
-    console.print(f"wrote {out}/ (errors.csv, failures.csv, summary.json{', figures' if plots else ''})")
-    console.print(f"report: {report}")
+    write_folder_report(out, "co-simulation study: " + ", ".join(s.label for s in schs))
     return summary
 
 
@@ -194,14 +204,15 @@ def run_stability_study(*, schemes, mass_ratios, stiffnesses, steps: int, subste
                            h_min=h_min, h_max=h_max, iterations=iterations,
                            progress=lambda r, k, f: console.print(f"  mass ratio {r:g}, k = {k:g}: " + ", ".join(
                                f"{a} {b:.2g}" for a, b in f.items()), highlight=False))
-    out.mkdir(parents=True, exist_ok=True)
-    _write_rows(out / "stability.csv", rows, ("scheme", "mass_ratio", "mass", "k", "H_max"))
-    write_json(out / "summary.json", {"schemes": [s.label for s in schs], "steps": steps, "substeps": substeps,
-                                      "h_min": h_min, "h_max": h_max, "iterations": iterations, "rows": rows})
-    if plots:
-        save_figure(plot_stability(rows, h_min=h_min, title=f"largest stable macro step ({steps} steps, equipment "
-                                                           f"sub-steps {substeps}; x: unstable at {h_min:g} s)"),
-                    out / "stability.png")
+    with run_folder(out) as tmp:
+        _write_rows(tmp / "stability.csv", rows, ("scheme", "mass_ratio", "mass", "k", "H_max"))
+        write_json(tmp / "summary.json", {"schemes": [s.label for s in schs], "steps": steps, "substeps": substeps,
+                                          "h_min": h_min, "h_max": h_max, "iterations": iterations, "rows": rows})
+        if plots:
+            save_figure(plot_stability(rows, h_min=h_min, title=f"largest stable macro step ({steps} steps, "
+                                                               f"equipment sub-steps {substeps}; x: unstable at "
+                                                               f"{h_min:g} s)"), tmp / "stability.png")
+        write_folder_report(tmp, "co-simulation stability study")
     labels = list(dict.fromkeys(r["scheme"] for r in rows))
     table = Table(title=f"largest stable macro step [s] (0: unstable at {h_min:g} s; {h_max:g}: the cap)")
     table.add_column("mass ratio")
@@ -213,9 +224,8 @@ def run_stability_study(*, schemes, mass_ratios, stiffnesses, steps: int, subste
             vals = {r["scheme"]: r["H_max"] for r in rows if r["mass_ratio"] == ratio and r["k"] == k}
             table.add_row(f"{ratio:g}", f"{k:g}", *[f"{vals[lab]:.2g}" for lab in labels])
     console.print(table)
-    report = write_folder_report(out, "co-simulation stability study")
     console.print(f"wrote {out}/ (stability.csv, summary.json{', stability.png' if plots else ''})")
-    console.print(f"report: {report}")
+    console.print(f"report: {out / 'report.html'}")
     return rows
 
 

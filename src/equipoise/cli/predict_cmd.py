@@ -22,6 +22,7 @@ from rich.console import Console
 from rich.table import Table
 
 from equipoise.report.folder import write_folder_report
+from equipoise.results.runfolder import run_folder
 from equipoise.cli.common import Target, UserError, resolve
 
 DEFAULT_NODES = {"hermite-simpson": 180, "trapezoidal": 180, "bspline": 180}
@@ -162,10 +163,11 @@ def run_predict(target_arg: str, *, case, task, transcription, nodes, control_po
     if x0_ref is not None:  # the reference on the prediction's own grid
         ref = simulate(problem.system, x0_ref, t_end=problem.horizon, dt=traj.time[1] - traj.time[0])
         summary["deviations_from_reference"] = deviations(traj, ref)
-    out.mkdir(parents=True, exist_ok=True)
-    traj.to_csv(out / "solution.csv")
-    write_json(out / "summary.json", _finite(summary))
-    _plots(traj, ref, out)
+    with run_folder(out) as tmp:  # one unit: the report embeds only this run's files
+        traj.to_csv(tmp / "solution.csv")
+        write_json(tmp / "summary.json", _finite(summary))
+        _plots(traj, ref, tmp)
+        write_folder_report(tmp, f"prediction: {result.transcription}, {result.coupling}")
     _report(console, result, summary, out)
     return summary
 
@@ -196,9 +198,8 @@ def _report(console: Console, result, summary: dict, out: Path) -> None:
     if len(result.starts) > 1:
         console.print("starts: " + ", ".join(f"#{s.index} {s.status} J={s.objective:.6g}{' (best)' if s.best else ''}"
                                              for s in result.starts))
-    report = write_folder_report(out, f"prediction: {result.transcription}, {result.coupling}")
     console.print(f"wrote {out}/solution.csv, summary.json and plots")
-    console.print(f"report: {report}")
+    console.print(f"report: {out / 'report.html'}")
 
 
 def _cell(row) -> str:
@@ -218,11 +219,12 @@ def run_sweep(*, masses, stiffnesses, nodes: int, starts: int, omega: float, out
         console.print(f"  m = {row.mass:g} kg, k = {row.k:g} N/m: {row.coupling:24s} {_cell(row)}")
 
     rows = lift_sweep(masses, stiffnesses, intervals=nodes, starts=starts, omega=omega, on_row=show)
-    out.mkdir(parents=True, exist_ok=True)
-    write_json(out / "sweep.json", _finite([r.to_dict() for r in rows]))
     keys = list(rows[0].to_dict()) if rows else []
-    atomic_write_text(out / "sweep.csv", "\n".join([",".join(keys)] + [",".join(
-        f'"{v}"' if isinstance(v, str) else repr(v) for v in r.to_dict().values()) for r in rows]) + "\n")
+    with run_folder(out) as tmp:
+        write_json(tmp / "sweep.json", _finite([r.to_dict() for r in rows]))
+        atomic_write_text(tmp / "sweep.csv", "\n".join([",".join(keys)] + [",".join(
+            f'"{v}"' if isinstance(v, str) else repr(v) for v in r.to_dict().values()) for r in rows]) + "\n")
+        write_folder_report(tmp, f"lift sweep: simultaneous vs staggered, Hermite–Simpson {nodes}")
     schemes = list(dict.fromkeys(r.coupling for r in rows if r.coupling != "simultaneous"))
     table = Table(title=f"lift, Hermite–Simpson {nodes}", box=box.SIMPLE, padding=(0, 1),
                   caption="sim: simultaneous effort; W/X: staggered exchanging wrenches/states, "
@@ -235,9 +237,8 @@ def run_sweep(*, masses, stiffnesses, nodes: int, starts: int, omega: float, out
         cells = {r.coupling: _cell(r) for r in rows if (r.mass, r.k) == key}
         table.add_row(f"{key[0]:g}, {key[1]:g}", cells.get("simultaneous", ""), *[cells.get(sc, "") for sc in schemes])
     Console(width=max(console.width, 112), file=console.file).print(table)  # wider than a pipe's 80 columns
-    report = write_folder_report(out, f"lift sweep: simultaneous vs staggered, Hermite–Simpson {nodes}")
     console.print(f"wrote {out}/sweep.json and sweep.csv")
-    console.print(f"report: {report}")
+    console.print(f"report: {out / 'report.html'}")
     return rows
 
 

@@ -11,7 +11,8 @@ from rich.table import Table
 from equipoise.cases import INITIAL_ANGLES
 from equipoise.report.plots import plot_overlay
 from equipoise.report.html import Image, Links, Section, Table as ReportTable, Text, write_report
-from equipoise.report.rundir import write_run
+from equipoise.report.rundir import write_run, write_run_files
+from equipoise.results.runfolder import run_folder
 from equipoise.results.trajectory import Trajectory
 from equipoise.simulation.run import METHODS, simulate
 from equipoise.cli.common import Target, UserError, resolve
@@ -50,11 +51,22 @@ def run_demo(*, out: Path, console: Console, animation: bool = True) -> list[Pat
     for col in DEMO_COLUMNS:
         table.add_column(col, justify="right")
     rows, runs, reports = [], {}, []
+    with run_folder(out) as tmp:  # the three runs and the overview: one unit
+        overview = _demo_runs(tmp, table, rows, runs, reports, console=console, animation=animation)
+    console.print(f"results: {out}/<case>/trajectory.csv, trajectory.h5, .sto, .mot, summary.json, *.png, "
+                  f"{'animation.gif, ' if animation else ''}report.html")
+    paths = [out / p.relative_to(tmp) for p in [overview, *reports]]
+    for p in paths:
+        console.print(f"report: {p}", soft_wrap=True, highlight=False)
+    return paths
+
+
+def _demo_runs(out: Path, table, rows, runs, reports, *, console: Console, animation: bool) -> Path:
     for variant in INITIAL_ANGLES:
         target = resolve("two-link-smd", variant)
         traj = simulate(target.system, target.x0, t_end=target.t_end, dt=DEFAULT_DT)
         traj.meta["target"] = target.record()
-        files = write_run(traj, out / variant, system=target.system, animation=animation)
+        files = write_run_files(traj, out / variant, system=target.system, animation=animation)
         reports.append(files["report"])
         runs[variant] = traj
         F = (traj["smd.Fx"] ** 2 + traj["smd.Fy"] ** 2) ** 0.5
@@ -76,8 +88,4 @@ def run_demo(*, out: Path, console: Console, animation: bool = True) -> list[Pat
         Section("Runs", [Links({f"{v}: report": Path(v) / "report.html" for v in INITIAL_ANGLES},
                                "each run's own report, data files and animation")]),
     ])
-    console.print(f"results: {out}/<case>/trajectory.csv, trajectory.h5, .sto, .mot, summary.json, *.png, "
-                  f"{'animation.gif, ' if animation else ''}report.html")
-    for p in [overview, *reports]:
-        console.print(f"report: {p}", soft_wrap=True, highlight=False)
-    return [overview, *reports]
+    return overview

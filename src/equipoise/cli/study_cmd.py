@@ -26,6 +26,7 @@ from rich.table import Table
 from typer.core import TyperGroup
 
 from equipoise.report.folder import write_folder_report
+from equipoise.results.runfolder import run_folder
 from equipoise.cli.common import run_guarded
 
 
@@ -116,7 +117,7 @@ _RTOL = typer.Option(None, "--rtol", help="reference (CVODES) relative tolerance
 _PLOTS = typer.Option(True, "--plots/--no-plots", help="write the overlay and convergence figures")
 
 
-def _print_result(res, files) -> None:
+def _print_result(res, files, report: Path) -> None:
     """One table per solver: max |error| per quantity (rows) and step (columns), and the fitted order."""
     for s in res.meta["solvers"]:
         table = Table(title=f"{res.label}: driven {res.kind}, {s}: max |error| against the reference")
@@ -130,7 +131,6 @@ def _print_result(res, files) -> None:
                           "–" if p is None else f"{p:.2f}")
         console.print(table)
     what = "orders.csv, summary.json and figures" if "convergence" in files else "orders.csv and summary.json"
-    report = write_folder_report(files["errors"].parent, f"{res.label}: driven {res.kind} study")
     console.print(f"wrote {files['errors']}, {what} to {files['errors'].parent}/")
     console.print(f"report: {report}")
 
@@ -148,7 +148,10 @@ def _run(kind: str, target: str, case, dt, solver, t_end, rtol, out: Path, plots
         res = study_secondary(tgt.system, tgt.x0, solvers=[s.value for s in solver] or None, **kw)
     else:
         res = study_primary(tgt.system, tgt.x0, solvers=[s.value for s in solver] or PRIMARY_SOLVERS, **kw)
-    _print_result(res, write_study(res, out, plots=plots))
+    with run_folder(out) as tmp:  # one unit: the report embeds only this study's files
+        files = write_study(res, tmp, plots=plots)
+        write_folder_report(tmp, f"{res.label}: driven {res.kind} study")
+    _print_result(res, {k: out / p.relative_to(tmp) for k, p in files.items()}, out / "report.html")
 
 
 @study_app.command("secondary")

@@ -13,6 +13,12 @@
     joint_torques.png   the ``tau_<joint>`` columns (when there are any)
     animation.gif       the mechanism and its equipment (when the system is given)
     report.html         all of the above in one self-contained page
+    manifest.json       written last: size and SHA-256 of every file above
+
+The folder is one unit (:mod:`equipoise.results.runfolder`): it is written
+aside and swapped into place complete, and :func:`load_run` and
+:func:`read_summary` refuse a folder whose manifest is missing or does not
+match its files.
 
 ``summary.json``'s ``target`` says how to rebuild the model, which
 ``equipoise animate DIR`` needs: ``{"label", "case", "variant"}`` for a
@@ -32,6 +38,7 @@ from equipoise.results.opensim import check_sto_labels
 from equipoise.report.plots import plot_coordinates, plot_torques, plot_wrenches, save_figure, torque_columns
 from equipoise.report.html import Image, KeyValues, Links, Section, Table, write_report
 from equipoise.results.jsonable import write_json
+from equipoise.results.runfolder import RunFolderError, run_folder, verify_run_folder, write_manifest
 from equipoise.results.trajectory import Trajectory
 
 ANIMATION = "animation.gif"
@@ -39,14 +46,34 @@ ANIMATION = "animation.gif"
 
 def write_run(traj: Trajectory, out: str | Path, *, system=None, reference: Trajectory | None = None,
               extra: Mapping | None = None, animation: bool = True, title: str | None = None) -> dict[str, Path]:
-    """Write every file of one run to ``out`` (all atomically); return ``{kind: path}``.
+    """Write every file of one run as the folder ``out``, as one unit; return ``{kind: path}``.
 
+    The files go into a fresh sibling folder that replaces ``out`` only when
+    complete, with its ``manifest.json`` (:func:`~equipoise.results.runfolder.run_folder`):
+    an interrupted or concurrent run never leaves a folder that mixes two runs.
     ``system`` (the assembled :class:`~equipoise.system.assembly.System` that made
     ``traj``) enables the animation; ``reference`` is drawn as its ghost.
     ``extra`` entries are added to ``summary.json``.
     """
     out = Path(out)
-    check_sto_labels(traj.names)  # before anything is written: no half-written run folder
+    check_sto_labels(traj.names)  # before anything is written
+    with run_folder(out) as tmp:
+        files = write_run_files(traj, tmp, system=system, reference=reference, extra=extra, animation=animation,
+                                title=title)
+    return {k: out / p.relative_to(tmp) for k, p in files.items()}
+
+
+def write_run_files(traj: Trajectory, out: Path, *, system=None, reference: Trajectory | None = None,
+                    extra: Mapping | None = None, animation: bool = True, title: str | None = None,
+                    manifest: bool = True) -> dict[str, Path]:
+    """The files of :func:`write_run`, into the folder ``out`` that a :func:`run_folder` block holds open.
+
+    For writers of several runs in one folder (``demo``) and of extra files
+    beside a run (co-simulation's ``coupling.csv``).  ``manifest`` also writes
+    ``out/manifest.json``, so that ``out`` reads as a run folder of its own.
+    """
+    out = Path(out)
+    check_sto_labels(traj.names)
     out.mkdir(parents=True, exist_ok=True)
     files: dict[str, Path] = {
         "trajectory": traj.to_csv(out / "trajectory.csv"),
@@ -67,10 +94,12 @@ def write_run(traj: Trajectory, out: str | Path, *, system=None, reference: Traj
         files["animation"] = animate(system, traj, out / ANIMATION, reference=reference,
                                      title=title or traj.meta.get("target", {}).get("label"))
     summary = {"status": traj.status, **traj.meta, "units": traj.units, "final_state": traj.final(),
-               **dict(extra or {}), "files": sorted([p.name for p in files.values()] + ["summary.json", "report.html"])}
+               **dict(extra or {}), "files": sorted([p.name for p in files.values()] + ["summary.json", "report.html", "manifest.json"])}
     files["summary"] = write_json(out / "summary.json", summary)
     files["report"] = write_report(out, title or run_title(traj), run_sections(traj, files, extra=extra),
                                    subtitle=f"status: {traj.status}")
+    if manifest:
+        write_manifest(out)
     return files
 
 
@@ -130,14 +159,20 @@ def run_sections(traj: Trajectory, files: Mapping[str, Path], *, extra: Mapping 
 
 
 def load_run(out: str | Path) -> Trajectory:
-    """The trajectory of a run folder: ``trajectory.h5`` if present, else ``trajectory.csv`` + ``summary.json``."""
+    """The trajectory of a complete run folder: ``trajectory.h5`` if listed, else ``trajectory.csv`` + ``summary.json``.
+
+    The folder's ``manifest.json`` must match its files
+    (:func:`~equipoise.results.runfolder.verify_run_folder`): an interrupted
+    run, or files from two runs, are refused.
+    """
     out = Path(out)
-    if (out / "trajectory.h5").exists():
+    files = verify_run_folder(out)["files"]
+    if "trajectory.h5" in files:
         return Trajectory.load(out / "trajectory.h5")
     csv_path, summary_path = out / "trajectory.csv", out / "summary.json"
-    if not csv_path.exists():
-        raise FileNotFoundError(f"{out}: no trajectory.h5 or trajectory.csv: not a run folder")
-    summary = json.loads(summary_path.read_text()) if summary_path.exists() else {}
+    if "trajectory.csv" not in files:
+        raise RunFolderError(f"{out}: no trajectory.h5 or trajectory.csv: not a run folder")
+    summary = json.loads(summary_path.read_text()) if "summary.json" in files else {}
     status = summary.pop("status", "success")
     units = summary.pop("units", {})
     for k in ("final_state", "files"):
@@ -147,7 +182,6 @@ def load_run(out: str | Path) -> Trajectory:
 
 
 def read_summary(out: str | Path) -> dict:
-    path = Path(out) / "summary.json"
-    if not path.exists():
-        raise FileNotFoundError(f"{path}: no summary.json: not a run folder")
-    return json.loads(path.read_text())
+    """``summary.json`` of a complete run folder (checked against its manifest, as :func:`load_run`)."""
+    verify_run_folder(out, need=("summary.json",))
+    return json.loads((Path(out) / "summary.json").read_text())
