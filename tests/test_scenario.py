@@ -336,7 +336,7 @@ def test_initial_state_given_twice_or_outside_limits():
      "expected 'revolute', 'prismatic' or 'fixed', got a string 'hinge'"),
     (("model", "bodies", 0, "com"), [1, 2], "model.bodies[0].com", "expected 3 numbers, got 2"),
     (("model", "bodies", 0, "name"), "a.b", "model.bodies[0].name", "names may not contain '.'"),
-    (("equipment", 0, "name"), "my smd", "equipment[0].name", "or whitespace"),
+    (("equipment", 0, "name"), "my smd", "equipment[0].name", "whitespace"),
     (("equipment", 0, "type"), "rocket", "equipment[0]", "unknown equipment type 'rocket'"),
     (("equipment",), {"a": 1}, "equipment", "expected a list, got a mapping"),
     (("equipment", 1, "dims"), 4, "equipment[1].dims", "expected 2 or 3, got an integer 4"),

@@ -13,6 +13,8 @@ from rich.markup import escape
 
 from equipoise.system.assembly import System
 from equipoise.errors import InputError, RunError
+from equipoise.results.names import name_problems
+from equipoise.results.runfolder import check_out_path
 
 _err = Console(stderr=True)
 
@@ -85,6 +87,26 @@ def resolve_record(record: dict) -> Target:
     if record.get("scenario_sha256") not in (None, digest):
         raise UserError(f"the scenario file {path} has changed since the run; run it again")
     return resolve(str(path), None)
+
+
+def preflight(target: Target | None = None, out: Path | None = None, *, system: System | None = None) -> None:
+    """Every check the writers of a run would make, made before the run starts.
+
+    ``out`` must be a result folder of its own
+    (:func:`~equipoise.results.runfolder.check_out_path`); the names of the
+    target's model, coordinates and items must be ones every result file can
+    hold, and make no result column twice (:func:`~equipoise.results.names.name_problems`).
+    """
+    if out is not None:
+        check_out_path(out)
+    system = system if system is not None else target.system if target is not None else None
+    if system is not None:
+        problems = name_problems(model=system.model.name, coordinates=list(system.coordinate_names),
+                                 items=[e.name for e in system.equipment],
+                                 torques=list(system.coordinate_names[:system.primary.nq]))
+        if problems:
+            where = target.source or target.label if target is not None else system.model.name
+            raise UserError(f"{where}: " + "; ".join(problems))
 
 
 def run_guarded(fn) -> None:

@@ -17,7 +17,7 @@ from rich.table import Table
 
 from equipoise.report.folder import write_folder_report
 from equipoise.results.runfolder import run_folder
-from equipoise.cli.common import Target, UserError, resolve, run_guarded
+from equipoise.cli.common import Target, UserError, preflight, resolve, run_guarded
 
 console = Console()
 
@@ -61,6 +61,7 @@ def run_cosim_simulate(target: Target, *, t_end, dt, scheme: str, degree, orderi
     from equipoise.cli.simulate_cmd import DEFAULT_DT
 
     sch = _schemes([scheme], degree=degree, ordering=ordering)[0]
+    preflight(target, out)
     t_end = target.t_end if t_end is None else t_end
     dt = (target.dt or DEFAULT_DT) if dt is None else dt
     res = cosimulate(target.system, target.x0, t_end=t_end, dt=dt, scheme=sch,
@@ -89,6 +90,9 @@ def run_cosim_study(target: str, *, variants, schemes, dts, t_end, degree, order
         raise UserError("--dt needs one or more finite steps > 0")
     schs = _schemes(schemes or DEFAULT_STUDY_SCHEMES, degree=degree, ordering=ordering)
     variants = [getattr(v, "value", v) for v in variants] or [None]
+    preflight(None, out)
+    for variant in variants:
+        preflight(resolve(target, variant))
     with run_folder(out) as tmp:  # one unit: the report embeds only this study's files
         summary = _cosim_study(target, tmp, variants=variants, schs=schs, dts=dts, t_end=t_end, substeps=substeps,
                                plots=plots)
@@ -200,6 +204,7 @@ def run_stability_study(*, schemes, mass_ratios, stiffnesses, steps: int, subste
     bad += [f"--k {k:g}" for k in stiffnesses if not (math.isfinite(k) and k > 0)]
     if bad:
         raise UserError(f"mass ratios and stiffnesses must be finite and > 0: {', '.join(bad)}")
+    preflight(None, out)
     rows = stability_study(schs, mass_ratios=mass_ratios, stiffnesses=stiffnesses, steps=steps, substeps=substeps,
                            h_min=h_min, h_max=h_max, iterations=iterations,
                            progress=lambda r, k, f: console.print(f"  mass ratio {r:g}, k = {k:g}: " + ", ".join(

@@ -23,7 +23,7 @@ from rich.table import Table
 
 from equipoise.report.folder import write_folder_report
 from equipoise.results.runfolder import run_folder
-from equipoise.cli.common import Target, UserError, resolve
+from equipoise.cli.common import Target, UserError, preflight, resolve
 
 DEFAULT_NODES = {"hermite-simpson": 180, "trapezoidal": 180, "bspline": 180}
 
@@ -152,6 +152,7 @@ def run_predict(target_arg: str, *, case, task, transcription, nodes, control_po
         cp = _coupling(coupling or "simultaneous", relaxation, exchange, omega)
         name = (target.case or target.label) if task == "lift" else target.label
         label = f"{name}: {problem.name}"
+    preflight(None, out, system=problem.system)
     console.print(f"[bold]{label}[/bold] — {tr.name} ({tr.intervals} intervals), {cp.name} coupling")
     with console.status("building the NLP") as status:
         disp = _Display(console, status)
@@ -218,6 +219,7 @@ def run_sweep(*, masses, stiffnesses, nodes: int, starts: int, omega: float, out
     def show(row):
         console.print(f"  m = {row.mass:g} kg, k = {row.k:g} N/m: {row.coupling:24s} {_cell(row)}")
 
+    preflight(None, out)
     rows = lift_sweep(masses, stiffnesses, intervals=nodes, starts=starts, omega=omega, on_row=show)
     keys = list(rows[0].to_dict()) if rows else []
     with run_folder(out) as tmp:

@@ -15,7 +15,7 @@ from equipoise.report.rundir import write_run, write_run_files
 from equipoise.results.runfolder import run_folder
 from equipoise.results.trajectory import Trajectory
 from equipoise.simulation.run import METHODS, simulate
-from equipoise.cli.common import Target, UserError, resolve
+from equipoise.cli.common import Target, UserError, preflight, resolve
 
 DEFAULT_DT = 1e-3
 
@@ -26,6 +26,7 @@ def run_simulate(target: Target, *, t_end, dt, method: str, out: Path, console: 
                  animation: bool = True) -> Trajectory:
     if method not in METHODS:
         raise UserError(f"unknown --method '{method}'; choose one of {', '.join(METHODS)} or cosim")
+    preflight(target, out)
     t_end = target.t_end if t_end is None else t_end
     dt = (target.dt or DEFAULT_DT) if dt is None else dt
     with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(), console=console,
@@ -37,6 +38,8 @@ def run_simulate(target: Target, *, t_end, dt, method: str, out: Path, console: 
     e = traj.meta["energy"]
     console.print(f"[green]{target.label}[/green]: {len(traj)} samples, energy balance error "
                   f"{e['max_abs_balance_error_J']:.2e} J; wrote {files['trajectory'].parent}/")
+    for w in traj.meta.get("warnings", []):
+        console.print(f"[yellow]warning:[/yellow] status {traj.status}: {w}", highlight=False)
     console.print(f"report: {files['report']}", soft_wrap=True, highlight=False)
     return traj
 
@@ -51,6 +54,7 @@ def run_demo(*, out: Path, console: Console, animation: bool = True) -> list[Pat
     for col in DEMO_COLUMNS:
         table.add_column(col, justify="right")
     rows, runs, reports = [], {}, []
+    preflight(None, out)
     with run_folder(out) as tmp:  # the three runs and the overview: one unit
         overview = _demo_runs(tmp, table, rows, runs, reports, console=console, animation=animation)
     console.print(f"results: {out}/<case>/trajectory.csv, trajectory.h5, .sto, .mot, summary.json, *.png, "

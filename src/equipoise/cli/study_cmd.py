@@ -138,9 +138,10 @@ def _print_result(res, files, report: Path) -> None:
 def _run(kind: str, target: str, case, dt, solver, t_end, rtol, out: Path, plots: bool) -> None:
     from equipoise.studies import DEFAULT_DTS, PRIMARY_SOLVERS, study_primary, study_secondary, write_study
     from equipoise.studies.driven import REFERENCE_RTOL
-    from equipoise.cli.common import resolve
+    from equipoise.cli.common import preflight, resolve
 
     tgt = resolve(target, case)
+    preflight(tgt, out)
     rtol = REFERENCE_RTOL if rtol is None else rtol
     kw = dict(t_end=tgt.t_end if t_end is None else t_end, dts=dt or DEFAULT_DTS, rtol=rtol, atol=rtol / 100,
               label=tgt.label)

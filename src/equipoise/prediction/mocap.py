@@ -5,7 +5,8 @@ A small reader for what follow-mocap needs (the storage format itself is parsed 
 
 * CSV: a header row whose first column is ``time``; values in SI (rad, m);
 * OpenSim storage (``.sto``, ``.mot``): header lines up to ``endheader``
-  (``inDegrees=yes|no`` is honoured, ``no`` when absent), a row of
+  (``inDegrees=yes|no`` is honoured; when absent, a rotational coordinate
+  read from it may not exceed 2π: degrees or radians cannot be told), a row of
   tab-separated column labels whose first is ``time``, then the rows.
 
 Column lookup accepts a coordinate's bare name (``theta1``) and OpenSim's
@@ -37,11 +38,24 @@ class MotionData:
     columns: dict[str, np.ndarray]
     in_degrees: bool = False
     source: str = ""
+    units_known: bool = True  # False: the file does not say whether its angles are degrees
+    lines: tuple = ()         # the file's line of each sample (blank lines counted), for messages
+
+    def _where(self, k: int) -> str:
+        return f"{self.source or 'motion'}:{self.lines[k]}" if k < len(self.lines) else (self.source or "motion")
 
     def __post_init__(self):
         t = np.asarray(self.time, float).reshape(-1)
-        if t.size < 2 or not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
-            raise MotionFileError(f"{self.source or 'motion'}: time must have at least 2 finite, increasing samples")
+        if t.size < 2:
+            raise MotionFileError(f"{self.source or 'motion'}: time must have at least 2 samples, got {t.size}")
+        bad = np.flatnonzero(~np.isfinite(t))
+        if bad.size:
+            raise MotionFileError(f"{self._where(int(bad[0]))}: time is not a finite number ({t[bad[0]]})")
+        back = np.flatnonzero(np.diff(t) <= 0)
+        if back.size:
+            k = int(back[0]) + 1
+            raise MotionFileError(f"{self._where(k)}: time {t[k]:g} s is not increasing (the row before has "
+                                  f"{t[k - 1]:g} s)")
         object.__setattr__(self, "time", t)
         cols = {}
         for k, v in self.columns.items():
@@ -69,8 +83,14 @@ class MotionData:
         if label is None:
             raise KeyError(f"{self.source}: no column for coordinate '{coordinate}'")
         y = self.columns[label]
-        if not np.all(np.isfinite(y)):
-            raise MotionFileError(f"{self.source}: column '{label}' has non-finite values")
+        bad = np.flatnonzero(~np.isfinite(y))
+        if bad.size:
+            raise MotionFileError(f"{self._where(int(bad[0]))}: column '{label}' is not a finite number "
+                                  f"({y[bad[0]]})")
+        if rotational and not self.units_known and float(np.max(np.abs(y))) > 2 * np.pi:
+            raise MotionFileError(f"{self.source}: column '{label}' reaches {float(np.max(np.abs(y))):.4g}, more "
+                                  f"than 2π, and the header does not say inDegrees: add inDegrees=yes if the "
+                                  f"angles are degrees (inDegrees=no if radians)")
         scale = np.pi / 180.0 if (self.in_degrees and rotational) else 1.0
         t = np.asarray(times, float)
         if t.min() < self.time[0] - 1e-12 or t.max() > self.time[-1] + 1e-12:
@@ -86,19 +106,25 @@ def _floats(row, where: str) -> list[float]:
         raise MotionFileError(f"{where}: {exc}") from None
 
 
-def _motion(labels, rows, first_line: int, path: Path, in_degrees: bool) -> MotionData:
-    """:class:`MotionData` from column ``labels`` (``time`` first) and text ``rows``, one value per column each."""
+def _motion(labels, rows, path: Path, in_degrees: bool) -> MotionData:
+    """:class:`MotionData` from column ``labels`` (``time`` first) and ``(line, cells)`` rows."""
     values = []
-    for k, r in enumerate(rows, start=first_line):
+    for k, r in rows:
         vals = _floats(r, f"{path}:{k}")
         if len(vals) != len(labels):
             raise MotionFileError(f"{path}:{k}: {len(vals)} values for {len(labels)} columns")
         values.append(vals)
-    return _from_table(labels, np.array(values, float).reshape(-1, len(labels)), in_degrees, path)
+    return _from_table(labels, np.array(values, float).reshape(-1, len(labels)), in_degrees, path,
+                       lines=tuple(k for k, _ in rows))
 
 
-def _from_table(labels, table: np.ndarray, in_degrees: bool, path: Path) -> MotionData:
-    return MotionData(table[:, 0], {lab: table[:, i] for i, lab in enumerate(labels[1:], 1)}, in_degrees, str(path))
+def _from_table(labels, table: np.ndarray, in_degrees: bool, path: Path, *, units_known: bool = True,
+                lines: tuple = ()) -> MotionData:
+    twice = sorted({lab for lab in labels if labels.count(lab) > 1})
+    if twice:  # a dict would keep the last of two same-named columns: the wrong data, silently
+        raise MotionFileError(f"{path}: column labels given more than once: {', '.join(twice)}")
+    return MotionData(table[:, 0], {lab: table[:, i] for i, lab in enumerate(labels[1:], 1)}, in_degrees, str(path),
+                      units_known, lines)
 
 
 def read_storage(path: str | Path) -> MotionData:
@@ -109,20 +135,25 @@ def read_storage(path: str | Path) -> MotionData:
     except StorageFormatError as exc:
         raise MotionFileError(str(exc)) from None
     flags = {k.lower(): v.lower() for k, v in st.header.items()}
-    in_degrees = flags.get("indegrees", "no")
-    if in_degrees not in ("yes", "no"):
+    in_degrees = flags.get("indegrees")
+    if in_degrees not in ("yes", "no", None):
         raise MotionFileError(f"{path}: inDegrees must be yes or no, got '{st.header.get('inDegrees', in_degrees)}'")
-    return _from_table(st.labels, st.table, in_degrees == "yes", path)
+    return _from_table(st.labels, st.table, in_degrees == "yes", path, units_known=in_degrees is not None,
+                       lines=st.lines)
 
 
 def read_csv(path: str | Path) -> MotionData:
     """A CSV whose first column is ``time`` (SI units, as ``trajectory.csv``)."""
     path = Path(path)
-    with open(path, newline="") as fh:
-        rows = [r for r in csv.reader(fh) if r]
-    if not rows or rows[0][0].strip() != "time":
+    try:
+        with open(path, newline="", encoding="utf-8") as fh:
+            reader = csv.reader(fh)
+            rows = [(reader.line_num, r) for r in reader if r]  # the file's line: blank lines counted
+    except (UnicodeDecodeError, csv.Error) as exc:
+        raise MotionFileError(f"{path}: not a CSV text file ({exc})") from None
+    if not rows or rows[0][1][0].strip() != "time":
         raise MotionFileError(f"{path}: the first column of the header must be 'time'")
-    return _motion([h.strip() for h in rows[0]], rows[1:], 2, path, False)
+    return _motion([h.strip() for h in rows[0][1]], rows[1:], path, False)
 
 
 def read_motion(path: str | Path) -> MotionData:

@@ -120,6 +120,7 @@ class StorageTable:
     header: dict
     labels: list
     table: np.ndarray
+    lines: tuple = ()  # the file's line number (1-based, blank lines counted) of each row of ``table``
 
 
 def parse_storage(path: str | Path) -> StorageTable:
@@ -127,11 +128,16 @@ def parse_storage(path: str | Path) -> StorageTable:
 
     The one parser of the format: :func:`read_sto` and the follow-mocap
     reader (:mod:`equipoise.prediction.mocap`) both build on it.  Errors name the
-    file and line (blank lines counted).
+    file and line (blank lines counted).  Column labels must be unique, and
+    ``nRows``/``nColumns``, when the header gives them, must match the data
+    (a truncated file is refused).
     """
     path = Path(path)
-    with open(path, encoding="utf-8") as fh:
-        lines = fh.read().splitlines()
+    try:
+        with open(path, encoding="utf-8") as fh:
+            lines = fh.read().splitlines()
+    except UnicodeDecodeError as exc:
+        raise StorageFormatError(f"{path}: not a text file (byte {exc.start} is not UTF-8)") from None
     header: dict[str, str] = {}
     title = None
     for i, raw in enumerate(lines):
@@ -155,6 +161,9 @@ def parse_storage(path: str | Path) -> StorageTable:
     labels = [x.strip() for x in (first.split("\t") if "\t" in first else first.split())]
     if labels[0].lower() != "time":
         raise StorageFormatError(f"{path}:{label_line}: the first column must be 'time', got '{labels[0]}'")
+    twice = sorted({lab for lab in labels if labels.count(lab) > 1})
+    if twice:
+        raise StorageFormatError(f"{path}:{label_line}: column labels given more than once: {', '.join(twice)}")
     values = []
     for line_no, ln in body[1:]:
         cells = ln.split()
@@ -164,7 +173,17 @@ def parse_storage(path: str | Path) -> StorageTable:
             values.append([float(x) for x in cells])
         except ValueError as exc:
             raise StorageFormatError(f"{path}:{line_no}: {exc}") from None
-    return StorageTable(title, header, labels, np.array(values, float).reshape(-1, len(labels)))
+    table = np.array(values, float).reshape(-1, len(labels))
+    for key, n in (("nRows", table.shape[0]), ("nColumns", table.shape[1])):
+        if key in header:
+            try:
+                ok = int(header[key]) == n
+            except ValueError:
+                raise StorageFormatError(f"{path}: {key}={header[key]} is not a whole number") from None
+            if not ok:
+                raise StorageFormatError(f"{path}: the header says {key}={header[key]} but the file has {n}"
+                                         + (" (truncated?)" if key == "nRows" and n < int(header[key]) else ""))
+    return StorageTable(title, header, labels, table, tuple(k for k, _ in body[1:]))
 
 
 def read_sto(path: str | Path, *, angles: Sequence[str] | None = None) -> tuple:
@@ -179,9 +198,6 @@ def read_sto(path: str | Path, *, angles: Sequence[str] | None = None) -> tuple:
     """
     st = parse_storage(path)
     path, header, title, labels, table = Path(path), st.header, st.title, st.labels, st.table
-    for key, n in (("nRows", table.shape[0]), ("nColumns", table.shape[1])):
-        if key in header and int(header[key]) != n:
-            raise ValueError(f"{path}: header says {key}={header[key]} but the file has {n}")
     in_degrees = header.get("inDegrees", "no").lower() == "yes"
     ours = "equipoise_units" in header
     units = json.loads(header["equipoise_units"]) if ours else {}

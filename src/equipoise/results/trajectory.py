@@ -35,6 +35,8 @@ import numpy as np
 
 from equipoise.results.atomic import atomic_write_text
 from equipoise.results.jsonable import json_default
+from equipoise.results.names import column_clashes
+from equipoise.errors import InputError
 
 WRENCH_COMPONENTS = ("Fx", "Fy", "Fz", "Mx", "My", "Mz")
 WRENCH_UNITS = ("N", "N", "N", "N·m", "N·m", "N·m")
@@ -50,6 +52,9 @@ def contract_columns(names: Sequence[str], units: Mapping[str, Sequence[str]], Q
     (Fx, Fy, Fz, Mx, My, Mz).  Every producer (simulation, co-simulation,
     driven solves, prediction) builds its columns here.
     """
+    clash = column_clashes(names, items)
+    if clash:  # a dict would keep one of two same-named columns and drop the other without a word
+        raise InputError("; ".join(clash))
     cols, out = {}, {}
     for i, c in enumerate(names):
         for suffix, arr, u in (("", Q[i], units[c][0]), ("_dot", V[i], units[c][1]), ("_ddot", A[i], units[c][2])):

@@ -23,6 +23,7 @@ import numpy as np
 from pydantic import TypeAdapter, ValidationError
 
 from equipoise.model.builders import planar_chain_parts
+from equipoise.results.names import name_problems
 from equipoise.model.description import GRAVITY_Y_DOWN, Body, Inertial, Joint, JointSpring, Site, check_model
 from equipoise.scenario.schema import (CONFIG, number_literal, EQUIPMENT_TYPES, BodySpec, HorizonSpec, InitialSpec, JointSpec,
                      PlanarChainSpec, SiteSpec, Spec, Vec3)
@@ -188,6 +189,12 @@ def _check_values(raw: dict, p: Problems) -> tuple[Plan | None, Problems]:
     draft = _check_model(m, p) if isinstance(m, dict) else None
     specs, failed = _check_equipment(raw.get("equipment"), draft, p)
     q, v = _check_initial(raw.get("initial_state"), draft, specs, failed, p)
+    if draft is not None and draft.coords is not None:  # the result columns these names make
+        where = ("model", "planar_chain", "joint_names") if isinstance(m.get("planar_chain"), dict) \
+            else ("model", "joints")
+        coords = draft.coords + [f"{e.name}.{c}" for _, e in specs for c in e.coordinates()]
+        p += [(where, msg) for msg in name_problems(model=None, coordinates=coords,
+                                                    items=[e.name for _, e in specs], torques=draft.coords)]
     plan = None
     if draft is not None and draft.complete and not p:
         plan = Plan(tuple(draft.bodies), tuple(draft.joints), tuple(draft.sites), q, v)

@@ -38,6 +38,7 @@ from equipoise.model.description import InvalidModelError, Model
 from equipoise.scenario.checks import check_document, equipment_kind
 from equipoise.scenario.schema import EQUIPMENT_TYPES, ScenarioDocument, field_names
 from equipoise.scenario.yamlread import read_yaml
+from equipoise.results.names import name_rule_problem
 
 _BUILD = {"spring-mass-damper": SpringMassDamper, "point-mass-spring": PointMassSpring,
           "pendulum": Pendulum, "rigid-payload": RigidPayload}
@@ -193,8 +194,8 @@ def _pydantic_problem(err: dict, raw) -> tuple[tuple, str]:
     elif t == "string_too_short":
         msg = "must not be empty"
     elif t == "string_pattern_mismatch":
-        msg = (f"names may not contain '.' (it separates an item from its coordinates) or whitespace "
-               f"(OpenSim column labels cannot hold it), got {x!r}")
+        msg = (f"names may not contain '.' (it separates an item from its coordinates), whitespace, '/', '=', "
+               f"',', quotes or backslashes (result files cannot hold them), got {x!r}")
     else:
         msg = err["msg"]
     return loc, msg
@@ -235,8 +236,12 @@ def _build(raw, *, source: str | None, lines: dict, early: list, default_name: s
     problems += more
     if problems or doc is None or plan is None:
         _raise(problems or [((), "invalid scenario")], source=source, lines=lines)
+    model_name = doc.model.name or doc.name or default_name
+    if name_rule_problem(model_name):  # only the file's name can get here: the schema checked the others
+        _raise([(("model",), f"the model takes its name from the file, and {name_rule_problem(model_name)}; "
+                             f"give model.name")], source=source, lines=lines)
     try:
-        primary = Model(doc.model.name or doc.name or default_name, plan.bodies, plan.joints, plan.sites,
+        primary = Model(model_name, plan.bodies, plan.joints, plan.sites,
                         gravity=np.array(doc.model.gravity, float))
         equipment = [_BUILD[e.type](e.name, e.site, **e.parameters()) for e in doc.equipment]
         system = assemble(primary, equipment)

@@ -10,8 +10,9 @@ are in :mod:`equipoise.scenario.checks`, which also reuses
 :func:`equipoise.model.description.check_model` for the built-in model checks.
 
 Names (of bodies, joints, sites, equipment) are non-empty and contain no
-``.``, which separates an item from its coordinates (``smd.r``), and no
-whitespace (they become result columns, and OpenSim labels may not hold it).
+``.``, which separates an item from its coordinates (``smd.r``), and nothing
+a result file cannot hold (whitespace, ``/``, ``=``, ``,``, quotes,
+backslashes: :mod:`equipoise.results.names`).
 
 Every spec is frozen.  Numbers are SI (m, kg, kg·m², rad, N/m, N·s/m, N·m/rad, s).
 """
@@ -77,7 +78,8 @@ Vec3 = Annotated[tuple[float, float, float], BeforeValidator(_sized(3))]
 Row = tuple[float, float, float]
 Mat3 = Annotated[tuple[Row, Row, Row], BeforeValidator(_matrix)]
 Inertia = Annotated[tuple[Row, Row, Row], BeforeValidator(_inertia)]
-Name = Annotated[str, Field(min_length=1, pattern=r"^[^.\s]+$")]
+# '.' separates an item from its coordinates; the rest no result file can hold (results.names)
+Name = Annotated[str, Field(min_length=1, pattern=r"^[^.\s/=,\"'\\\x00-\x1f\x7f]+$")]
 ZERO3 = (0.0, 0.0, 0.0)
 ZERO33 = (ZERO3, ZERO3, ZERO3)
 

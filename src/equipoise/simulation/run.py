@@ -9,7 +9,10 @@ Two methods, both running the whole horizon inside CasADi in one call:
 
 The state is augmented with two quadratures, the dissipated work and the
 input work, so that every run reports its energy balance
-``E(t) - E(0) + W_diss(t) - W_in(t)`` (zero for exact dynamics).
+``E(t) - E(0) + W_diss(t) - W_in(t)`` (zero for exact dynamics).  A
+fixed-step run whose balance is off by more than :data:`INACCURATE_ENERGY`
+of the energy scale gets status ``"inaccurate"`` and a warning in
+``meta["warnings"]`` that suggests a step (:func:`energy_status`).
 """
 
 from __future__ import annotations
@@ -175,5 +178,33 @@ def simulate(system: System, x0, *, t_end: float, dt: float, method: str = "refe
             "equipment": [{"name": e.name, "type": e.kind, "site": e.site, **e.parameters()} for e in system.equipment],
             "options": {"t_end": t_end, "dt": dt, "method": method, "tau": tau_c.tolist()},
             "solver": stats, "energy": energy}
-    return trajectory_from_states(system, fns, t, X, np.tile(tau_c[:, None], (1, t.size)), meta=meta,
+    status, warning = energy_status(energy, method=method, dt=dt)
+    if warning:
+        meta["warnings"] = [warning]
+    traj = trajectory_from_states(system, fns, t, X, np.tile(tau_c[:, None], (1, t.size)), meta=meta,
                                   compile=compile)
+    traj.status = status
+    return traj
+
+
+# A fixed-step run whose energy balance is off by more than this fraction of the energy scale
+# (max(|E(0)|, max T)) did not follow the dynamics: its numbers are not an answer.
+INACCURATE_ENERGY = 1e-2
+
+
+def energy_status(energy: dict, *, method: str, dt: float) -> tuple[str, str | None]:
+    """``("success", None)``, or ``("inaccurate", warning)`` for a fixed-step run whose energy balance exploded.
+
+    The warning names the figure and suggests a step from the method's order
+    (the balance error of an order-``p`` method scales as ``dt**p``): the step
+    that would bring it to a tenth of the threshold.  The adaptive reference is
+    controlled by its tolerances and is not judged here.
+    """
+    rel = energy["max_rel_balance_error"]
+    if method == "reference" or not rel > INACCURATE_ENERGY:
+        return "success", None
+    p = TABLEAUX[method].order
+    suggested = dt * min(1.0, (0.1 * INACCURATE_ENERGY / rel) ** (1.0 / p)) if np.isfinite(rel) else dt / 100
+    return "inaccurate", (f"{method} at dt = {dt:g} s: the energy balance is off by {rel:.3g} of the energy scale "
+                          f"({energy['max_abs_balance_error_J']:.3g} J), more than {INACCURATE_ENERGY:g}: the step is "
+                          f"too large for these dynamics; try dt <= {suggested:.2g} s or method 'reference'")
