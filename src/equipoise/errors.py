@@ -151,3 +151,11 @@ class CacheSecurityError(RunError):
 
 class PeerUnavailableError(EquipoiseError, ImportError):
     """An optional peer library (Pinocchio, MuJoCo, OpenSim, ...) is not installed; the message says what to install."""
+
+
+class TooLargeError(InputError):
+    """A run was asked for that needs more memory than the machine has; ``needed_bytes`` and ``available_bytes``."""
+
+    def __init__(self, message: str, *, needed_bytes: float, available_bytes: float):
+        self.needed_bytes, self.available_bytes = float(needed_bytes), float(available_bytes)
+        super().__init__(message)

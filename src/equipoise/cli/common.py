@@ -119,3 +119,9 @@ def run_guarded(fn) -> None:
     except RunError as exc:  # a valid run failed: nothing written
         _err.print(f"[red]run failed:[/red] {escape(str(exc))}")
         raise typer.Exit(1) from None
+    except MemoryError:  # an estimate (integrate.budget) missed: still one line, and nothing written
+        _err.print("[red]run failed:[/red] out of memory; make the run smaller (a larger step, fewer nodes)")
+        raise typer.Exit(1) from None
+    except RecursionError:
+        _err.print("[red]run failed:[/red] an input is nested too deeply to process")
+        raise typer.Exit(1) from None

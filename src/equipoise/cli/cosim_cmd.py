@@ -43,9 +43,17 @@ _SCHEME_HELP = ("scheme label(s): zoh, zoh-gauss-seidel, extrapolateP, extrapola
                 "implicitP, implicitP-cC (P: polynomial degree, C: corrections; e.g. extrapolate1, implicit2-c0)")
 
 
+MAX_SUBSTEPS = 10_000  # equipment steps per macro step: beyond this a run is a mistake, not a study
+
+
 def _schemes(specs, *, degree=None, ordering=None):
     from equipoise.studies.cosim import parse_scheme
 
+    labels = [str(getattr(s, "value", s)).strip().lower() for s in specs]
+    if ordering is not None and labels and all(lab.startswith(("iterate", "implicit")) for lab in labels):
+        raise UserError(f"--ordering applies to zoh and extrapolate only; {', '.join(labels)} has no ordering")
+    if degree is not None and labels and all(lab.startswith("zoh") for lab in labels):
+        raise UserError("--degree does not apply to zoh (a zero-order hold has no polynomial)")
     try:
         return [parse_scheme(str(getattr(s, "value", s)), degree=degree, ordering=ordering) for s in specs]
     except ValueError as exc:
@@ -61,6 +69,7 @@ def run_cosim_simulate(target: Target, *, t_end, dt, scheme: str, degree, orderi
     from equipoise.cli.simulate_cmd import DEFAULT_DT
 
     sch = _schemes([scheme], degree=degree, ordering=ordering)[0]
+    _check_substeps(substeps)
     preflight(target, out)
     t_end = target.t_end if t_end is None else t_end
     dt = (target.dt or DEFAULT_DT) if dt is None else dt
@@ -89,6 +98,7 @@ def run_cosim_study(target: str, *, variants, schemes, dts, t_end, degree, order
     if not dts or any(not (d > 0 and np.isfinite(d)) for d in dts):
         raise UserError("--dt needs one or more finite steps > 0")
     schs = _schemes(schemes or DEFAULT_STUDY_SCHEMES, degree=degree, ordering=ordering)
+    _check_substeps(substeps)
     variants = [getattr(v, "value", v) for v in variants] or [None]
     preflight(None, out)
     for variant in variants:
@@ -198,6 +208,7 @@ def run_stability_study(*, schemes, mass_ratios, stiffnesses, steps: int, subste
     from equipoise.results.jsonable import write_json
 
     schs = _schemes(schemes or DEFAULT_STABILITY_SCHEMES)
+    _check_substeps(substeps)
     if not (0 < h_min < h_max):
         raise UserError("need 0 < --h-min < --h-max")
     bad = [f"--mass-ratio {r:g}" for r in mass_ratios if not (math.isfinite(r) and r > 0)]
@@ -232,6 +243,11 @@ def run_stability_study(*, schemes, mass_ratios, stiffnesses, steps: int, subste
     console.print(f"wrote {out}/ (stability.csv, summary.json{', stability.png' if plots else ''})")
     console.print(f"report: {out / 'report.html'}")
     return rows
+
+
+def _check_substeps(substeps: int) -> None:
+    if not 1 <= substeps <= MAX_SUBSTEPS:
+        raise UserError(f"--substeps must be between 1 and {MAX_SUBSTEPS:,}, got {substeps:,}")
 
 
 def _write_rows(path: Path, rows, columns) -> Path:

@@ -276,19 +276,26 @@ def register(app, console: Console) -> None:
 
     @app.command("predict-sweep")
     def predict_sweep_cmd(
-        masses: str = typer.Option("0.2,0.5,1,1.5,2", "--masses", help="equipment masses in kg, comma-separated"),
-        stiffnesses: str = typer.Option("1e2,1e3,1e4", "--stiffness", help="spring stiffnesses [N/m], comma-separated"),
+        masses: str = typer.Option("0.2,0.5,1,1.5,2", "--masses", help="equipment masses in kg, comma-separated, each > 0"),
+        stiffnesses: str = typer.Option("1e2,1e3,1e4", "--stiffness", help="spring stiffnesses [N/m], comma-separated, each > 0"),
         nodes: int = typer.Option(100, "--nodes", help="Hermite–Simpson intervals"),
         starts: int = typer.Option(4, "--starts", help="starts of each simultaneous solve"),
         omega: float = typer.Option(0.5, "--omega", help="relaxation factor (fixed) / first factor (Aitken)"),
         out: Path = typer.Option(Path("out/predict-sweep"), "--out", help="output folder"),
     ) -> None:
         """Lift task: simultaneous vs staggered (each exchange and relaxation) over equipment mass and stiffness."""
-        def parse(text):
+        def parse(text, flag):
             try:
-                return [float(x) for x in text.split(",") if x.strip()]
+                values = [float(x) for x in text.split(",") if x.strip()]
             except ValueError:
-                raise UserError(f"not a comma-separated list of numbers: '{text}'") from None
+                raise UserError(f"{flag}: not a comma-separated list of numbers: '{text}'") from None
+            if not values:
+                raise UserError(f"{flag} needs one or more numbers, got '{text}'")
+            bad = [v for v in values if not (np.isfinite(v) and v > 0)]
+            if bad:  # k = 0 has no static equilibrium to start the lift from; a mass must be > 0
+                raise UserError(f"{flag}: every value must be finite and > 0, got {', '.join(f'{v:g}' for v in bad)}")
+            return values
 
-        run_guarded(lambda: run_sweep(masses=parse(masses), stiffnesses=parse(stiffnesses), nodes=nodes,
+        run_guarded(lambda: run_sweep(masses=parse(masses, "--masses"), stiffnesses=parse(stiffnesses, "--stiffness"),
+                                      nodes=nodes,
                                       starts=starts, omega=omega, out=out, console=console))

@@ -41,7 +41,7 @@ import numpy as np
 import scipy.sparse as sps
 from scipy.interpolate import BSpline as _SciBSpline
 
-from equipoise.prediction.collocation import HermiteSimpsonGrid, _positive_int
+from equipoise.prediction.collocation import HermiteSimpsonGrid, _positive_int, check_grid_memory
 from equipoise.prediction.transcription import Grid, GuessFunction, Interpolant, Sizes, Transcription, Triplets, simpson_weights
 
 
@@ -170,4 +170,5 @@ class BSpline(Transcription):
                              "and Simpson's rule sees one polynomial piece per interval")
 
     def grid(self, horizon: float, sizes: Sizes) -> BSplineGrid:
+        check_grid_memory(self.intervals, sizes, self.name)
         return BSplineGrid(horizon, sizes, self.control_points, self.intervals)

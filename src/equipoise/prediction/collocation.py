@@ -39,8 +39,21 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sps
 
+from equipoise.integrate.budget import check_memory
 from equipoise.prediction.transcription import (Grid, GuessFunction, Interpolant, Sizes, Transcription, Triplets, hermite,
                             hermite_coefficients, simpson_weights)
+
+
+def check_grid_memory(intervals: int, sizes: Sizes, name: str) -> None:
+    """Refuse a grid whose NLP cannot fit in memory (a lower bound: IPOPT's vectors alone).
+
+    Per interval: values, rates, accelerations of every coordinate and the
+    torques at a node and a midpoint; IPOPT keeps some 50 vectors of that
+    length (iterates, multipliers, bounds, steps) before any Jacobian.
+    """
+    per_interval = 2 * (3 * sizes.nc + sizes.n_torques)
+    check_memory(8.0 * 50 * per_interval * intervals, f"a {name} grid of {intervals:,} intervals",
+                 hint="use fewer intervals")
 
 
 def _positive_int(n, what: str) -> int:
@@ -250,6 +263,7 @@ class _UniformCollocation(Transcription):
         _positive_int(self.intervals, f"{self.name} intervals")
 
     def grid(self, horizon: float, sizes: Sizes):
+        check_grid_memory(self.intervals, sizes, self.name)
         return self.grid_type(horizon, sizes, self.intervals)
 
 

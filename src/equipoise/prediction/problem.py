@@ -32,7 +32,7 @@ from equipoise.system.assembly import System
 from equipoise.dynamics import kernel as K
 from equipoise.model.description import InvalidModelError
 from equipoise.prediction.objectives import Objective
-from equipoise.errors import InvalidProblemError
+from equipoise.errors import InputError, InvalidProblemError
 
 
 
@@ -261,7 +261,12 @@ def static_equilibrium(system: System, q_primary: Sequence[float], *, tol: float
         r = r.ravel()
         if np.max(np.abs(r)) <= tol * max(1.0, float(np.max(np.abs(J)))):
             break
-        x = x - np.linalg.solve(J, r)
+        try:
+            x = x - np.linalg.solve(J, r)
+        except np.linalg.LinAlgError:
+            raise InputError("static equilibrium of the equipment: there is none (the equipment's stiffness is "
+                             "singular: a spring with k = 0 lets the mass slide under gravity); give it a "
+                             "stiffness > 0 or another initial state") from None
     else:
         raise ValueError(f"static equilibrium of the equipment: Newton's method did not converge (residual {r})")
     out = {}

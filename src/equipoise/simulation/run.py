@@ -29,6 +29,7 @@ from equipoise.codegen.fastrun import make_run
 from equipoise.system.monolithic import SystemFunctions
 from equipoise.integrate.steppers import NonFiniteStateError, rk_step_function
 from equipoise.integrate.tableau import TABLEAUX
+from equipoise.integrate.budget import check_memory
 from equipoise.integrate.time_grid import time_grid
 from equipoise.results.trajectory import Trajectory, contract_columns
 from equipoise.errors import IntegrationError
@@ -117,8 +118,12 @@ def simulate(system: System, x0, *, t_end: float, dt: float, method: str = "refe
     """
     if method not in METHODS:
         raise ValueError(f"unknown method '{method}'; choose one of {', '.join(METHODS)}")
-    fns = functions or SystemFunctions.of(system)
     t = time_grid(t_end, dt)
+    n_cols = 3 * system.nq + 6 * len(system.equipment) + 4  # outputs, energy terms, time
+    # the states (with quadratures) twice (run, column stack), the output columns twice (arrays, trajectory)
+    check_memory(8.0 * t.size * (2 * (system.nx + 2) + 2 * n_cols), f"a {method} run of {t.size:,} samples",
+                 hint="raise dt or shorten t_end")
+    fns = functions or SystemFunctions.of(system)
     x0 = np.asarray(x0, float).reshape(-1)
     if x0.size != system.nx:
         raise ValueError(f"x0 has {x0.size} entries, the system has {system.nx} states")
