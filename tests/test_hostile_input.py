@@ -127,3 +127,17 @@ def test_fuzzed_examples_load_or_are_refused_never_crash(tmp_path):
     assert stats["crashes"] == [] and stats["hangs"] == []
     assert stats["ok"] > 10 and stats["refused"] > 100  # the mutations both keep and break files
     assert sys.getrecursionlimit() <= 10_000
+
+
+@pytest.mark.parametrize("target", ["/dev/zero", "folder", "big"])
+def test_devices_folders_and_huge_files_are_refused_without_reading_them_whole(tmp_path, target):
+    if target == "/dev/zero" and not Path("/dev/zero").exists():
+        pytest.skip("no /dev/zero")
+    path = Path(target) if target.startswith("/") else tmp_path / target
+    if target == "folder":
+        path.mkdir()
+    elif target == "big":
+        path.write_text("# padding\n" * 2_000_000)
+    with pytest.raises(InvalidModelError) as exc:
+        load_scenario(path)
+    assert str(path) in str(exc.value)

@@ -47,7 +47,7 @@ from equipoise.prediction.objectives import Effort, Objective, Tracking
 from equipoise.prediction.problem import EquipmentState, InvalidProblemError, PredictionProblem, StateTarget, equipment_state_from
 from equipoise.prediction.solve import SolverOptions
 from equipoise.prediction.transcription import Transcription
-from equipoise.scenario.yamlread import read_yaml
+from equipoise.scenario.yamlread import read_text, read_yaml
 
 
 class _Strict(BaseModel):
@@ -147,7 +147,7 @@ class PredictionSpec:
 def is_prediction_file(path: str | Path) -> bool:
     """Whether a YAML file is a prediction problem (it has ``objectives``), not a scenario."""
     try:
-        doc, _ = read_yaml(Path(path).read_text(encoding="utf-8"), source=str(path))
+        doc, _ = read_yaml(read_text(path), source=str(path))
     except (OSError, yaml.YAMLError, UnicodeDecodeError, InvalidProblemError, ValueError):
         return False
     return isinstance(doc, dict) and "objectives" in doc
@@ -262,11 +262,9 @@ def load_prediction(path: str | Path) -> PredictionSpec:
     """Read, validate and build the prediction problem file at ``path``."""
     path = Path(path)
     try:
-        doc, _ = read_yaml(path.read_text(encoding="utf-8"), source=str(path), error=InvalidProblemError)
+        doc, _ = read_yaml(read_text(path, error=InvalidProblemError), source=str(path), error=InvalidProblemError)
     except yaml.YAMLError as exc:
         raise InvalidProblemError([f"YAML: {exc}"], source=str(path)) from None
-    except UnicodeDecodeError as exc:
-        raise InvalidProblemError([f"cannot read as a UTF-8 text file ({exc})"], source=str(path)) from None
     if not isinstance(doc, dict):
         raise InvalidProblemError(["(document): a prediction file is a mapping"], source=str(path))
     try:

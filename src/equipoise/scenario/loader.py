@@ -37,7 +37,7 @@ from equipoise.equipment import Pendulum, PointMassSpring, RigidPayload, SpringM
 from equipoise.model.description import InvalidModelError, Model
 from equipoise.scenario.checks import check_document, equipment_kind
 from equipoise.scenario.schema import EQUIPMENT_TYPES, ScenarioDocument, field_names
-from equipoise.scenario.yamlread import read_yaml
+from equipoise.scenario.yamlread import read_text, read_yaml
 from equipoise.results.names import name_rule_problem
 
 _BUILD = {"spring-mass-damper": SpringMassDamper, "point-mass-spring": PointMassSpring,
@@ -60,11 +60,7 @@ class Scenario:
 def load_scenario(path: str | Path) -> Scenario:
     """Read, validate and build the scenario file at ``path``."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (UnicodeDecodeError, IsADirectoryError) as exc:
-        raise InvalidModelError([f"{path}: cannot read as a UTF-8 text file ({exc})"], source=str(path)) from None
-    return _from_text(text, source=str(path), default_name=path.stem)
+    return _from_text(read_text(path), source=str(path), default_name=path.stem)
 
 
 def scenario_from_dict(doc: Mapping[str, Any], *, source: str | None = None) -> Scenario:

@@ -27,6 +27,32 @@ MAX_DEPTH = 64          # a scenario needs about 6 levels; a prediction file abo
 MAX_NODES = 200_000     # expanded: a 1,000-body tree is about 30,000 nodes
 
 
+MAX_BYTES = 16 * 2**20  # a scenario is a few kB; a 1,000-body tree about 1 MB
+
+
+def read_text(path, *, error=InvalidModelError) -> str:
+    """The UTF-8 text of the regular file ``path`` (not a device, a pipe or a folder), at most :data:`MAX_BYTES`."""
+    import os
+    import stat
+
+    source = str(path)
+    try:
+        with open(path, "rb") as fh:
+            st = os.fstat(fh.fileno())
+            if not stat.S_ISREG(st.st_mode):
+                raise error([f"{source}: not a regular file"], source=source)
+            data = fh.read(MAX_BYTES + 1)
+    except IsADirectoryError:
+        raise error([f"{source}: is a folder, not a file"], source=source) from None
+    if len(data) > MAX_BYTES:
+        raise error([f"{source}: larger than {MAX_BYTES // 2**20} MiB: not a scenario or problem file"],
+                    source=source)
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise error([f"{source}: cannot read as a UTF-8 text file ({exc})"], source=source) from None
+
+
 def _where(source: str, mark) -> str:
     return f"{source}:{mark.line + 1}:{mark.column + 1}" if mark is not None else source
 
