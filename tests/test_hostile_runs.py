@@ -88,6 +88,8 @@ def test_cli_prints_the_energy_warning(tmp_path):
                             "--no-animation", "--out", str(tmp_path / "o")])
     _ok_exit(r, 0)
     assert "inaccurate" in r.output and "energy balance" in r.output
+    html = (tmp_path / "o" / "report.html").read_text()
+    assert "Warnings" in html and "status inaccurate" in html
 
 
 def test_scenario_initial_angle_1e300_is_refused(tmp_path):

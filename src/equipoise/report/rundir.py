@@ -36,7 +36,7 @@ import numpy as np
 
 from equipoise.results.opensim import check_sto_labels
 from equipoise.report.plots import plot_coordinates, plot_torques, plot_wrenches, save_figure, torque_columns
-from equipoise.report.html import Image, KeyValues, Links, Section, Table, write_report
+from equipoise.report.html import Image, KeyValues, Links, Section, Table, Text, write_report
 from equipoise.results.jsonable import write_json
 from equipoise.results.runfolder import RunFolderError, run_folder, verify_run_folder, write_manifest
 from equipoise.results.trajectory import Trajectory
@@ -127,6 +127,8 @@ def run_sections(traj: Trajectory, files: Mapping[str, Path], *, extra: Mapping 
     if extra:
         what["extra"] = dict(extra)
     sections = [Section("What was run", [KeyValues(what, "target, model, options and solver statistics")])]
+    if m.get("warnings"):  # an inaccurate run says so before its numbers
+        sections.append(Section("Warnings", [Text(f"status {traj.status}: {w}") for w in m["warnings"]]))
     coords = [c for c in m.get("coordinates", []) if c in traj]
     numbers = [Table(("quantity", "unit", "initial", "final", "min", "max"),
                      _range_rows(traj, coords + [c + "_dot" for c in coords if c + "_dot" in traj]),
