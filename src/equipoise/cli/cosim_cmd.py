@@ -19,7 +19,8 @@ from rich.table import Table
 from rich.text import Text
 
 from equipoise.report.folder import write_folder_report
-from equipoise.cli.common import Target, UserError, resolve, run_guarded
+from equipoise.results.runfolder import run_folder
+from equipoise.cli.common import Target, UserError, preflight, resolve, run_guarded
 from equipoise.cli.study_cmd import FLOOR_NOTE, order_cell
 
 console = Console()
@@ -47,9 +48,17 @@ _SCHEME_HELP = ("scheme label(s): zoh, zoh-gauss-seidel, extrapolateP, extrapola
                 "implicitP, implicitP-cC (P: polynomial degree, C: corrections; e.g. extrapolate1, implicit2-c0)")
 
 
+MAX_SUBSTEPS = 10_000  # equipment steps per macro step: beyond this a run is a mistake, not a study
+
+
 def _schemes(specs, *, degree=None, ordering=None):
     from equipoise.coupling.schemes import parse_scheme
 
+    labels = [str(getattr(s, "value", s)).strip().lower() for s in specs]
+    if ordering is not None and labels and all(lab.startswith(("iterate", "implicit")) for lab in labels):
+        raise UserError(f"--ordering applies to zoh and extrapolate only; {', '.join(labels)} has no ordering")
+    if degree is not None and labels and all(lab.startswith("zoh") for lab in labels):
+        raise UserError("--degree does not apply to zoh (a zero-order hold has no polynomial)")
     try:
         return [parse_scheme(str(getattr(s, "value", s)), degree=degree, ordering=ordering) for s in specs]
     except ValueError as exc:
@@ -60,20 +69,24 @@ def run_cosim_simulate(target: Target, *, t_end, dt, scheme: str, degree, orderi
                        console: Console, animation: bool = True):
     """One co-simulation run: the monolithic run's files plus ``coupling.csv`` (per-step residual, energy)."""
     from equipoise.coupling import SubsystemMethod, cosimulate
-    from equipoise.report.rundir import write_run
+    from equipoise.report.rundir import write_run_files
+    from equipoise.results.runfolder import run_folder
     from equipoise.cli.simulate_cmd import DEFAULT_DT
 
     sch = _schemes([scheme], degree=degree, ordering=ordering)[0]
+    _check_substeps(substeps)
+    preflight(target, out)
     t_end = target.t_end if t_end is None else t_end
     dt = (target.dt or DEFAULT_DT) if dt is None else dt
     res = cosimulate(target.system, target.x0, t_end=t_end, dt=dt, scheme=sch,
                      equipment=SubsystemMethod(substeps=substeps))
     traj = res.trajectory
     traj.meta["target"] = target.record()
-    out.mkdir(parents=True, exist_ok=True)
-    res.steps.to_csv(out / "coupling.csv")
-    files = write_run(traj, out, system=target.system, animation=animation,
-                      extra={"coupling_steps_csv": "coupling.csv"})
+    with run_folder(out) as tmp:  # the run and its coupling.csv: one unit
+        res.steps.to_csv(tmp / "coupling.csv")
+        files = write_run_files(traj, tmp, system=target.system, animation=animation,
+                                extra={"coupling_steps_csv": "coupling.csv"})
+    files = {k: out / p.relative_to(tmp) for k, p in files.items()}
     c, e = traj.meta["coupling"], traj.meta["energy"]
     console.print(f"[green]{target.label}[/green] ({sch.label}, H = {dt:g} s): {len(traj)} samples, max interface "
                   f"residual {c['interface_residual']['max']:.2e}, energy balance error "
@@ -87,15 +100,29 @@ def run_cosim_study(target: str, *, variants, schemes, dts, t_end, degree, order
     """Errors of every scheme at every step against the reference, per initial position; figures."""
     import numpy as np
 
+    if not dts or any(not (d > 0 and np.isfinite(d)) for d in dts):
+        raise UserError("--dt needs one or more finite steps > 0")
+    schs = _schemes(schemes or DEFAULT_STUDY_SCHEMES, degree=degree, ordering=ordering)
+    _check_substeps(substeps)
+    variants = [getattr(v, "value", v) for v in variants] or [None]
+    preflight(None, out)
+    for variant in variants:
+        preflight(resolve(target, variant))
+    with run_folder(out) as tmp:  # one unit: the report embeds only this study's files
+        summary = _cosim_study(target, tmp, variants=variants, schs=schs, dts=dts, t_end=t_end, substeps=substeps,
+                               plots=plots)
+    console.print(f"wrote {out}/ (errors.csv, orders.csv, failures.csv, summary.json{', figures' if plots else ''})",
+                  soft_wrap=True, highlight=False)
+    console.print(f"report: {out / 'report.html'}", soft_wrap=True, highlight=False)
+    return summary
+
+
+def _cosim_study(target, out: Path, *, variants, schs, dts, t_end, substeps: int, plots: bool) -> dict:
     from equipoise.results.compare import ORDER_COLUMNS, orders_csv_rows, write_errors_csv
     from equipoise.results.jsonable import write_json
     from equipoise.results.table import write_rows_csv
     from equipoise.studies.cosim import FAILURE_COLUMNS, convergence_study
 
-    if not dts or any(not (d > 0 and np.isfinite(d)) for d in dts):
-        raise UserError("--dt needs one or more finite steps > 0")
-    schs = _schemes(schemes or DEFAULT_STUDY_SCHEMES, degree=degree, ordering=ordering)
-    variants = [getattr(v, "value", v) for v in variants] or [None]
     summary = {"target": target, "schemes": [s.label for s in schs], "dts": sorted(dts, reverse=True), "runs": {}}
     all_rows = []
     for variant in variants:
@@ -125,10 +152,7 @@ def run_cosim_study(target: str, *, variants, schemes, dts, t_end, degree, order
     if len(variants) > 1:
         write_errors_csv(all_rows, out / "errors_all.csv")
     write_json(out / "summary.json", _finite(summary))
-    report = write_folder_report(out, "co-simulation study: " + ", ".join(s.label for s in schs))
-    console.print(f"wrote {out}/ (errors.csv, orders.csv, failures.csv, summary.json{', figures' if plots else ''})",
-                  soft_wrap=True, highlight=False)
-    console.print(f"report: {report}", soft_wrap=True, highlight=False)
+    write_folder_report(out, "co-simulation study: " + ", ".join(s.label for s in schs))
     return summary
 
 
@@ -207,6 +231,7 @@ def run_stability_study(*, schemes, mass_ratios, stiffnesses, steps: int, subste
     from equipoise.results.table import write_rows_csv
 
     schs = _schemes(schemes or DEFAULT_STABILITY_SCHEMES)
+    _check_substeps(substeps)
     if not (0 < h_min < h_max):
         raise UserError("need 0 < --h-min < --h-max")
     bad = [f"--mass-ratio {r:g}" for r in mass_ratios if not (math.isfinite(r) and r > 0)]
@@ -214,6 +239,7 @@ def run_stability_study(*, schemes, mass_ratios, stiffnesses, steps: int, subste
     if bad:
         raise UserError(f"mass ratios and stiffnesses must be finite and > 0: {', '.join(bad)}")
     total = len(mass_ratios) * len(stiffnesses) * (len(schs) + 1)
+    preflight(None, out)
     with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                   console=progress_console, transient=True) as bar:
         task = bar.add_task("stability limits", total=total)
@@ -223,20 +249,25 @@ def run_stability_study(*, schemes, mass_ratios, stiffnesses, steps: int, subste
 
         rows = stability_study(schs, mass_ratios=mass_ratios, stiffnesses=stiffnesses, steps=steps,
                                substeps=substeps, h_min=h_min, h_max=h_max, iterations=iterations, progress=advance)
-    out.mkdir(parents=True, exist_ok=True)
-    write_rows_csv(rows, out / "stability.csv", ("scheme", "mass_ratio", "mass", "k", "H_max"))
-    write_json(out / "summary.json", {"schemes": [s.label for s in schs], "steps": steps, "substeps": substeps,
-                                      "h_min": h_min, "h_max": h_max, "iterations": iterations, "rows": rows})
-    if plots:
-        save_figure(plot_stability(rows, h_min=h_min, title=f"largest stable macro step ({steps} steps, equipment "
-                                                           f"sub-steps {substeps}; x: unstable at {h_min:g} s)"),
-                    out / "stability.png")
+    with run_folder(out) as tmp:  # one unit: the report embeds only this study's files
+        write_rows_csv(rows, tmp / "stability.csv", ("scheme", "mass_ratio", "mass", "k", "H_max"))
+        write_json(tmp / "summary.json", {"schemes": [s.label for s in schs], "steps": steps, "substeps": substeps,
+                                          "h_min": h_min, "h_max": h_max, "iterations": iterations, "rows": rows})
+        if plots:
+            save_figure(plot_stability(rows, h_min=h_min, title=f"largest stable macro step ({steps} steps, "
+                                                               f"equipment sub-steps {substeps}; x: unstable at "
+                                                               f"{h_min:g} s)"), tmp / "stability.png")
+        write_folder_report(tmp, "co-simulation stability study")
     _print_stability(rows, mass_ratios, stiffnesses, h_min, h_max)
-    report = write_folder_report(out, "co-simulation stability study")
     console.print(f"wrote {out}/ (stability.csv, summary.json{', stability.png' if plots else ''})",
                   soft_wrap=True, highlight=False)
-    console.print(f"report: {report}", soft_wrap=True, highlight=False)
+    console.print(f"report: {out / 'report.html'}", soft_wrap=True, highlight=False)
     return rows
+
+
+def _check_substeps(substeps: int) -> None:
+    if not 1 <= substeps <= MAX_SUBSTEPS:
+        raise UserError(f"--substeps must be between 1 and {MAX_SUBSTEPS:,}, got {substeps:,}")
 
 
 def _print_stability(rows, mass_ratios, stiffnesses, h_min: float, h_max: float) -> None:

@@ -22,7 +22,8 @@ from rich.console import Console
 from rich.table import Table
 
 from equipoise.report.folder import write_folder_report
-from equipoise.cli.common import Target, UserError, resolve
+from equipoise.results.runfolder import run_folder
+from equipoise.cli.common import Target, UserError, preflight, resolve
 
 DEFAULT_NODES = {"hermite-simpson": 180, "trapezoidal": 180, "bspline": 180}
 
@@ -151,6 +152,7 @@ def run_predict(target_arg: str, *, case, task, transcription, nodes, control_po
         cp = _coupling(coupling or "simultaneous", relaxation, exchange, omega)
         name = (target.case or target.label) if task == "lift" else target.label
         label = f"{name}: {problem.name}"
+    preflight(None, out, system=problem.system)
     console.print(f"[bold]{label}[/bold] — {tr.name} ({tr.intervals} intervals), {cp.name} coupling")
     with console.status("building the NLP") as status:
         disp = _Display(console, status)
@@ -162,10 +164,11 @@ def run_predict(target_arg: str, *, case, task, transcription, nodes, control_po
     if x0_ref is not None:  # the reference on the prediction's own grid
         ref = simulate(problem.system, x0_ref, t_end=problem.horizon, dt=traj.time[1] - traj.time[0])
         summary["deviations_from_reference"] = deviations(traj, ref)
-    out.mkdir(parents=True, exist_ok=True)
-    traj.to_csv(out / "solution.csv")
-    write_json(out / "summary.json", _finite(summary))
-    _plots(traj, ref, out)
+    with run_folder(out) as tmp:  # one unit: the report embeds only this run's files
+        traj.to_csv(tmp / "solution.csv")
+        write_json(tmp / "summary.json", _finite(summary))
+        _plots(traj, ref, tmp)
+        write_folder_report(tmp, f"prediction: {result.transcription}, {result.coupling}")
     _report(console, result, summary, out)
     return summary
 
@@ -196,9 +199,8 @@ def _report(console: Console, result, summary: dict, out: Path) -> None:
     if len(result.starts) > 1:
         console.print("starts: " + ", ".join(f"#{s.index} {s.status} J={s.objective:.6g}{' (best)' if s.best else ''}"
                                              for s in result.starts))
-    report = write_folder_report(out, f"prediction: {result.transcription}, {result.coupling}")
     console.print(f"wrote {out}/solution.csv, summary.json and plots")
-    console.print(f"report: {report}")
+    console.print(f"report: {out / 'report.html'}")
 
 
 def _cell(row) -> str:
@@ -215,8 +217,11 @@ def run_sweep(*, masses, stiffnesses, nodes: int, starts: int, omega: float, out
     def show(row):
         console.print(f"  m = {row.mass:g} kg, k = {row.k:g} N/m: {row.coupling:24s} {_cell(row)}")
 
+    preflight(None, out)
     rows = lift_sweep(masses, stiffnesses, intervals=nodes, starts=starts, omega=omega, on_row=show)
-    write_sweep(rows, out)
+    with run_folder(out) as tmp:  # one unit: the report embeds only this sweep's files
+        write_sweep(rows, tmp)
+        write_folder_report(tmp, f"lift sweep: simultaneous vs staggered, Hermite–Simpson {nodes}")
     schemes = list(dict.fromkeys(r.coupling for r in rows if r.coupling != "simultaneous"))
     table = Table(title=f"lift, Hermite–Simpson {nodes}", box=box.SIMPLE, padding=(0, 1),
                   caption="sim: simultaneous effort; W/X: staggered exchanging wrenches/states, "
@@ -229,9 +234,8 @@ def run_sweep(*, masses, stiffnesses, nodes: int, starts: int, omega: float, out
         cells = {r.coupling: _cell(r) for r in rows if (r.mass, r.k) == key}
         table.add_row(f"{key[0]:g}, {key[1]:g}", cells.get("simultaneous", ""), *[cells.get(sc, "") for sc in schemes])
     Console(width=max(console.width, 112), file=console.file).print(table)  # wider than a pipe's 80 columns
-    report = write_folder_report(out, f"lift sweep: simultaneous vs staggered, Hermite–Simpson {nodes}")
     console.print(f"wrote {out}/sweep.json and sweep.csv")
-    console.print(f"report: {report}")
+    console.print(f"report: {out / 'report.html'}")
     return rows
 
 
@@ -279,5 +283,12 @@ def register(app, console: Console) -> None:
         """Lift task: simultaneous vs staggered (each exchange and relaxation) over equipment mass and stiffness.
 
         Lists are space-separated as in `equipoise study` (--masses 0.2 0.5); commas are read the same."""
-        run_guarded(lambda: run_sweep(masses=masses or [0.2, 0.5, 1.0, 1.5, 2.0], stiffnesses=stiffnesses or [1e2, 1e3, 1e4],
+        def check(values, flag):
+            bad = [v for v in values if not (np.isfinite(v) and v > 0)]
+            if bad:  # k = 0 has no static equilibrium to start the lift from; a mass must be > 0
+                raise UserError(f"{flag}: every value must be finite and > 0, got {', '.join(f'{v:g}' for v in bad)}")
+            return values
+
+        run_guarded(lambda: run_sweep(masses=check(masses or [0.2, 0.5, 1.0, 1.5, 2.0], "--masses"),
+                                      stiffnesses=check(stiffnesses or [1e2, 1e3, 1e4], "--stiffness"),
                                       nodes=nodes, starts=starts, omega=omega, out=out, console=console))

@@ -29,6 +29,7 @@ from rich.table import Table
 from typer.core import TyperGroup
 
 from equipoise.report.folder import write_folder_report
+from equipoise.results.runfolder import run_folder
 from equipoise.cli.common import run_guarded
 
 
@@ -149,7 +150,7 @@ FLOOR_NOTE = ("* fitted without the steps whose error is at the reference's own 
               "(the difference from a reference at 10× its tolerances)")
 
 
-def _print_result(res, files) -> None:
+def _print_result(res, files, report: Path) -> None:
     """One table per solver: max |error| per quantity (rows) and step (columns), and the fitted order."""
     floored = False
     for s in res.meta["solvers"]:
@@ -168,7 +169,6 @@ def _print_result(res, files) -> None:
     if floored:
         console.print(FLOOR_NOTE)
     what = "orders.csv, summary.json and figures" if "convergence" in files else "orders.csv and summary.json"
-    report = write_folder_report(files["errors"].parent, f"{res.label}: driven {res.kind} study")
     console.print(f"wrote {files['errors']}, {what} to {files['errors'].parent}/", soft_wrap=True, highlight=False)
     console.print(f"report: {report}", soft_wrap=True, highlight=False)
 
@@ -176,9 +176,10 @@ def _print_result(res, files) -> None:
 def _run(kind: str, target: str, case, dt, solver, t_end, rtol, out: Path, plots: bool) -> None:
     from equipoise.studies import DEFAULT_DTS, PRIMARY_SOLVERS, study_primary, study_secondary, write_study
     from equipoise.studies.driven import REFERENCE_RTOL
-    from equipoise.cli.common import resolve
+    from equipoise.cli.common import preflight, resolve
 
     tgt = resolve(target, case)
+    preflight(tgt, out)
     rtol = REFERENCE_RTOL if rtol is None else rtol
     kw = dict(t_end=tgt.t_end if t_end is None else t_end, dts=dt or DEFAULT_DTS, rtol=rtol, atol=rtol / 100,
               label=tgt.label)
@@ -186,7 +187,10 @@ def _run(kind: str, target: str, case, dt, solver, t_end, rtol, out: Path, plots
         res = study_secondary(tgt.system, tgt.x0, solvers=[s.value for s in solver] or None, **kw)
     else:
         res = study_primary(tgt.system, tgt.x0, solvers=[s.value for s in solver] or PRIMARY_SOLVERS, **kw)
-    _print_result(res, write_study(res, out, plots=plots))
+    with run_folder(out) as tmp:  # one unit: the report embeds only this study's files
+        files = write_study(res, tmp, plots=plots)
+        write_folder_report(tmp, f"{res.label}: driven {res.kind} study")
+    _print_result(res, {k: out / p.relative_to(tmp) for k, p in files.items()}, out / "report.html")
 
 
 @study_app.command("secondary")

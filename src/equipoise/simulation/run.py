@@ -9,7 +9,10 @@ Two methods, both running the whole horizon inside CasADi in one call:
 
 The state is augmented with two quadratures, the dissipated work and the
 input work, so that every run reports its energy balance
-``E(t) - E(0) + W_diss(t) - W_in(t)`` (zero for exact dynamics).
+``E(t) - E(0) + W_diss(t) - W_in(t)`` (zero for exact dynamics).  A
+fixed-step run whose balance is off by more than :data:`INACCURATE_ENERGY`
+of the energy scale gets status ``"inaccurate"`` and a warning in
+``meta["warnings"]`` that suggests a step (:func:`energy_status`).
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ from equipoise.system.monolithic import SystemFunctions
 from equipoise.integrate.steppers import NonFiniteStateError, rk_step_function
 from equipoise.integrate.tableau import TABLEAUX, ButcherTableau, resolve_tableau
 from equipoise.system.inputs import check_state, check_tau
+from equipoise.integrate.budget import check_memory
 from equipoise.integrate.time_grid import time_grid
 from equipoise.results.trajectory import Trajectory, contract_columns
 from equipoise.errors import InputError, IntegrationError
@@ -107,8 +111,13 @@ def simulate(system: System, x0, *, t_end: float, dt: float, method: str | Butch
     if not (isinstance(method, ButcherTableau) or method in METHODS):
         raise InputError(f"unknown method {method!r}; choose one of {', '.join(METHODS)} or pass a ButcherTableau")
     tab = None if method == "reference" else resolve_tableau(method)
-    fns = functions or SystemFunctions.of(system)
     t = time_grid(t_end, dt)
+    label = "reference" if tab is None else tab.name
+    n_cols = 3 * system.nq + 6 * len(system.equipment) + 4  # outputs, energy terms, time
+    # the states (with quadratures) twice (run, column stack), the output columns twice (arrays, trajectory)
+    check_memory(8.0 * t.size * (2 * (system.nx + 2) + 2 * n_cols), f"a {label} run of {t.size:,} samples",
+                 hint="raise dt or shorten t_end")
+    fns = functions or SystemFunctions.of(system)
     x0 = check_state(x0, system.nx)
     m = system.primary.nq
     tau_c = check_tau(tau, m)
@@ -120,7 +129,6 @@ def simulate(system: System, x0, *, t_end: float, dt: float, method: str | Butch
             raise ValueError(f"max_steps_per_output must be >= 1, got {max_steps_per_output}")
     aug = _compiled(fns, "ode_aug", lambda: _augmented(fns))
     xa0 = np.concatenate([x0, [0.0, 0.0]])
-    label = "reference" if tab is None else tab.name
     stats: dict = {"method": label}
     wall = _time.perf_counter()
     if tab is None:
@@ -164,5 +172,33 @@ def simulate(system: System, x0, *, t_end: float, dt: float, method: str | Butch
             "equipment": [{"name": e.name, "type": e.kind, "site": e.site, **e.parameters()} for e in system.equipment],
             "options": {"t_end": t_end, "dt": dt, "method": label, "tau": tau_c.tolist()},
             "solver": stats, "energy": energy}
-    return trajectory_from_states(system, fns, t, X, np.tile(tau_c[:, None], (1, t.size)), meta=meta,
+    status, warning = energy_status(energy, tableau=tab, dt=dt)
+    if warning:
+        meta["warnings"] = [warning]
+    traj = trajectory_from_states(system, fns, t, X, np.tile(tau_c[:, None], (1, t.size)), meta=meta,
                                   compile=compile)
+    traj.status = status
+    return traj
+
+
+# A fixed-step run whose energy balance is off by more than this fraction of the energy scale
+# (max(|E(0)|, max T)) did not follow the dynamics: its numbers are not an answer.
+INACCURATE_ENERGY = 1e-2
+
+
+def energy_status(energy: dict, *, tableau: ButcherTableau | None, dt: float) -> tuple[str, str | None]:
+    """``("success", None)``, or ``("inaccurate", warning)`` for a fixed-step run whose energy balance exploded.
+
+    The warning names the figure and suggests a step from the method's order
+    (the balance error of an order-``p`` method scales as ``dt**p``): the step
+    that would bring it to a tenth of the threshold.  The adaptive reference
+    (``tableau=None``) is controlled by its tolerances and is not judged here.
+    """
+    rel = energy["max_rel_balance_error"]
+    if tableau is None or not rel > INACCURATE_ENERGY:
+        return "success", None
+    p, method = tableau.order, tableau.name
+    suggested = dt * min(1.0, (0.1 * INACCURATE_ENERGY / rel) ** (1.0 / p)) if np.isfinite(rel) else dt / 100
+    return "inaccurate", (f"{method} at dt = {dt:g} s: the energy balance is off by {rel:.3g} of the energy scale "
+                          f"({energy['max_abs_balance_error_J']:.3g} J), more than {INACCURATE_ENERGY:g}: the step is "
+                          f"too large for these dynamics; try dt <= {suggested:.2g} s or method 'reference'")
