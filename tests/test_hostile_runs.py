@@ -175,7 +175,7 @@ def test_a_binary_motion_file_is_named(tmp_path, suffix):
     (["simulate", "two-link-smd", "--method", "cosim", "--scheme", "implicit", "--ordering", "gauss-seidel"],
      "--ordering applies to zoh and extrapolate"),
     (["simulate", "two-link-smd", "--method", "cosim", "--substeps", "100000000"], "--substeps must be between"),
-    (["predict-sweep", "--masses", ""], "--masses needs one or more numbers"),
+    (["predict-sweep", "--masses", ""], "Invalid value for '--masses'"),
     (["predict-sweep", "--stiffness", "0"], "must be finite and > 0"),
 ])
 def test_options_that_were_ignored_are_refused(tmp_path, args, fragment):
