@@ -111,3 +111,41 @@ def test_cosim_quick_table():
     rows = {r[0]: r for r in t.rows}
     assert rows["implicit3-c1"][4] < 1e-6  # 0.3 s at H = 1 ms: the implicit scheme's error is ~1e-10
     assert rows["zoh-jacobi"][2] > 0
+
+
+def _bench_without(module: str, *args: str):
+    """``equipoise bench ARGS`` in a fresh interpreter in which ``import MODULE`` fails (as if not installed)."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    src = str(Path(__file__).resolve().parents[1] / "src")
+    code = (f"import sys; sys.modules[{module!r}] = None; sys.argv = ['equipoise', 'bench', *{list(args)!r}]; "
+            "from equipoise.cli import main; main()")
+    env = {**os.environ, "COLUMNS": "80", "PYTHONPATH": os.pathsep.join([src, os.environ.get("PYTHONPATH", "")])}
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
+
+
+@pytest.mark.parametrize("module, bench, package", [("pinocchio", "dynamics", "pin"), ("mujoco", "rollout", "mujoco")])
+def test_bench_missing_peer_is_one_line_naming_the_extra(module, bench, package):
+    res = _bench_without(module, bench, "--quick")
+    assert res.returncode == 2, res.stdout + res.stderr
+    text = (res.stdout + res.stderr).strip()
+    assert "Traceback" not in text
+    assert len(text.splitlines()) == 1, text
+    assert ".[bench]" in text and f"'{package}'" in text
+
+
+def test_quick_dynamics_does_not_build_the_cpp_peer(monkeypatch):
+    """A quick run never compiles the Pinocchio C++ loop (minutes); it is skipped with a note when not cached."""
+    pytest.importorskip("pinocchio", reason="benchmark 1 compares with Pinocchio (pip install pin)")
+    from equipoise.bench import pinocchio_loop
+
+    def no_build():
+        raise AssertionError("a quick run built the C++ peer")
+
+    monkeypatch.setattr(pinocchio_loop, "cached", lambda: False)
+    monkeypatch.setattr(pinocchio_loop, "build", no_build)
+    t = dynamics.run(quick=True)
+    assert any("C++ loop: skipped" in n for n in t.notes)

@@ -99,12 +99,16 @@ def _fit_exponent(sizes, times) -> float:
     return float(np.polyfit(np.log(sizes), np.log(times), 1)[0])
 
 
-def run(*, quick: bool = False, build_peer: bool = True) -> BenchTable:
+def run(*, quick: bool = False, build_peer: bool | None = None) -> BenchTable:
     """Benchmark 1 (``quick``: thesis model and N = 2, 8, few inputs, one repeat).
 
     ``build_peer=False`` uses the Pinocchio C++ loop only if it is already
-    built (cached); otherwise that peer is reported as skipped.
+    built (cached); otherwise that peer is reported as skipped, and Pinocchio
+    from Python is the only peer.  The default builds it except in a quick
+    run (its build takes minutes, more than the whole quick run).
     """
+    if build_peer is None:
+        build_peer = not quick
     table = BenchTable("1. dynamics per call: equipoise generated C vs Pinocchio aba/rnea (C++ loop)", COLUMNS)
     if find_compiler() is None:
         table.notes.append("no C compiler (or EQUIPOISE_COMPILE=0): nothing to benchmark")
@@ -194,8 +198,8 @@ def _peer(build_peer: bool):
     try:
         was_cached = pinocchio_loop.cached()
         if not build_peer and not was_cached:
-            return None, ("Pinocchio C++ loop: skipped (not built yet; `equipoise bench dynamics` builds it once, "
-                          "1.5-3 min on two cores)")
+            return None, ("Pinocchio C++ loop: skipped (not built yet, and a quick run does not build it; a full run "
+                          "builds it once, 1.5-3 min on two cores); Pinocchio from Python is the peer")
         if not was_cached:
             log.warning("equipoise bench: compiling the Pinocchio C++ loop once (1.5-3 min; cached afterwards)")
         t0 = time.perf_counter()

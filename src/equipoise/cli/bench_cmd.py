@@ -6,7 +6,7 @@ from pathlib import Path
 
 from rich.console import Console
 
-from equipoise.bench import BENCHMARKS, run_benchmark
+from equipoise.bench import BENCHMARKS, check_peers, run_benchmark
 from equipoise.results.jsonable import write_json
 from equipoise.cli.common import UserError
 
@@ -16,6 +16,7 @@ def run_bench(names: list[str], *, quick: bool, out: Path | None, console: Conso
     unknown = [n for n in names if n not in BENCHMARKS]
     if unknown:
         raise UserError(f"unknown benchmark(s) {', '.join(unknown)}; available: {', '.join(BENCHMARKS)}")
+    check_peers(names)  # before any benchmark runs: one line naming the extra, not a traceback midway
     tables = {}
     for n in names:
         t = run_benchmark(n, quick=quick)

@@ -12,7 +12,7 @@ from rich.console import Console
 from rich.markup import escape
 
 from equipoise.system.assembly import System
-from equipoise.errors import InputError, RunError
+from equipoise.errors import InputError, PeerUnavailableError, RunError
 
 _err = Console(stderr=True)
 
@@ -91,7 +91,8 @@ def run_guarded(fn) -> None:
     """Run ``fn``; user-facing errors become one red message and exit status 2."""
     try:
         fn()
-    except (UserError, InputError, ValueError, OSError) as exc:  # OSError: a path that cannot be read or made
+    # OSError: a path that cannot be read or made; PeerUnavailableError: an optional package to install
+    except (UserError, InputError, ValueError, OSError, PeerUnavailableError) as exc:
         _err.print(f"[red]error:[/red] {escape(str(exc))}")
         raise typer.Exit(2) from None
     except RunError as exc:  # a valid run failed: nothing written
