@@ -21,7 +21,7 @@ def test_predict_free_fall_writes_solution_summary_and_plots(tmp_path):
     dev = summary["deviations_from_reference"]
     assert dev["max_abs_theta_error_rad"] < 1e-9 and dev["max_abs_tau_Nm"] < 1e-9  # vertical: rest
     assert (out / "report.html").is_file()  # every predict run writes its report
-    sol = Trajectory.from_csv(out / "solution.csv")
+    sol = Trajectory.from_csv(out / "trajectory.csv")
     for col in ("theta1", "theta1_dot", "theta1_ddot", "smd.r", "smd.r_dot", "smd.Fx", "smd.Mz",
                 "tau_theta1", "tau_theta2"):
         assert col in sol
@@ -80,7 +80,7 @@ def test_problem_file_solver_options_are_used(tmp_path):
     out = tmp_path / "out"
     res = runner.invoke(app, ["predict", str(f), "--out", str(out)])
     assert res.exit_code == 1, res.output
-    assert "Maximum_Iterations_Exceeded" in res.output and not (out / "solution.csv").exists()
+    assert "Maximum_Iterations_Exceeded" in res.output and not (out / "trajectory.csv").exists()
 
 
 def test_infeasible_problem_exits_1_without_traceback(tmp_path):
@@ -96,10 +96,11 @@ def test_infeasible_problem_exits_1_without_traceback(tmp_path):
 
 
 def test_starts_or_nodes_below_one_are_user_errors(tmp_path):
-    """``--starts 0`` and ``--nodes 0`` were read as 'not given' (defaults used, exit 0); they are errors."""
-    for opt in ("--starts", "--nodes"):
+    """``--starts 0`` and ``--intervals 0`` were read as 'not given' (defaults used, exit 0); they are errors.
+    ``--nodes`` is an alias of ``--intervals``; the message names the option's own name."""
+    for opt, named in (("--starts", "--starts"), ("--intervals", "--intervals"), ("--nodes", "--intervals")):
         res = runner.invoke(app, ["predict", "two-link-smd", opt, "0", "--out", str(tmp_path / "s")])
-        assert res.exit_code == 2 and opt in res.output and not (tmp_path / "s").exists(), (opt, res.output)
+        assert res.exit_code == 2 and named in res.output and not (tmp_path / "s").exists(), (opt, res.output)
 
 
 def test_nodes_override_a_problem_files_grid(tmp_path):
@@ -111,3 +112,16 @@ def test_nodes_override_a_problem_files_grid(tmp_path):
     assert res.exit_code == 0, res.output
     summary = json.loads((out / "summary.json").read_text())
     assert summary["layout"].startswith("hermite-simpson, N = 12:")
+
+
+def test_intervals_sets_the_grid_and_nodes_is_its_alias(tmp_path):
+    """``--intervals`` counts intervals (the grid has intervals + 1 nodes); ``--nodes`` still means the same."""
+    f = tmp_path / "lift.yaml"
+    f.write_text(_LIFT)
+    for opt in ("--intervals", "--nodes"):
+        out = tmp_path / opt.strip("-")
+        res = runner.invoke(app, ["predict", str(f), opt, "10", "--out", str(out)])
+        assert res.exit_code == 0, res.output
+        assert json.loads((out / "summary.json").read_text())["layout"].startswith("hermite-simpson, N = 10:")
+    res = runner.invoke(app, ["predict", "--help"])
+    assert "--intervals" in res.output

@@ -1,9 +1,10 @@
 """``equipoise animate DIR``: an animation from any saved run folder.
 
 The model is rebuilt from ``summary.json``'s ``target`` (a built-in case and
-its initial position, or a scenario file checked by its SHA-256; see
-:mod:`equipoise.report.rundir`), the coordinates come from the run's
-``trajectory.h5`` (or ``trajectory.csv``).
+its initial position, a scenario file, or a prediction problem file, a file
+checked by its SHA-256; see :mod:`equipoise.report.rundir`), the coordinates
+come from the run's ``trajectory.h5`` (or ``trajectory.csv``).  Simulate,
+co-simulation and predict folders all qualify.
 """
 
 from __future__ import annotations
@@ -26,17 +27,36 @@ def run_animate(run_dir: Path, *, out: Path | None, reference: Path | None, fps:
     summary = read_summary(run_dir)
     if not summary.get("target"):
         raise UserError(f"{run_dir}/summary.json does not say what was run (no 'target'): cannot rebuild the model")
-    target = resolve_record(summary["target"])
+    record = summary["target"]
+    if record.get("prediction") and not record.get("case"):
+        system = _problem_system(record)
+    else:
+        system = resolve_record(record).system
+    label = record.get("label") or run_dir.name
     traj = load_run(run_dir)
     recorded = traj.meta.get("coordinates")
-    if recorded is not None and list(recorded) != list(target.system.coordinate_names):
-        raise UserError(f"the rebuilt model's coordinates {list(target.system.coordinate_names)} are not the "
+    if recorded is not None and list(recorded) != list(system.coordinate_names):
+        raise UserError(f"the rebuilt model's coordinates {list(system.coordinate_names)} are not the "
                         f"run's {recorded}")
     ref = load_run(reference) if reference is not None else None
     path = out if out is not None else run_dir / f"animation.{fmt}"
     try:
-        animate(target.system, traj, path, reference=ref, fps=fps, speed=speed, title=target.label)
+        animate(system, traj, path, reference=ref, fps=fps, speed=speed, title=label)
     except RuntimeError as exc:  # no ffmpeg for MP4
         raise UserError(str(exc)) from None
-    console.print(f"[green]{target.label}[/green]: wrote {path}")
+    console.print(f"[green]{label}[/green]: wrote {path}")
     return path
+
+
+def _problem_system(record: dict):
+    """The system of a prediction problem file (which must hold the bytes it held at run time)."""
+    import hashlib
+
+    from equipoise.prediction.spec import load_prediction
+
+    path = Path(record["prediction"])
+    if not path.exists():
+        raise UserError(f"the run's prediction problem file {path} no longer exists")
+    if record.get("prediction_sha256") not in (None, hashlib.sha256(path.read_bytes()).hexdigest()):
+        raise UserError(f"the prediction problem file {path} has changed since the run; run it again")
+    return load_prediction(path).problem.system

@@ -3,11 +3,13 @@
 ``predict`` solves a prediction problem file, or builds a task on a built-in
 case or scenario: ``free-fall`` (start state and waypoints from the
 monolithic free fall; ``--objective track`` follows the reference, or
-``--track FILE``) or ``lift``.  It writes ``solution.csv`` (the
-``trajectory.csv`` columns plus ``tau_<joint>``), ``summary.json`` (the
-result's statistics and, where a reference exists, the maximum deviations
-from it) and plots of prediction against reference (the thesis's Figures
-5-2 to 5-11: θ, θ̇, r, ṙ and the reaction force).
+``--track FILE``) or ``lift``.  It writes a run folder
+(:func:`equipoise.report.prediction.write_prediction`): ``trajectory.csv``
+(with ``tau_<joint>``), ``.h5``, ``.sto``, ``coordinates.mot``,
+``summary.json`` (the result's statistics, what was asked and, where a
+reference exists, the maximum deviations from it), plots of prediction
+against reference (the thesis's Figures 5-2 to 5-11), ``animation.gif`` and
+``report.html``.
 """
 
 from __future__ import annotations
@@ -84,27 +86,6 @@ def _task(target: Target, task: str, objective: str, track: Path | None):
     return problem, target.x0
 
 
-def _plots(traj, ref, out: Path) -> list[Path]:
-    from equipoise.report.plots import plot_overlay, plot_torques, save_figure
-
-    runs = {"prediction": traj}
-    coords = traj.meta.get("coordinates", [])
-    body = [c for c in coords if "." not in c]
-    equip = [c for c in coords if "." in c]
-    files = [save_figure(plot_overlay(runs, body, reference=ref, title="joint angles"), out / "theta.png"),
-             save_figure(plot_overlay(runs, [c + "_dot" for c in body], reference=ref, title="joint rates"),
-                         out / "theta_dot.png"),
-             save_figure(plot_torques(runs), out / "tau.png")]
-    if equip:
-        files.append(save_figure(plot_overlay(runs, [n for c in equip for n in (c, c + "_dot")], reference=ref,
-                                              title="equipment"), out / "equipment.png"))
-        forces = [n for n in traj.names if n.rsplit(".", 1)[-1] in ("Fx", "Fy", "Fz")
-                  and float(np.max(np.abs(traj[n]))) > 1e-12]
-        files.append(save_figure(plot_overlay(runs, forces, reference=ref, title="reaction force on the body"),
-                                 out / "reaction_force.png"))
-    return files
-
-
 class _Display:
     """Rich progress: IPOPT iterations on one status line, one line per staggered iteration."""
 
@@ -126,10 +107,10 @@ def run_predict(target_arg: str, *, case, task, transcription, nodes, control_po
     from equipoise.prediction import predict
     from equipoise.prediction.spec import is_prediction_file, load_prediction
     from equipoise.prediction.tasks import deviations
-    from equipoise.results.jsonable import write_json
+    from equipoise.report.prediction import problem_file_record, write_prediction
     from equipoise.simulation.run import simulate
 
-    for opt, v in (("--starts", starts), ("--nodes", nodes), ("--control-points", control_points)):
+    for opt, v in (("--starts", starts), ("--intervals", nodes), ("--control-points", control_points)):
         if v is not None and v < 1:
             raise UserError(f"{opt} must be >= 1, got {v}")
     x0_ref, seed, solver = None, 0, None
@@ -142,6 +123,7 @@ def run_predict(target_arg: str, *, case, task, transcription, nodes, control_po
         cp = _coupling(coupling, relaxation, exchange, omega) if coupling else spec.coupling
         starts, seed, solver = starts or spec.starts, spec.seed, spec.solver
         label = problem.name
+        record = problem_file_record(target_arg, label=label, case=spec.case, variant=spec.variant)
     else:
         if task == "lift" and case is not None:  # the lift starts hanging: --case would be silently ignored
             raise UserError("--case sets the free fall's start; the lift task always starts hanging (θ1 = −π/2)")
@@ -151,6 +133,7 @@ def run_predict(target_arg: str, *, case, task, transcription, nodes, control_po
         cp = _coupling(coupling or "simultaneous", relaxation, exchange, omega)
         name = (target.case or target.label) if task == "lift" else target.label
         label = f"{name}: {problem.name}"
+        record = {**target.record(), "label": label}
     console.print(f"[bold]{label}[/bold] — {tr.name} ({tr.intervals} intervals), {cp.name} coupling")
     with console.status("building the NLP") as status:
         disp = _Display(console, status)
@@ -162,11 +145,8 @@ def run_predict(target_arg: str, *, case, task, transcription, nodes, control_po
     if x0_ref is not None:  # the reference on the prediction's own grid
         ref = simulate(problem.system, x0_ref, t_end=problem.horizon, dt=traj.time[1] - traj.time[0])
         summary["deviations_from_reference"] = deviations(traj, ref)
-    out.mkdir(parents=True, exist_ok=True)
-    traj.to_csv(out / "solution.csv")
-    write_json(out / "summary.json", _finite(summary))
-    _plots(traj, ref, out)
-    _report(console, result, summary, out)
+    files = write_prediction(out, problem, result, target=record, title=label, reference=ref, summary=summary)
+    _report(console, result, summary, files)
     return summary
 
 
@@ -181,7 +161,7 @@ def _finite(obj):
     return obj
 
 
-def _report(console: Console, result, summary: dict, out: Path) -> None:
+def _report(console: Console, result, summary: dict, files: dict) -> None:
     table = Table(title=f"{summary['problem']}: {result.status} ({result.return_status})")
     table.add_column("quantity")
     table.add_column("value", justify="right")
@@ -196,9 +176,9 @@ def _report(console: Console, result, summary: dict, out: Path) -> None:
     if len(result.starts) > 1:
         console.print("starts: " + ", ".join(f"#{s.index} {s.status} J={s.objective:.6g}{' (best)' if s.best else ''}"
                                              for s in result.starts))
-    report = write_folder_report(out, f"prediction: {result.transcription}, {result.coupling}")
-    console.print(f"wrote {out}/solution.csv, summary.json and plots")
-    console.print(f"report: {report}")
+    console.print(f"wrote {files['trajectory'].parent}/: trajectory.csv, .h5, .sto, coordinates.mot, summary.json, "
+                  f"plots{', animation.gif' if 'animation' in files else ''}")
+    console.print(f"report: {files['report']}", soft_wrap=True, highlight=False)
 
 
 def _cell(row) -> str:
@@ -253,9 +233,9 @@ def register(app, console: Console) -> None:
         task: str = typer.Option("free-fall", "--task", help="free-fall (recover the monolithic free fall) or lift"),
         transcription: Optional[str] = typer.Option(None, "--transcription",
                                                     help="hermite-simpson (default), trapezoidal or bspline"),
-        nodes: Optional[int] = typer.Option(None, "--nodes", help="intervals of the grid (default 180)"),
+        nodes: Optional[int] = typer.Option(None, "--intervals", "--nodes", help="intervals of the grid (default 180; --nodes is an alias)"),
         control_points: Optional[int] = typer.Option(None, "--control-points",
-                                                     help="B-spline control points per joint (default about nodes/4 + 3; nodes must be a multiple of control points - 3)"),
+                                                     help="B-spline control points per joint (default about intervals/4 + 3; intervals must be a multiple of control points - 3)"),
         coupling: Optional[str] = typer.Option(None, "--coupling", help="simultaneous (default) or staggered"),
         relaxation: Optional[str] = typer.Option(None, "--relaxation", help="staggered: none, fixed or aitken (default)"),
         exchange: Optional[str] = typer.Option(None, "--exchange", help="staggered: wrench (default, the thesis) or state"),
@@ -265,7 +245,8 @@ def register(app, console: Console) -> None:
         starts: Optional[int] = typer.Option(None, "--starts", help="number of starts (the best is kept)"),
         out: Path = typer.Option(Path("out/predict"), "--out", help="output folder"),
     ) -> None:
-        """Predict a motion by optimization; write solution.csv, summary.json and plots to --out."""
+        """Predict a motion by optimization; write trajectory.csv/.h5/.sto, coordinates.mot, summary.json, plots,
+        animation.gif and report.html to --out."""
         run_guarded(lambda: run_predict(target, case=case, task=task, transcription=transcription, nodes=nodes,
                                         control_points=control_points, coupling=coupling, relaxation=relaxation,
                                         exchange=exchange, omega=omega, objective=objective, track=track,
@@ -275,7 +256,7 @@ def register(app, console: Console) -> None:
     def predict_sweep_cmd(
         masses: str = typer.Option("0.2,0.5,1,1.5,2", "--masses", help="equipment masses in kg, comma-separated"),
         stiffnesses: str = typer.Option("1e2,1e3,1e4", "--stiffness", help="spring stiffnesses [N/m], comma-separated"),
-        nodes: int = typer.Option(100, "--nodes", help="Hermite–Simpson intervals"),
+        nodes: int = typer.Option(100, "--intervals", "--nodes", help="Hermite–Simpson intervals (--nodes is an alias)"),
         starts: int = typer.Option(4, "--starts", help="starts of each simultaneous solve"),
         omega: float = typer.Option(0.5, "--omega", help="relaxation factor (fixed) / first factor (Aitken)"),
         out: Path = typer.Option(Path("out/predict-sweep"), "--out", help="output folder"),

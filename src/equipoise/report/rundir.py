@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Mapping
+from typing import Callable, Mapping
 
 import numpy as np
 
@@ -38,12 +38,16 @@ ANIMATION = "animation.gif"
 
 
 def write_run(traj: Trajectory, out: str | Path, *, system=None, reference: Trajectory | None = None,
-              extra: Mapping | None = None, animation: bool = True, title: str | None = None) -> dict[str, Path]:
+              extra: Mapping | None = None, animation: bool = True, title: str | None = None,
+              plots: Callable[[Path], Mapping[str, Path]] | None = None,
+              sections: Callable[[Trajectory, Mapping[str, Path]], list[Section]] | None = None) -> dict[str, Path]:
     """Write every file of one run to ``out`` (all atomically); return ``{kind: path}``.
 
     ``system`` (the assembled :class:`~equipoise.system.assembly.System` that made
     ``traj``) enables the animation; ``reference`` is drawn as its ghost.
-    ``extra`` entries are added to ``summary.json``.
+    ``extra`` entries are added to ``summary.json``.  A kind of run adds its
+    own figures with ``plots(out) -> {kind: path}`` and its own report with
+    ``sections(traj, files)`` (default :func:`run_sections`).
     """
     out = Path(out)
     check_sto_labels(traj.names)  # before anything is written: no half-written run folder
@@ -61,6 +65,8 @@ def write_run(traj: Trajectory, out: str | Path, *, system=None, reference: Traj
         files["wrenches_png"] = save_figure(plot_wrenches(traj), out / "equipment_loads.png")
     if torque_columns(traj):
         files["torques_png"] = save_figure(plot_torques({"equipoise": traj}), out / "joint_torques.png")
+    if plots is not None:
+        files.update(plots(out))
     if system is not None and animation:
         from equipoise.report.animation import animate
 
@@ -69,8 +75,8 @@ def write_run(traj: Trajectory, out: str | Path, *, system=None, reference: Traj
     summary = {"status": traj.status, **traj.meta, "units": traj.units, "final_state": traj.final(),
                **dict(extra or {}), "files": sorted([p.name for p in files.values()] + ["summary.json", "report.html"])}
     files["summary"] = write_json(out / "summary.json", summary)
-    files["report"] = write_report(out, title or run_title(traj), run_sections(traj, files, extra=extra),
-                                   subtitle=f"status: {traj.status}")
+    body = sections(traj, files) if sections is not None else run_sections(traj, files, extra=extra)
+    files["report"] = write_report(out, title or run_title(traj), body, subtitle=f"status: {traj.status}")
     return files
 
 
