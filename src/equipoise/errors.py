@@ -49,6 +49,10 @@ class InvalidProblemError(InvalidModelError):
         self.args = (f"{head}{n} problem{'s' if n != 1 else ''} in prediction problem:\n{lines}",)
 
 
+class ModelImportError(InputError):
+    """A URDF or MJCF file holds something an equipoise tree cannot represent; the message names the elements."""
+
+
 class UnsupportedEquipmentError(InputError):
     """The requested solver does not support this item of equipment."""
 
