@@ -312,3 +312,31 @@ def _to_model(m1, m2, name: str, extra_sites: Mapping[str, tuple[str, Sequence[f
         sites.append(Site(sname, bname, np.asarray(p_B, float) - offset[index[bname]]))
     gravity = np.zeros(3) if m1.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_GRAVITY else m1.opt.gravity
     return Model(name, tuple(bodies), tuple(joints), tuple(sites), gravity=np.asarray(gravity, float))
+
+
+DEFAULT_DENSITY = 1000.0
+"""MuJoCo's geom density when a file gives neither mass nor density (kg/m³, water)."""
+
+
+def density_notes(path) -> list[str]:
+    """Bodies whose mass MuJoCo computes from geoms at its default density: advice for :func:`mass_report`.
+
+    A shape left at the default density gives the body the mass of water of
+    that volume, a phantom mass in an anthropometric model.
+    """
+    mujoco = _mujoco()
+    path, _ = _check_args(path, None, ())
+    spec = mujoco.MjSpec.from_file(str(path))
+    mode = spec.compiler.inertiafromgeom
+    if mode == mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE:
+        return []
+    out = []
+    for b in spec.bodies[1:]:
+        if b.explicitinertial and mode != mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_TRUE:
+            continue
+        lo, hi = spec.compiler.inertiagrouprange
+        geoms = [g for g in b.geoms if lo <= g.group <= hi and np.isnan(g.mass) and g.density == DEFAULT_DENSITY]
+        if geoms:
+            out.append(f"body '{b.name}': mass from {len(geoms)} geom(s) at MuJoCo's default density "
+                       f"{DEFAULT_DENSITY:g} kg/m³ (no mass or density given in the file)")
+    return out
