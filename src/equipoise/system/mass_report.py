@@ -155,12 +155,12 @@ def mass_report(model_or_system: Model | System, q=None, *, human: bool | None =
                 warnings.append(f"body '{r.name}' holds {100 * r.mass / body_mass:.1f} % of the body mass, more than "
                                 f"{SEGMENT_SHARE_FACTOR:g}x de Leva's {100 * shares[seg]:.2f} % for a {seg}: check for "
                                 "geometry at a default density")
+        for r in rows:
+            if r.group == "body" and r.mass > 0.5 * body_mass:
+                warnings.append(f"body '{r.name}' holds {100 * r.mass / body_mass:.0f} % of the body mass")
         for b in primary.bodies:
             if b.inertial.mass > 0 and not np.any(b.inertial.I_c):
                 warnings.append(f"body '{b.name}' has a mass but no rotational inertia (a point mass)")
-    for r in rows:
-        if r.group == "body" and body_mass > 0 and r.mass > 0.5 * body_mass and len(rows) > 2:
-            warnings.append(f"body '{r.name}' holds {100 * r.mass / body_mass:.0f} % of the body mass")
     for name, m in eq_mass.items():
         if body_mass > 0 and m > EQUIPMENT_SHARE_LIMIT * body_mass:
             warnings.append(f"equipment '{name}' weighs {m:.4g} kg, {100 * m / body_mass:.0f} % of the body mass")

@@ -1,0 +1,104 @@
+"""``equipoise humans`` and ``equipoise inspect``: the built-in bodies, and any model's tree, masses and sites."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import List, Optional
+
+import numpy as np
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from equipoise.cli.common import UserError, run_guarded
+
+MODEL_FILES = (".urdf", ".xml", ".mjcf")
+
+
+def _humans(console: Console) -> None:
+    from equipoise.model.human import BUILTIN_HUMANS, builtin_human
+
+    table = Table(title="built-in human bodies (de Leva 1996; docs/humans.md)")
+    for col in ("name", "height m", "mass kg", "coordinates", "sites"):
+        table.add_column(col)
+    for name, kw in BUILTIN_HUMANS.items():
+        m = builtin_human(name)
+        table.add_row(name, f"{kw['height']:g}", f"{kw['mass']:g}", str(m.nv), ", ".join(s.name for s in m.sites))
+    console.print(table)
+    console.print("any size: equipoise.model.human.human(height=, mass=, sex=, plane='sagittal'|'3d', "
+                  "base='feet'|'pelvis'|'floating')")
+
+
+def _load(target: str, base: Optional[str], drop: List[str]):
+    """``(model or system, notes)`` for a built-in human or case, a scenario YAML, or a URDF/MJCF file."""
+    from equipoise.cases import CASES
+    from equipoise.model.human import BUILTIN_HUMANS, builtin_human
+
+    path = Path(target)
+    if path.suffix.lower() in MODEL_FILES:
+        from equipoise.errors import ModelImportError, PeerUnavailableError
+        from equipoise.scenario.importer import density_notes, load_model
+
+        try:
+            return load_model(path, base=base, drop=drop), density_notes(path)
+        except PeerUnavailableError as exc:
+            raise UserError(str(exc)) from None
+        except ModelImportError as exc:
+            hint = " (on the command line: --drop NAME)" if "drop=(" in str(exc) else ""
+            raise UserError(f"{exc}{hint}") from None
+    if base is not None or drop:
+        raise UserError("--base and --drop apply to URDF and MJCF files only")
+    if target in BUILTIN_HUMANS:
+        return builtin_human(target), []
+    if target in CASES or path.suffix.lower() in (".yaml", ".yml") or path.exists():
+        from equipoise.cli.common import resolve
+
+        return resolve(target, None).system, []
+    raise UserError(f"unknown model '{target}': not a built-in human ({', '.join(BUILTIN_HUMANS)}), "
+                    f"a built-in case ({', '.join(CASES)}), a scenario YAML or a URDF/MJCF file")
+
+
+def _inspect(target: str, base: Optional[str], drop: List[str], console: Console) -> None:
+    from equipoise.system.assembly import System
+    from equipoise.system.mass_report import mass_report
+
+    obj, notes = _load(target, base, drop)
+    model = obj.model if isinstance(obj, System) else obj
+    tree = Table(title=f"{model.name}: {model.nbodies} bodies, {model.nv} coordinates")
+    for col in ("body", "parent", "joint", "kind", "axis", "mass kg"):
+        tree.add_column(col)
+    for b, j in zip(model.bodies, model.joints):
+        axis = "" if j.kind == "fixed" else np.array2string(j.axis, precision=3)
+        tree.add_row(b.name, j.parent or "(base)", j.name, j.kind, axis, f"{b.inertial.mass:.4f}")
+    console.print(tree)
+    sites = Table(title=f"{len(model.sites)} sites")
+    for col in ("site", "body", "position in body (m)"):
+        sites.add_column(col)
+    for s in model.sites:
+        sites.add_row(s.name, s.body, np.array2string(s.p_BS, precision=4))
+    console.print(sites)
+    report = mass_report(obj, notes=notes)
+    for line in report.lines():
+        console.print(line, markup=False, highlight=False, soft_wrap=True)
+    console.print(f"mass report: {report.status}")
+
+
+def register(app: typer.Typer, console: Console) -> None:
+    """Add ``humans`` and ``inspect`` to the root app."""
+
+    @app.command("humans")
+    def humans_cmd() -> None:
+        """List the built-in human bodies and their sites."""
+        run_guarded(lambda: _humans(console))
+
+    @app.command("inspect")
+    def inspect_cmd(
+        target: str = typer.Argument(..., metavar="MODEL",
+                                     help="a built-in human or case, a scenario YAML, or a URDF/MJCF file"),
+        base: Optional[str] = typer.Option(None, "--base", help="URDF/MJCF: 'floating', or a root body to weld "
+                                           "(default: the file's own base)"),
+        drop: List[str] = typer.Option([], "--drop", help="URDF/MJCF: discard a feature the tree cannot hold "
+                                       "(equalities, armature, frictionloss, gravcomp, fluid, tendons); repeatable"),
+    ) -> None:
+        """Print a model's tree, masses and sites, and its mass and sanity report."""
+        run_guarded(lambda: _inspect(target, base, drop, console))
