@@ -24,8 +24,8 @@ from pydantic import TypeAdapter, ValidationError
 
 from equipoise.model.builders import planar_chain_parts
 from equipoise.model.description import GRAVITY_Y_DOWN, Body, Inertial, Joint, JointSpring, Site, check_model
-from equipoise.scenario.schema import (CONFIG, EQUIPMENT_TYPES, BodySpec, HorizonSpec, InitialSpec, JointSpec,
-                     PlanarChainSpec, SiteSpec, Spec, Vec3)
+from equipoise.scenario.schema import (CONFIG, EQUIPMENT_TYPES, BodySpec, HorizonSpec, HumanSpec, InitialSpec,
+                                       JointSpec, PlanarChainSpec, SiteSpec, Spec, Vec3)
 
 Problems = list[tuple[tuple, str]]
 WORLD = "world"
@@ -42,6 +42,7 @@ class Plan:
     sites: tuple[Site, ...]
     q: dict[str, float]
     v: dict[str, float]
+    gravity: tuple | None = None  # a human's or a model file's own, unless the scenario gives gravity
 
 
 @dataclass
@@ -55,6 +56,7 @@ class _Draft:
     coords: list[str] | None = None                      # None: not known (an item failed)
     sites_known: bool = True                             # every site item could be read
     complete: bool = True
+    gravity: tuple | None = None                         # a model file's own gravity
 
 
 def _try(schema, value):
@@ -144,13 +146,21 @@ def check_document(raw: dict) -> tuple[Plan | None, Problems]:
     q, v = _check_initial(raw.get("initial_state"), draft, specs, failed, p)
     plan = None
     if draft is not None and draft.complete and not p:
-        plan = Plan(tuple(draft.bodies), tuple(draft.joints), tuple(draft.sites), q, v)
+        plan = Plan(tuple(draft.bodies), tuple(draft.joints), tuple(draft.sites), q, v, draft.gravity)
     return plan, p
 
 
 # --- the primary model ---------------------------------------------------------------------------
 def _check_model(m: dict, p: Problems) -> _Draft | None:
     has_tree = bool(m.get("bodies") or m.get("joints"))
+    given = [k for k in ("human", "file", "planar_chain") if m.get(k) is not None] + (["bodies"] if has_tree else [])
+    if len(given) > 1 and given[0] in ("human", "file"):
+        p.append((("model",), f"give one of human, file, planar_chain, or bodies and joints, not {' and '.join(given)}"))
+        return None
+    if given and given[0] in ("human", "file"):
+        return _external(m, p)
+    if m.get("base") is not None or m.get("drop"):
+        p.append((("model", "base" if m.get("base") is not None else "drop"), "applies to a model file only"))
     if m.get("planar_chain") is not None and has_tree:
         p.append((("model",), "give either planar_chain or bodies and joints, not both"))
         return None
@@ -172,6 +182,43 @@ def _check_model(m: dict, p: Problems) -> _Draft | None:
         if loc is not None and loc not in reported:
             p.append((loc, msg))
     return draft
+
+
+def _external(m: dict, p: Problems) -> _Draft | None:
+    """A ``human`` or a URDF/MJCF ``file`` (the loader made its path absolute): built whole, sites added."""
+    from equipoise.model.human import human
+    from equipoise.scenario.importer import load_model
+
+    key = "human" if m.get("human") is not None else "file"
+    ss = [_try(SiteSpec, s) for s in _items(m, "sites")[0]]
+    if None in ss or not _items(m, "sites")[1]:
+        return None  # the schema reports the site
+    extra = {s.name: (s.body, s.pos, s.R()) for s in ss}
+    try:
+        if key == "file":
+            if not isinstance(m["file"], str):
+                return None
+            model = load_model(m["file"], base=m.get("base"), drop=tuple(m.get("drop") or ()), sites=extra)
+        else:
+            spec = _try(HumanSpec, m["human"])
+            if spec is None:
+                return None
+            model = human(**spec.model_dump())
+            named = {b.name for b in model.bodies}
+            for name, (body, pos, R) in extra.items():
+                if body not in named:
+                    p.append((("model", "sites"), f"no body '{body}'; the bodies are {_listing(sorted(named))}"))
+                    return None
+            model = replace(model, sites=model.sites + tuple(Site(n, b, pos, R) for n, (b, pos, R) in extra.items()))
+    except (ValueError, KeyError) as exc:  # InputError is a ValueError
+        p.append((("model", key), str(exc.args[0]) if isinstance(exc, KeyError) else str(exc)))
+        return None
+    d = _Draft(list(model.bodies), list(model.joints), list(model.sites), body_names={b.name for b in model.bodies},
+               coords=list(model.coordinate_names))
+    d.site_names = {s.name for s in model.sites}
+    # gravity: the file's or the builder's, unless the scenario gives its own
+    d.gravity = tuple(model.gravity) if "gravity" not in m else None
+    return d
 
 
 def _locate(draft: _Draft, key: str) -> tuple | None:

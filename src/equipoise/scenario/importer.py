@@ -208,7 +208,7 @@ def _check_args(path, base, drop) -> tuple[Path, ImportOptions]:
 
 
 def load_model(path, *, base: str | None = None, drop: Iterable[str] = (), name: str | None = None,
-               sites: Mapping[str, tuple[str, Sequence[float]]] | None = None) -> Model:
+               sites: Mapping[str, tuple] | None = None) -> Model:
     """The equipoise :class:`Model` of a URDF (``.urdf``) or MJCF (``.xml``, ``.mjcf``) file.
 
     ``base``: ``None`` keeps the file's base (a URDF root link is welded to the
@@ -216,8 +216,9 @@ def load_model(path, *, base: str | None = None, drop: Iterable[str] = (), name:
     ``"floating"`` gives every root body a floating base; a root body's name
     welds that body to the world.  ``drop`` names features to discard instead
     of refusing the file (see :data:`DROPPABLE` and the module docstring).
-    ``sites`` adds named sites, ``{site: (body, p_B)}`` with ``p_B`` in the
-    file's frame of that body (MJCF ``<site>`` elements are read as well).
+    ``sites`` adds named sites, ``{site: (body, p_B)}`` or ``(body, p_B, R_B)``
+    with the placement in the file's frame of that body (MJCF ``<site>``
+    elements are read as well).
     """
     path, opts = _check_args(path, base, drop)
     m1 = _compile(_spec(path, opts, BOUND), path)
@@ -238,7 +239,7 @@ def _names(m, obj, n: int, stem: str) -> list[str]:
     return [mujoco.mj_id2name(m, obj, i) or f"{stem}{i}" for i in range(n)]
 
 
-def _to_model(m1, m2, name: str, extra_sites: Mapping[str, tuple[str, Sequence[float]]]) -> Model:
+def _to_model(m1, m2, name: str, extra_sites: Mapping[str, tuple]) -> Model:
     """Read the compiled model ``m1``; ``m2`` (bounds doubled) tells which masses and moments the bound raised."""
     mujoco = _mujoco()
     bnames = _names(m1, mujoco.mjtObj.mjOBJ_BODY, m1.nbody, "body")
@@ -306,10 +307,10 @@ def _to_model(m1, m2, name: str, extra_sites: Mapping[str, tuple[str, Sequence[f
         sites.append(Site(snames[s], bnames[b], np.asarray(m1.site_pos[s], float) - offset[b],
                           _quat_to_matrix(m1.site_quat[s])))
     index = {n: i for i, n in enumerate(bnames)}
-    for sname, (bname, p_B) in extra_sites.items():
+    for sname, (bname, p_B, *R_B) in extra_sites.items():
         if bname not in index or index[bname] == 0:
             raise ModelImportError(f"sites.{sname}: no body '{bname}' in the model")
-        sites.append(Site(sname, bname, np.asarray(p_B, float) - offset[index[bname]]))
+        sites.append(Site(sname, bname, np.asarray(p_B, float) - offset[index[bname]], *R_B))
     gravity = np.zeros(3) if m1.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_GRAVITY else m1.opt.gravity
     return Model(name, tuple(bodies), tuple(joints), tuple(sites), gravity=np.asarray(gravity, float))
 

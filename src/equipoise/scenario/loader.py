@@ -231,13 +231,17 @@ def _build(raw, *, source: str | None, lines: dict, early: list, default_name: s
         doc = ScenarioDocument.model_validate(raw)
     except ValidationError as exc:
         problems += [_pydantic_problem(e, raw) for e in exc.errors()]
+    model = raw.get("model")
+    if isinstance(model, dict) and isinstance(model.get("file"), str) and source is not None:
+        # a model file's path is relative to the scenario file
+        raw = {**raw, "model": {**model, "file": str(Path(source).parent / Path(model["file"]).expanduser())}}
     plan, more = check_document(raw)  # stage 3, on the items that pass stage 2
     problems += more
     if problems or doc is None or plan is None:
         _raise(problems or [((), "invalid scenario")], source=source, lines=lines)
     try:
         primary = Model(doc.model.name or doc.name or default_name, plan.bodies, plan.joints, plan.sites,
-                        gravity=np.array(doc.model.gravity, float))
+                        gravity=np.array(doc.model.gravity if plan.gravity is None else plan.gravity, float))
         equipment = [_BUILD[e.type](e.name, e.site, **e.parameters()) for e in doc.equipment]
         system = assemble(primary, equipment)
     except InvalidModelError as exc:  # not expected after stage 3: report, never hide

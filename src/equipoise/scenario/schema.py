@@ -258,11 +258,26 @@ class SiteSpec(Rotated):
     pos: Vec3 = ZERO3
 
 
+class HumanSpec(Spec):
+    """:func:`equipoise.model.human.human`: a de Leva body (docs/humans.md)."""
+
+    height: Number
+    mass: Number
+    sex: Literal["male", "female"]
+    plane: Literal["sagittal", "3d"] = "sagittal"
+    base: Literal["feet", "pelvis", "floating"] | None = None
+
+
 class ModelSpec(Spec):
-    """The primary system: a ``planar_chain`` shorthand, or a tree of ``bodies`` and ``joints``."""
+    """The primary system: a ``planar_chain`` shorthand, a tree of ``bodies`` and ``joints``, a ``human``
+    built from anthropometry, or a URDF/MJCF ``file`` (its path relative to the scenario file)."""
 
     name: Name | None = None
     gravity: Vec3 = GRAVITY_Y_DOWN
+    human: HumanSpec | None = None
+    file: str | None = None
+    base: str | None = None
+    drop: Annotated[tuple[str, ...], BeforeValidator(_as_tuple)] = ()
     planar_chain: PlanarChainSpec | None = None
     bodies: Annotated[tuple[BodySpec, ...], BeforeValidator(_as_tuple)] = ()
     joints: Annotated[tuple[JointSpec, ...], BeforeValidator(_as_tuple)] = ()
