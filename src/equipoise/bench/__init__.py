@@ -15,6 +15,7 @@ BENCHMARKS = {
     "cosim": "equipoise.bench.cosim",
     "batch": "equipoise.bench.batch",
     "prediction": "equipoise.bench.prediction",
+    "humans": "equipoise.bench.humans",
 }
 
 

@@ -179,12 +179,11 @@ def anthropometry(*, height: float, mass: float, sex: str, plane: str = "sagitta
     def seg_mass(k):
         return frac[k] * mass
 
-    def upright(k, row, y_origin, z=0.0, down=True):
-        """Centre of mass and inertia of an upright segment whose origin is at height y_origin."""
+    def upright(row, y_origin, z=0.0):
+        """Mass, centre of mass and inertia of an upright segment whose origin (its top end) is at y_origin."""
         r = rows[row]
         m = seg_mass(row)
-        y = y_origin - r.com * L[row] if down else y_origin + r.com * L[row]
-        return m, np.array([0.0, y, z]), _principal(m, L[row], r)
+        return m, np.array([0.0, y_origin - r.com * L[row], z]), _principal(m, L[row], r)
 
     sides = (("", 0.0),) if plane == "sagittal" else (("_r", 1.0), ("_l", -1.0))
     lumped = 2.0 if plane == "sagittal" else 1.0
@@ -193,17 +192,16 @@ def anthropometry(*, height: float, mass: float, sex: str, plane: str = "sagitta
     def add(name, row, m, p, I):
         segs[name] = Segment(name, float(m), np.asarray(p, float), np.asarray(I, float), row)
 
-    add("pelvis", "lower_trunk", *upright("pelvis", "lower_trunk", y_omph))
-    add("torso", "upper_trunk+mid_trunk", *_combine([upright("", "upper_trunk", y_supr),
-                                                     upright("", "mid_trunk", y_xyph)]))
-    add("head", "head_cerv", *upright("head", "head_cerv", y_vert))
+    add("pelvis", "lower_trunk", *upright("lower_trunk", y_omph))
+    add("torso", "upper_trunk+mid_trunk", *_combine([upright("upper_trunk", y_supr), upright("mid_trunk", y_xyph)]))
+    add("head", "head_cerv", *upright("head_cerv", y_vert))
     for sfx, sign in sides:
         zh = sign * HIP_HALF_WIDTH * H if sfx else 0.0
         zs = sign * SHOULDER_HALF_WIDTH * H if sfx else 0.0
         for name, row, y0, z in (("thigh", "thigh", y_hip, zh), ("shank", "shank_ajc", y_knee, zh),
                                  ("upper_arm", "upper_arm", y_shoulder, zs), ("forearm", "forearm", y_elbow, zs),
                                  ("hand", "hand", y_wrist, zs)):
-            m, p, I = upright(name, row, y0, z)
+            m, p, I = upright(row, y0, z)
             add(name + sfx, row, lumped * m, p, lumped * I)
         r = rows["foot"]
         m = lumped * seg_mass("foot")
