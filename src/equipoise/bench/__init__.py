@@ -16,6 +16,7 @@ BENCHMARKS = {
     "batch": "equipoise.bench.batch",
     "prediction": "equipoise.bench.prediction",
     "humans": "equipoise.bench.humans",
+    "sweep": "equipoise.bench.sweep",
 }
 
 

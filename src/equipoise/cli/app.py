@@ -19,6 +19,7 @@ from equipoise.cli.cosim_cmd import study_cosim_cmd, study_stability_cmd
 from equipoise.cli.human_cmd import register as register_humans
 from equipoise.cli.predict_cmd import register as register_predict
 from equipoise.cli.study_cmd import study_app
+from equipoise.cli.sweep_cmd import register as register_sweep
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
                   help="equipoise: bodies carrying equipment — monolithic reference, co-simulation, prediction.")
@@ -115,6 +116,7 @@ study_app.command("stability")(study_stability_cmd)
 app.add_typer(study_app, name="study")
 register_predict(app, console)
 register_humans(app, console)
+register_sweep(app, console)
 
 
 def main() -> None:  # console-script entry point
