@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import importlib.metadata
 import importlib.util
+import os
 from pathlib import Path
 
 import casadi as ca
@@ -57,7 +58,20 @@ def _dm_control(name: str) -> Path | None:
 
 
 HUMAN_URDF = _human_urdf()
-needs_human_urdf = pytest.mark.skipif(HUMAN_URDF is None, reason="example-robot-data not installed (extra 'humans')")
+
+
+def _missing(what: str):
+    msg = f"{what} not installed (the 'humans' extra)"
+    if os.environ.get("CI"):  # CI installs the extra: a missing package is a failure there
+        pytest.fail(msg + "; CI must cross-check the shipped human models")
+    pytest.skip(msg + "; set CI=1 to make this a failure")
+
+
+@pytest.fixture
+def human_urdf() -> Path:
+    if HUMAN_URDF is None:
+        _missing("example-robot-data")
+    return HUMAN_URDF
 
 
 def com_W(model, q) -> np.ndarray:
@@ -253,9 +267,8 @@ def test_exported_builtin_human_round_trips(tmp_path):
 
 # -- models that packages ship --------------------------------------------------------------
 
-@needs_human_urdf
-def test_human_urdf_mass_and_structure():
-    model = load_model(HUMAN_URDF)
+def test_human_urdf_mass_and_structure(human_urdf):
+    model = load_model(human_urdf)
     assert model.nv == 36
     assert all(j.kind == "revolute" for j in model.coordinate_joints)
     # fused, the world-fixed root link's 10.65 kg would vanish (64.06 kg)
@@ -264,18 +277,17 @@ def test_human_urdf_mass_and_structure():
     assert len(massless) == 19 and all("virtual" in n for n in massless)  # 37 links, 18 with a mass
 
 
-@needs_human_urdf
-def test_human_urdf_against_mujoco_and_pinocchio():
-    model = load_model(HUMAN_URDF)
-    crosscheck_mujoco(model, compile_mujoco(HUMAN_URDF))
-    crosscheck_pinocchio(model, HUMAN_URDF)
+def test_human_urdf_against_mujoco_and_pinocchio(human_urdf):
+    model = load_model(human_urdf)
+    crosscheck_mujoco(model, compile_mujoco(human_urdf))
+    crosscheck_pinocchio(model, human_urdf)
 
 
 @pytest.mark.parametrize("name,nv,mass", [("humanoid.xml", 27, 40.84), ("humanoid_CMU.xml", 62, 51.85)])
 def test_dm_control_humanoids(name, nv, mass):
     path = _dm_control(name)
     if path is None:
-        pytest.skip("dm-control not installed (extra 'humans')")
+        _missing("dm-control")
     with pytest.raises(ModelImportError, match="armature"):
         load_model(path)
     model = load_model(path, drop=("armature",))
