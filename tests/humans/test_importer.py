@@ -294,3 +294,41 @@ def test_dm_control_humanoids(name, nv, mass):
     assert model.nv == nv
     assert model.total_mass() == pytest.approx(mass, abs=0.01)
     crosscheck_mujoco(model, compile_mujoco(path, drop=("armature",)), count=20 if nv > 30 else N_STATES)
+
+
+@pytest.mark.parametrize("unit", ["degree", "radian"])
+def test_free_joint_convention(unit):
+    # the trunk is rotated by euler angles: translations must still follow the world axes
+    model = load_model(MODELS / f"arm_{unit}.xml")
+    names = model.coordinate_names
+
+    def back(**kw):
+        q = np.array([kw.get(c, 0.0) for c in names])
+        kin = K.site_kinematics(model, "back", ca.DM(q))
+        return np.asarray(kin.p_WS, float).ravel(), np.asarray(kin.R_WS, float)
+
+    p0, R0 = back()
+    for k, axis in enumerate(np.eye(3)):
+        p, _ = back(**{names[k]: 0.3})
+        np.testing.assert_allclose(p - p0, 0.3 * axis, atol=1e-14)
+    # rotations: body-fixed z, then x, then y, about the trunk's origin
+    t = dict(trunk_rz=0.4, trunk_rx=-0.5, trunk_ry=0.6)
+    p, R = back(**t)
+    mj = compile_mujoco(MODELS / f"arm_{unit}.xml")
+    R_WT = _quat(mj.body_quat[mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_BODY, "trunk")])
+    p_WT = mj.body_pos[mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_BODY, "trunk")]
+    Rt = R_WT @ _axis_rot([0, 0, 1], 0.4) @ _axis_rot([1, 0, 0], -0.5) @ _axis_rot([0, 1, 0], 0.6)
+    np.testing.assert_allclose(R, Rt @ R_WT.T @ R0, atol=1e-13)
+    np.testing.assert_allclose(p, p_WT + Rt @ R_WT.T @ (p0 - p_WT), atol=1e-13)
+
+
+def _quat(q):
+    R = np.zeros(9)
+    mujoco.mju_quat2Mat(R, np.asarray(q, float))
+    return R.reshape(3, 3)
+
+
+def _axis_rot(axis, angle):
+    a = np.asarray(axis, float)
+    Kx = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+    return np.eye(3) + np.sin(angle) * Kx + (1 - np.cos(angle)) * Kx @ Kx

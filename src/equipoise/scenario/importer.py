@@ -156,6 +156,7 @@ def _set_base(spec, path: Path, base: str | None) -> None:
     """Weld a root body, or give root bodies a six-coordinate floating base (free joints always get one)."""
     mujoco = _mujoco()
     roots = list(spec.worldbody.bodies)
+    posed = None  # the compiled root poses, where a floating base needs them
     if base not in (None, "floating") and base not in {b.name for b in roots}:
         names = ", ".join(b.name or "?" for b in roots)
         raise ModelImportError(f"{path}: base '{base}' is not a body attached to the world; the tree cannot be "
@@ -169,7 +170,11 @@ def _set_base(spec, path: Path, base: str | None) -> None:
         if not free and list(body.joints):
             raise ModelImportError(f"{path}: root body '{body.name}' already has joints; a floating base goes on a "
                                    "body welded to the world or with a free joint")
-        R0 = _quat_to_matrix(body.quat)
+        if posed is None:
+            posed = _compile(spec.copy(), path)
+        # the body's orientation in the world as compiled (euler, axisangle, enclosing frames resolved)
+        bid = mujoco.mj_name2id(posed, mujoco.mjtObj.mjOBJ_BODY, body.name) if body.name else -1
+        R0 = _quat_to_matrix(posed.body_quat[bid] if bid > 0 else body.quat)
         stem = body.name or "root"
         # explicit attributes, so that the file's <default> joint class does not apply to these joints
         plain = dict(limited=mujoco.mjtLimited.mjLIMITED_FALSE, armature=0.0, damping=0.0, stiffness=0.0,
