@@ -273,6 +273,9 @@ def test_human_urdf_mass_and_structure(human_urdf):
     assert all(j.kind == "revolute" for j in model.coordinate_joints)
     # fused, the world-fixed root link's 10.65 kg would vanish (64.06 kg)
     assert model.total_mass() == pytest.approx(74.712, abs=1e-9)
+    # the file is Y-up (ISB) but URDF has no gravity: MuJoCo's default is -z, replaceable
+    np.testing.assert_allclose(model.gravity, [0, 0, -9.81])
+    np.testing.assert_allclose(load_model(human_urdf, gravity=(0, -9.81, 0)).gravity, [0, -9.81, 0])
     massless = [b.name for b in model.bodies if b.inertial.mass == 0.0]
     assert len(massless) == 19 and all("virtual" in n for n in massless)  # 37 links, 18 with a mass
 

@@ -56,9 +56,9 @@ from the standing pose, so ``q = 0`` stands.
 
 Every coordinate is an anatomical angle with a sign that means the same motion
 on both sides: flexion (dorsiflexion at the ankle) positive, adduction
-positive, internal rotation positive, lateral bending and axial rotation of
-the lumbar spine and neck positive to the right and the left respectively
-(about +x, +y).
+positive, internal rotation positive; for the lumbar spine and the neck,
+lateral bending positive to the right (about +x) and axial rotation positive
+to the left (about +y).
 """
 
 from __future__ import annotations

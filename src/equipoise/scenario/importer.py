@@ -44,7 +44,7 @@ the tree's dynamics and are ignored.  Gravity is the file's.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Iterable, Mapping
 
@@ -213,7 +213,7 @@ def _check_args(path, base, drop) -> tuple[Path, ImportOptions]:
 
 
 def load_model(path, *, base: str | None = None, drop: Iterable[str] = (), name: str | None = None,
-               sites: Mapping[str, tuple] | None = None) -> Model:
+               sites: Mapping[str, tuple] | None = None, gravity=None) -> Model:
     """The equipoise :class:`Model` of a URDF (``.urdf``) or MJCF (``.xml``, ``.mjcf``) file.
 
     ``base``: ``None`` keeps the file's base (a URDF root link is welded to the
@@ -223,13 +223,17 @@ def load_model(path, *, base: str | None = None, drop: Iterable[str] = (), name:
     of refusing the file (see :data:`DROPPABLE` and the module docstring).
     ``sites`` adds named sites, ``{site: (body, p_B)}`` or ``(body, p_B, R_B)``
     with the placement in the file's frame of that body (MJCF ``<site>``
-    elements are read as well).
+    elements are read as well).  ``gravity`` (a world vector) replaces the
+    file's: URDF has no gravity, and MuJoCo (like Pinocchio) then assumes
+    ``(0, 0, -9.81)``, which is wrong for a Y-up (ISB) model such as
+    example-robot-data's ``human.urdf`` (pass ``gravity=(0, -9.81, 0)``).
     """
     path, opts = _check_args(path, base, drop)
     m1 = _compile(_spec(path, opts, BOUND), path)
     m2 = _compile(_spec(path, opts, 2 * BOUND), path)
     try:
-        return _to_model(m1, m2, name or _model_name(m1, path), sites or {})
+        model = _to_model(m1, m2, name or _model_name(m1, path), sites or {})
+        return model if gravity is None else replace(model, gravity=np.asarray(gravity, float))
     except InvalidModelError as exc:
         raise InvalidModelError(exc.problems, source=str(path)) from None
 
