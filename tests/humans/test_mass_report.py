@@ -77,3 +77,39 @@ def test_density_notes_from_the_file():
     assert len(notes) == 2 and all("default density 1000" in n for n in notes)
     assert density_notes(MODELS / "arm_degree.xml") == []  # density 1100 and masses given
     assert density_notes(MODELS / "arm.urdf") == []
+
+
+def _with_body(model, name, **inertial):
+    from dataclasses import replace
+
+    bodies = tuple(replace(b, inertial=replace(b.inertial, **inertial)) if b.name == name else b
+                   for b in model.bodies)
+    return replace(model, bodies=bodies)
+
+
+def test_left_right_symmetry():
+    body = human(height=1.8, mass=80.0, sex="male", plane="3d")
+    assert mass_report(body).status == "ok"
+    hand = body.bodies[body.body_index("hand_l")].inertial
+    heavier = _with_body(body, "hand_l", mass=hand.mass * 1.2)
+    assert any("'hand_r' and 'hand_l' differ in mass" in w for w in mass_report(heavier).warnings)
+    # a sign slip: the left forearm's centre of mass put 8 cm to the right of its axis
+    fore = body.bodies[body.body_index("forearm_l")].inertial
+    slipped = _with_body(body, "forearm_l", com=fore.com + [0, 0, 0.08])
+    w = [x for x in mass_report(slipped).warnings if "mirror images" in x]
+    assert len(w) == 1 and "forearm" in w[0] and "0.080 m" in w[0]
+
+
+def test_human_urdf_clavicle_slip():
+    # example-robot-data's human.urdf gives both clavicles the same +z centre-of-mass offset
+    from equipoise.bench.humans import human_urdf
+
+    path = human_urdf()
+    if path is None:
+        pytest.skip("example-robot-data not installed (the 'humans' extra)")
+    pytest.importorskip("mujoco")
+    from equipoise.scenario.importer import load_model
+
+    r = mass_report(load_model(path))
+    assert r.warnings == ("bodies 'left_clavicle' and 'right_clavicle' are not mirror images: mirrored, one centre "
+                          "of mass misses the other by 0.098 m (a sign slip in the file?)",)

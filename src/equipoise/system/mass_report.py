@@ -5,13 +5,15 @@ of mass (world, at a configuration), the equipment's share of the body's mass,
 and warnings for values a person would not believe of a human body: a total
 outside 20-200 kg, a segment far heavier than de Leva's share for it (the kind
 of phantom mass that shapes left at a default density produce), a body that
-holds most of the mass, a segment with mass but no rotational inertia, or
-equipment heavier than half the body.  Warnings are advice: the report's
+holds most of the mass, a segment with mass but no rotational inertia,
+left and right segments that are not mirror images (in mass or centre of
+mass), or equipment heavier than half the body.  Warnings are advice: the report's
 ``status`` is ``"warnings"`` when there are any, ``"ok"`` otherwise.
 """
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from typing import Sequence
 
@@ -109,6 +111,51 @@ def _segment_of(name: str) -> str | None:
     return None
 
 
+SYMMETRY_TOLERANCE = (0.03, 0.25)
+"""A left/right pair is flagged when one centre of mass, mirrored, misses the other by more than
+the larger of 0.03 m and 25 % of their distance (mirror plane fitted to all pairs at ``q``)."""
+
+_SIDES = ((re.compile(r"(^|_)(left)(_|$)"), "right"), (re.compile(r"(^|_)(right)(_|$)"), "left"),
+          (re.compile(r"(_)(l)($)"), "r"), (re.compile(r"(_)(r)($)"), "l"),
+          (re.compile(r"(^)(l)(_)"), "r"), (re.compile(r"(^)(r)(_)"), "l"))
+
+
+def _mirror_name(name: str) -> str | None:
+    n = name.lower()
+    for pattern, other in _SIDES:
+        if pattern.search(n):
+            return pattern.sub(lambda m: m.group(1) + other + m.group(3), n, count=1)
+    return None
+
+
+def _symmetry_warnings(rows: list[BodyMass]) -> list[str]:
+    """Left/right pairs whose masses differ, or whose centres of mass are not mirror images."""
+    by_name = {r.name.lower(): r for r in rows if r.group == "body"}
+    pairs, seen = [], set()
+    for n, r in by_name.items():
+        m = _mirror_name(n)
+        if m in by_name and m not in seen and n not in seen:
+            seen |= {n, m}
+            pairs.append((r, by_name[m]))
+    out = []
+    for a, b in pairs:
+        if abs(a.mass - b.mass) > 0.01 * max(a.mass, b.mass):
+            out.append(f"bodies '{a.name}' and '{b.name}' differ in mass: {a.mass:.4g} and {b.mass:.4g} kg")
+    d = np.array([b.com_W - a.com_W for a, b in pairs])
+    if len(pairs) < 3 or not np.any(d):
+        return out
+    # the lateral axis: the principal direction of the pairs' separations; the plane through their midpoints
+    n = np.linalg.svd(d)[2][0]
+    mid = np.median([n @ (a.com_W + b.com_W) / 2 for a, b in pairs])
+    for a, b in pairs:
+        mirrored = a.com_W - 2 * (n @ a.com_W - mid) * n
+        miss = float(np.linalg.norm(mirrored - b.com_W))
+        if miss > max(SYMMETRY_TOLERANCE[0], SYMMETRY_TOLERANCE[1] * float(np.linalg.norm(b.com_W - a.com_W))):
+            out.append(f"bodies '{a.name}' and '{b.name}' are not mirror images: mirrored, one centre of mass "
+                       f"misses the other by {miss:.3f} m (a sign slip in the file?)")
+    return out
+
+
 def mass_report(model_or_system: Model | System, q=None, *, human: bool | None = None,
                 notes: Sequence[str] = ()) -> MassReport:
     """The :class:`MassReport` of a model or an assembled system, centres of mass at ``q`` (default zeros).
@@ -158,6 +205,7 @@ def mass_report(model_or_system: Model | System, q=None, *, human: bool | None =
         for r in rows:
             if r.group == "body" and r.mass > 0.5 * body_mass:
                 warnings.append(f"body '{r.name}' holds {100 * r.mass / body_mass:.0f} % of the body mass")
+        warnings += _symmetry_warnings(rows)
         for b in primary.bodies:
             if b.inertial.mass > 0 and not np.any(b.inertial.I_c):
                 warnings.append(f"body '{b.name}' has a mass but no rotational inertia (a point mass)")
