@@ -20,6 +20,7 @@ BENCHMARKS = {
     "cosim": "equipoise.bench.cosim",
     "batch": "equipoise.bench.batch",
     "prediction": "equipoise.bench.prediction",
+    "humans": "equipoise.bench.humans",
     "sweep": "equipoise.bench.sweep",
 }
 
