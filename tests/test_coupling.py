@@ -221,3 +221,25 @@ def test_item_names_that_are_not_c_identifiers_cosimulate():
     res = cosimulate(system, x0, t_end=0.2, dt=1e-3, scheme=parse_scheme("implicit"))
     ref = simulate(system, x0, t_end=0.2, dt=1e-3, rtol=1e-12, atol=1e-14)
     assert np.max(np.abs(res.trajectory["theta1"] - ref["theta1"])) < 1e-8  # implicit at 1 ms: ~1e-10 here
+
+
+def test_repeated_calls_reuse_the_compiled_functions():
+    """A second call (scheme by name, no partition=) builds nothing: the partition and its Functions are kept
+    per system, and equal schemes share them; the outputs come from compiled column loops, not the VM."""
+    c = get_case("two-link-smd", "intermediate")
+    part = Partition.of(c.system)
+    assert Partition.of(c.system) is part
+    first = cosimulate(c.system, c.x0, t_end=0.05, dt=1e-3, scheme="implicit")
+    built = dict(part._functions)
+    again = cosimulate(c.system, c.x0, t_end=0.05, dt=1e-3, scheme="implicit")
+    assert part._functions.keys() == built.keys()
+    assert all(part._functions[k] is built[k] for k in built)
+    np.testing.assert_array_equal(first.trajectory["theta1"], again.trajectory["theta1"])
+    # the compiled output columns: the accelerations of the assembled system at the same states (the
+    # implicit scheme solves the loop, so they agree with the monolithic outputs)
+    tr = again.trajectory
+    names = c.system.coordinate_names
+    X = np.vstack([tr[n] for n in names] + [tr[f"{n}_dot"] for n in names])
+    A = np.asarray(SystemFunctions.of(c.system).outputs.map(X.shape[1])(X, np.zeros((2, X.shape[1])))[0])
+    for i, n in enumerate(names):
+        np.testing.assert_allclose(tr[f"{n}_ddot"], A[i], rtol=0, atol=1e-6 * (1 + np.max(np.abs(A[i]))))

@@ -30,7 +30,7 @@ balance checkable.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import casadi as ca
 import numpy as np
@@ -120,6 +120,13 @@ class Partition:
         self.n_plant = off
         self._functions: dict = {}
 
+    @classmethod
+    def of(cls, system: System, *, primary: SubsystemMethod = SubsystemMethod(),
+           equipment: SubsystemMethod = SubsystemMethod()) -> "Partition":
+        """The partition of ``system`` with these methods, built once for the last few used (systems are
+        immutable), so that repeated runs reuse its compiled Functions."""
+        return _partition_of(system, primary, equipment)
+
     # -- sizes -----------------------------------------------------------------
     @property
     def nW(self) -> int:
@@ -206,3 +213,8 @@ class Partition:
         """Dissipated work (all subsystems) and actuator work along the run (J)."""
         w_diss = Zp[self.wp_slice.start] + sum(Zp[j] for _, j in self.item_slices)
         return w_diss, Zp[self.wp_slice.start + 1]
+
+
+@lru_cache(maxsize=16)  # a System hashes by identity; bounded, so systems are not kept forever
+def _partition_of(system: System, primary: SubsystemMethod, equipment: SubsystemMethod) -> Partition:
+    return Partition(system, primary=primary, equipment=equipment)

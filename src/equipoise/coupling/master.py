@@ -32,13 +32,14 @@ import casadi as ca
 import numpy as np
 
 from equipoise.system.assembly import System
+from equipoise.codegen.fastmap import make_map
 from equipoise.codegen.fastrun import make_run
 from equipoise.integrate.steppers import NonFiniteStateError
 from equipoise.system.monolithic import SystemFunctions
 from equipoise.dynamics.records import KIN_SIZE
 from equipoise.results.trajectory import Trajectory
 from equipoise.integrate.time_grid import time_grid
-from equipoise.simulation.run import trajectory_from_states
+from equipoise.simulation.run import _columns, trajectory_from_states
 from equipoise.coupling.errors import CouplingDivergedError, CouplingNotConvergedError, diagnose
 from equipoise.coupling.interface import Partition, SubsystemMethod, subsystem_method
 from equipoise.coupling.schemes import CouplingScheme, resolve_scheme
@@ -115,7 +116,7 @@ def check_run(part, scheme, fns, t, Z, diag, tau, H):
         _fail(CouplingDivergedError, part, scheme, Z, bad, t[bad], tau, H, "a state became non-finite")
     zp, Wn, _ = scheme.unpack(part, Z)
     X = part.assembled_states(zp)
-    T, V, _ = (np.asarray(v, float).ravel() for v in fns.energy.map(t.size)(X))
+    T, V, _ = (v.ravel() for v in _columns(fns, "energy", X))
     w_diss, w_in = part.quadratures(zp)
     E = T + V
     res = E - E[0] + w_diss - w_in
@@ -146,12 +147,18 @@ def _outputs(part, scheme, Z, tau):
     sysm, m, N = part.system, part.m, Z.shape[1]
     x_p, x_e = part.split(zp)
     A = np.zeros((sysm.nq, N))
-    A[:m] = np.asarray(part.primary.ode.map(N)(x_p, tau, Wn), float)[m:]
+    A[:m] = _map(part, "primary", lambda: part.primary.ode)(x_p, np.broadcast_to(tau[:, None], (m, N)), Wn)[0][m:]
     for i, (e, it) in enumerate(zip(sysm.equipment, part.items)):
         if e.nq:
-            xd = np.asarray(it.ode.map(N)(x_e[i], Kn[KIN_SIZE * i:KIN_SIZE * (i + 1)]), float)
+            xd = _map(part, ("item", i), lambda it=it: it.ode)(x_e[i], Kn[KIN_SIZE * i:KIN_SIZE * (i + 1)])[0]
             A[sysm.equipment_slice(e.name)] = xd[e.nq:]
     return A, Wn
+
+
+def _map(part: Partition, key, f):
+    """``f()`` on every column, as one generated C loop kept with the partition (the VM's ``map`` without a
+    compiler)."""
+    return part.cached(("map", key), lambda: make_map(f()))
 
 
 def _loop(part: Partition, scheme: CouplingScheme, compile: bool | None):
@@ -164,7 +171,7 @@ def _loop(part: Partition, scheme: CouplingScheme, compile: bool | None):
         ext = ca.Function(f"{f.name()}_run", [z, tau, H], [ca.vertcat(z_next, diag)], {"cse": True})
         return make_run(ext, compile=compile)
 
-    return part.cached((scheme, "loop", compile), build)
+    return part.cached((scheme.cache_key, "loop", compile), build)
 
 
 def cosimulate(system: System, x0, *, t_end: float, dt: float, scheme: str | CouplingScheme = "implicit",
@@ -184,10 +191,11 @@ def cosimulate(system: System, x0, *, t_end: float, dt: float, scheme: str | Cou
     :class:`~.errors.CouplingNotConvergedError` rather than return a bad run.
     """
     scheme = resolve_scheme(scheme)
-    part = partition or Partition(system, primary=subsystem_method(primary), equipment=subsystem_method(equipment))
+    part = partition or Partition.of(system, primary=subsystem_method(primary),
+                                     equipment=subsystem_method(equipment))
     if part.system is not system:
         raise InputError("partition was built for another system")
-    fns = functions or SystemFunctions(system)
+    fns = functions or SystemFunctions.of(system)
     t = time_grid(t_end, dt)
     N = t.size - 1
     x0 = check_state(x0, system.nx)

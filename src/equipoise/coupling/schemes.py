@@ -106,6 +106,11 @@ class CouplingScheme(ABC):
     def options(self) -> dict:
         return {"degree": self.degree, "passes": self.passes}
 
+    @property
+    def cache_key(self) -> tuple:
+        """What decides this scheme's Functions: two equal schemes (``"implicit"`` resolved twice) share them."""
+        return type(self), self.label, repr(sorted(self.options().items())), self.tol, self.degree, self.passes
+
     def plan(self) -> Plan:
         """Node sets and passes of a regular macro step."""
         p = self.degree
@@ -144,13 +149,13 @@ class CouplingScheme(ABC):
 
     def macro_step(self, part: Partition) -> ca.Function:
         """ONE Function ``(z, tau, H) -> (z_next, diag)``: a regular macro step."""
-        return part.cached((self, "step"), lambda: _macro_step(self, part))
+        return part.cached((self.cache_key, "step"), lambda: _macro_step(self, part))
 
     def startup_block(self, part: Partition, n: int) -> ca.Function:
         """ONE Function ``(z0, tau, H) -> (Z (nz × n), diag (2 × n))``: the first ``n ≤ p`` steps together."""
         if not 1 <= n <= self.degree:
             raise ValueError(f"{self.label}: a startup block has 1..{self.degree} steps, not {n}")
-        return part.cached((self, "startup", n), lambda: _startup_block(self, part, n))
+        return part.cached((self.cache_key, "startup", n), lambda: _startup_block(self, part, n))
 
 
 def _views(scheme, part, z):
