@@ -11,6 +11,7 @@ import importlib
 
 BENCHMARKS = {
     "dynamics": "equipoise.bench.dynamics",
+    "fastcall": "equipoise.bench.fastcall",
     "rollout": "equipoise.bench.rollout",
     "cosim": "equipoise.bench.cosim",
     "batch": "equipoise.bench.batch",
