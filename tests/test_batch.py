@@ -83,3 +83,15 @@ def test_payload_mass_variant_equals_the_payload_built_with_that_mass():
         tr = simulate(assemble(arm, [payload(mass)]), x0, t_end=0.3, dt=1e-3, method="rk4")
         for name in ("theta1", "theta2"):
             np.testing.assert_allclose(res.coordinate(name)[b], tr[name], rtol=1e-12, atol=1e-12)
+
+
+def test_evaluate_batch_is_the_compiled_loop_over_threads():
+    """Many columns (split over threads) and a broadcast single column give CasADi's own map's numbers."""
+    c = get_case("two-link-smd", "intermediate")
+    ode = parametric_ode(c.system, ["smd.k"])
+    n = 9000
+    X = np.random.default_rng(1).normal(size=(6, n))
+    u = np.array([0.5, -0.2, 800.0])
+    ref = np.asarray(ode.map(n)(X, np.tile(u[:, None], (1, n))))
+    np.testing.assert_allclose(evaluate_batch(ode, X, u, threads=2), ref, rtol=1e-13, atol=1e-13)
+    np.testing.assert_allclose(evaluate_batch(ode, X, u, compile=False), ref, rtol=1e-13, atol=1e-13)

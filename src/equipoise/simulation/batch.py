@@ -6,8 +6,8 @@ The varied parameters (equipment mass, stiffness, damping, named as
 (:meth:`equipoise.model.Model.with_symbolic`), so one step Function serves
 every variant: ``step(x, [tau; p], h)``.  Runs go through the generated C
 loop (:mod:`equipoise.codegen.fastrun`), spread over threads (the loop releases the
-GIL); single evaluations over many variants use ``Function.map`` with the
-``"thread"`` parallelization.
+GIL); single evaluations over many inputs (:func:`evaluate_batch`) are one
+generated C loop (:mod:`equipoise.codegen.fastmap`), split over threads when large.
 """
 
 from __future__ import annotations
@@ -23,6 +23,7 @@ import numpy as np
 
 from equipoise.system.assembly import System
 from equipoise.dynamics import kernel as K
+from equipoise.codegen.fastmap import make_map
 from equipoise.codegen.fastrun import make_run
 from equipoise.integrate.steppers import rk_step_function
 from equipoise.integrate.tableau import ButcherTableau, resolve_tableau
@@ -144,9 +145,46 @@ def simulate_batch(system: System, x0=None, *, variants: Mapping[str, Sequence[f
                        run.compiled)
 
 
-def evaluate_batch(f: ca.Function, *args, threads: int | None = None):
-    """Evaluate ``f`` column-wise over many inputs in one call (``map`` with threads)."""
-    n = max(np.asarray(a).reshape(np.asarray(a).shape[0], -1).shape[1] if np.ndim(a) > 1 else 1 for a in args)
-    fm = f.map(n, "thread", threads or min(os.cpu_count() or 1, 8))
-    res = fm(*args)
-    return [np.asarray(r) for r in res] if isinstance(res, (list, tuple)) else np.asarray(res)
+# compiled column loops per Function (kept with the Function, bounded): a repeated evaluate_batch generates nothing
+_MAPS: dict[int, tuple[ca.Function, object]] = {}
+_MAPS_MAX = 32
+# below this many columns a thread pool costs more than it saves
+_THREAD_MIN_COLUMNS = 4096
+
+
+def _map_of(f: ca.Function, compile: bool | None):
+    key = (id(f), compile)
+    hit = _MAPS.get(key)
+    if hit is None or hit[0] is not f:
+        if len(_MAPS) >= _MAPS_MAX:
+            _MAPS.pop(next(iter(_MAPS)))
+        hit = _MAPS[key] = (f, make_map(f, compile=compile))
+    return hit[1]
+
+
+def evaluate_batch(f: ca.Function, *args, threads: int | None = None, compile: bool | None = None):
+    """Evaluate ``f`` column-wise over many inputs in one call.
+
+    Input ``i`` is ``numel_in(i)`` × n (or one column, used for every
+    evaluation); the outputs are ``numel_out(j)`` × n (a list when ``f`` has
+    several).  One generated C loop over ``f`` (:func:`~equipoise.codegen.fastmap.make_map`,
+    kept per Function), split over ``threads`` threads for large ``n`` (the
+    loop releases the GIL); CasADi's ``map`` in the VM without a compiler.
+    """
+    if len(args) != f.n_in():
+        raise ValueError(f"{f.name()} takes {f.n_in()} inputs, got {len(args)}")
+    cols = [np.asarray(a, float).reshape(f.numel_in(i), -1) for i, a in enumerate(args)]
+    n = max(c.shape[1] for c in cols)
+    if any(c.shape[1] not in (1, n) for c in cols):
+        raise ValueError(f"{f.name()}: every input needs {n} columns or one; got {[c.shape[1] for c in cols]}")
+    cols = [np.broadcast_to(c, (c.shape[0], n)) for c in cols]
+    m = _map_of(f, compile)
+    workers = min(threads or min(os.cpu_count() or 1, 8), max(1, n // _THREAD_MIN_COLUMNS))
+    if workers <= 1:
+        res = m(*cols)
+    else:
+        bounds = np.linspace(0, n, workers + 1).astype(int)
+        with ThreadPoolExecutor(workers) as pool:
+            parts = list(pool.map(lambda k: m(*[c[:, bounds[k]:bounds[k + 1]] for c in cols]), range(workers)))
+        res = [np.hstack([p[j] for p in parts]) for j in range(len(parts[0]))]
+    return res if len(res) > 1 else res[0]
