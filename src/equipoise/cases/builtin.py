@@ -7,15 +7,16 @@ horizontal 0; θ2(0) = 0; everything at rest with r = ṙ = 0.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import numpy as np
+if TYPE_CHECKING:  # listing the cases (``equipoise cases``) imports neither NumPy nor CasADi
+    import numpy as np
 
-from equipoise.system.assembly import System, assemble
-from equipoise.equipment.types import SpringMassDamper
-from equipoise.model.builders import planar_chain
+    from equipoise.system.assembly import System
 
-INITIAL_ANGLES = {"vertical": -np.pi / 2, "intermediate": -np.pi / 4, "horizontal": 0.0}
+INITIAL_ANGLES = {"vertical": -math.pi / 2, "intermediate": -math.pi / 4, "horizontal": 0.0}
 
 # Table 3-1 secondary system (also Table 2-2): m, k, c, r0
 SMD_PARAMETERS = {"mass": 0.2, "k": 1000.0, "c": 30.0, "r0": 0.0}
@@ -35,6 +36,10 @@ class Case:
 
 
 def _build(name: str, variant: str) -> Case:
+    from equipoise.equipment.types import SpringMassDamper
+    from equipoise.model.builders import planar_chain
+    from equipoise.system.assembly import assemble
+
     if variant not in INITIAL_ANGLES:
         raise KeyError(f"unknown initial position '{variant}'; choose one of {', '.join(INITIAL_ANGLES)}")
     th1 = INITIAL_ANGLES[variant]

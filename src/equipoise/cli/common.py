@@ -5,14 +5,18 @@ from __future__ import annotations
 import hashlib
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import numpy as np
 import typer
 from rich.console import Console
 from rich.markup import escape
 
-from equipoise.system.assembly import System
 from equipoise.errors import InputError, RunError
+
+if TYPE_CHECKING:  # the CLI starts without NumPy and CasADi; commands import what they run
+    import numpy as np
+
+    from equipoise.system.assembly import System
 
 _err = Console(stderr=True)
 

@@ -15,7 +15,6 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from equipoise.report.folder import write_folder_report
 from equipoise.cli.common import Target, UserError, resolve, run_guarded
 
 console = Console()
@@ -80,6 +79,7 @@ def run_cosim_simulate(target: Target, *, t_end, dt, scheme: str, degree, orderi
 def run_cosim_study(target: str, *, variants, schemes, dts, t_end, degree, ordering, substeps: int, out: Path,
                     plots: bool = True) -> dict:
     """Errors of every scheme at every step against the reference, per initial position; figures."""
+    from equipoise.report.folder import write_folder_report
     import numpy as np
 
     from equipoise.studies.cosim import convergence_study
@@ -178,6 +178,7 @@ def _print_table(title, st, quantities, schs, dts) -> None:
 def run_stability_study(*, schemes, mass_ratios, stiffnesses, steps: int, substeps: int, h_min: float,
                         h_max: float, iterations: int, out: Path, plots: bool = True) -> list[dict]:
     """Largest stable macro step per scheme over equipment mass ratio × stiffness; CSV, table, figure."""
+    from equipoise.report.folder import write_folder_report
     from equipoise.studies.cosim import stability_study
     from equipoise.report.cosim_plots import plot_stability
     from equipoise.report.plots import save_figure

@@ -15,13 +15,11 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Optional
 
-import numpy as np
 import typer
 from rich import box
 from rich.console import Console
 from rich.table import Table
 
-from equipoise.report.folder import write_folder_report
 from equipoise.cli.common import Target, UserError, resolve
 
 DEFAULT_NODES = {"hermite-simpson": 180, "trapezoidal": 180, "bspline": 180}
@@ -85,6 +83,7 @@ def _task(target: Target, task: str, objective: str, track: Path | None):
 
 
 def _plots(traj, ref, out: Path) -> list[Path]:
+    import numpy as np
     from equipoise.report.plots import plot_overlay, plot_torques, save_figure
 
     runs = {"prediction": traj}
@@ -172,6 +171,7 @@ def run_predict(target_arg: str, *, case, task, transcription, nodes, control_po
 
 def _finite(obj):
     """JSON-safe: NaN and infinities become None."""
+    import numpy as np
     if isinstance(obj, dict):
         return {k: _finite(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
@@ -182,6 +182,7 @@ def _finite(obj):
 
 
 def _report(console: Console, result, summary: dict, out: Path) -> None:
+    from equipoise.report.folder import write_folder_report
     table = Table(title=f"{summary['problem']}: {result.status} ({result.return_status})")
     table.add_column("quantity")
     table.add_column("value", justify="right")
@@ -210,6 +211,7 @@ def _cell(row) -> str:
 
 
 def run_sweep(*, masses, stiffnesses, nodes: int, starts: int, omega: float, out: Path, console: Console) -> list:
+    from equipoise.report.folder import write_folder_report
     from equipoise.studies.prediction import lift_sweep
     from equipoise.results.atomic import atomic_write_text
     from equipoise.results.jsonable import write_json

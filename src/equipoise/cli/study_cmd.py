@@ -25,7 +25,6 @@ from rich.console import Console
 from rich.table import Table
 from typer.core import TyperGroup
 
-from equipoise.report.folder import write_folder_report
 from equipoise.cli.common import run_guarded
 
 
@@ -118,6 +117,7 @@ _PLOTS = typer.Option(True, "--plots/--no-plots", help="write the overlay and co
 
 def _print_result(res, files) -> None:
     """One table per solver: max |error| per quantity (rows) and step (columns), and the fitted order."""
+    from equipoise.report.folder import write_folder_report
     for s in res.meta["solvers"]:
         table = Table(title=f"{res.label}: driven {res.kind}, {s}: max |error| against the reference")
         table.add_column("quantity", no_wrap=True)
