@@ -109,3 +109,18 @@ def test_blocks_render_and_escape(tmp_path):
         render_report(tmp_path, "t", [Section("s", [Table(("x", "y"), [(1,)])])])
     with pytest.raises(ValueError, match="cannot embed"):
         render_report(tmp_path, "t", [Section("s", [Image(tmp_path / "x.bmp")])])
+
+
+def test_the_animation_renders_beside_the_other_files_with_the_same_bytes(tmp_path):
+    """write_run's GIF comes from a child process: the same file as animate() here, and its errors are raised
+    in the caller (with their own type), not lost with the child."""
+    from equipoise.report.animation import animate
+    from equipoise.report.rundir import start_animation
+
+    case, tr = short_run("two-link-smd", t_end=0.3)
+    files = write_run(tr, tmp_path / "run", system=case.system, title="t")
+    here = animate(case.system, tr, tmp_path / "here.gif", title="t")
+    assert files["animation"].read_bytes() == here.read_bytes()
+    wait = start_animation(case.system, tr, tmp_path / "bad.png")
+    with pytest.raises(ValueError, match="animations are .gif or .mp4"):
+        wait()

@@ -56,22 +56,73 @@ def write_run(traj: Trajectory, out: str | Path, *, system=None, reference: Traj
     coords = [c for c in traj.meta.get("coordinates", []) if c in traj]
     if coords:
         files["coordinates_mot"] = traj.save(out / "coordinates.mot", columns=coords, in_degrees=True)
+    # the animation renders in a child process while this one writes the figures and the report
+    gif = (start_animation(system, traj, out / ANIMATION, reference=reference,
+                           title=title or traj.meta.get("target", {}).get("label"))
+           if system is not None and animation else None)
     files["coordinates_png"] = save_figure(plot_coordinates(traj), out / "coordinates.png")
     if any(n.endswith(".Fx") for n in traj.names):
         files["wrenches_png"] = save_figure(plot_wrenches(traj), out / "equipment_loads.png")
     if torque_columns(traj):
         files["torques_png"] = save_figure(plot_torques({"equipoise": traj}), out / "joint_torques.png")
-    if system is not None and animation:
-        from equipoise.report.animation import animate
-
-        files["animation"] = animate(system, traj, out / ANIMATION, reference=reference,
-                                     title=title or traj.meta.get("target", {}).get("label"))
+    if gif is not None:
+        files["animation"] = gif()
     summary = {"status": traj.status, **traj.meta, "units": traj.units, "final_state": traj.final(),
                **dict(extra or {}), "files": sorted([p.name for p in files.values()] + ["summary.json", "report.html"])}
     files["summary"] = write_json(out / "summary.json", summary)
     files["report"] = write_report(out, title or run_title(traj), run_sections(traj, files, extra=extra),
                                    subtitle=f"status: {traj.status}")
     return files
+
+
+def start_animation(system, traj: Trajectory, path: Path, **options):
+    """Start :func:`~equipoise.report.animation.animate` in a forked child; return ``wait() -> path``.
+
+    The GIF is the slowest file of a run, and needs nothing the other files
+    need, so it renders on another core meanwhile.  ``wait()`` re-raises the
+    child's error; without ``fork`` (not Linux or macOS), or if the child dies
+    without a word, the animation is rendered in this process instead.
+    """
+    import multiprocessing as mp
+
+    def here() -> Path:
+        from equipoise.report.animation import animate
+
+        return animate(system, traj, path, **options)
+
+    if "fork" not in mp.get_all_start_methods():
+        return here
+    ctx = mp.get_context("fork")
+    recv, send = ctx.Pipe(duplex=False)
+
+    def child():
+        try:
+            here()
+            send.send(None)
+        except BaseException as exc:  # the parent raises it
+            try:
+                send.send(exc)
+            except Exception:  # an exception that does not pickle: its text
+                send.send(RuntimeError(f"{type(exc).__name__}: {exc}"))
+
+    proc = ctx.Process(target=child, name="equipoise-animation", daemon=True)
+    proc.start()
+    send.close()
+
+    def wait() -> Path:
+        try:
+            err = recv.recv()
+        except EOFError:  # the child died without a word: render here
+            proc.join()
+            return here()
+        finally:
+            recv.close()
+        proc.join()
+        if err is not None:
+            raise err
+        return path
+
+    return wait
 
 
 def run_title(traj: Trajectory) -> str:
