@@ -22,7 +22,6 @@ from pathlib import Path
 from typing import Iterable, Mapping, Sequence
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from equipoise.results.atomic import atomic_write_text
 from equipoise.results.trajectory import Trajectory
@@ -52,6 +51,8 @@ def sample(reference: Trajectory, t: np.ndarray, names: Sequence[str]) -> dict[s
         return {n: reference[n][nearest] for n in names}
     if tr.size < 2:
         raise ValueError("a one-sample reference can only be compared at its own time")
+    from scipy.interpolate import CubicSpline  # only off-grid samples need SciPy (the CLI starts without it)
+
     tq = np.clip(t, tr[0], tr[-1])  # only moves points within the rounding tolerance above
     out = {}
     for n in names:
