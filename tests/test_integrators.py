@@ -84,3 +84,29 @@ def test_bad_tableau_rejected():
         ButcherTableau("bad", 1, [[1.0]], [1.0], [1.0])
     with pytest.raises(ValueError, match="sum"):
         ButcherTableau("bad", 1, [[0.0]], [0.5], [0.0])
+
+
+def test_step_calling_the_ode_equals_the_inlined_step():
+    """A large ODE is called once per stage (short generated code, fast builds) rather than inlined: the same
+    numbers, and the default picks it only above the size threshold."""
+    import casadi as ca
+
+    from equipoise.cases import get_case
+    from equipoise.integrate import steppers
+    from equipoise.system.monolithic import SystemFunctions
+
+    ode = SystemFunctions(get_case("two-link-smd", "intermediate").system).ode
+    rng = np.random.default_rng(2)
+    x, u = rng.normal(size=6), rng.normal(size=2)
+    inlined = steppers.rk_step_function(ode, inline=True)
+    called = steppers.rk_step_function(ode, inline=False)
+    assert inlined.is_a("SXFunction") and called.is_a("MXFunction")
+    np.testing.assert_allclose(np.asarray(called(x, u, 1e-3)), np.asarray(inlined(x, u, 1e-3)), rtol=1e-14, atol=1e-15)
+    assert steppers.rk_step_function(ode).is_a("SXFunction")  # small: inlined
+    y = ca.SX.sym("y", 2)
+    big_rhs = y
+    for k in range(steppers.INLINE_MAX_INSTRUCTIONS // 4 + 1):
+        big_rhs = ca.sin(big_rhs) * (1 + 1e-3 * k)
+    big = ca.Function("big", [y, ca.SX.sym("u", 1)], [big_rhs])
+    assert big.n_instructions() > steppers.INLINE_MAX_INSTRUCTIONS
+    assert steppers.rk_step_function(big).is_a("MXFunction")

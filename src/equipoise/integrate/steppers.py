@@ -41,11 +41,25 @@ def explicit_rk(stage_rhs, x, h, tableau: ButcherTableau):
     return xn
 
 
-def rk_step_function(ode: ca.Function, tableau: ButcherTableau = RK4, *, name: str = "step") -> ca.Function:
-    """``step(x, u, h)``: one explicit RK step of ``ode(x, u)`` with ``u`` held."""
-    x = ca.SX.sym("x", ode.size1_in(0))
-    u = ca.SX.sym("u", ode.size1_in(1))
-    h = ca.SX.sym("h")
+# Above this many operations in the ODE, a step calls it once per stage instead of inlining every stage:
+# the generated C then holds the ODE once (a quarter of the code for RK4), and gcc, whose register
+# allocation grows faster than linearly in a function's length, builds it about 5x faster
+# (N = 32 chain: 5.0 s -> 1.1 s of gcc for a step 10 % slower); small models keep the inlined step.
+INLINE_MAX_INSTRUCTIONS = 2000
+
+
+def rk_step_function(ode: ca.Function, tableau: ButcherTableau = RK4, *, name: str = "step",
+                     inline: bool | None = None) -> ca.Function:
+    """``step(x, u, h)``: one explicit RK step of ``ode(x, u)`` with ``u`` held.
+
+    ``inline=None`` inlines the stages when ``ode`` is small (at most
+    :data:`INLINE_MAX_INSTRUCTIONS` operations) and calls it once per stage
+    otherwise; both give the same numbers.
+    """
+    if inline is None:
+        inline = ode.n_instructions() <= INLINE_MAX_INSTRUCTIONS
+    sym = ca.SX.sym if inline else ca.MX.sym
+    x, u, h = sym("x", ode.size1_in(0)), sym("u", ode.size1_in(1)), sym("h")
     xn = explicit_rk(lambda i, xi: ode(xi, u), x, h, tableau)
     return ca.Function(name, [x, u, h], [xn], ["x", "u", "h"], ["x_next"])
 
