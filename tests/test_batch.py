@@ -95,3 +95,15 @@ def test_evaluate_batch_is_the_compiled_loop_over_threads():
     ref = np.asarray(ode.map(n)(X, np.tile(u[:, None], (1, n))))
     np.testing.assert_allclose(evaluate_batch(ode, X, u, threads=2), ref, rtol=1e-13, atol=1e-13)
     np.testing.assert_allclose(evaluate_batch(ode, X, u, compile=False), ref, rtol=1e-13, atol=1e-13)
+
+
+def test_a_repeated_batch_builds_nothing():
+    from equipoise.simulation import batch
+
+    c = get_case("two-link-smd", "intermediate")
+    v = {"smd.k": [800.0, 1200.0]}
+    first = simulate_batch(c.system, c.x0, variants=v, t_end=0.05, dt=1e-3)
+    hits = batch._batch_run.cache_info().hits
+    again = simulate_batch(c.system, c.x0, variants={"smd.k": [900.0, 1100.0]}, t_end=0.05, dt=1e-3)
+    assert batch._batch_run.cache_info().hits == hits + 1
+    assert not np.array_equal(first.states, again.states)  # the variants themselves are not cached

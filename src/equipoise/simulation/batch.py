@@ -16,6 +16,7 @@ import os
 import time as _time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Mapping, Sequence
 
 import casadi as ca
@@ -125,7 +126,7 @@ def simulate_batch(system: System, x0=None, *, variants: Mapping[str, Sequence[f
     else:
         X0 = np.repeat(check_state(X0, nx, alternatives=f", or one state per variant ({B}, {nx})")[None, :], B, axis=0)
     tau_c = check_tau(tau, m)
-    run = make_run(rk_step_function(parametric_ode(system, names), tab), compile=compile)
+    run = _batch_run(system, tuple(names), tab, compile)
     out = np.empty((B, nx, t.size))
     out[:, :, 0] = X0
 
@@ -160,6 +161,11 @@ def _map_of(f: ca.Function, compile: bool | None):
             _MAPS.pop(next(iter(_MAPS)))
         hit = _MAPS[key] = (f, make_map(f, compile=compile))
     return hit[1]
+
+
+@lru_cache(maxsize=16)  # a System hashes by identity; a repeated batch generates, hashes and loads nothing
+def _batch_run(system: System, names: tuple[str, ...], tab: ButcherTableau, compile: bool | None):
+    return make_run(rk_step_function(parametric_ode(system, names), tab), compile=compile)
 
 
 def evaluate_batch(f: ca.Function, *args, threads: int | None = None, compile: bool | None = None):
