@@ -73,3 +73,26 @@ def test_non_finite_state_is_reported_at_its_time_with_per_step_lengths(cache, c
         run([1.0], [0.0], [0.1, 0.2], 6)
     with pytest.raises(ValueError, match=r"u must be \(1,\) or \(1, 6\)"):
         run([1.0], np.zeros((1, 3)), 0.1, 6)
+
+
+def test_repeated_drives_build_nothing_and_match_the_vm():
+    """The second drive of one system reuses its compiled run and output loop (no generation, hashing or
+    loading), and the compiled outputs equal the VM's (compile=False)."""
+    from equipoise.driven import primary, secondary
+
+    c = get_case("two-link-smd", "intermediate")
+    s = c.system
+    ref = simulate(s, c.x0, t_end=0.2, dt=1e-3, method="rk4")
+    prim = list(s.primary.coordinate_names)
+    items = [n for n in s.coordinate_names if n not in prim]
+    m_sec, m_pri = SampledMotion.from_trajectory(ref, prim), SampledMotion.from_trajectory(ref, items)
+    first = drive_secondary(s, None, motion=m_sec), drive_primary(s, c.x0, motion=m_pri)
+    hits = secondary._compiled_item.cache_info().hits, primary._compiled_primary.cache_info().hits
+    again = drive_secondary(s, None, motion=m_sec), drive_primary(s, c.x0, motion=m_pri)
+    assert secondary._compiled_item.cache_info().hits == hits[0] + 1
+    assert primary._compiled_primary.cache_info().hits == hits[1] + 1
+    vm = drive_secondary(s, None, motion=m_sec, compile=False), drive_primary(s, c.x0, motion=m_pri, compile=False)
+    for a, b, v in zip(first, again, vm):
+        for n in a.names:
+            np.testing.assert_array_equal(a[n], b[n])
+            np.testing.assert_allclose(a[n], v[n], rtol=1e-12, atol=1e-12)

@@ -63,6 +63,14 @@ def _dense(f: ca.Function) -> ca.Function:
     return ca.Function(f"{f.name()}_dense", ins, outs, f.name_in(), f.name_out())
 
 
+def _columns(a, rows: int) -> np.ndarray:
+    """``a`` as ``rows`` × n; an empty input (``rows = 0``) keeps its own column count (0 × n)."""
+    a = np.asarray(a, float)
+    if rows == 0:
+        return a.reshape(0, a.shape[1] if a.ndim == 2 else 0)
+    return a.reshape(rows, -1)
+
+
 @dataclass(frozen=True, eq=False)
 class Map:
     """``m(*inputs) -> [outputs]``: ``f`` on every column (input ``i`` is ``numel_in(i)`` × n)."""
@@ -75,7 +83,7 @@ class Map:
         f = self.f
         if len(inputs) != f.n_in():
             raise ValueError(f"{f.name()} takes {f.n_in()} inputs, got {len(inputs)}")
-        cols = [np.asfortranarray(np.asarray(a, float).reshape(f.numel_in(i), -1)) for i, a in enumerate(inputs)]
+        cols = [np.asfortranarray(_columns(a, f.numel_in(i))) for i, a in enumerate(inputs)]
         n = cols[0].shape[1] if cols else 0
         if any(c.shape[1] != n for c in cols):
             raise ValueError(f"{f.name()}: every input needs the same number of columns; got "

@@ -37,12 +37,14 @@ run is one call: a generated C loop over the compiled step
 from __future__ import annotations
 
 import time as _time
+from functools import lru_cache
 
 import casadi as ca
 import numpy as np
 
 from equipoise.system.assembly import System
 from equipoise.integrate.staged import rk_staged_step_function, stage_inputs, stage_nodes
+from equipoise.codegen.fastmap import make_map
 from equipoise.codegen.fastrun import make_run
 from equipoise.errors import InputError
 from equipoise.integrate.tableau import ButcherTableau, resolve_tableau
@@ -90,6 +92,16 @@ def prescribed_load_function(system: System, tau=None) -> ca.Function:
     return ca.Function("prescribed_load", [x, u], [P.ode(x, tau, W), W], ["x", "u"], ["xdot", "W"])
 
 
+@lru_cache(maxsize=16)  # a System hashes by identity: a repeated drive generates, hashes and loads nothing
+def _compiled_primary(system: System, tau: tuple[float, ...], tableau: ButcherTableau, compile: bool | None):
+    """The compiled run of the driven body and its outputs ``(xdot, W)`` over many columns."""
+    f = prescribed_load_function(system, np.asarray(tau, float))
+    xs, us = f.sx_in()
+    ode = ca.Function("ode", [xs, us], [f(xs, us)[0]], ["x", "u"], ["xdot"])
+    run = make_run(rk_staged_step_function(ode, tableau), compile=compile)
+    return run, make_map(f, compile=compile)
+
+
 def drive_primary(system: System, x0, *, motion: SampledMotion, method: str | ButcherTableau = "rk4", tau=None,
                   compile: bool | None = None) -> Trajectory:
     """The body of ``system`` from ``x0`` (its ``[q; v]``), loaded by the prescribed equipment ``motion`` (§3.5).
@@ -116,17 +128,14 @@ def drive_primary(system: System, x0, *, motion: SampledMotion, method: str | Bu
     x0 = check_state(x0, 2 * m, alternatives=f" (the body's [q; v]), or the system's {system.nx}")
     t = motion.time
     h = np.diff(t)
-    f = prescribed_load_function(system, tau)
+    run, outputs = _compiled_primary(system, tuple(check_tau(tau, m)), tableau, compile)
     samples = np.vstack([motion.q, motion.v, motion.a])
     interior = {c: np.vstack(motion.at_fraction(c)) for c in stage_nodes(tableau) if 0.0 < c < 1.0}
-    xs, us = f.sx_in()
-    ode = ca.Function("ode", [xs, us], [f(xs, us)[0]], ["x", "u"], ["xdot"])
-    run = make_run(rk_staged_step_function(ode, tableau), compile=compile)
     U = stage_inputs(tableau, samples, interior, "equipment motion")
     wall = _time.perf_counter()
     X = np.column_stack([x0, run(x0, U, h, h.size, where=f"driven primary ({tableau.name})", t0=t[0])])
     wall = _time.perf_counter() - wall
-    Xd, W = (np.asarray(v, float) for v in f.map(t.size)(X, samples))
+    Xd, W = (np.asarray(v, float) for v in outputs(X, samples))
     cols, units = contract_columns(system.primary.coordinate_names, system.primary.coordinate_units, X[:m],
                                    X[m:2 * m], Xd[m:2 * m], [e.name for e in system.equipment],
                                    W.reshape(-1, t.size))

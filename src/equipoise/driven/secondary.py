@@ -49,6 +49,7 @@ exact one at ``t_i``.
 from __future__ import annotations
 
 import time as _time
+from functools import lru_cache
 from typing import Mapping
 
 import casadi as ca
@@ -59,6 +60,7 @@ from equipoise.dynamics import kernel as K
 from equipoise.dynamics.functions import function_name
 from equipoise.equipment.types import SpringMassDamper
 from equipoise.integrate.staged import rk_staged_step_function, stage_inputs, stage_nodes
+from equipoise.codegen.fastmap import make_map
 from equipoise.codegen.fastrun import make_run
 from equipoise.integrate.tableau import ButcherTableau, resolve_tableau
 from equipoise.model.description import Model
@@ -132,6 +134,24 @@ def _driven_functions(sub: EquipmentSubsystem, kinematics: ca.Function | None):
     return ode, out
 
 
+@lru_cache(maxsize=32)  # items, kinematics Functions and methods hash by identity: a repeated drive builds nothing
+def _compiled_item(equipment, gravity, kinematics, solver: str, tableau, compile):
+    """The item's compiled run (``None`` without states) and its outputs over many columns."""
+    sub = EquipmentSubsystem(equipment, gravity)
+    ode, outputs = _driven_functions(sub, kinematics)
+    run = None
+    if solver == "frozen":
+        run = make_run(frozen_smd_step(sub, kinematics), compile=compile)
+    elif equipment.nx:
+        run = make_run(rk_staged_step_function(ode, tableau), compile=compile)
+    return run, make_map(outputs, compile=compile)
+
+
+@lru_cache(maxsize=32)
+def _site_kinematics(system: System, site: str) -> ca.Function:
+    return site_kinematics_function(system.primary, site)
+
+
 def _item_columns(sub: EquipmentSubsystem, X, A, W) -> tuple[dict, dict]:
     eq = sub.equipment
     units = dict(zip(eq.coordinate_names, eq.tree().coordinate_units.values()))
@@ -169,18 +189,17 @@ def drive_equipment(sub: EquipmentSubsystem, time, samples, *, method: str | But
     S = np.asarray(samples, float).reshape(nu, t.size)
     eq = sub.equipment
     x0 = eq.initial_state() if x0 is None else np.asarray(x0, float).reshape(eq.nx)
-    ode, outputs = _driven_functions(sub, kinematics)
-    run = U = None  # an item without states (a rigid payload) has nothing to step
+    run, outputs = _compiled_item(eq, sub.gravity, kinematics, solver, tableau, compile)
+    U = None  # an item without states (a rigid payload) has nothing to step
     if solver == "frozen":
-        run, U = make_run(frozen_smd_step(sub, kinematics), compile=compile), S[:, :-1]
+        U = S[:, :-1]
     elif eq.nx:
-        run = make_run(rk_staged_step_function(ode, tableau), compile=compile)
         U = stage_inputs(tableau, S, interior, "site kinematics")
     wall = _time.perf_counter()
     X = np.zeros((0, t.size)) if run is None else \
         np.column_stack([x0, run(x0, U, h, h.size, where=f"driven {eq.name} ({solver})", t0=t[0])])
     wall = _time.perf_counter() - wall
-    A, W = outputs.map(t.size)(X, S)
+    A, W = outputs(X, S)
     A = np.asarray(A, float).reshape(eq.nq, t.size)
     W = np.asarray(W, float).reshape(6, t.size)
     cols, units = _item_columns(sub, X, A, W)
@@ -224,7 +243,7 @@ def drive_secondary(system: System, x0: Mapping[str, np.ndarray] | None = None, 
     cols, units, meta = {}, {}, {}
     for s in subs:
         tr = drive_equipment(s, motion.time, samples, method=method, interior=interior,
-                             kinematics=site_kinematics_function(system.primary, s.equipment.site),
+                             kinematics=_site_kinematics(system, s.equipment.site),
                              x0=x0.get(s.equipment.name), compile=compile)
         cols.update(tr.columns)
         units.update(tr.units)
