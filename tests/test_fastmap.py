@@ -82,3 +82,24 @@ def test_repeated_simulate_generates_nothing(cache, monkeypatch):
     for k in first.columns:
         np.testing.assert_array_equal(first.columns[k], fresh.columns[k])
         np.testing.assert_allclose(first.columns[k], vm.columns[k], rtol=1e-12, atol=1e-12)
+
+
+@needs_cc
+def test_prebuild_compiles_what_is_missing_and_callers_then_load_it(cache, monkeypatch):
+    from equipoise.codegen import cache as cg
+
+    fns = SystemFunctions(get_case("two-link-smd", "horizontal").system)
+    jobs = [fastmap.map_source(fns.energy)[1:], fastmap.map_source(fns.outputs)[1:]]
+    cc = find_compiler()
+    assert all(cg.lookup_library(src, compiler=cc) is None for src, _ in jobs)
+    cg.prebuild(jobs)
+    assert all(cg.lookup_library(src, compiler=cc) is not None for src, _ in jobs)
+
+    def no_build(*a, **k):
+        raise AssertionError("rebuilt a prebuilt library")
+
+    monkeypatch.setattr(cg, "_build", no_build)
+    cg.prebuild(jobs)  # nothing left to build
+    X = np.random.default_rng(0).normal(size=(6, 5))
+    T, V, P = fastmap.make_map(fns.energy)(X)  # loads the prebuilt library
+    np.testing.assert_allclose(T.ravel(), np.asarray(fns.energy.map(5)(X)[0]).ravel(), rtol=1e-12)

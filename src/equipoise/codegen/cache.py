@@ -280,6 +280,31 @@ def build_library(source: str, *, label: str, flags=DEFAULT_FLAGS, directory: Pa
     return path
 
 
+def prebuild(jobs, *, flags=DEFAULT_FLAGS, directory: Path | None = None, compiler: Compiler | None = None,
+             threads: int | None = None) -> None:
+    """Compile the C sources ``jobs`` (``(source, label)`` pairs) that the cache lacks, in parallel.
+
+    A caller that will need several libraries (a run and its output loops)
+    builds them at once: each gcc is a process of its own, so the builds
+    overlap on a machine with several cores.  Only files and processes are
+    touched in the threads (no CasADi); loading stays with the callers, which
+    then find verified builds.
+    """
+    cc = compiler or find_compiler()
+    if cc is None:
+        return
+    d = ensure_private_dir(directory or cache_dir())
+    todo = [(src, label) for src, label in jobs if _verified_path(d, cache_key(src, cc, flags)) is None]
+    if len(todo) < 2:  # nothing to overlap: the callers build it as usual
+        return
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(min(len(todo), threads or os.cpu_count() or 1)) as pool:
+        for fut in [pool.submit(build_library, src, label=label, flags=flags, directory=d, compiler=cc)
+                    for src, label in todo]:
+            fut.result()
+
+
 def compiled(f: ca.Function, *, flags=DEFAULT_FLAGS, directory: Path | None = None,
              compiler: Compiler | None = None) -> ca.Function:
     """``f`` compiled to C and loaded from the private cache; ``f`` itself without a compiler."""

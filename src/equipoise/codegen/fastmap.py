@@ -102,21 +102,36 @@ class Map:
         return outs
 
 
+# generated sources by Function (kept with it, bounded): prebuild() and make_map() share one generation
+_SOURCES: dict[int, tuple[ca.Function, ca.Function, str]] = {}
+
+
+def map_source(f: ca.Function) -> tuple[ca.Function, str, str]:
+    """``(dense f, C source, label)`` of the column loop over ``f``."""
+    hit = _SOURCES.get(id(f))
+    if hit is None or hit[0] is not f:
+        g = _dense(f)
+        name = g.name()
+        loop = (_LOOP.replace("@F@", name).replace("@NIN@", str(g.n_in())).replace("@NOUT@", str(g.n_out()))
+                .replace("@IN_NNZ@", ", ".join(str(g.numel_in(i)) for i in range(g.n_in())))
+                .replace("@OUT_NNZ@", ", ".join(str(g.numel_out(j)) for j in range(g.n_out()))))
+        if len(_SOURCES) >= 16:
+            _SOURCES.pop(next(iter(_SOURCES)))
+        hit = _SOURCES[id(f)] = (f, g, generate_source(g) + loop)
+    return hit[1], hit[2], f"{hit[1].name()}_map"
+
+
 def make_map(f: ca.Function, *, compile: bool | None = None, flags=DEFAULT_FLAGS) -> Map:
     """A :class:`Map` over ``f``: a generated C loop when a compiler is present."""
     if f.n_in() < 1 or f.n_out() < 1:
         raise ValueError(f"make_map needs a Function with inputs and outputs; got {f}")
-    f = _dense(f)
     cc = find_compiler() if compile is not False else None
     if cc is None:
-        return Map(f, False)
-    name = f.name()
-    loop = (_LOOP.replace("@F@", name).replace("@NIN@", str(f.n_in())).replace("@NOUT@", str(f.n_out()))
-            .replace("@IN_NNZ@", ", ".join(str(f.numel_in(i)) for i in range(f.n_in())))
-            .replace("@OUT_NNZ@", ", ".join(str(f.numel_out(j)) for j in range(f.n_out()))))
-    lib = load_library(generate_source(f) + loop, ctypes.CDLL, label=f"{name}_map", flags=flags, compiler=cc)
+        return Map(_dense(f), False)
+    g, src, label = map_source(f)
+    lib = load_library(src, ctypes.CDLL, label=label, flags=flags, compiler=cc)
     fn = lib.equipoise_map
     dptr = ctypes.POINTER(ctypes.c_double)
     fn.argtypes = [ctypes.POINTER(dptr), ctypes.POINTER(dptr), ctypes.c_longlong]
     fn.restype = ctypes.c_longlong
-    return Map(f, True, lib)
+    return Map(g, True, lib)

@@ -113,6 +113,21 @@ class Run:
         return X
 
 
+# generated sources by step Function (kept with it, bounded): prebuild() and make_run() share one generation
+_SOURCES: dict[int, tuple[ca.Function, str]] = {}
+
+
+def run_source(step: ca.Function) -> tuple[str, str]:
+    """``(C source, label)`` of the fixed-step loop over ``step``."""
+    hit = _SOURCES.get(id(step))
+    if hit is None or hit[0] is not step:
+        src = generate_source(step) + _LOOP.replace("@STEP@", step.name()).replace("@NX@", str(step.size1_in(0)))
+        if len(_SOURCES) >= 16:
+            _SOURCES.pop(next(iter(_SOURCES)))
+        hit = _SOURCES[id(step)] = (step, src)
+    return hit[1], f"{step.name()}_loop"
+
+
 def make_run(step: ca.Function, *, compile: bool | None = None, flags=DEFAULT_FLAGS) -> Run:
     """A :class:`Run` over ``step(x, u, h)``: a generated C loop when a compiler is present."""
     if step.n_in() != 3 or step.n_out() != 1 or step.size1_in(2) != 1:
@@ -120,9 +135,8 @@ def make_run(step: ca.Function, *, compile: bool | None = None, flags=DEFAULT_FL
     cc = find_compiler() if compile is not False else None
     if cc is None:
         return Run(step, False)
-    name = step.name()
-    src = generate_source(step) + _LOOP.replace("@STEP@", name).replace("@NX@", str(step.size1_in(0)))
-    lib = load_library(src, ctypes.CDLL, label=f"{name}_loop", flags=flags, compiler=cc)
+    src, label = run_source(step)
+    lib = load_library(src, ctypes.CDLL, label=label, flags=flags, compiler=cc)
     fn = lib.equipoise_run
     ptr = ctypes.POINTER(ctypes.c_double)
     fn.argtypes = [ptr, ptr, ctypes.c_longlong, ptr, ctypes.c_longlong, ctypes.c_longlong, ptr]

@@ -21,8 +21,9 @@ import casadi as ca
 import numpy as np
 
 from equipoise.system.assembly import System
-from equipoise.codegen.fastmap import make_map
-from equipoise.codegen.fastrun import make_run
+from equipoise.codegen.cache import prebuild
+from equipoise.codegen.fastmap import make_map, map_source
+from equipoise.codegen.fastrun import make_run, run_source
 from equipoise.system.monolithic import SystemFunctions
 from equipoise.integrate.steppers import NonFiniteStateError, rk_step_function
 from equipoise.integrate.tableau import TABLEAUX, ButcherTableau, resolve_tableau
@@ -60,6 +61,16 @@ def _compiled(fns: SystemFunctions, key, build):
 def _columns(fns: SystemFunctions, name: str, *args, compile: bool | None = None) -> list[np.ndarray]:
     """``fns.<name>`` on every column of ``args``: one generated C loop (CasADi ``map`` without a compiler)."""
     return _compiled(fns, ("map", name, compile), lambda: make_map(getattr(fns, name), compile=compile))(*args)
+
+
+def _first_run(fns: SystemFunctions, aug: ca.Function, tab: ButcherTableau, compile: bool | None):
+    """The compiled run of ``tab``; the first time, its gcc and that of the two column loops a simulate
+    needs (energy, outputs) run at once, in parallel (a large model's builds take seconds each)."""
+    step = rk_step_function(aug, tab)
+    if compile is not False:
+        maps = [name for name in ("energy", "outputs") if ("map", name, compile) not in _COMPILED.get(fns, {})]
+        prebuild([run_source(step)] + [map_source(getattr(fns, name))[1:] for name in maps])
+    return make_run(step, compile=compile)
 
 
 def trajectory_from_states(system: System, fns: SystemFunctions, t: np.ndarray, X: np.ndarray,
@@ -141,7 +152,7 @@ def simulate(system: System, x0, *, t_end: float, dt: float, method: str | Butch
                      steps=int(st.get("nsteps", -1)) if "nsteps" in st else None,
                      rhs_evaluations=int(st["nfevals"]) if "nfevals" in st else None)
     else:
-        run = _compiled(fns, ("run", tab, compile), lambda: make_run(rk_step_function(aug, tab), compile=compile))
+        run = _compiled(fns, ("run", tab, compile), lambda: _first_run(fns, aug, tab, compile))
         XA = np.column_stack([xa0, run(xa0, tau_c, dt, t.size - 1, where=f"{tab.name} simulation")])
         stats.update(solver="explicit-rk", tableau=tab.name, order=tab.order, step=dt, steps=t.size - 1,
                      compiled=run.compiled)
