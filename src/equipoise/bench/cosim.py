@@ -6,11 +6,18 @@ machinery, measured in the same process: the monolithic RK4 step of the
 assembled system and each scheme's macro step, each as one generated C loop
 (:mod:`equipoise.codegen.fastrun`; the CasADi VM without a compiler).  The whole
 ``cosimulate`` call (start-up block, checks and outputs included) is shown
-beside the loop, and every run's error against the reference, so that a
-cheap wrong scheme cannot look good.
+beside the loop, as CPU-time medians over interleaved rounds with the
+whole ``simulate(method="rk4")`` call at the same step (the user-facing peer),
+both as docs/cosimulation.md calls it (no ``partition=``: the partition kept per
+system is reused) and with a ``partition=`` passed; and every run's error
+against the reference, so that a cheap wrong scheme cannot look good.  Loop
+times are wall-time medians of repeated calls (one process, one thread).
 """
 
 from __future__ import annotations
+
+import os
+import time
 
 import numpy as np
 
@@ -23,7 +30,7 @@ from equipoise.codegen.fastrun import make_run
 from equipoise.integrate.steppers import rk_step_function
 from equipoise.system.monolithic import SystemFunctions
 from equipoise.simulation.run import _augmented, simulate
-from equipoise.bench.common import BenchTable, median_time
+from equipoise.bench.common import BenchTable, median_time, median_times
 
 TARGET_RATIO = 1.5
 SCHEMES = ("zoh-jacobi", "zoh-gauss-seidel", "extrapolate2", "iterate3-aitken", "implicit3-c0", "implicit3-c1")
@@ -43,9 +50,15 @@ def run(*, quick: bool = False) -> BenchTable:
     ref = simulate(c.system, c.x0, t_end=steps * H, dt=H, rtol=1e-12, atol=1e-14)
     part = Partition(c.system)
     table = BenchTable(f"3. co-simulation cost per macro step (two-link + SMD, H = 1 ms, {steps} steps)",
-                       ["scheme", "loop µs/step", "ratio to monolithic", "whole call ms", "max |Δθ| [rad]",
-                        "≤ 1.5×"])
-    table.add("monolithic RK4 (+ energy quadratures)", t_mono * 1e6, 1.0, float("nan"), 0.0, "-")
+                       ["scheme", "loop µs/step", "ratio to monolithic", "whole call ms (CPU)",
+                        "whole call, partition= ms (CPU)", "ratio to simulate(rk4)", "max |Δθ| [rad]", "≤ 1.5×"])
+    load0 = os.getloadavg()[0]
+
+    def mono_call():
+        return simulate(c.system, c.x0, t_end=steps * H, dt=H, method="rk4")
+
+    t_sim = median_times(mono_call, repeats=repeats, clock=time.process_time)[0]
+    table.add("monolithic RK4 (+ energy quadratures)", t_mono * 1e6, 1.0, t_sim * 1e3, float("nan"), 1.0, 0.0, "-")
     for label in (SCHEMES[:2] + SCHEMES[-1:]) if quick else SCHEMES:
         scheme = parse_scheme(label)
         loop = _loop(part, scheme, None)
@@ -54,18 +67,27 @@ def run(*, quick: bool = False) -> BenchTable:
         try:
             t_loop = median_time(lambda: loop(z0, np.zeros(2), H, steps), repeats=repeats) / steps
         except FloatingPointError:
-            table.add(label, float("nan"), float("nan"), float("nan"), "diverges", "-")
+            table.add(label, float("nan"), float("nan"), float("nan"), float("nan"), float("nan"), "diverges", "-")
             continue
         try:
-            t_call = median_time(lambda: cosimulate(c.system, c.x0, t_end=steps * H, dt=H, scheme=scheme,
-                                                    partition=part, functions=fns), repeats=3, warmup=1)
+            t_sim, t_call, t_part = median_times(
+                mono_call,
+                lambda: cosimulate(c.system, c.x0, t_end=steps * H, dt=H, scheme=parse_scheme(label)),
+                lambda: cosimulate(c.system, c.x0, t_end=steps * H, dt=H, scheme=scheme, partition=part,
+                                   functions=fns),
+                repeats=repeats, clock=time.process_time)
             res = cosimulate(c.system, c.x0, t_end=steps * H, dt=H, scheme=scheme, partition=part, functions=fns)
             err = max(float(np.max(np.abs(res.trajectory[n] - ref[n]))) for n in ("theta1", "theta2"))
         except CouplingError as exc:  # a diverging scheme is reported, not timed as a solution; a bug raises
-            t_call, err = float("nan"), type(exc).__name__
+            t_call = t_part = t_sim = float("nan")
+            err = type(exc).__name__
         ratio = t_loop / t_mono
-        table.add(label, t_loop * 1e6, ratio, t_call * 1e3, err, "yes" if ratio <= TARGET_RATIO else "no")
+        table.add(label, t_loop * 1e6, ratio, t_call * 1e3, t_part * 1e3, t_call / t_sim, err,
+                  "yes" if ratio <= TARGET_RATIO else "no")
     table.notes.append(f"compiled loops: {mono.compiled}; the ratio compares loop bodies (one macro step vs one "
-                       "monolithic RK4 step); 'whole call' adds the start-up block, checks and output columns")
+                       f"monolithic RK4 step), wall-time medians of {repeats} calls; 'whole call' adds the start-up "
+                       f"block, checks and output columns: CPU-time medians of {repeats} rounds interleaved with the "
+                       f"whole simulate(rk4) call of the same horizon (its ratio); load average {load0:.2f} before, "
+                       f"{os.getloadavg()[0]:.2f} after")
     return table
 
