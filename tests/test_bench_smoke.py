@@ -109,5 +109,17 @@ def test_cosim_quick_table():
     t = run_benchmark("cosim", quick=True)
     _well_formed(t)
     rows = {r[0]: r for r in t.rows}
-    assert rows["implicit3-c1"][4] < 1e-6  # 0.3 s at H = 1 ms: the implicit scheme's error is ~1e-10
+    err = t.columns.index("max |Δθ| [rad]")
+    assert rows["implicit3-c1"][err] < 1e-6  # 0.3 s at H = 1 ms: the implicit scheme's error is ~1e-10
     assert rows["zoh-jacobi"][2] > 0
+
+
+def test_fastcall_quick_table():
+    """The fast single call against pinocchio.aba from Python: both ran, and they agree (no timing asserted)."""
+    pytest.importorskip("pinocchio")
+    from equipoise.bench import run_benchmark
+
+    t = run_benchmark("fastcall", quick=True)
+    _well_formed(t)
+    diff = t.columns.index("max rel. diff")
+    assert len(t.rows) == 2 and all(r[diff] < 1e-12 for r in t.rows)
