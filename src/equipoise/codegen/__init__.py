@@ -2,7 +2,9 @@
 
 * :mod:`.cache`: ``compiled(f)``, ``load_library``; a private, verified cache of shared libraries;
 * :mod:`.fastrun`: ``make_run(step)``, a whole fixed-step run as one generated C loop;
-* :mod:`.fastmap`: ``make_map(f)``, a Function over many input columns as one generated C loop.
+* :mod:`.fastmap`: ``make_map(f)``, a Function over many input columns as one generated C loop;
+* :mod:`.fast`: ``FastFunction(f)`` and ``Dynamics(model)``, one evaluation from Python at the cost of
+  the generated code (preallocated buffers, one ctypes call), for users' own loops.
 
 Without a C compiler every caller falls back to CasADi's virtual machine, with the same numbers.
 """
