@@ -16,6 +16,7 @@ from equipoise.errors import PeerUnavailableError
 
 BENCHMARKS = {
     "dynamics": "equipoise.bench.dynamics",
+    "fastcall": "equipoise.bench.fastcall",
     "rollout": "equipoise.bench.rollout",
     "cosim": "equipoise.bench.cosim",
     "batch": "equipoise.bench.batch",

@@ -5,16 +5,18 @@ from __future__ import annotations
 import hashlib
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import numpy as np
 import typer
 from rich.console import Console
 from rich.markup import escape
 
-from equipoise.system.assembly import System
 from equipoise.errors import InputError, PeerUnavailableError, RunError
-from equipoise.results.names import name_problems
-from equipoise.results.runfolder import check_out_path
+
+if TYPE_CHECKING:  # the CLI starts without NumPy and CasADi; commands import what they run
+    import numpy as np
+
+    from equipoise.system.assembly import System
 
 _err = Console(stderr=True)
 
@@ -97,6 +99,9 @@ def preflight(target: Target | None = None, out: Path | None = None, *, system: 
     target's model, coordinates and items must be ones every result file can
     hold, and make no result column twice (:func:`~equipoise.results.names.name_problems`).
     """
+    from equipoise.results.names import name_problems
+    from equipoise.results.runfolder import check_out_path
+
     if out is not None:
         check_out_path(out)
     system = system if system is not None else target.system if target is not None else None

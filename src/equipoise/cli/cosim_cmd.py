@@ -18,8 +18,6 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.table import Table
 from rich.text import Text
 
-from equipoise.report.folder import write_folder_report
-from equipoise.results.runfolder import run_folder
 from equipoise.cli.common import Target, UserError, preflight, resolve, run_guarded
 from equipoise.cli.study_cmd import FLOOR_NOTE, order_cell
 
@@ -98,6 +96,8 @@ def run_cosim_simulate(target: Target, *, t_end, dt, scheme: str, degree, orderi
 def run_cosim_study(target: str, *, variants, schemes, dts, t_end, degree, ordering, substeps: int, out: Path,
                     plots: bool = True) -> dict:
     """Errors of every scheme at every step against the reference, per initial position; figures."""
+    from equipoise.results.runfolder import run_folder
+    from equipoise.report.folder import write_folder_report
     import numpy as np
 
     if not dts or any(not (d > 0 and np.isfinite(d)) for d in dts):
@@ -118,6 +118,7 @@ def run_cosim_study(target: str, *, variants, schemes, dts, t_end, degree, order
 
 
 def _cosim_study(target, out: Path, *, variants, schs, dts, t_end, substeps: int, plots: bool) -> dict:
+    from equipoise.report.folder import write_folder_report
     from equipoise.results.compare import ORDER_COLUMNS, orders_csv_rows, write_errors_csv
     from equipoise.results.jsonable import write_json
     from equipoise.results.table import write_rows_csv
@@ -224,6 +225,8 @@ def _print_table(title, st, quantities, schs, dts, orders) -> None:
 def run_stability_study(*, schemes, mass_ratios, stiffnesses, steps: int, substeps: int, h_min: float,
                         h_max: float, iterations: int, out: Path, plots: bool = True) -> list[dict]:
     """Largest stable macro step per scheme over equipment mass ratio × stiffness; CSV, table, figure."""
+    from equipoise.results.runfolder import run_folder
+    from equipoise.report.folder import write_folder_report
     from equipoise.studies.cosim import stability_study
     from equipoise.report.cosim_plots import plot_stability
     from equipoise.report.plots import save_figure

@@ -5,7 +5,6 @@ from __future__ import annotations
 from pathlib import Path
 from typing import List, Optional
 
-import numpy as np
 import typer
 from rich.console import Console
 from rich.table import Table
@@ -59,6 +58,8 @@ def _load(target: str, base: Optional[str], drop: List[str]):
 
 
 def _inspect(target: str, base: Optional[str], drop: List[str], console: Console) -> None:
+    import numpy as np
+
     from equipoise.system.assembly import System
     from equipoise.system.mass_report import mass_report
 

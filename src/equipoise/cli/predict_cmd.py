@@ -14,17 +14,15 @@ against reference (the thesis's Figures 5-2 to 5-11), ``animation.gif`` and
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import List, Optional
 
-import numpy as np
 import typer
 from rich import box
 from rich.console import Console
 from rich.table import Table
 
-from equipoise.report.folder import write_folder_report
-from equipoise.results.runfolder import run_folder
 from equipoise.cli.common import Target, UserError, preflight, resolve
 
 DEFAULT_NODES = {"hermite-simpson": 180, "trapezoidal": 180, "bspline": 180}
@@ -154,6 +152,7 @@ def run_predict(target_arg: str, *, case, task, transcription, nodes, control_po
 
 def _finite(obj):
     """JSON-safe: NaN and infinities become None."""
+    import numpy as np
     if isinstance(obj, dict):
         return {k: _finite(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
@@ -192,6 +191,8 @@ def _cell(row) -> str:
 
 
 def run_sweep(*, masses, stiffnesses, nodes: int, starts: int, omega: float, out: Path, console: Console) -> list:
+    from equipoise.report.folder import write_folder_report
+    from equipoise.results.runfolder import run_folder
     from equipoise.studies.prediction import lift_sweep, write_sweep
 
     def show(row):
@@ -265,7 +266,7 @@ def register(app, console: Console) -> None:
 
         Lists are space-separated as in `equipoise study` (--masses 0.2 0.5); commas are read the same."""
         def check(values, flag):
-            bad = [v for v in values if not (np.isfinite(v) and v > 0)]
+            bad = [v for v in values if not (math.isfinite(v) and v > 0)]
             if bad:  # k = 0 has no static equilibrium to start the lift from; a mass must be > 0
                 raise UserError(f"{flag}: every value must be finite and > 0, got {', '.join(f'{v:g}' for v in bad)}")
             return values

@@ -28,8 +28,6 @@ from rich.console import Console
 from rich.table import Table
 from typer.core import TyperGroup
 
-from equipoise.report.folder import write_folder_report
-from equipoise.results.runfolder import run_folder
 from equipoise.cli.common import run_guarded
 
 
@@ -174,6 +172,8 @@ def _print_result(res, files, report: Path) -> None:
 
 
 def _run(kind: str, target: str, case, dt, solver, t_end, rtol, out: Path, plots: bool) -> None:
+    from equipoise.report.folder import write_folder_report
+    from equipoise.results.runfolder import run_folder
     from equipoise.studies import DEFAULT_DTS, PRIMARY_SOLVERS, study_primary, study_secondary, write_study
     from equipoise.studies.driven import REFERENCE_RTOL
     from equipoise.cli.common import preflight, resolve
