@@ -10,7 +10,7 @@ when the loader returns a scenario or raises one of equipoise's input errors
 command exits 0, 1 or 2 without a traceback.  Anything else is a *crash*;
 a case that runs past its time limit is a *hang*.
 
-    python scripts/fuzz.py --loader 5000 --cli 200 --seed 0
+    python scripts/fuzz.py --loader 5000 --cli 200 --seed 0 [--subprocesses]
 
 Seeded: the same seed gives the same cases.  ``run_loader_cases`` and
 ``mutated_cases`` are imported by the test suite for a short version.
@@ -150,12 +150,25 @@ def _mutate_text(text: str, rng: random.Random) -> str:
     return text.replace("model:", "model: &m", 1).replace("horizon:", "alias_x: *m\nhorizon:", 1)
 
 
-def mutated_cases(n: int, seed: int):
-    """``n`` seeded cases: ``(label, text)``."""
+def _mild(doc, rng: random.Random):
+    """One number scaled by 0.5-2 or its sign flipped: a file that still loads, but runs differently."""
+    leaves = [p for p in _paths(doc) if p and isinstance(_get(doc, p), (int, float))
+              and not isinstance(_get(doc, p), bool)]
+    if leaves:
+        p = rng.choice(leaves)
+        _set(doc, p, _get(doc, p) * rng.choice([0.5, 0.9, 1.1, 2.0, -1.0]))
+    return doc
+
+
+def mutated_cases(n: int, seed: int, *, mild: float = 0.0):
+    """``n`` seeded cases: ``(label, text)``; a fraction ``mild`` only rescale one number (most still run)."""
     rng = random.Random(seed)
     bases = [(p.name, p.read_text()) for p in EXAMPLES]
     for k in range(n):
         name, text = rng.choice(bases)
+        if rng.random() < mild:
+            yield f"{k}:{name}:mild", yaml.safe_dump(_mild(yaml.safe_load(text), rng), sort_keys=False)
+            continue
         if rng.random() < 0.2:
             yield f"{k}:{name}:text", _mutate_text(text, rng)
             continue
@@ -209,26 +222,75 @@ def run_loader_cases(cases, *, per_case_s: float = 10.0, folder: Path | None = N
     return stats
 
 
-def run_cli_cases(cases, *, per_case_s: float = 60.0, folder: Path | None = None) -> dict:
-    """``equipoise simulate`` on each case in a subprocess (short horizon); exit 0/1/2 without a traceback passes."""
+_METHODS = ("reference", "rk4", "euler", "cosim")
+
+
+def _cli_args(path: Path, out: Path, rng: random.Random) -> list[str]:
+    return ["simulate", str(path), "--t-end", rng.choice(["0.02", "0.05"]), "--dt", rng.choice(["0.001", "0.01"]),
+            "--method", rng.choice(_METHODS), "--no-animation", "--out", str(out)]
+
+
+def run_cli_cases(cases, *, per_case_s: float = 60.0, folder: Path | None = None, subprocesses: bool = False,
+                  seed: int = 0) -> dict:
+    """``equipoise simulate`` on each case (short horizon); exit 0/1/2 without a traceback passes.
+
+    In-process (typer's ``CliRunner``, one import for all cases; an exception that escapes the
+    command is a traceback) unless ``subprocesses``.  Kernels run in the VM (``EQUIPOISE_COMPILE=0``)
+    except for one case in ten: every mutated model would otherwise be compiled anew.
+    """
     folder = Path(folder or tempfile.mkdtemp(prefix="equipoise-fuzz-cli-"))
-    env = {**os.environ, "PYTHONPATH": str(ROOT / "src") + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    rng = random.Random(seed)
     stats = {"exit0": 0, "exit1": 0, "exit2": 0, "crashes": [], "hangs": []}
-    for label, text in cases:
-        path = folder / "case.yaml"
-        path.write_text(text, encoding="utf-8", errors="surrogateescape")
-        args = [sys.executable, "-m", "equipoise", "simulate", str(path), "--t-end", "0.02", "--dt", "0.001",
-                "--no-animation", "--out", str(folder / "out")]
-        try:
-            r = subprocess.run(args, capture_output=True, text=True, timeout=per_case_s, env=env,
-                               preexec_fn=_limit_memory)
-        except subprocess.TimeoutExpired:
-            stats["hangs"].append(label)
-            continue
-        if "Traceback" in r.stderr or r.returncode not in (0, 1, 2):
-            stats["crashes"].append((label, f"exit {r.returncode}: {r.stderr.strip().splitlines()[-1:]}"))
-        else:
-            stats[f"exit{r.returncode}"] += 1
+    if not subprocesses:
+        from typer.testing import CliRunner
+
+        from equipoise.cli import app
+
+        runner = CliRunner()
+    old = signal.signal(signal.SIGALRM, _alarm)
+    try:
+        for k, (label, text) in enumerate(cases):
+            path = folder / "case.yaml"
+            path.write_text(text, encoding="utf-8", errors="surrogateescape")
+            args = _cli_args(path, folder / "out", rng)
+            compile_ = "1" if k % 10 == 0 else "0"
+            if subprocesses:
+                env = {**os.environ, "EQUIPOISE_COMPILE": compile_,
+                       "PYTHONPATH": str(ROOT / "src") + os.pathsep + os.environ.get("PYTHONPATH", "")}
+                try:
+                    r = subprocess.run([sys.executable, "-m", "equipoise", *args], capture_output=True, text=True,
+                                       timeout=per_case_s, env=env, preexec_fn=_limit_memory)
+                except subprocess.TimeoutExpired:
+                    stats["hangs"].append(label)
+                    continue
+                code, tb = r.returncode, "Traceback" in r.stderr
+                last = r.stderr.strip().splitlines()[-1:]
+            else:
+                os.environ["EQUIPOISE_COMPILE"] = compile_
+                from equipoise.codegen.cache import find_compiler
+
+                find_compiler.cache_clear()  # it reads EQUIPOISE_COMPILE once
+                signal.setitimer(signal.ITIMER_REAL, per_case_s)
+                try:
+                    r = runner.invoke(app, args)
+                except _Timeout:
+                    stats["hangs"].append(label)
+                    continue
+                finally:
+                    signal.setitimer(signal.ITIMER_REAL, 0)
+                if isinstance(r.exception, _Timeout):
+                    stats["hangs"].append(label)
+                    continue
+                code = r.exit_code
+                tb = r.exception is not None and not isinstance(r.exception, SystemExit)
+                last = [f"{type(r.exception).__name__}: {r.exception}"] if tb else []
+            if tb or code not in (0, 1, 2):
+                stats["crashes"].append((label, f"exit {code}: {last} ({' '.join(args[2:-2])})"))
+            else:
+                stats[f"exit{code}"] += 1
+    finally:
+        signal.signal(signal.SIGALRM, old)
+        os.environ.pop("EQUIPOISE_COMPILE", None)
     return stats
 
 
@@ -243,6 +305,7 @@ def main(argv=None) -> int:
     ap.add_argument("--cli", type=int, default=200, help="cases through `equipoise simulate`")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--time-limit", type=float, default=3600.0, help="stop starting new cases after this many s")
+    ap.add_argument("--subprocesses", action="store_true", help="run each CLI case as its own process (slow)")
     args = ap.parse_args(argv)
     sys.path.insert(0, str(ROOT / "src"))
     sys.setrecursionlimit(1000)  # the interpreter's default: a deep document must not need more
@@ -262,7 +325,8 @@ def main(argv=None) -> int:
     for label, msg in lo["crashes"][:20]:
         print(f"  crash {label}: {msg}")
     t1 = time.monotonic()
-    cl = run_cli_cases(bounded(mutated_cases(args.cli, args.seed + 1)))
+    cl = run_cli_cases(bounded(mutated_cases(args.cli, args.seed + 1, mild=0.4)), subprocesses=args.subprocesses,
+                       seed=args.seed)
     print(f"cli: {cl['exit0'] + cl['exit1'] + cl['exit2'] + len(cl['crashes']) + len(cl['hangs'])} cases, "
           f"exit 0: {cl['exit0']}, exit 1: {cl['exit1']}, exit 2: {cl['exit2']}, {len(cl['crashes'])} tracebacks, "
           f"{len(cl['hangs'])} hangs ({time.monotonic() - t1:.0f} s)")
