@@ -156,6 +156,7 @@ def test_a_study_report_embeds_only_its_own_figures(tmp_path):
 
 
 # --- killed and concurrent writers, for real -------------------------------------------------------------
+@pytest.mark.slow
 def test_sigkill_during_simulate_never_leaves_a_mixed_folder(tmp_path):
     out = tmp_path / "run"
     first = subprocess.run(_cli("simulate", "one-link-smd", "--t-end", "0.2", "--out", str(out), "--no-animation"),
@@ -182,6 +183,7 @@ def test_sigkill_during_simulate_never_leaves_a_mixed_folder(tmp_path):
     assert outcomes.count("accepted") == len(outcomes)
 
 
+@pytest.mark.slow
 def test_concurrent_writers_one_folder_one_run(tmp_path):
     out = tmp_path / "run"
     procs = [subprocess.Popen(_cli("simulate", "one-link-smd", "--t-end", t, "--out", str(out), "--no-animation"),
