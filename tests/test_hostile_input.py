@@ -141,3 +141,8 @@ def test_devices_folders_and_huge_files_are_refused_without_reading_them_whole(t
     with pytest.raises(InvalidModelError) as exc:
         load_scenario(path)
     assert str(path) in str(exc.value)
+
+
+@pytest.mark.parametrize("text", ["spring-mass-damper: null\n", "pendulum: 1\nmodel: {}\nhorizon: {t_end: 1}\n"])
+def test_a_top_level_key_named_like_an_equipment_type(tmp_path, text):
+    _refused(_write(tmp_path, text), "unknown key")

@@ -166,7 +166,10 @@ _SYNONYMS = {"damping": "c", "stiffness": "k", "spring_constant": "k", "rest_len
 
 
 def _pydantic_problem(err: dict, raw) -> tuple[tuple, str]:
-    loc = tuple(p for p in err["loc"] if p != "[key]" and p not in EQUIPMENT_TYPES)
+    raw_loc = [p for p in err["loc"] if p != "[key]"]
+    # pydantic adds the item's type after equipment[i] (the union's tag); a key of that name elsewhere stays
+    loc = tuple(p for i, p in enumerate(raw_loc) if not (p in EQUIPMENT_TYPES and i >= 2 and
+                                                         raw_loc[i - 2] == "equipment" and isinstance(raw_loc[i - 1], int)))
     t, x, ctx = err["type"], err.get("input"), err.get("ctx") or {}
     if t == "missing":
         msg = "missing required key"
