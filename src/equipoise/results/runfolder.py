@@ -30,7 +30,6 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import errno
-import fcntl
 import hashlib
 import json
 import os
@@ -40,6 +39,11 @@ from pathlib import Path
 from typing import Iterator
 
 from equipoise.errors import InputError, ResultFileError
+
+try:
+    import fcntl
+except ImportError:  # not POSIX: no lock (the folder swap still keeps a run whole)
+    fcntl = None
 
 MANIFEST = "manifest.json"
 FORMAT = "equipoise-run-folder/1"
@@ -139,7 +143,8 @@ def _locked(out: Path) -> Iterator[None]:
     fd = os.open(lock, os.O_RDWR | os.O_CREAT | getattr(os, "O_CLOEXEC", 0), 0o644)
     try:
         try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            if fcntl is not None:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             raise RunFolderBusyError(f"{out}: another run is writing this folder now (it holds {lock}); "
                                      f"wait for it to finish or write elsewhere") from None
