@@ -25,7 +25,8 @@ from pydantic import TypeAdapter, ValidationError
 from equipoise.model.builders import planar_chain_parts
 from equipoise.results.names import name_problems
 from equipoise.model.description import GRAVITY_Y_DOWN, Body, Inertial, Joint, JointSpring, Site, check_model
-from equipoise.scenario.schema import (CONFIG, number_literal, EQUIPMENT_TYPES, BodySpec, HorizonSpec, InitialSpec, JointSpec,
+from equipoise.scenario.magnitudes import magnitude_problems
+from equipoise.scenario.schema import (CONFIG, EQUIPMENT_TYPES, BodySpec, HorizonSpec, InitialSpec, JointSpec,
                      PlanarChainSpec, SiteSpec, Spec, Vec3)
 
 Problems = list[tuple[tuple, str]]
@@ -140,33 +141,6 @@ def _value_problems(raw: dict, p: Problems) -> None:
         kind = equipment_kind(item)
         one(EQUIPMENT_TYPES[kind] if kind else None, item, ("equipment", i))
     one(HorizonSpec, raw.get("horizon"), ("horizon",))
-
-
-# Every number a scenario holds is an SI quantity of a body carrying equipment (m, kg, s, rad, N/m, ...):
-# beyond this a value is a typo or an attack, and squares of it overflow in the builders.
-LARGEST = 1e12
-
-
-def magnitude_problems(raw) -> Problems:
-    """Numbers larger than :data:`LARGEST` in magnitude, anywhere in the raw document."""
-    p: Problems = []
-    stack, seen = [((), raw)], set()
-    while stack:
-        loc, node = stack.pop()
-        if isinstance(node, (dict, list)):
-            if id(node) in seen:  # an alias: its values are reported where first met
-                continue
-            seen.add(id(node))
-            items = node.items() if isinstance(node, dict) else enumerate(node)
-            stack.extend((loc + (k,), v) for k, v in items if isinstance(k, (str, int)))
-        elif isinstance(node, str) and loc[-1:] not in (("name",), ("description",)) and \
-                isinstance(number_literal(node), float):  # '1e200': a number to the schema
-            stack.append((loc, number_literal(node)))
-        elif isinstance(node, (int, float)) and not isinstance(node, bool) and node == node:
-            x = abs(node)  # an int may exceed any float; inf and nan are the schema's to report
-            if x > LARGEST and (isinstance(node, int) or x != float("inf")):
-                p.append((loc, f"implausible magnitude {float(min(x, 1e308)):g} (more than {LARGEST:g} in SI units)"))
-    return sorted(p, key=lambda e: str(e[0]))
 
 
 def check_document(raw: dict) -> tuple[Plan | None, Problems]:
