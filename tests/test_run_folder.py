@@ -195,3 +195,17 @@ def test_concurrent_writers_one_folder_one_run(tmp_path):
         assert rc == 0 or "another run is writing" in err.replace("\n", " ")
     assert any(rc == 0 for rc, _ in results)
     assert _consistent_or_refused(out) == "accepted"
+
+
+def test_amending_a_run_inside_a_folder_keeps_the_enclosing_manifest_true(tmp_path):
+    from equipoise.results.runfolder import amend_run_folder, write_manifest
+
+    out = tmp_path / "demo"
+    with run_folder(out) as tmp:
+        (tmp / "a").mkdir()
+        (tmp / "a" / "x.csv").write_text("1\n")
+        write_manifest(tmp / "a")
+    with amend_run_folder(out / "a") as run:
+        (run / "animation.gif").write_bytes(b"GIF89a")
+    assert "animation.gif" in verify_run_folder(out / "a")["files"]
+    assert "a/animation.gif" in verify_run_folder(out)["files"]

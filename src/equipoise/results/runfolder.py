@@ -245,3 +245,18 @@ def amend_run_folder(folder: str | Path) -> Iterator[Path]:
         verify_run_folder(folder)
         yield folder
         write_manifest(folder)
+        _amend_enclosing(folder)
+
+
+def _amend_enclosing(folder: Path) -> None:
+    """Re-write the manifests of the result folders that hold ``folder`` (``demo``'s runs sit in one)."""
+    inner = folder.resolve()
+    for outer in inner.parents:
+        rel = (inner / MANIFEST).relative_to(outer).as_posix()
+        try:
+            listed = rel in json.loads((outer / MANIFEST).read_text(encoding="utf-8")).get("files", {})
+        except (OSError, ValueError, AttributeError):
+            return
+        if not listed:
+            return
+        write_manifest(outer)
