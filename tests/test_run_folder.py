@@ -156,6 +156,7 @@ def test_a_study_report_embeds_only_its_own_figures(tmp_path):
 
 
 # --- killed and concurrent writers, for real -------------------------------------------------------------
+@pytest.mark.slow
 def test_sigkill_during_simulate_never_leaves_a_mixed_folder(tmp_path):
     out = tmp_path / "run"
     first = subprocess.run(_cli("simulate", "one-link-smd", "--t-end", "0.2", "--out", str(out), "--no-animation"),
@@ -182,6 +183,7 @@ def test_sigkill_during_simulate_never_leaves_a_mixed_folder(tmp_path):
     assert outcomes.count("accepted") == len(outcomes)
 
 
+@pytest.mark.slow
 def test_concurrent_writers_one_folder_one_run(tmp_path):
     out = tmp_path / "run"
     procs = [subprocess.Popen(_cli("simulate", "one-link-smd", "--t-end", t, "--out", str(out), "--no-animation"),
@@ -193,3 +195,17 @@ def test_concurrent_writers_one_folder_one_run(tmp_path):
         assert rc == 0 or "another run is writing" in err.replace("\n", " ")
     assert any(rc == 0 for rc, _ in results)
     assert _consistent_or_refused(out) == "accepted"
+
+
+def test_amending_a_run_inside_a_folder_keeps_the_enclosing_manifest_true(tmp_path):
+    from equipoise.results.runfolder import amend_run_folder, write_manifest
+
+    out = tmp_path / "demo"
+    with run_folder(out) as tmp:
+        (tmp / "a").mkdir()
+        (tmp / "a" / "x.csv").write_text("1\n")
+        write_manifest(tmp / "a")
+    with amend_run_folder(out / "a") as run:
+        (run / "animation.gif").write_bytes(b"GIF89a")
+    assert "animation.gif" in verify_run_folder(out / "a")["files"]
+    assert "a/animation.gif" in verify_run_folder(out)["files"]

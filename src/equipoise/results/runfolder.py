@@ -30,7 +30,6 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import errno
-import fcntl
 import hashlib
 import json
 import os
@@ -40,6 +39,11 @@ from pathlib import Path
 from typing import Iterator
 
 from equipoise.errors import InputError, ResultFileError
+
+try:
+    import fcntl
+except ImportError:  # not POSIX: no lock (the folder swap still keeps a run whole)
+    fcntl = None
 
 MANIFEST = "manifest.json"
 FORMAT = "equipoise-run-folder/1"
@@ -139,7 +143,8 @@ def _locked(out: Path) -> Iterator[None]:
     fd = os.open(lock, os.O_RDWR | os.O_CREAT | getattr(os, "O_CLOEXEC", 0), 0o644)
     try:
         try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            if fcntl is not None:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             raise RunFolderBusyError(f"{out}: another run is writing this folder now (it holds {lock}); "
                                      f"wait for it to finish or write elsewhere") from None
@@ -240,3 +245,18 @@ def amend_run_folder(folder: str | Path) -> Iterator[Path]:
         verify_run_folder(folder)
         yield folder
         write_manifest(folder)
+        _amend_enclosing(folder)
+
+
+def _amend_enclosing(folder: Path) -> None:
+    """Re-write the manifests of the result folders that hold ``folder`` (``demo``'s runs sit in one)."""
+    inner = folder.resolve()
+    for outer in inner.parents:
+        rel = (inner / MANIFEST).relative_to(outer).as_posix()
+        try:
+            listed = rel in json.loads((outer / MANIFEST).read_text(encoding="utf-8")).get("files", {})
+        except (OSError, ValueError, AttributeError):
+            return
+        if not listed:
+            return
+        write_manifest(outer)
