@@ -26,7 +26,8 @@ from equipoise.codegen.fastrun import make_run
 from equipoise.system.monolithic import SystemFunctions
 from equipoise.integrate.steppers import NonFiniteStateError, rk_step_function
 from equipoise.integrate.tableau import TABLEAUX, ButcherTableau, resolve_tableau
-from equipoise.system.inputs import check_state, check_tau
+from equipoise.system.inputs import InputLaw, check_input, check_state
+from equipoise.integrate.staged import rk_staged_step_function, stage_inputs, stage_nodes
 from equipoise.integrate.time_grid import time_grid
 from equipoise.results.trajectory import Trajectory, contract_columns
 from equipoise.errors import InputError, IntegrationError
@@ -62,6 +63,33 @@ def _columns(fns: SystemFunctions, name: str, *args, compile: bool | None = None
     return _compiled(fns, ("map", name, compile), lambda: make_map(getattr(fns, name), compile=compile))(*args)
 
 
+def _augmented_law(fns: SystemFunctions, law: InputLaw) -> ca.Function:
+    """``ode(xa, u)``: the augmented ODE with ``tau = law(q, v, u)`` (a state feedback for a controller)."""
+    aug, f = _augmented(fns), law.function()
+    xa, u = ca.SX.sym("xa", aug.size1_in(0)), ca.SX.sym("u", law.nu)
+    n, m = fns.system.nq, law.m
+    return ca.Function(f"ode_aug_{law.kind}", [xa, u], [aug(xa, f(xa[:m], xa[n:n + m], u))])
+
+
+def _reference_varying(fns, law: InputLaw, xa0, t, *, rtol, atol, max_steps):
+    """CVODES over the whole horizon with the input's interpolant a function of time inside the ODE.
+
+    One integration (as for a constant input): restarting at every sample
+    would cost the run its accuracy, one restart's error per sample.  The
+    cubic spline is C² at its knots, so CVODES steps across them.
+    """
+    aug = _augmented_law(fns, law)
+    xa, ts = ca.SX.sym("xa", aug.size1_in(0)), ca.SX.sym("t")
+    opts = {"abstol": atol, "reltol": rtol, "max_num_steps": max_steps}
+    integ = ca.integrator("reference", "cvodes", {"x": xa, "t": ts, "ode": aug(xa, law.symbolic_u(ts))},
+                          float(t[0]), t[1:], opts)
+    res = integ(x0=xa0)
+    st = integ.stats()
+    return (np.column_stack([xa0, np.asarray(res["xf"], float)]),
+            {"steps": int(st["nsteps"]) if "nsteps" in st else None,
+             "rhs_evaluations": int(st["nfevals"]) if "nfevals" in st else None})
+
+
 def trajectory_from_states(system: System, fns: SystemFunctions, t: np.ndarray, X: np.ndarray,
                            tau: np.ndarray, *, meta: dict | None = None, compile: bool | None = None,
                            outputs=None) -> Trajectory:
@@ -89,8 +117,20 @@ def simulate(system: System, x0, *, t_end: float, dt: float, method: str | Butch
     ``method`` is ``"reference"`` (adaptive CVODES) or a fixed-step method by
     name (``"rk4"``, ``"rk3"``, ``"heun"``, ``"euler"``) or as a
     :class:`~equipoise.integrate.ButcherTableau`.  ``dt`` is the output
-    interval for ``"reference"`` and the step for the fixed-step methods.  ``tau`` is a constant actuator input (primary
-    coordinates, zeros by default).  Returns a :class:`Trajectory` whose
+    interval for ``"reference"`` and the step for the fixed-step methods.
+
+    ``tau`` is the actuator input on the primary coordinates: zeros by default,
+    ``m`` numbers (held), or a function of time, checked by
+    :func:`~equipoise.system.inputs.check_input`: an
+    :class:`~equipoise.system.signals.InputSignal`, a callable ``tau(t)``
+    (sampled every ``dt / 2``, cubic spline), a result file or run folder with
+    ``tau_<joint>`` columns (a prediction's), or a
+    :class:`~equipoise.system.signals.PDController` (a state feedback inside
+    the ODE).  The fixed-step methods see the interpolated input at every stage
+    time (:mod:`equipoise.integrate.staged`), so they keep their order; the
+    reference has the interpolant (CasADi's, the same spline) as a function of
+    time inside its ODE.  A time-varying input adds ``tau_<joint>``
+    columns to the trajectory.  Returns a :class:`Trajectory` whose
     ``meta`` holds the options, solver statistics and the energy balance.
     Raises :class:`NonFiniteStateError` rather than return non-finite states.
 
@@ -111,7 +151,8 @@ def simulate(system: System, x0, *, t_end: float, dt: float, method: str | Butch
     t = time_grid(t_end, dt)
     x0 = check_state(x0, system.nx)
     m = system.primary.nq
-    tau_c = check_tau(tau, m)
+    law = check_input(tau, system.primary.coordinate_names, t_end=float(t[-1]), dt=dt)
+    tau_c = law.constant
     if tab is None:
         for name, tol in (("rtol", rtol), ("atol", atol)):
             if not (np.isfinite(tol) and tol > 0):
@@ -123,7 +164,15 @@ def simulate(system: System, x0, *, t_end: float, dt: float, method: str | Butch
     label = "reference" if tab is None else tab.name
     stats: dict = {"method": label}
     wall = _time.perf_counter()
-    if tab is None:
+    if tab is None and law.kind != "constant":
+        try:
+            XA, extra = _reference_varying(fns, law, xa0, t, rtol=rtol, atol=atol, max_steps=max_steps_per_output)
+        except RuntimeError as exc:
+            raise IntegrationError(f"reference integrator (CVODES, rtol={rtol}) failed: "
+                                   f"{str(exc).strip().splitlines()[-1]}; the model may be very stiff, "
+                                   "or raise max_steps_per_output") from None
+        stats.update(solver="cvodes", rtol=rtol, atol=atol, **extra)
+    elif tab is None:
         xa, u = ca.SX.sym("xa", aug.size1_in(0)), ca.SX.sym("u", m)
         # max_num_steps bounds the internal steps between two output samples: a healthy run
         # needs a few dozen; a run that needs 50,000 is stiff or broken, and is reported.
@@ -140,6 +189,14 @@ def simulate(system: System, x0, *, t_end: float, dt: float, method: str | Butch
         stats.update(solver="cvodes", rtol=rtol, atol=atol,
                      steps=int(st.get("nsteps", -1)) if "nsteps" in st else None,
                      rhs_evaluations=int(st["nfevals"]) if "nfevals" in st else None)
+    elif law.kind != "constant":
+        run = _compiled(fns, ("staged run", tab, law.kind, compile),
+                        lambda: make_run(rk_staged_step_function(_augmented_law(fns, law), tab), compile=compile))
+        interior = {c: law.u_at(t[:-1] + c * dt) for c in stage_nodes(tab) if 0.0 < c < 1.0}
+        U = stage_inputs(tab, law.u_at(t), interior, "input")
+        XA = np.column_stack([xa0, run(xa0, U, dt, t.size - 1, where=f"{tab.name} simulation")])
+        stats.update(solver="explicit-rk", tableau=tab.name, order=tab.order, step=dt, steps=t.size - 1,
+                     compiled=run.compiled)
     else:
         run = _compiled(fns, ("run", tab, compile), lambda: make_run(rk_step_function(aug, tab), compile=compile))
         XA = np.column_stack([xa0, run(xa0, tau_c, dt, t.size - 1, where=f"{tab.name} simulation")])
@@ -162,7 +219,19 @@ def simulate(system: System, x0, *, t_end: float, dt: float, method: str | Butch
     }
     meta = {"model": system.model.name, "coordinates": list(system.coordinate_names),
             "equipment": [{"name": e.name, "type": e.kind, "site": e.site, **e.parameters()} for e in system.equipment],
-            "options": {"t_end": t_end, "dt": dt, "method": label, "tau": tau_c.tolist()},
-            "solver": stats, "energy": energy}
-    return trajectory_from_states(system, fns, t, X, np.tile(tau_c[:, None], (1, t.size)), meta=meta,
-                                  compile=compile)
+            "options": {"t_end": t_end, "dt": dt, "method": label,
+                        "tau": tau_c.tolist() if tau_c is not None else law.kind},
+            "input": law.record, "solver": stats, "energy": energy}
+    n = system.nq
+    Tau = law.values(t, X[:m], X[n:n + m])
+    traj = trajectory_from_states(system, fns, t, X, Tau, meta=meta, compile=compile)
+    if law.kind != "constant":
+        add_torque_columns(traj, system, Tau)
+    return traj
+
+
+def add_torque_columns(traj: Trajectory, system: System, Tau: np.ndarray) -> None:
+    """``tau_<joint>`` columns (as a prediction writes them) for the torques ``Tau`` (m × N) applied."""
+    for i, j in enumerate(system.primary.coordinate_joints):
+        traj.columns[f"tau_{j.name}"] = np.asarray(Tau[i], float)
+        traj.units[f"tau_{j.name}"] = "N·m" if j.kind == "revolute" else "N"
