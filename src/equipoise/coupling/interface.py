@@ -11,7 +11,10 @@ polynomial in time over the macro step:
 * item ``i``: its site's kinematics ``K_i(σ)`` (24);
 
 with ``σ = (t − T_n)/H`` and the polynomial given by its values at nodes
-``σ_j`` (Lagrange form, :func:`lagrange_weights`).  Nodes ``0, −1, −2, …``
+``σ_j`` (Lagrange form, :func:`lagrange_weights`).  The body's actuator
+input ``τ(σ)`` is a quadratic through its values at :data:`TAU_NODES`
+(``0, ½, 1``), so a time-varying input is continuous across macro steps and
+the exchanged records stay consistent with it.  Nodes ``0, −1, −2, …``
 are past communication points, node ``1`` is the end of the macro step.
 Each RK stage of a subsystem's tableau
 (:func:`~equipoise.integrate.steppers.explicit_rk`) reads its input at its own stage
@@ -42,6 +45,15 @@ from equipoise.integrate.steppers import explicit_rk
 from equipoise.integrate.tableau import RK4, ButcherTableau, resolve_tableau
 from equipoise.dynamics.records import KIN_SIZE, WRENCH_SIZE
 from equipoise.system.subsystems import ACC_SLICE, EquipmentSubsystem, PrimarySubsystem
+
+
+TAU_NODES = (0.0, 0.5, 1.0)  # the body's input over a macro step: a quadratic through these values
+
+
+def tau_nodes(tau_of_t, T: np.ndarray, H: float) -> np.ndarray:
+    """The macro-step input ``[τ(T_n); τ(T_n + H/2); τ(T_n + H)]`` (3m × len(T)) from ``tau_of_t(times) (m × k)``."""
+    T = np.asarray(T, float).reshape(-1)
+    return np.vstack([tau_of_t(T + s * H) for s in TAU_NODES])
 
 
 def lagrange_weights(nodes, sigma):
@@ -91,7 +103,8 @@ def _substepped(ode, method: SubsystemMethod, y, U, nodes, H):
 
     c = method.tableau.c
     for j in range(s):  # the step's own sub-steps: a short, fixed unroll inside the step Function
-        y = explicit_rk(lambda i, yi, j=j: ode(yi, u_at((j + float(c[i])) / s)), y, h, method.tableau)
+        y = explicit_rk(lambda i, yi, j=j: ode(yi, u_at((j + float(c[i])) / s), (j + float(c[i])) / s), y, h,
+                        method.tableau)
     return y
 
 
@@ -146,19 +159,22 @@ class Partition:
         return self._functions[key]
 
     def primary_step(self, nodes: tuple[float, ...]) -> ca.Function:
-        """``(xa_p [x_p; w_diss; w_in], W_nodes (6E × len(nodes)), tau, H) -> xa_p`` after one macro step."""
+        """``(xa_p [x_p; w_diss; w_in], W_nodes (6E × len(nodes)), tau (3m, at TAU_NODES), H) -> xa_p`` after one
+        macro step."""
         return self.cached(("primary_step", nodes), lambda: self._primary_step(nodes))
 
     def _primary_step(self, nodes):
         m, nn = self.m, len(nodes)
         xa, Wn = ca.SX.sym("xa_p", 2 * m + 2), ca.SX.sym("W_nodes", self.nW * nn)
-        tau, H = ca.SX.sym("tau", m), ca.SX.sym("H")
+        tau, H = ca.SX.sym("tau", 3 * m), ca.SX.sym("H")
         model = self.system.primary
+        tau_nodes_ = ca.reshape(tau, m, len(TAU_NODES))
 
-        def ode(y, W):
+        def ode(y, W, sigma):
             v = y[m:2 * m]
-            return ca.vertcat(self.primary.ode(y[:2 * m], tau, W), Kern.dissipated_power(model, v),
-                              ca.dot(tau, v) if m else 0)
+            tau_s = ca.mtimes(tau_nodes_, ca.DM(lagrange_weights(TAU_NODES, sigma)))
+            return ca.vertcat(self.primary.ode(y[:2 * m], tau_s, W), Kern.dissipated_power(model, v),
+                              ca.dot(tau_s, v) if m else 0)
 
         out = _substepped(ode, self.primary_method, xa, ca.reshape(Wn, self.nW, nn), nodes, H)
         return ca.Function("primary_step", [xa, Wn, tau, H], [out])
@@ -171,7 +187,7 @@ class Partition:
         it, nn = self.items[i], len(nodes)
         xa, Kn, H = ca.SX.sym("xa_e", it.nx + 1), ca.SX.sym("K_nodes", KIN_SIZE * nn), ca.SX.sym("H")
 
-        def ode(y, Kv):
+        def ode(y, Kv, sigma):
             x = y[:it.nx]
             return ca.vertcat(it.ode(x, Kv), it.equipment.dissipation(x, gravity=it.gravity))
 

@@ -40,11 +40,12 @@ from equipoise.results.trajectory import Trajectory
 from equipoise.integrate.time_grid import time_grid
 from equipoise.simulation.run import trajectory_from_states
 from equipoise.coupling.errors import CouplingDivergedError, CouplingNotConvergedError, diagnose
-from equipoise.coupling.interface import Partition, SubsystemMethod, subsystem_method
+from equipoise.coupling.interface import Partition, SubsystemMethod, subsystem_method, tau_nodes
 from equipoise.coupling.schemes import CouplingScheme, resolve_scheme
 from equipoise.errors import InputError
 from equipoise.integrate.tableau import ButcherTableau
-from equipoise.system.inputs import check_state, check_tau
+from equipoise.system.inputs import InputLaw, check_input, check_state, is_constant
+from equipoise.simulation.run import add_torque_columns
 
 ENERGY_BLOWUP = 0.5       # |energy balance error| / energy scale of the run
 RESIDUAL_BLOWUP = 1000.0  # |interface residual| / wrench scale (initial wrench, or the equipment's weight)
@@ -159,12 +160,20 @@ def _loop(part: Partition, scheme: CouplingScheme, compile: bool | None):
     def build():
         f = scheme.macro_step(part)
         nz = f.size1_in(0)
-        z, tau, H = ca.SX.sym("z", nz + 2), ca.SX.sym("tau", part.m), ca.SX.sym("H")
+        z, tau, H = ca.SX.sym("z", nz + 2), ca.SX.sym("tau", f.size1_in(1)), ca.SX.sym("H")
         z_next, diag = f(z[:nz], tau, H)
         ext = ca.Function(f"{f.name()}_run", [z, tau, H], [ca.vertcat(z_next, diag)], {"cse": True})
         return make_run(ext, compile=compile)
 
     return part.cached((scheme, "loop", compile), build)
+
+
+def _cosim_input(tau, system: System, *, t_end: float, dt: float) -> InputLaw:
+    law = check_input(tau, system.primary.coordinate_names, t_end=t_end, dt=dt)
+    if law.kind == "pd":
+        raise InputError("co-simulation takes a constant or time-varying tau, not a controller (its feedback "
+                         "would act inside the body's macro step); simulate runs a PDController")
+    return law
 
 
 def cosimulate(system: System, x0, *, t_end: float, dt: float, scheme: str | CouplingScheme = "implicit",
@@ -182,6 +191,12 @@ def cosimulate(system: System, x0, *, t_end: float, dt: float, scheme: str | Cou
     (:mod:`equipoise.codegen.fastrun`; ``compile=False``: CasADi's ``mapaccum`` in the
     VM, identical numbers).  Raises :class:`~.errors.CouplingDivergedError` or
     :class:`~.errors.CouplingNotConvergedError` rather than return a bad run.
+
+    ``tau`` is constant or a function of time as :func:`~equipoise.simulation.run.simulate`
+    takes it (an input signal, a callable, a result file or run folder), but not a
+    controller.  Over each macro step the body sees the quadratic through the input at
+    the step's start, middle and end (:data:`~.interface.TAU_NODES`), passed per step
+    into the compiled loop: continuous across steps, third order in ``dt``.
     """
     scheme = resolve_scheme(scheme)
     part = partition or Partition(system, primary=subsystem_method(primary), equipment=subsystem_method(equipment))
@@ -191,7 +206,9 @@ def cosimulate(system: System, x0, *, t_end: float, dt: float, scheme: str | Cou
     t = time_grid(t_end, dt)
     N = t.size - 1
     x0 = check_state(x0, system.nx)
-    tau_c = check_tau(tau, part.m)
+    law = _cosim_input(tau, system, t_end=float(t[-1]), dt=dt)
+    tau_c = law.u_at(t[:1])[:, 0]  # at t0: the initial exchange, and the diagnosis of a failure
+    Tau = tau_nodes(law.u_at, t[:-1], dt)  # 3m × N: each macro step's input nodes
     W0, K0 = initial_exchange(part, x0, tau_c, scheme=scheme.label)
     z = scheme.initial_state(part, x0, W0, K0)
     n_b = min(scheme.degree, N)
@@ -201,22 +218,24 @@ def cosimulate(system: System, x0, *, t_end: float, dt: float, scheme: str | Cou
     wall = _time.perf_counter()
     cols, diags = [z[:, None]], []
     if block is not None:  # the first `degree` steps: one call
-        Zb, Db = block(z, tau_c, dt)
+        Zb, Db = block(z, Tau[:, :n_b].T.reshape(-1), dt)
         cols.append(np.asarray(Zb, float))
         diags.append(np.asarray(Db, float))
     if run is not None:  # every other step: one call
         z_start = cols[-1][:, -1]
+        tau_run = Tau[:, n_b:]
         try:
-            ZD = run(np.r_[z_start, 0.0, 0.0], tau_c, dt, n_run, where=scheme.label)
+            ZD = run(np.r_[z_start, 0.0, 0.0], tau_run, dt, n_run, where=scheme.label)
             Zr, Dr = ZD[:-2], ZD[-2:]
         except NonFiniteStateError:  # the loop stops at a blow-up: rerun in the VM to diagnose it
-            Zr, Dr = (np.asarray(a, float) for a in scheme.macro_step(part).mapaccum(n_run)(z_start, tau_c, dt))
+            Zr, Dr = (np.asarray(a, float) for a in scheme.macro_step(part).mapaccum(n_run)(z_start, tau_run, dt))
         cols.append(Zr)
         diags.append(Dr)
     wall = _time.perf_counter() - wall
     Z, diag = np.hstack(cols), np.hstack(diags)
     X, res, energy = check_run(part, scheme, fns, t, Z, diag, tau_c, dt)
-    A, Wn = _outputs(part, scheme, Z, tau_c)
+    tau_t = law.u_at(t)  # the torques at the communication points
+    A, Wn = _outputs(part, scheme, Z, tau_t)
     solver = {"method": "cosim", "scheme": scheme.label, "order": scheme.order, "needs": list(scheme.needs),
               "passes_per_step": scheme.passes, "macro_step": dt, "macro_steps": N,
               "primary": {"tableau": part.primary_method.tableau.name, "substeps": part.primary_method.substeps},
@@ -234,10 +253,13 @@ def cosimulate(system: System, x0, *, t_end: float, dt: float, scheme: str | Cou
     meta = {"model": system.model.name, "coordinates": list(system.coordinate_names),
             "equipment": [{"name": e.name, "type": e.kind, "site": e.site, **e.parameters()} for e in system.equipment],
             "options": {"t_end": t_end, "dt": dt, "method": "cosim", "scheme": scheme.name,
-                        "scheme_options": scheme.options(), "tau": tau_c.tolist()},
+                        "scheme_options": scheme.options(),
+                        "tau": law.constant.tolist() if law.kind == "constant" else law.kind},
+            "input": law.record,
             "solver": solver, "energy": energy, "coupling": coupling}
-    traj = trajectory_from_states(system, fns, t, X, np.tile(tau_c[:, None], (1, t.size)), meta=meta,
-                                  outputs=(A, Wn))
+    traj = trajectory_from_states(system, fns, t, X, tau_t, meta=meta, outputs=(A, Wn))
+    if law.kind != "constant":
+        add_torque_columns(traj, system, tau_t)
     per_step = Trajectory(t, {"interface_residual": r, "energy_balance_error": res, "energy_error_increment": inc},
                           {"interface_residual": "N", "energy_balance_error": "J", "energy_error_increment": "J"},
                           {"scheme": scheme.label})
@@ -256,12 +278,16 @@ class CosimMaster:
 
     def __init__(self, system: System, scheme: str | CouplingScheme = "implicit", *, dt: float, tau=None,
                  primary: str | ButcherTableau | SubsystemMethod = "rk4",
-                 equipment: str | ButcherTableau | SubsystemMethod = "rk4"):
+                 equipment: str | ButcherTableau | SubsystemMethod = "rk4", t_end: float | None = None):
         if not (np.isfinite(dt) and dt > 0):
             raise InputError(f"dt must be finite and > 0, got {dt}")
         self.part = Partition(system, primary=subsystem_method(primary), equipment=subsystem_method(equipment))
         self.scheme, self.H = resolve_scheme(scheme), float(dt)
-        self.tau = check_tau(tau, self.part.m)
+        if t_end is None and not is_constant(tau):
+            raise InputError("CosimMaster needs t_end= with a time-varying tau (the input is sampled and "
+                             "checked over [0, t_end])")
+        self.law = _cosim_input(tau, system, t_end=dt if t_end is None else float(t_end), dt=dt)
+        self.tau = self.law.u_at(np.zeros(1))[:, 0]
         self.t, self.n, self.z, self.residual, self._ahead = 0.0, 0, None, 0.0, []
 
     def init(self, t0: float, x0) -> np.ndarray:
@@ -273,12 +299,14 @@ class CosimMaster:
 
     def step(self) -> np.ndarray:
         if self.n == 0 and self.scheme.degree:  # the startup block yields the first `degree` steps at once
-            Z, D = self.scheme.startup_block(self.part, self.scheme.degree)(self.z, self.tau, self.H)
+            starts = self.t + self.H * np.arange(self.scheme.degree)
+            Z, D = self.scheme.startup_block(self.part, self.scheme.degree)(
+                self.z, tau_nodes(self.law.u_at, starts, self.H).T.reshape(-1), self.H)
             self._ahead = list(zip(np.asarray(Z, float).T, np.asarray(D, float).T))
         if self._ahead:
             zn, dg = self._ahead.pop(0)
         else:
-            zn, dg = self.scheme.macro_step(self.part)(self.z, self.tau, self.H)
+            zn, dg = self.scheme.macro_step(self.part)(self.z, tau_nodes(self.law.u_at, [self.t], self.H), self.H)
             zn, dg = np.asarray(zn, float).ravel(), np.asarray(dg, float).ravel()
         if not (np.all(np.isfinite(zn)) and np.all(np.isfinite(dg))):
             _fail(CouplingDivergedError, self.part, self.scheme, np.c_[self.z, zn], 1, self.t + self.H, self.tau,

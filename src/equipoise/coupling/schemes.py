@@ -24,7 +24,8 @@ the last ``depth = p + 1`` exchanged records, newest first::
     z = [ plant | W_n, W_{n-1}, …, W_{n-p} (6E each) | K_n, …, K_{n-p} (24E each) ]
 
 and the macro step is ONE ``casadi.Function`` ``(z, tau, H) -> (z_next,
-diag)``, ``diag = [max|r|, max|W'|]``, looped over a whole horizon in one
+diag)``, ``diag = [max|r|, max|W'|]``, ``tau`` the body's input at
+:data:`~.interface.TAU_NODES` of the step (3m; a constant input repeated), looped over a whole horizon in one
 call (see :mod:`.master`).  A scheme of degree ``p`` lacks history
 for its first ``p`` steps: :meth:`CouplingScheme.startup_block` solves them
 together, as one Function whose subsystems follow ONE degree-``p``
@@ -147,7 +148,8 @@ class CouplingScheme(ABC):
         return part.cached((self, "step"), lambda: _macro_step(self, part))
 
     def startup_block(self, part: Partition, n: int) -> ca.Function:
-        """ONE Function ``(z0, tau, H) -> (Z (nz × n), diag (2 × n))``: the first ``n ≤ p`` steps together."""
+        """ONE Function ``(z0, tau (3m·n: each step's input nodes), H) -> (Z (nz × n), diag (2 × n))``: the first
+        ``n ≤ p`` steps together."""
         if not 1 <= n <= self.degree:
             raise ValueError(f"{self.label}: a startup block has 1..{self.degree} steps, not {n}")
         return part.cached((self, "startup", n), lambda: _startup_block(self, part, n))
@@ -170,7 +172,7 @@ def _pass(scheme, part, xa_p, xa_e, W_nodes, W_end, K_nodes_of, w_nodes, k_nodes
     """Steps 1–4 of one pass: body step, its output, item steps, their output; returns new states and records."""
     m = part.m
     xa_p1 = part.primary_step(w_nodes)(xa_p, ca.vec(W_nodes), tau, H)
-    K1, aux = scheme._primary_output(part, xa_p1[:2 * m], W_end, tau)
+    K1, aux = scheme._primary_output(part, xa_p1[:2 * m], W_end, tau[-m:] if m else tau)  # tau at the step's end
     xa_e1 = []
     for i, it in enumerate(part.items):
         sl = slice(KIN_SIZE * i, KIN_SIZE * (i + 1))
@@ -182,7 +184,7 @@ def _pass(scheme, part, xa_p, xa_e, W_nodes, W_end, K_nodes_of, w_nodes, k_nodes
 def _macro_step(scheme: CouplingScheme, part: Partition) -> ca.Function:
     plan = scheme.plan()
     z = ca.SX.sym("z", scheme.state_size(part))
-    tau, H = ca.SX.sym("tau", part.m), ca.SX.sym("H")
+    tau, H = ca.SX.sym("tau", 3 * part.m), ca.SX.sym("H")
     xa_p, xa_e, Wh, Kh = _views(scheme, part, z)
 
     def values(hist, nodes, end):
@@ -209,7 +211,7 @@ def _macro_step(scheme: CouplingScheme, part: Partition) -> ca.Function:
 
 def _startup_block(scheme: CouplingScheme, part: Partition, n: int) -> ca.Function:
     z = ca.SX.sym("z", scheme.state_size(part))
-    tau, H = ca.SX.sym("tau", part.m), ca.SX.sym("H")
+    tau, H = ca.SX.sym("tau", 3 * part.m * n), ca.SX.sym("H")  # sub-step j's input nodes: tau[3m j : 3m (j+1)]
     xa_p0, xa_e0, Wh, Kh = _views(scheme, part, z)
     W0, K0, nW, d = Wh[0], Kh[0], part.nW, scheme.depth
     Wg, Kg = [W0] * (n + 1), [K0] * (n + 1)  # node values over the block; node 0 is known
@@ -223,8 +225,9 @@ def _startup_block(scheme: CouplingScheme, part: Partition, n: int) -> ca.Functi
             def k_nodes(sl, K1, j=j):
                 return ca.horzcat(*[Kout[i][sl] if i <= j else K1 if i == j + 1 else Kg[i][sl] for i in range(n + 1)])
 
+            tau_j = tau[3 * part.m * j:3 * part.m * (j + 1)]
             xa_p, xa_e, _, W_out, K_out = _pass(scheme, part, xa_p, xa_e, ca.horzcat(*Wg), Wg[j + 1], k_nodes,
-                                                rel, rel, tau, H)
+                                                rel, rel, tau_j, H)
             Wout.append(W_out)
             Kout.append(K_out)
             res.append(W_out - Wg[j + 1])

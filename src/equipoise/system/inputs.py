@@ -44,7 +44,7 @@ def check_tau(tau, m: int) -> np.ndarray:
     """
     if tau is None:
         return np.zeros(m)
-    if not _is_constant(tau):
+    if not is_constant(tau):
         raise InputError(f"this mode takes a constant tau ({m} numbers); got {type(tau).__name__}: "
                          "time-varying inputs and controllers are for simulate and cosimulate")
     try:
@@ -163,7 +163,7 @@ def check_input(tau, joints: Sequence[str], *, t_end: float, dt: float) -> Input
     m = len(joints)
     if isinstance(tau, PDController):
         ff = (None if tau.feedforward is None else
-              _torque_signal(tau.feedforward, joints, t_end=t_end, dt=dt) if not _is_constant(tau.feedforward)
+              _torque_signal(tau.feedforward, joints, t_end=t_end, dt=dt) if not is_constant(tau.feedforward)
               else check_tau(tau.feedforward, m))
         ref = read_reference(tau.reference, joints)
         ref._check_span(np.array([0.0, t_end]))
@@ -177,12 +177,13 @@ def check_input(tau, joints: Sequence[str], *, t_end: float, dt: float) -> Input
         rec = {"kind": "pd", "kp": dict(zip(joints, kp.tolist())), "kd": dict(zip(joints, kd.tolist())),
                "reference": ref.record(), "feedforward": ff_sig.record()}
         return InputLaw("pd", m, None, (ff_sig, ref), (kp, kd), rec)
-    if _is_constant(tau):
+    if is_constant(tau):
         c = check_tau(tau, m)
         return InputLaw("constant", m, c, record={"kind": "constant", "value": c.tolist()})
     sig = _torque_signal(tau, joints, t_end=t_end, dt=dt)
     return InputLaw("signal", m, None, (sig,), record=sig.record())
 
 
-def _is_constant(tau) -> bool:
+def is_constant(tau) -> bool:
+    """Whether ``tau`` is a constant input (None or numbers), not a signal, callable, file or controller."""
     return tau is None or not (callable(tau) or isinstance(tau, (InputSignal, PDController, str, Path, Trajectory)))
