@@ -55,19 +55,42 @@ def simulate_cmd(
     degree: Optional[int] = typer.Option(None, "--degree", help="cosim: degree of the exchanged-signal polynomials"),
     ordering: Optional[str] = typer.Option(None, "--ordering", help="cosim (zoh, extrapolate): jacobi or gauss-seidel"),
     substeps: int = typer.Option(1, "--substeps", min=1, help="cosim: equipment internal steps per macro step"),
+    tau_from: Optional[Path] = typer.Option(None, "--tau-from", metavar="FILE_OR_DIR",
+                                            help="joint torques over time: a CSV/.sto with a time column and tau_<joint> "
+                                            "(or <joint>) columns, or a run folder such as a prediction's (out/lift); "
+                                            "interpolated by a cubic spline"),
+    track: Optional[Path] = typer.Option(None, "--track", metavar="FILE_OR_DIR",
+                                         help="PD control tracking this motion (columns <joint>, <joint>_dot); "
+                                         "--tau-from is then the feedforward; not with cosim"),
+    pd_kp: Optional[str] = typer.Option(None, "--pd-kp", metavar="KP[,KP...]",
+                                        help="with --track: proportional gain, one or one per joint (N·m/rad)"),
+    pd_kd: Optional[str] = typer.Option(None, "--pd-kd", metavar="KD[,KD...]",
+                                        help="with --track: derivative gain, one or one per joint (N·m·s/rad); default 0"),
+    rtol: Optional[float] = typer.Option(None, "--rtol", help="reference: CVODES relative tolerance (default 1e-12)"),
+    atol: Optional[float] = typer.Option(None, "--atol", help="reference: CVODES absolute tolerance (default 1e-14)"),
 ) -> None:
     """Simulate a case or scenario; write trajectory.csv/.h5/.sto, coordinates.mot, summary.json, plots,
     animation.gif and report.html to --out (cosim: also coupling.csv)."""
+    from equipoise.cli.simulate_cmd import torque_input
+
+    def tau():
+        return torque_input(tau_from=tau_from, track=track, kp=pd_kp, kd=pd_kd)
+
     if method == "cosim":
         from equipoise.cli.cosim_cmd import run_cosim_simulate
 
-        return run_guarded(lambda: run_cosim_simulate(resolve(target, case), t_end=t_end, dt=dt, scheme=scheme,
-                                                      degree=degree, ordering=ordering, substeps=substeps, out=out,
-                                                      console=console, animation=animation))
+        def cosim():
+            if track is not None or rtol is not None or atol is not None:
+                raise UserError("--track, --rtol and --atol are not for --method cosim")
+            run_cosim_simulate(resolve(target, case), t_end=t_end, dt=dt, scheme=scheme, degree=degree,
+                               ordering=ordering, substeps=substeps, out=out, console=console,
+                               animation=animation, tau=tau())
+
+        return run_guarded(cosim)
     from equipoise.cli.simulate_cmd import run_simulate
 
     run_guarded(lambda: run_simulate(resolve(target, case), t_end=t_end, dt=dt, method=method, out=out,
-                                     console=console, animation=animation))
+                                     console=console, animation=animation, tau=tau(), rtol=rtol, atol=atol))
 
 
 @app.command("demo")

@@ -52,7 +52,7 @@ def _schemes(specs, *, degree=None, ordering=None):
 
 
 def run_cosim_simulate(target: Target, *, t_end, dt, scheme: str, degree, ordering, substeps: int, out: Path,
-                       console: Console, animation: bool = True):
+                       console: Console, animation: bool = True, tau=None):
     """One co-simulation run: the monolithic run's files plus ``coupling.csv`` (per-step residual, energy)."""
     from equipoise.coupling import SubsystemMethod, cosimulate
     from equipoise.report.rundir import write_run
@@ -62,7 +62,7 @@ def run_cosim_simulate(target: Target, *, t_end, dt, scheme: str, degree, orderi
     t_end = target.t_end if t_end is None else t_end
     dt = (target.dt or DEFAULT_DT) if dt is None else dt
     res = cosimulate(target.system, target.x0, t_end=t_end, dt=dt, scheme=sch,
-                     equipment=SubsystemMethod(substeps=substeps))
+                     equipment=SubsystemMethod(substeps=substeps), tau=tau)
     traj = res.trajectory
     traj.meta["target"] = target.record()
     out.mkdir(parents=True, exist_ok=True)

@@ -14,6 +14,7 @@ from equipoise.report.html import Image, Links, Section, Table as ReportTable, T
 from equipoise.report.rundir import write_run
 from equipoise.results.trajectory import Trajectory
 from equipoise.simulation.run import METHODS, simulate
+from equipoise.system.signals import PDController
 from equipoise.cli.common import Target, UserError, resolve
 
 DEFAULT_DT = 1e-3
@@ -21,16 +22,44 @@ DEFAULT_DT = 1e-3
 __all__ = ["DEFAULT_DT", "run_demo", "run_simulate", "write_run"]
 
 
+def _gains(text: str | None, flag: str):
+    if text is None:
+        return None
+    try:
+        vals = [float(x) for x in text.replace(",", " ").split()]
+    except ValueError:
+        vals = []
+    if not vals:
+        raise UserError(f"{flag} takes one gain or one per joint, comma-separated (e.g. 400,200), got '{text}'")
+    return vals[0] if len(vals) == 1 else vals
+
+
+def torque_input(*, tau_from: Path | None, track: Path | None, kp: str | None, kd: str | None):
+    """``tau=`` for a run from the command line: None, a torque file or folder, or a PD controller."""
+    if track is None:
+        if kp is not None or kd is not None:
+            raise UserError("--pd-kp and --pd-kd need --track FILE (the motion to track)")
+        return tau_from
+    if kp is None:
+        raise UserError("--track needs --pd-kp (and usually --pd-kd)")
+    kd_vals = _gains(kd, "--pd-kd")
+    return PDController(reference=track, kp=_gains(kp, "--pd-kp"), kd=0.0 if kd_vals is None else kd_vals,
+                        feedforward=tau_from)
+
+
 def run_simulate(target: Target, *, t_end, dt, method: str, out: Path, console: Console,
-                 animation: bool = True) -> Trajectory:
+                 animation: bool = True, tau=None, rtol: float | None = None, atol: float | None = None) -> Trajectory:
     if method not in METHODS:
         raise UserError(f"unknown --method '{method}'; choose one of {', '.join(METHODS)} or cosim")
+    if method != "reference" and (rtol is not None or atol is not None):
+        raise UserError("--rtol and --atol set the reference's tolerances; a fixed-step method has none")
+    tols = {k: v for k, v in (("rtol", rtol), ("atol", atol)) if v is not None}
     t_end = target.t_end if t_end is None else t_end
     dt = (target.dt or DEFAULT_DT) if dt is None else dt
     with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(), console=console,
                   transient=True) as prog:
         prog.add_task(f"simulating {target.label} ({method}, {t_end} s)", total=None)
-        traj = simulate(target.system, target.x0, t_end=t_end, dt=dt, method=method)
+        traj = simulate(target.system, target.x0, t_end=t_end, dt=dt, method=method, tau=tau, **tols)
     traj.meta["target"] = target.record()
     files = write_run(traj, out, system=target.system, animation=animation)
     e = traj.meta["energy"]
@@ -68,7 +97,7 @@ def run_demo(*, out: Path, console: Console, animation: bool = True) -> list[Pat
         Section("What was run", [Text(
             "The thesis's two-link arm carrying a spring-mass-damper at the tip of link 2 (Table 3-1), "
             "released from rest at θ1(0) = −π/2 (vertical), −π/4 (intermediate) and 0 (horizontal), "
-            "θ2(0) = 0; monolithic reference (CVODES, rtol 1e-10), 3 s, output every 1 ms.")]),
+            "θ2(0) = 0; monolithic reference (CVODES, rtol 1e-12), 3 s, output every 1 ms.")]),
         Section("Key numbers", [ReportTable(DEMO_COLUMNS, rows, "final angles, largest loads, energy balance")]),
         Section("Figures", [Image(plot_overlay(runs, ["theta1", "theta2", "smd.r"],
                                                title="the three initial positions"),

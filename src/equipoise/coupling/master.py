@@ -15,9 +15,10 @@ fixed-point iteration, using only ``kin`` and ``wrench``.
 Safety: a run whose states become non-finite, whose energy balance error
 exceeds :data:`ENERGY_BLOWUP` × its energy scale (``max(|E0|, max T,
 max |V − V0|)``), or whose interface residual exceeds :data:`RESIDUAL_BLOWUP`
-× its wrench scale (the larger of the initial wrench and the equipment's
-weight: a loop blow-up grows the exchanged wrench itself, so the scale must
-not follow it) raises
+× its wrench scale (the largest of the initial wrench, the equipment's weight
+where gravity acts and the median over the run of the largest exchanged
+wrench: a loop blow-up grows the exchanged wrench itself, so the scale follows
+it only once the blow-up owns half the run) raises
 :class:`~.errors.CouplingDivergedError`; an iterative scheme that misses its
 tolerance raises :class:`~.errors.CouplingNotConvergedError`.  Results are
 never returned with NaN in them.
@@ -48,7 +49,7 @@ from equipoise.system.inputs import InputLaw, check_input, check_state, is_const
 from equipoise.simulation.run import add_torque_columns
 
 ENERGY_BLOWUP = 0.5       # |energy balance error| / energy scale of the run
-RESIDUAL_BLOWUP = 1000.0  # |interface residual| / wrench scale (initial wrench, or the equipment's weight)
+RESIDUAL_BLOWUP = 1000.0  # |interface residual| / wrench scale (see _wrench_scale)
 
 
 def initial_exchange(part: Partition, x0, tau, *, scheme: str = "initial exchange", max_iterations: int = 200,
@@ -104,9 +105,16 @@ def _first(mask) -> int | None:
     return int(idx[0]) if idx.size else None
 
 
-def _wrench_scale(part, W0) -> float:
+def _wrench_scale(part, W0, W_max) -> tuple[float, str]:
+    """The run's wrench scale and what sets it: the initial wrench, the items' weight (where gravity acts),
+    or the median over the steps of the largest exchanged component (so that a gravity-free run that
+    starts unloaded is not measured against zero; the median follows a blow-up only once it owns half the run)."""
     weight = sum(b.inertial.mass for it in part.items for b in it.equipment.tree(it.gravity).bodies)
-    return max(float(np.max(np.abs(W0))), weight * float(np.linalg.norm(part.system.primary.gravity)), 1e-300)
+    cands = [(float(np.max(np.abs(W0))), "the initial wrench"),
+             (weight * float(np.linalg.norm(part.system.primary.gravity)), "the equipment's weight"),
+             (float(np.median(W_max)) if np.size(W_max) else 0.0, "the median exchanged wrench")]
+    value, what = max(cands, key=lambda c: c[0])
+    return max(value, 1e-300), what
 
 
 def check_run(part, scheme, fns, t, Z, diag, tau, H):
@@ -121,11 +129,12 @@ def check_run(part, scheme, fns, t, Z, diag, tau, H):
     E = T + V
     res = E - E[0] + w_diss - w_in
     scale = max(abs(E[0]), float(np.max(T)), float(np.max(np.abs(V - V[0]))), 1e-300)
-    r, wscale = diag[0], _wrench_scale(part, Wn[:, 0])
+    r, (wscale, wwhat) = diag[0], _wrench_scale(part, Wn[:, 0], diag[1])
     checks = [(np.abs(res) > ENERGY_BLOWUP * scale, CouplingDivergedError,
                lambda n: f"the energy balance error blew up ({res[n]:.3g} J against an energy scale of {scale:.3g} J)"),
               (np.r_[False, r > RESIDUAL_BLOWUP * wscale], CouplingDivergedError,
-               lambda n: f"the interface residual blew up ({r[n - 1]:.3g} against a wrench scale of {wscale:.3g})")]
+               lambda n: f"the interface residual blew up ({r[n - 1]:.3g} against a wrench scale of {wscale:.3g}, "
+                         f"{wwhat})")]
     if scheme.tol is not None:
         rtol, atol = scheme.tol
         checks.append((np.r_[False, r > atol + rtol * diag[1]], CouplingNotConvergedError,

@@ -2,7 +2,7 @@
 
 Free fall (``free_fall_problem``): the two-link + spring-mass-damper system
 from one of the thesis's initial positions.  The start state and the
-waypoints come from the monolithic free fall (CVODES, rtol 1e-10), as the
+waypoints come from the monolithic free fall (CVODES, rtol 1e-12), as the
 thesis took them from SimMechanics: ``q`` at 0.3, 0.5 and 0.9 s and ``q̇`` at
 0.9 s; the vertical case holds ``θ = (−π/2, 0)`` at rest at 0 and 0.9 s.
 The free fall meets every constraint with zero torque, so it is the unique

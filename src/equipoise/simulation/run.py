@@ -3,7 +3,9 @@
 Two methods, both running the whole horizon inside CasADi in one call:
 
 * ``"reference"``: the adaptive high-accuracy reference, CVODES (CasADi's
-  ``integrator``) at ``rtol = 1e-10`` by default, sampled on the output grid;
+  ``integrator``) at ``rtol = 1e-12``, ``atol = 1e-14`` by default, sampled on the output grid
+  (an undamped 10 s run keeps its energy to 3e-10 relative; rtol 1e-10 drifted 1.4e-8, at
+  about half the cost);
 * an explicit Runge–Kutta tableau (``"rk4"``, ``"rk3"``, ``"heun"``,
   ``"euler"``) at fixed step ``dt``, one generated C loop over the compiled step (``mapaccum`` in the VM without a compiler).
 
@@ -109,7 +111,7 @@ def trajectory_from_states(system: System, fns: SystemFunctions, t: np.ndarray, 
 
 
 def simulate(system: System, x0, *, t_end: float, dt: float, method: str | ButcherTableau = "reference",
-             tau=None, rtol: float = 1e-10, atol: float = 1e-12,
+             tau=None, rtol: float = 1e-12, atol: float = 1e-14,
              functions: SystemFunctions | None = None, compile: bool | None = None,
              max_steps_per_output: int = 50_000) -> Trajectory:
     """Simulate the assembled ``system`` from ``x0`` over ``[0, t_end]``.
@@ -156,9 +158,9 @@ def simulate(system: System, x0, *, t_end: float, dt: float, method: str | Butch
     if tab is None:
         for name, tol in (("rtol", rtol), ("atol", atol)):
             if not (np.isfinite(tol) and tol > 0):
-                raise ValueError(f"{name} must be finite and > 0, got {tol}")
+                raise InputError(f"{name} must be finite and > 0, got {tol}")
         if int(max_steps_per_output) < 1:
-            raise ValueError(f"max_steps_per_output must be >= 1, got {max_steps_per_output}")
+            raise InputError(f"max_steps_per_output must be >= 1, got {max_steps_per_output}")
     aug = _compiled(fns, "ode_aug", lambda: _augmented(fns))
     xa0 = np.concatenate([x0, [0.0, 0.0]])
     label = "reference" if tab is None else tab.name
