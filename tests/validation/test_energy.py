@@ -141,3 +141,13 @@ def test_power_balance_symbolic(name):
         scale = max(1.0, abs(dT), abs(mP), abs(pin_))
         assert abs(dE_v - (mP + pin_)) <= 1e-10 * scale, (dE_v, mP, pin_)
         assert mP < 0, "the dampers must dissipate at a moving state"
+
+
+def test_default_reference_keeps_an_undamped_run_s_energy_over_10_s():
+    """The default tolerances (rtol 1e-12, atol 1e-14): 3.0e-10 relative over 10 s of the undamped
+    horizontal case (rtol 1e-10 drifted 1.4e-8, 1e-11 2.2e-9)."""
+    system = two_link_smd(c=0.0)
+    traj = eq.simulate(system, system.initial_state([INITIAL_ANGLES["horizontal"], 0.0]), t_end=10.0, dt=1e-3)
+    E, scale = energy_on_grid(system, traj)
+    assert np.max(np.abs(E - E[0])) / scale < 1e-9
+    assert traj.meta["solver"]["rtol"] == 1e-12 and traj.meta["solver"]["atol"] == 1e-14

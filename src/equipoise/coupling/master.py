@@ -47,6 +47,7 @@ from equipoise.errors import InputError
 from equipoise.integrate.tableau import ButcherTableau
 from equipoise.system.inputs import InputLaw, check_input, check_state, is_constant
 from equipoise.simulation.run import add_torque_columns
+from equipoise.system.signals import PDController
 
 ENERGY_BLOWUP = 0.5       # |energy balance error| / energy scale of the run
 RESIDUAL_BLOWUP = 1000.0  # |interface residual| / wrench scale (see _wrench_scale)
@@ -178,11 +179,10 @@ def _loop(part: Partition, scheme: CouplingScheme, compile: bool | None):
 
 
 def _cosim_input(tau, system: System, *, t_end: float, dt: float) -> InputLaw:
-    law = check_input(tau, system.primary.coordinate_names, t_end=t_end, dt=dt)
-    if law.kind == "pd":
+    if isinstance(tau, PDController):
         raise InputError("co-simulation takes a constant or time-varying tau, not a controller (its feedback "
                          "would act inside the body's macro step); simulate runs a PDController")
-    return law
+    return check_input(tau, system.primary.coordinate_names, t_end=t_end, dt=dt)
 
 
 def cosimulate(system: System, x0, *, t_end: float, dt: float, scheme: str | CouplingScheme = "implicit",

@@ -81,7 +81,7 @@ def _reference_varying(fns, law: InputLaw, xa0, t, *, rtol, atol, max_steps):
     cubic spline is C² at its knots, so CVODES steps across them.
     """
     aug = _augmented_law(fns, law)
-    xa, ts = ca.SX.sym("xa", aug.size1_in(0)), ca.SX.sym("t")
+    xa, ts = ca.MX.sym("xa", aug.size1_in(0)), ca.MX.sym("t")  # MX: a piecewise interpolant looks its piece up
     opts = {"abstol": atol, "reltol": rtol, "max_num_steps": max_steps}
     integ = ca.integrator("reference", "cvodes", {"x": xa, "t": ts, "ode": aug(xa, law.symbolic_u(ts))},
                           float(t[0]), t[1:], opts)

@@ -15,6 +15,7 @@ coordinate, evaluated inside the ODE.
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -22,12 +23,12 @@ from typing import Callable, Sequence
 
 import casadi as ca
 import numpy as np
-from scipy.interpolate import make_interp_spline
+from scipy.interpolate import PPoly, make_interp_spline
 
 from equipoise.errors import InputError, ResultFileError
 from equipoise.results.trajectory import Trajectory
 
-INTERPOLATIONS = ("cubic", "linear")
+INTERPOLATIONS = ("cubic", "quadratic", "linear")
 
 
 @dataclass(frozen=True, eq=False)
@@ -35,7 +36,10 @@ class InputSignal:
     """Samples ``values`` (k × N) of ``u(t)`` at strictly increasing ``time`` (N ≥ 2), rows named ``names``.
 
     ``interpolation`` is ``"cubic"`` (a not-a-knot cubic spline, the default:
-    smooth signals such as predicted torques) or ``"linear"``.  ``source``
+    smooth signals), ``"quadratic"`` (one parabola through each sample triple
+    ``0-1-2, 2-3-4, …``: exactly a Hermite–Simpson prediction's torques, whose
+    samples are nodes and midpoints; needs an odd number of samples) or
+    ``"linear"`` (exactly a trapezoidal prediction's).  ``source``
     says where the samples came from (recorded in a run's ``summary.json``).
     """
 
@@ -59,6 +63,9 @@ class InputSignal:
             raise InputError(f"{where}: sample {c} (t = {t[c]:g} s) of component {r} is {v[r, c]}: inputs must be finite")
         if self.interpolation not in INTERPOLATIONS:
             raise InputError(f"interpolation must be one of {', '.join(INTERPOLATIONS)}, got {self.interpolation!r}")
+        if self.interpolation == "quadratic" and t.size % 2 == 0:
+            raise InputError(f"{where}: quadratic interpolation (sample triples) needs an odd number of samples, "
+                             f"got {t.size}")
         names = tuple(self.names) or tuple(f"u{i}" for i in range(v.shape[0]))
         if len(names) != v.shape[0]:
             raise InputError(f"{where}: {len(names)} names for {v.shape[0]} components")
@@ -91,26 +98,51 @@ class InputSignal:
 
     @property
     def degree(self) -> int:
-        """The interpolant's polynomial degree: 3 (cubic, with 4 samples or more) or 1."""
+        """The interpolant's polynomial degree: 3 (cubic, with 4 samples or more), 2 (quadratic) or 1."""
+        if self.interpolation == "quadratic":
+            return 2
         return 3 if self.interpolation == "cubic" and self.time.size >= 4 else 1
 
     @cached_property
     def _spline(self):
-        return make_interp_spline(self.time, self.values.T, k=self.degree)
-
-    def symbolic(self, t):
-        """The same interpolant as a CasADi expression of the time ``t`` (for an ODE in ``t``).
-
-        CasADi's not-a-knot ``bspline`` interpolant is the spline :meth:`at` evaluates
-        (they agree to round-off); ``linear`` for degree 1.
-        """
-        plugin = "bspline" if self.degree == 3 else "linear"
-        f = ca.interpolant("u_of_t", plugin, [self.time.tolist()], self.values.T.ravel().tolist())
-        return f(t)
+        if self.degree != 2:
+            return make_interp_spline(self.time, self.values.T, k=self.degree)
+        return PPoly(self._parabolas, self.time[::2])
 
     @cached_property
-    def _integral(self):
-        return self._spline.antiderivative()
+    def _parabolas(self) -> np.ndarray:
+        """Coefficients (3 × pieces × k, highest power first, in ``t − t_2i``) of the parabola on each triple."""
+        t, v = self.time, self.values.T
+        a, b, c = t[0:-1:2], t[1::2], t[2::2]
+        ya, yb, yc = v[0:-1:2], v[1::2], v[2::2]
+        hb, hc = (b - a)[:, None], (c - a)[:, None]
+        # y = ya + p s + q s², s = t − a, through (hb, yb) and (hc, yc)
+        q = ((yc - ya) / hc - (yb - ya) / hb) / (hc - hb)
+        p = (yb - ya) / hb - q * hb
+        return np.stack([q, p, ya])
+
+    def symbolic(self, t):
+        """The same interpolant as a CasADi expression of the time ``t`` (MX, for an ODE in ``t``).
+
+        CasADi's not-a-knot ``bspline`` interpolant is the spline :meth:`at` evaluates
+        (they agree to round-off); ``linear`` for degree 1; for the parabolas, the
+        piece is found by ``low`` and its coefficients looked up at that index.
+        """
+        if self.degree != 2:
+            plugin = "bspline" if self.degree == 3 else "linear"
+            f = ca.interpolant("u_of_t", plugin, [self.time.tolist()], self.values.T.ravel().tolist())
+            return f(t)
+        x = self.time[::2]
+        n = x.size - 1
+        i = ca.fmin(ca.fmax(ca.low(ca.MX(ca.DM(x)), t), 0), n - 1)
+        grid = [np.arange(n, dtype=float).tolist()] if n > 1 else [[0.0, 1.0]]
+        C = self._parabolas.transpose(1, 0, 2).reshape(n, -1)  # per piece: q (k), p (k), ya (k)
+        table = np.vstack([C, C[-1:]]) if n == 1 else C
+        base = np.r_[x[:-1], x[-2:-1]] if n == 1 else x[:-1]
+        coef = ca.interpolant("pieces", "linear", grid, table.ravel().tolist())(i)
+        s = t - ca.interpolant("starts", "linear", grid, base.tolist())(i)
+        k = self.values.shape[0]
+        return coef[:k] * s ** 2 + coef[k:2 * k] * s + coef[2 * k:]
 
     def _check_span(self, t: np.ndarray) -> None:
         lo, hi = self.span
@@ -125,14 +157,6 @@ class InputSignal:
         self._check_span(t)
         lo, hi = self.span
         return np.asarray(self._spline(np.clip(t, lo, hi)), float).reshape(t.size, -1).T
-
-    def means(self, times) -> np.ndarray:
-        """The mean of the interpolant over each interval of ``times`` (k × (len − 1)): exact integrals."""
-        t = np.asarray(times, float).reshape(-1)
-        self._check_span(t)
-        lo, hi = self.span
-        F = np.asarray(self._integral(np.clip(t, lo, hi)), float).reshape(t.size, -1).T
-        return np.diff(F, axis=1) / np.diff(t)
 
     def record(self) -> dict:
         """What ``summary.json`` says about this input."""
@@ -174,21 +198,42 @@ def _table(path: Path) -> Trajectory:
         raise ResultFileError(f"{path}: {exc}") from None
 
 
-def _source_of(source) -> tuple[Trajectory, str]:
+def _source_of(source) -> tuple[Trajectory, str, str | None]:
+    """``(table, where it came from, the prediction's transcription if it was one)``."""
     if isinstance(source, Trajectory):
-        return source, str(source.meta.get("source", "the reference trajectory"))
+        return source, str(source.meta.get("source", "the reference trajectory")), source.meta.get("transcription")
     path = Path(source)
     tab = _table(path)
-    return tab, str(path / "trajectory.csv" if path.is_dir() else path)
+    transcription = tab.meta.get("transcription")
+    summary = path / "summary.json" if path.is_dir() else path.with_name("summary.json")
+    if transcription is None and summary.is_file():
+        try:
+            data = json.loads(summary.read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            data = {}
+        transcription = data.get("transcription") if isinstance(data, dict) else None
+    return tab, str(path / "trajectory.csv" if path.is_dir() else path), transcription
 
 
-def read_signal(source, joints: Sequence[str], *, interpolation: str = "cubic") -> InputSignal:
+# a prediction's torques between its samples, exactly: Hermite–Simpson's are quadratic through
+# node, midpoint, node; trapezoidal's linear
+_TRANSCRIPTION_INTERPOLATION = {"hermite-simpson": "quadratic", "trapezoidal": "linear"}
+
+
+def read_signal(source, joints: Sequence[str], *, interpolation: str | None = None) -> InputSignal:
     """Torques per body coordinate from a file, run folder or :class:`Trajectory`.
 
     Columns ``tau_<joint>`` (as prediction writes them) or, in a file that is
     not a motion (no ``<joint>_dot`` columns), the joint names themselves.
+    ``interpolation`` defaults to the prediction's own when the source is one
+    (its ``meta`` or the folder's ``summary.json`` names the transcription:
+    Hermite–Simpson quadratic, trapezoidal linear), else cubic.
     """
-    tab, where = _source_of(source)
+    tab, where, transcription = _source_of(source)
+    if interpolation is None:
+        interpolation = _TRANSCRIPTION_INTERPOLATION.get(str(transcription), "cubic")
+        if interpolation == "quadratic" and tab.time.size % 2 == 0:
+            interpolation = "cubic"  # not a node-midpoint grid
     cols = []
     for j in joints:
         if f"tau_{j}" in tab:
@@ -198,7 +243,8 @@ def read_signal(source, joints: Sequence[str], *, interpolation: str = "cubic") 
         else:
             raise InputError(f"{where}: no torque column for '{j}' (expected 'tau_{j}'); columns are "
                              f"{', '.join(tab.names)}")
-    return InputSignal(tab.time, np.vstack(cols), tuple(joints), interpolation, {"kind": "file", "file": where})
+    src = {"kind": "file", "file": where, **({"transcription": transcription} if transcription else {})}
+    return InputSignal(tab.time, np.vstack(cols), tuple(joints), interpolation, src)
 
 
 def read_reference(source, coordinates: Sequence[str]) -> InputSignal:
@@ -208,7 +254,7 @@ def read_reference(source, coordinates: Sequence[str]) -> InputSignal:
             raise InputError(f"a PD reference signal has rows [q_ref; v_ref] ({2 * len(coordinates)}), "
                              f"got {source.values.shape[0]}")
         return source
-    tab, where = _source_of(source)
+    tab, where, _ = _source_of(source)
     missing = [c for c in coordinates if c not in tab]
     if missing:
         raise InputError(f"{where}: the reference has no column for {', '.join(missing)}; columns are "
