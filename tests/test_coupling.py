@@ -224,16 +224,16 @@ def test_item_names_that_are_not_c_identifiers_cosimulate():
 
 
 def test_wrench_scale_comes_from_the_run_in_a_gravity_free_case_starting_unloaded():
-    """No gravity, at rest, spring at its rest length: the initial wrench and the weight term are
-    both zero, so the residual check must measure against the wrench actually exchanged (it used
-    a scale of 1e-300 and called a healthy run diverged at its first step)."""
+    """No gravity, at rest, spring at its rest length, a torque rising from zero: the initial wrench
+    and the weight term are both zero, so the residual check must measure against the wrench
+    actually exchanged (it used a scale of 1e-300 and called a healthy run diverged at its first step)."""
     import equipoise as eq
     from equipoise.coupling.interface import Partition
     from equipoise.coupling.master import _wrench_scale
 
     arm = eq.planar_chain([1.0], [1.0], gravity=(0.0, 0.0, 0.0))
     system = eq.assemble(arm, [eq.SpringMassDamper("smd", "tip1", mass=0.2, k=1000.0, c=1.0)])
-    res = eq.cosimulate(system, np.zeros(4), t_end=0.5, dt=1e-3, scheme="zoh", tau=[0.5])
+    res = eq.cosimulate(system, np.zeros(4), t_end=0.5, dt=1e-3, scheme="zoh", tau=lambda t: [np.sin(5 * t)])
     F = np.abs(res.trajectory["smd.Fx"]) + np.abs(res.trajectory["smd.Fy"])
     assert F.max() > 0.05 and res.trajectory.meta["coupling"]["interface_residual"]["max"] < 0.1 * F.max()
     part = Partition(system)

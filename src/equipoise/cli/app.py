@@ -58,7 +58,8 @@ def simulate_cmd(
     tau_from: Optional[Path] = typer.Option(None, "--tau-from", metavar="FILE_OR_DIR",
                                             help="joint torques over time: a CSV/.sto with a time column and tau_<joint> "
                                             "(or <joint>) columns, or a run folder such as a prediction's (out/lift); "
-                                            "interpolated by a cubic spline"),
+                                            "interpolated as the prediction's transcription does, else "
+                                            "by a cubic spline"),
     track: Optional[Path] = typer.Option(None, "--track", metavar="FILE_OR_DIR",
                                          help="PD control tracking this motion (columns <joint>, <joint>_dot); "
                                          "--tau-from is then the feedforward; not with cosim"),

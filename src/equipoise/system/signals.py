@@ -29,6 +29,7 @@ from equipoise.errors import InputError, ResultFileError
 from equipoise.results.trajectory import Trajectory
 
 INTERPOLATIONS = ("cubic", "quadratic", "linear")
+RUN_TABLES = ("trajectory.csv", "solution.csv")  # what a run folder's samples are called (simulate, predict)
 
 
 @dataclass(frozen=True, eq=False)
@@ -185,9 +186,9 @@ class PDController:
 
 
 def _table(path: Path) -> Trajectory:
-    """A result file or a run folder (its ``trajectory.csv``) as a :class:`Trajectory`."""
+    """A result file or a run folder (its ``trajectory.csv``, or a prediction's ``solution.csv``) as a Trajectory."""
     if path.is_dir():
-        path = path / "trajectory.csv"
+        path = next((path / n for n in RUN_TABLES if (path / n).is_file()), path / RUN_TABLES[0])
     if not path.exists():
         raise ResultFileError(f"{path}: no such file")
     try:
@@ -212,7 +213,8 @@ def _source_of(source) -> tuple[Trajectory, str, str | None]:
         except (OSError, ValueError):
             data = {}
         transcription = data.get("transcription") if isinstance(data, dict) else None
-    return tab, str(path / "trajectory.csv" if path.is_dir() else path), transcription
+    where = next((path / n for n in RUN_TABLES if (path / n).is_file()), path) if path.is_dir() else path
+    return tab, str(where), transcription
 
 
 # a prediction's torques between its samples, exactly: Hermite–Simpson's are quadratic through
