@@ -52,7 +52,7 @@ def run(*, quick: bool = False) -> BenchTable:
         z0 = np.zeros(loop.nx)
         z0[: loop.nx - 2] = scheme.initial_state(part, c.x0, *initial_exchange(part, c.x0, np.zeros(part.m)))
         try:
-            t_loop = median_time(lambda: loop(z0, np.zeros(2), H, steps), repeats=repeats) / steps
+            t_loop = median_time(lambda: loop(z0, np.zeros(loop.nu), H, steps), repeats=repeats) / steps
         except FloatingPointError:
             table.add(label, float("nan"), float("nan"), float("nan"), "diverges", "-")
             continue

@@ -217,7 +217,8 @@ def cosimulate(system: System, x0, *, t_end: float, dt: float, scheme: str | Cou
     x0 = check_state(x0, system.nx)
     law = _cosim_input(tau, system, t_end=float(t[-1]), dt=dt)
     tau_c = law.u_at(t[:1])[:, 0]  # at t0: the initial exchange, and the diagnosis of a failure
-    Tau = tau_nodes(law.u_at, t[:-1], dt)  # 3m × N: each macro step's input nodes
+    # each macro step's input nodes (3m × N), or one column for a constant
+    Tau = np.tile(tau_c, 3)[:, None] if law.kind == "constant" else tau_nodes(law.u_at, t[:-1], dt)
     W0, K0 = initial_exchange(part, x0, tau_c, scheme=scheme.label)
     z = scheme.initial_state(part, x0, W0, K0)
     n_b = min(scheme.degree, N)
@@ -227,12 +228,12 @@ def cosimulate(system: System, x0, *, t_end: float, dt: float, scheme: str | Cou
     wall = _time.perf_counter()
     cols, diags = [z[:, None]], []
     if block is not None:  # the first `degree` steps: one call
-        Zb, Db = block(z, Tau[:, :n_b].T.reshape(-1), dt)
+        Zb, Db = block(z, (np.tile(Tau, (1, n_b)) if law.kind == "constant" else Tau[:, :n_b]).T.reshape(-1), dt)
         cols.append(np.asarray(Zb, float))
         diags.append(np.asarray(Db, float))
     if run is not None:  # every other step: one call
         z_start = cols[-1][:, -1]
-        tau_run = Tau[:, n_b:]
+        tau_run = Tau[:, 0] if law.kind == "constant" else Tau[:, n_b:]
         try:
             ZD = run(np.r_[z_start, 0.0, 0.0], tau_run, dt, n_run, where=scheme.label)
             Zr, Dr = ZD[:-2], ZD[-2:]
@@ -244,7 +245,7 @@ def cosimulate(system: System, x0, *, t_end: float, dt: float, scheme: str | Cou
     Z, diag = np.hstack(cols), np.hstack(diags)
     X, res, energy = check_run(part, scheme, fns, t, Z, diag, tau_c, dt)
     tau_t = law.u_at(t)  # the torques at the communication points
-    A, Wn = _outputs(part, scheme, Z, tau_t)
+    A, Wn = _outputs(part, scheme, Z, tau_c if law.kind == "constant" else tau_t)
     solver = {"method": "cosim", "scheme": scheme.label, "order": scheme.order, "needs": list(scheme.needs),
               "passes_per_step": scheme.passes, "macro_step": dt, "macro_steps": N,
               "primary": {"tableau": part.primary_method.tableau.name, "substeps": part.primary_method.substeps},
