@@ -194,3 +194,10 @@ def test_cli_replays_a_prediction_folder_and_tracks_it(lift, tmp_path):
         r = runner.invoke(app, ["simulate", "two-link-smd", "--t-end", "0.1", "--out", str(tmp_path / "x"), *args])
         assert r.exit_code == 2 and msg in " ".join(r.output.split()), (args, r.output)
         assert r.exception is None or isinstance(r.exception, SystemExit), (args, r.exception)
+
+
+def test_named_signal_rows_are_taken_by_name(case):
+    by_name = eq.simulate(case.system, case.x0, t_end=0.1, dt=1e-3, tau=InputSignal(
+        [0.0, 0.1], [[1.0, 1.0], [0.0, 0.0]], names=("theta2", "theta1"), interpolation="linear"))
+    const = eq.simulate(case.system, case.x0, t_end=0.1, dt=1e-3, tau=[0.0, 1.0])
+    assert np.max(np.abs(by_name["theta1"] - const["theta1"])) < 1e-12

@@ -143,6 +143,9 @@ def _torque_signal(tau, joints, *, t_end: float, dt: float) -> InputSignal:
         if sig.values.shape[0] != m:
             raise InputError(f"tau signal has {sig.values.shape[0]} components; it must have {m} "
                              "(one per primary coordinate)")
+        if set(sig.names) == set(joints) and tuple(sig.names) != tuple(joints):  # named rows: put in order
+            order = [sig.names.index(j) for j in joints]
+            sig = InputSignal(sig.time, sig.values[order], tuple(joints), sig.interpolation, sig.source)
     elif isinstance(tau, (str, Path, Trajectory)):
         sig = read_signal(tau, joints)
     else:  # a callable: sampled every dt/2 (RK4's stage times land on samples)

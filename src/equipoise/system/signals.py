@@ -36,6 +36,9 @@ RUN_TABLES = ("trajectory.csv", "solution.csv")  # what a run folder's samples a
 class InputSignal:
     """Samples ``values`` (k × N) of ``u(t)`` at strictly increasing ``time`` (N ≥ 2), rows named ``names``.
 
+    As a torque, the rows are the body coordinates in order, or named by them
+    (then taken by name).
+
     ``interpolation`` is ``"cubic"`` (a not-a-knot cubic spline, the default:
     smooth signals), ``"quadratic"`` (one parabola through each sample triple
     ``0-1-2, 2-3-4, …``: exactly a Hermite–Simpson prediction's torques, whose
