@@ -125,8 +125,9 @@ def simulate(system: System, x0, *, t_end: float, dt: float, method: str | Butch
     ``m`` numbers (held), or a function of time, checked by
     :func:`~equipoise.system.inputs.check_input`: an
     :class:`~equipoise.system.signals.InputSignal`, a callable ``tau(t)``
-    (sampled every ``dt / 2``, cubic spline), a result file or run folder with
-    ``tau_<joint>`` columns (a prediction's), or a
+    (sampled every ``dt / 2``, cubic spline), a result file, run folder or
+    Trajectory with ``tau_<joint>`` columns (a prediction's: interpolated as its
+    transcription does, see ``docs/inputs.md``), or a
     :class:`~equipoise.system.signals.PDController` (a state feedback inside
     the ODE).  The fixed-step methods see the interpolated input at every stage
     time (:mod:`equipoise.integrate.staged`), so they keep their order; the
