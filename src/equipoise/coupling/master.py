@@ -15,9 +15,10 @@ fixed-point iteration, using only ``kin`` and ``wrench``.
 Safety: a run whose states become non-finite, whose energy balance error
 exceeds :data:`ENERGY_BLOWUP` × its energy scale (``max(|E0|, max T,
 max |V − V0|)``), or whose interface residual exceeds :data:`RESIDUAL_BLOWUP`
-× its wrench scale (the larger of the initial wrench and the equipment's
-weight: a loop blow-up grows the exchanged wrench itself, so the scale must
-not follow it) raises
+× its wrench scale (the largest of the initial wrench, the equipment's weight
+where gravity acts and the median over the run of the largest exchanged
+wrench: a loop blow-up grows the exchanged wrench itself, so the scale follows
+it only once the blow-up owns half the run) raises
 :class:`~.errors.CouplingDivergedError`; an iterative scheme that misses its
 tolerance raises :class:`~.errors.CouplingNotConvergedError`.  Results are
 never returned with NaN in them.
@@ -41,14 +42,16 @@ from equipoise.results.trajectory import Trajectory
 from equipoise.integrate.time_grid import time_grid
 from equipoise.simulation.run import _columns, trajectory_from_states
 from equipoise.coupling.errors import CouplingDivergedError, CouplingNotConvergedError, diagnose
-from equipoise.coupling.interface import Partition, SubsystemMethod, subsystem_method
+from equipoise.coupling.interface import Partition, SubsystemMethod, subsystem_method, tau_nodes
 from equipoise.coupling.schemes import CouplingScheme, resolve_scheme
 from equipoise.errors import InputError
 from equipoise.integrate.tableau import ButcherTableau
-from equipoise.system.inputs import check_state, check_tau
+from equipoise.system.inputs import InputLaw, check_input, check_state, is_constant
+from equipoise.simulation.run import add_torque_columns
+from equipoise.system.signals import PDController
 
 ENERGY_BLOWUP = 0.5       # |energy balance error| / energy scale of the run
-RESIDUAL_BLOWUP = 1000.0  # |interface residual| / wrench scale (initial wrench, or the equipment's weight)
+RESIDUAL_BLOWUP = 1000.0  # |interface residual| / wrench scale (see _wrench_scale)
 
 
 def initial_exchange(part: Partition, x0, tau, *, scheme: str = "initial exchange", max_iterations: int = 200,
@@ -104,9 +107,16 @@ def _first(mask) -> int | None:
     return int(idx[0]) if idx.size else None
 
 
-def _wrench_scale(part, W0) -> float:
+def _wrench_scale(part, W0, W_max) -> tuple[float, str]:
+    """The run's wrench scale and what sets it: the initial wrench, the items' weight (where gravity acts),
+    or the median over the steps of the largest exchanged component (so that a gravity-free run that
+    starts unloaded is not measured against zero; the median follows a blow-up only once it owns half the run)."""
     weight = sum(b.inertial.mass for it in part.items for b in it.equipment.tree(it.gravity).bodies)
-    return max(float(np.max(np.abs(W0))), weight * float(np.linalg.norm(part.system.primary.gravity)), 1e-300)
+    cands = [(float(np.max(np.abs(W0))), "the initial wrench"),
+             (weight * float(np.linalg.norm(part.system.primary.gravity)), "the equipment's weight"),
+             (float(np.median(W_max)) if np.size(W_max) else 0.0, "the median exchanged wrench")]
+    value, what = max(cands, key=lambda c: c[0])
+    return max(value, 1e-300), what
 
 
 def check_run(part, scheme, fns, t, Z, diag, tau, H):
@@ -121,11 +131,12 @@ def check_run(part, scheme, fns, t, Z, diag, tau, H):
     E = T + V
     res = E - E[0] + w_diss - w_in
     scale = max(abs(E[0]), float(np.max(T)), float(np.max(np.abs(V - V[0]))), 1e-300)
-    r, wscale = diag[0], _wrench_scale(part, Wn[:, 0])
+    r, (wscale, wwhat) = diag[0], _wrench_scale(part, Wn[:, 0], diag[1])
     checks = [(np.abs(res) > ENERGY_BLOWUP * scale, CouplingDivergedError,
                lambda n: f"the energy balance error blew up ({res[n]:.3g} J against an energy scale of {scale:.3g} J)"),
               (np.r_[False, r > RESIDUAL_BLOWUP * wscale], CouplingDivergedError,
-               lambda n: f"the interface residual blew up ({r[n - 1]:.3g} against a wrench scale of {wscale:.3g})")]
+               lambda n: f"the interface residual blew up ({r[n - 1]:.3g} against a wrench scale of {wscale:.3g}, "
+                         f"{wwhat})")]
     if scheme.tol is not None:
         rtol, atol = scheme.tol
         checks.append((np.r_[False, r > atol + rtol * diag[1]], CouplingNotConvergedError,
@@ -147,7 +158,9 @@ def _outputs(part, scheme, Z, tau):
     sysm, m, N = part.system, part.m, Z.shape[1]
     x_p, x_e = part.split(zp)
     A = np.zeros((sysm.nq, N))
-    A[:m] = _map(part, "primary", lambda: part.primary.ode)(x_p, np.broadcast_to(tau[:, None], (m, N)), Wn)[0][m:]
+    tau = np.asarray(tau, float)
+    Tau = np.broadcast_to(tau.reshape(m, 1), (m, N)) if tau.ndim == 1 else tau  # constant, or one per point
+    A[:m] = _map(part, "primary", lambda: part.primary.ode)(x_p, Tau, Wn)[0][m:]
     for i, (e, it) in enumerate(zip(sysm.equipment, part.items)):
         if e.nq:
             xd = _map(part, ("item", i), lambda it=it: it.ode)(x_e[i], Kn[KIN_SIZE * i:KIN_SIZE * (i + 1)])[0]
@@ -166,12 +179,19 @@ def _loop(part: Partition, scheme: CouplingScheme, compile: bool | None):
     def build():
         f = scheme.macro_step(part)
         nz = f.size1_in(0)
-        z, tau, H = ca.SX.sym("z", nz + 2), ca.SX.sym("tau", part.m), ca.SX.sym("H")
+        z, tau, H = ca.SX.sym("z", nz + 2), ca.SX.sym("tau", f.size1_in(1)), ca.SX.sym("H")
         z_next, diag = f(z[:nz], tau, H)
         ext = ca.Function(f"{f.name()}_run", [z, tau, H], [ca.vertcat(z_next, diag)], {"cse": True})
         return make_run(ext, compile=compile)
 
     return part.cached((scheme.cache_key, "loop", compile), build)
+
+
+def _cosim_input(tau, system: System, *, t_end: float, dt: float) -> InputLaw:
+    if isinstance(tau, PDController):
+        raise InputError("co-simulation takes a constant or time-varying tau, not a controller (its feedback "
+                         "would act inside the body's macro step); simulate runs a PDController")
+    return check_input(tau, system.primary.coordinate_names, t_end=t_end, dt=dt)
 
 
 def cosimulate(system: System, x0, *, t_end: float, dt: float, scheme: str | CouplingScheme = "implicit",
@@ -189,6 +209,12 @@ def cosimulate(system: System, x0, *, t_end: float, dt: float, scheme: str | Cou
     (:mod:`equipoise.codegen.fastrun`; ``compile=False``: CasADi's ``mapaccum`` in the
     VM, identical numbers).  Raises :class:`~.errors.CouplingDivergedError` or
     :class:`~.errors.CouplingNotConvergedError` rather than return a bad run.
+
+    ``tau`` is constant or a function of time as :func:`~equipoise.simulation.run.simulate`
+    takes it (an input signal, a callable, a result file or run folder), but not a
+    controller.  Over each macro step the body sees the quadratic through the input at
+    the step's start, middle and end (:data:`~.interface.TAU_NODES`), passed per step
+    into the compiled loop: continuous across steps, third order in ``dt``.
     """
     scheme = resolve_scheme(scheme)
     part = partition or Partition.of(system, primary=subsystem_method(primary),
@@ -199,7 +225,10 @@ def cosimulate(system: System, x0, *, t_end: float, dt: float, scheme: str | Cou
     t = time_grid(t_end, dt)
     N = t.size - 1
     x0 = check_state(x0, system.nx)
-    tau_c = check_tau(tau, part.m)
+    law = _cosim_input(tau, system, t_end=float(t[-1]), dt=dt)
+    tau_c = law.u_at(t[:1])[:, 0]  # at t0: the initial exchange, and the diagnosis of a failure
+    # each macro step's input nodes (3m × N), or one column for a constant
+    Tau = np.tile(tau_c, 3)[:, None] if law.kind == "constant" else tau_nodes(law.u_at, t[:-1], dt)
     W0, K0 = initial_exchange(part, x0, tau_c, scheme=scheme.label)
     z = scheme.initial_state(part, x0, W0, K0)
     n_b = min(scheme.degree, N)
@@ -209,22 +238,24 @@ def cosimulate(system: System, x0, *, t_end: float, dt: float, scheme: str | Cou
     wall = _time.perf_counter()
     cols, diags = [z[:, None]], []
     if block is not None:  # the first `degree` steps: one call
-        Zb, Db = block(z, tau_c, dt)
+        Zb, Db = block(z, (np.tile(Tau, (1, n_b)) if law.kind == "constant" else Tau[:, :n_b]).T.reshape(-1), dt)
         cols.append(np.asarray(Zb, float))
         diags.append(np.asarray(Db, float))
     if run is not None:  # every other step: one call
         z_start = cols[-1][:, -1]
+        tau_run = Tau[:, 0] if law.kind == "constant" else Tau[:, n_b:]
         try:
-            ZD = run(np.r_[z_start, 0.0, 0.0], tau_c, dt, n_run, where=scheme.label)
+            ZD = run(np.r_[z_start, 0.0, 0.0], tau_run, dt, n_run, where=scheme.label)
             Zr, Dr = ZD[:-2], ZD[-2:]
         except NonFiniteStateError:  # the loop stops at a blow-up: rerun in the VM to diagnose it
-            Zr, Dr = (np.asarray(a, float) for a in scheme.macro_step(part).mapaccum(n_run)(z_start, tau_c, dt))
+            Zr, Dr = (np.asarray(a, float) for a in scheme.macro_step(part).mapaccum(n_run)(z_start, tau_run, dt))
         cols.append(Zr)
         diags.append(Dr)
     wall = _time.perf_counter() - wall
     Z, diag = np.hstack(cols), np.hstack(diags)
     X, res, energy = check_run(part, scheme, fns, t, Z, diag, tau_c, dt)
-    A, Wn = _outputs(part, scheme, Z, tau_c)
+    tau_t = law.u_at(t)  # the torques at the communication points
+    A, Wn = _outputs(part, scheme, Z, tau_c if law.kind == "constant" else tau_t)
     solver = {"method": "cosim", "scheme": scheme.label, "order": scheme.order, "needs": list(scheme.needs),
               "passes_per_step": scheme.passes, "macro_step": dt, "macro_steps": N,
               "primary": {"tableau": part.primary_method.tableau.name, "substeps": part.primary_method.substeps},
@@ -242,10 +273,13 @@ def cosimulate(system: System, x0, *, t_end: float, dt: float, scheme: str | Cou
     meta = {"model": system.model.name, "coordinates": list(system.coordinate_names),
             "equipment": [{"name": e.name, "type": e.kind, "site": e.site, **e.parameters()} for e in system.equipment],
             "options": {"t_end": t_end, "dt": dt, "method": "cosim", "scheme": scheme.name,
-                        "scheme_options": scheme.options(), "tau": tau_c.tolist()},
+                        "scheme_options": scheme.options(),
+                        "tau": law.constant.tolist() if law.kind == "constant" else law.kind},
+            "input": law.record,
             "solver": solver, "energy": energy, "coupling": coupling}
-    traj = trajectory_from_states(system, fns, t, X, np.tile(tau_c[:, None], (1, t.size)), meta=meta,
-                                  outputs=(A, Wn))
+    traj = trajectory_from_states(system, fns, t, X, tau_t, meta=meta, outputs=(A, Wn))
+    if law.kind != "constant":
+        add_torque_columns(traj, system, tau_t)
     per_step = Trajectory(t, {"interface_residual": r, "energy_balance_error": res, "energy_error_increment": inc},
                           {"interface_residual": "N", "energy_balance_error": "J", "energy_error_increment": "J"},
                           {"scheme": scheme.label})
@@ -264,12 +298,16 @@ class CosimMaster:
 
     def __init__(self, system: System, scheme: str | CouplingScheme = "implicit", *, dt: float, tau=None,
                  primary: str | ButcherTableau | SubsystemMethod = "rk4",
-                 equipment: str | ButcherTableau | SubsystemMethod = "rk4"):
+                 equipment: str | ButcherTableau | SubsystemMethod = "rk4", t_end: float | None = None):
         if not (np.isfinite(dt) and dt > 0):
             raise InputError(f"dt must be finite and > 0, got {dt}")
         self.part = Partition(system, primary=subsystem_method(primary), equipment=subsystem_method(equipment))
         self.scheme, self.H = resolve_scheme(scheme), float(dt)
-        self.tau = check_tau(tau, self.part.m)
+        if t_end is None and not is_constant(tau):
+            raise InputError("CosimMaster needs t_end= with a time-varying tau (the input is sampled and "
+                             "checked over [0, t_end])")
+        self.law = _cosim_input(tau, system, t_end=dt if t_end is None else float(t_end), dt=dt)
+        self.tau = self.law.u_at(np.zeros(1))[:, 0]
         self.t, self.n, self.z, self.residual, self._ahead = 0.0, 0, None, 0.0, []
 
     def init(self, t0: float, x0) -> np.ndarray:
@@ -281,12 +319,14 @@ class CosimMaster:
 
     def step(self) -> np.ndarray:
         if self.n == 0 and self.scheme.degree:  # the startup block yields the first `degree` steps at once
-            Z, D = self.scheme.startup_block(self.part, self.scheme.degree)(self.z, self.tau, self.H)
+            starts = self.t + self.H * np.arange(self.scheme.degree)
+            Z, D = self.scheme.startup_block(self.part, self.scheme.degree)(
+                self.z, tau_nodes(self.law.u_at, starts, self.H).T.reshape(-1), self.H)
             self._ahead = list(zip(np.asarray(Z, float).T, np.asarray(D, float).T))
         if self._ahead:
             zn, dg = self._ahead.pop(0)
         else:
-            zn, dg = self.scheme.macro_step(self.part)(self.z, self.tau, self.H)
+            zn, dg = self.scheme.macro_step(self.part)(self.z, tau_nodes(self.law.u_at, [self.t], self.H), self.H)
             zn, dg = np.asarray(zn, float).ravel(), np.asarray(dg, float).ravel()
         if not (np.all(np.isfinite(zn)) and np.all(np.isfinite(dg))):
             _fail(CouplingDivergedError, self.part, self.scheme, np.c_[self.z, zn], 1, self.t + self.H, self.tau,
