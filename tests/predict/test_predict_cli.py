@@ -111,3 +111,15 @@ def test_nodes_override_a_problem_files_grid(tmp_path):
     assert res.exit_code == 0, res.output
     summary = json.loads((out / "summary.json").read_text())
     assert summary["layout"].startswith("hermite-simpson, N = 12:")
+
+
+def test_predict_lift_summary_lists_the_local_minima(tmp_path):
+    """At 100 intervals a lone interpolated start finds the worse basin (J ≈ 171.2); the default does not."""
+    out = tmp_path / "lift"
+    res = runner.invoke(app, ["predict", "two-link-smd", "--task", "lift", "--nodes", "100", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    summary = json.loads((out / "summary.json").read_text())
+    assert abs(summary["objective"] - 141.2055) < 1e-3
+    assert summary["local_minima"][0]["objective"] == summary["objective"]
+    assert [round(m["objective"], 1) for m in summary["exploration"]["minima"]] == [141.2, 171.2]
+    assert "local minima" in res.output

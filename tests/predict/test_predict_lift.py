@@ -24,7 +24,7 @@ def problem():
 @pytest.fixture(scope="module")
 def best(problem):
     """The global optimum basin, found by multi-start (the interpolated guess alone finds the other)."""
-    return predict(problem, transcription=HermiteSimpson(50), starts=4, perturbation=1.0)
+    return predict(problem, transcription=HermiteSimpson(50), starts=4, perturbation=1.0, explore=None)
 
 
 def _J(problem, transcription, guess):

@@ -135,3 +135,19 @@ def test_csv_rows_of_the_wrong_width_are_errors(tmp_path):
         read_motion(_write(tmp_path / "short.csv", "time,theta1,theta2\n0,1\n0.5,2\n1,3\n"))
     with pytest.raises(MotionFileError, match=r"ragged.csv:3"):
         read_motion(_write(tmp_path / "ragged.csv", "time,theta1\n0,1\n0.5,2,7\n"))
+
+
+def test_problem_file_states_the_equipment_start_as_the_thesis_or_as_equilibrium(tmp_path):
+    """``equipment_initial``: the thesis's r(0) = ṙ(0) = 0, or static equilibrium r(0) = m g / k (hanging arm)."""
+    from equipoise.prediction.spec import load_prediction
+
+    text = ("system: {case: two-link-smd}\nhorizon: 0.9\nobjectives: [{kind: effort}]\n"
+            "constraints:\n  initial: {q: {theta1: -1.5707963267948966, theta2: 0.0}, v: {theta1: 0.0, theta2: 0.0}}\n"
+            "  final: {q: {theta1: 0.0, theta2: 0.0}, v: {theta1: 0.0, theta2: 0.0}}\n  equipment_initial: EQ\n")
+    starts = {}
+    for key, value in (("thesis", "{smd: {q: [0.0], v: [0.0]}}"), ("equilibrium", "equilibrium")):
+        f = tmp_path / f"{key}.yaml"
+        f.write_text(text.replace("EQ", value))
+        starts[key] = load_prediction(f).problem.equipment_x0()["smd"]
+    assert np.array_equal(starts["thesis"], [0.0, 0.0])
+    assert starts["equilibrium"] == pytest.approx([0.2 * 9.81 / 1000.0, 0.0], rel=1e-12)

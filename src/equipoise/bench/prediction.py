@@ -1,12 +1,17 @@
 """Benchmark 5: prediction solve times for each thesis case, transcription and coupling.
 
 Target: the lift task (Hermite–Simpson, 100 intervals, with the SMD) solved
-in ≤ 0.15 s; OpenSim Moco takes 3.1 s for it on this machine (the figure
-the issue reports; Moco cannot run in the same process as CasADi, so it is
-quoted, not re-measured).  Times are medians over repeats of the whole
-``predict`` call (build + solve) and of the solve alone (``result.wall_time_s``,
-IPOPT with its starts and coupling iterations); every solve's status and free-fall
-deviations are shown so a fast wrong answer cannot pass.
+with the defaults (coarse exploration, then the best minimum refined) in
+≤ 0.15 s of IPOPT; OpenSim Moco took 8.4 s for it on this machine in an
+independent measurement (Moco cannot run in the same process as CasADi, so
+it is quoted, not re-measured).  Times are wall-clock medians over repeats
+of the whole ``predict`` call (build + solve) and of the solve alone
+(``result.wall_time_s``: the exploration, IPOPT with its starts and coupling
+iterations), not interleaved with a peer; every solve's status and
+free-fall deviations are shown so a fast wrong answer cannot pass.  The
+notes list the default lift's objective on every grid the command line
+offers against the better basin's on that grid
+(:func:`equipoise.studies.prediction.lift_grids`; quick: three grids).
 """
 
 from __future__ import annotations
@@ -16,10 +21,11 @@ import time
 
 from equipoise.prediction import BSpline, HermiteSimpson, Simultaneous, Staggered, Trapezoidal, predict
 from equipoise.prediction.tasks import deviations, lift_problem, thesis_free_fall
+from equipoise.studies.prediction import LIFT_GRIDS, lift_grids
 from equipoise.bench.common import BenchTable
 
 LIFT_TARGET_S = 0.15
-MOCO_LIFT_S = 3.1
+MOCO_LIFT_S = 8.4
 
 
 def _timed(fn, repeats: int):
@@ -58,8 +64,12 @@ def run(*, quick: bool = False) -> BenchTable:
     met = res.wall_time_s <= LIFT_TARGET_S
     table.notes.append(f"lift (HS-100, SMD): IPOPT {res.wall_time_s:.3f} s, whole call {total:.3f} s; "
                        f"target ≤ {LIFT_TARGET_S} s: {'met' if met else 'not met'}; "
-                       f"OpenSim Moco (quoted from the issue, same machine): {MOCO_LIFT_S} s → "
+                       f"J = {res.objective:.3f}; OpenSim Moco (quoted, same machine): {MOCO_LIFT_S} s → "
                        f"{MOCO_LIFT_S / max(res.wall_time_s, 1e-9):.0f}× faster")
+    grids = [LIFT_GRIDS[1], LIFT_GRIDS[5], LIFT_GRIDS[8]] if quick else LIFT_GRIDS
+    for row in lift_grids(grids):
+        table.notes.append(f"lift default, {row.grid}: J = {row.objective:.3f} (better basin {row.best_known:.3f}, "
+                           f"gap {row.relative_gap:+.1e}; minima seen {list(row.minima)})")
     table.notes.append("free-fall grids: 180 intervals (bspline: 48 control points); staggered = state exchange "
                        "with Aitken relaxation")
     return table

@@ -194,8 +194,14 @@ def _report(console: Console, result, summary: dict, out: Path) -> None:
         table.add_row(*r)
     console.print(table)
     if len(result.starts) > 1:
-        console.print("starts: " + ", ".join(f"#{s.index} {s.status} J={s.objective:.6g}{' (best)' if s.best else ''}"
-                                             for s in result.starts))
+        console.print("starts: " + ", ".join(f"#{s.index} {s.label} {s.status} J={s.objective:.6g}"
+                                             f"{' (best)' if s.best else ''}" for s in result.starts))
+    if result.exploration is not None:
+        ex = result.exploration
+        console.print(f"local minima on the coarse grid ({ex['grid']}): " + ", ".join(
+            f"J={m['objective']:.6g} ({', '.join(m['starts'])})" for m in ex["minima"]))
+    console.print("local minima on this grid: " + ", ".join(
+        f"J={m.objective:.6g}{' (kept)' if m.best else ''}" for m in result.minima))
     report = write_folder_report(out, f"prediction: {result.transcription}, {result.coupling}")
     console.print(f"wrote {out}/solution.csv, summary.json and plots")
     console.print(f"report: {report}")

@@ -27,7 +27,7 @@ from equipoise.prediction.formulation import Formulation
 from equipoise.prediction.transcription import GuessFunction
 
 
-def _with_torques(form: Formulation, q, v, a):
+def with_torques(form: Formulation, q, v, a):
     nt = form.sizes.n_torques
     if not nt:
         return q, v, a, np.zeros((0, q.shape[1]))
@@ -74,7 +74,7 @@ def interpolated_guess(form: Formulation) -> GuessFunction:
             v.append(np.interp(t, *np.array(sorted(v_pts[c].items())).T) if v_pts[c] else v_q)
         qe, ve = _equipment_rows(form, t)
         Q, V = np.vstack([np.array(q).reshape(-1, t.size), qe]), np.vstack([np.array(v).reshape(-1, t.size), ve])
-        return _with_torques(form, Q, V, np.zeros_like(Q))
+        return with_torques(form, Q, V, np.zeros_like(Q))
 
     return fn
 
@@ -93,7 +93,7 @@ def trajectory_guess(form: Formulation, traj: Trajectory) -> GuessFunction:
         Q = np.array([col(c, t) for c in names])
         V = np.array([col(c + "_dot", t) for c in names])
         A = np.array([col(c + "_ddot", t) for c in names])
-        return _with_torques(form, Q, V, A)
+        return with_torques(form, Q, V, A)
 
     return fn
 
@@ -113,6 +113,6 @@ def perturbed_guess(form: Formulation, base: GuessFunction, rng: np.random.Gener
             q[:m] += c[:, j - 1:j] * np.sin(w * t)
             v[:m] += c[:, j - 1:j] * w * np.cos(w * t)
             a[:m] -= c[:, j - 1:j] * w * w * np.sin(w * t)
-        return _with_torques(form, q, v, a)
+        return with_torques(form, q, v, a)
 
     return fn

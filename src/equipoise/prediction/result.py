@@ -19,11 +19,6 @@ from equipoise.results.trajectory import Trajectory
 from equipoise.errors import CouplingDivergedError, CouplingError, CouplingStalledError, PredictionError, SolverFailedError
 
 
-
-
-
-
-
 @dataclass(frozen=True)
 class StartReport:
     """One start of a multi-start solve."""
@@ -35,9 +30,10 @@ class StartReport:
     iterations: int
     wall_time_s: float
     best: bool = False
+    label: str = ""
 
     def to_dict(self) -> dict:
-        return {"index": self.index, "status": self.status, "return_status": self.return_status,
+        return {"index": self.index, "label": self.label, "status": self.status, "return_status": self.return_status,
                 "objective": self.objective, "iterations": self.iterations, "wall_time_s": self.wall_time_s,
                 "best": self.best}
 
@@ -66,6 +62,8 @@ class PredictionResult:
     omega_history: list[float] = field(default_factory=list)
     starts: list[StartReport] = field(default_factory=list)
     stats: dict = field(default_factory=dict)
+    minima: list = field(default_factory=list)  # LocalMinimum, best first: distinct minima on this grid
+    exploration: dict | None = None  # the coarse-grid starts and minima (see equipoise.prediction.explore)
 
     def summary(self) -> dict:
         """The JSON-ready statistics (``summary.json``)."""
@@ -77,4 +75,6 @@ class PredictionResult:
             "transcription": self.transcription, "coupling": self.coupling, "layout": self.layout,
             "residual_history": list(self.residual_history), "omega_history": list(self.omega_history),
             "starts": [s.to_dict() for s in self.starts],
+            "local_minima": [m.to_dict() for m in self.minima],
+            "exploration": self.exploration,
         }

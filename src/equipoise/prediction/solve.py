@@ -19,7 +19,7 @@ IPOPT uses the exact Hessian, assembled from the pointwise derivatives
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable, Mapping
 
 import casadi as ca
@@ -27,7 +27,9 @@ import numpy as np
 
 from equipoise.results.trajectory import Trajectory
 from equipoise.prediction.collocation import HermiteSimpson
-from equipoise.prediction.coupling import Coupling, Simultaneous, Staggered
+from equipoise.prediction.coupling import Coupling, Simultaneous
+from equipoise.prediction.explore import Exploration, LocalMinimum, distinct
+from equipoise.prediction.explore import explore as explore_coarse
 from equipoise.prediction.formulation import Formulation
 from equipoise.prediction.guess import interpolated_guess, perturbed_guess, trajectory_guess
 from equipoise.prediction.output import solution_trajectory
@@ -38,6 +40,7 @@ from equipoise.prediction.transcription import Transcription
 
 SUCCESS = {"Solve_Succeeded": "success", "Solved_To_Acceptable_Level": "acceptable",
            "Search_Direction_Becomes_Too_Small": "acceptable"}
+DEFAULT_EXPLORATION = Exploration()
 # IPOPT's acceptable level, used to accept a stop on a too-small search direction (see _classify)
 ACCEPTABLE_DUAL_INF = 1e-6
 ACCEPTABLE_CONSTR_VIOL = 1e-8
@@ -231,52 +234,74 @@ def _base_guess(form: Formulation, guess):
     raise TypeError(f"guess must be None, a Trajectory or a PredictionResult, not {type(guess).__name__}")
 
 
+def _explored_starts(form, explored, exploration):
+    """The refined coarse minima as ``(label, guess)`` on the user's grid."""
+    return explored.guesses(form, exploration) if explored is not None else []
+
+
 def predict(problem: PredictionProblem, *, transcription: Transcription | None = None,
             coupling: Coupling | None = None, guess=None, starts: int = 1, seed: int = 0,
             perturbation: float = 0.5, solver: SolverOptions | None = None, output_times=None,
-            on_iteration: Callable | None = None, on_coupling: Callable | None = None) -> PredictionResult:
+            on_iteration: Callable | None = None, on_coupling: Callable | None = None,
+            explore: Exploration | None = DEFAULT_EXPLORATION) -> PredictionResult:
     """Solve ``problem`` (see the module docstring).
 
-    ``starts > 1`` adds perturbed starts (:func:`~equipoise.prediction.guess.perturbed_guess`,
-    ``perturbation`` rad, generator seeded by ``seed``); the best successful
-    one is returned and every start is reported in ``result.starts``.
-    ``on_iteration(k, objective, violation)`` is called at each IPOPT
-    iteration, ``on_coupling(k, residual, omega, solution)`` at each
-    staggered iteration.  ``output_times`` defaults to the grid's fine grid.
+    Without a ``guess``, simultaneous coupling first explores the problem on
+    a coarse grid (:mod:`.explore`: the interpolated guess, the body folded
+    each way, the equipment-free solution) and solves the best distinct
+    coarse minima on the user's grid, keeping the best; ``explore=None``
+    solves the interpolated guess alone.  ``starts > 1`` adds perturbed
+    starts (:func:`~equipoise.prediction.guess.perturbed_guess` of the
+    interpolated guess, ``perturbation`` rad, generator seeded by ``seed``).
+    Every start on the user's grid is reported in ``result.starts``, the
+    distinct minima in ``result.minima``, the coarse starts in
+    ``result.exploration``.  ``on_iteration(k, objective, violation)`` is
+    called at each IPOPT iteration, ``on_coupling(k, residual, omega,
+    solution)`` at each staggered iteration.  ``output_times`` defaults to
+    the grid's fine grid.
     """
     if int(starts) != starts or starts < 1:
         raise ValueError(f"starts must be a positive integer, got {starts}")
     transcription = transcription or HermiteSimpson()
     coupling = coupling or Simultaneous()
+    options = solver or SolverOptions()
+    wall0 = time.perf_counter()
+    explored = None
+    if explore is not None and guess is None and isinstance(coupling, Simultaneous):
+        explored = explore_coarse(problem, explore, lambda f: NLPSolver(f, options))
     t_build = time.perf_counter()
     form = Formulation(problem, transcription, coupling)
-    nlp_solver = NLPSolver(form, solver or SolverOptions(), on_iteration)
+    nlp_solver = NLPSolver(form, options, on_iteration)
     build_time = time.perf_counter() - t_build
     base, warm, w_warm = _base_guess(form, guess)
+    candidates = _explored_starts(form, explored, explore) or [("interpolated" if guess is None else "given", base)]
     rng = np.random.default_rng(seed)
+    candidates += [(f"perturbed {s}", perturbed_guess(form, base, rng, perturbation)) for s in range(1, int(starts))]
+    n_total = len(candidates)
     reports, outcomes, errors = [], [], []
-    wall0 = time.perf_counter()
-    for s in range(int(starts)):
-        g = base if s == 0 else perturbed_guess(form, base, rng, perturbation)
+    for s, (label, g) in enumerate(candidates):
         w0 = w_warm if (s == 0 and w_warm is not None) else form.grid.pack(g)
         t0 = time.perf_counter()
         try:
             oc = _solve_once(form, nlp_solver, w0, warm if s == 0 else None, on_coupling)
         except (SolverFailedError, CouplingError) as exc:
-            if starts == 1:
+            if n_total == 1:
                 raise
             status = exc.return_status if isinstance(exc, SolverFailedError) else type(exc).__name__
-            reports.append(StartReport(s, "failed", status, float("nan"), 0, time.perf_counter() - t0))
+            reports.append(StartReport(s, "failed", status, float("nan"), 0, time.perf_counter() - t0, label=label))
             errors.append(exc)
             continue
         reports.append(StartReport(s, SUCCESS[oc.sol.return_status], oc.sol.return_status, oc.sol.objective,
-                                   oc.nlp_iterations, oc.wall_time_s))
+                                   oc.nlp_iterations, oc.wall_time_s, label=label))
         outcomes.append((s, oc))
     if not outcomes:
         raise errors[0]
     s_best, best = min(outcomes, key=lambda so: so[1].sol.objective)
-    reports = [StartReport(**{**r.__dict__, "best": r.index == s_best}) for r in reports]
+    reports = [replace(r, best=r.index == s_best) for r in reports]
     wall = time.perf_counter() - wall0
+    groups = distinct(form, [(reports[s].label, oc.sol) for s, oc in outcomes])
+    minima = [LocalMinimum(sol.objective, transcription_label(transcription), tuple(labels), best=i == 0)
+              for i, (sol, labels) in enumerate(groups)]
     p_final = form.parameters(best.W)
     traj = solution_trajectory(form, best.sol.w, best.W, best.resim,
                                form.grid.output_times() if output_times is None else np.asarray(output_times, float))
@@ -286,7 +311,31 @@ def predict(problem: PredictionProblem, *, transcription: Transcription | None =
         status=SUCCESS[best.sol.return_status], return_status=best.sol.return_status, objective=best.sol.objective,
         objective_terms=form.objective_breakdown(best.sol.w, p_final), constraint_violation=best.sol.violation,
         iterations=best.nlp_iterations, coupling_iterations=best.coupling_iterations,
-        wall_time_s=best.wall_time_s if starts == 1 else wall, build_time_s=build_time, trajectory=traj,
-        transcription=transcription.name, coupling=coupling.name, layout=form.layout, w=best.sol.w,
+        wall_time_s=best.wall_time_s if n_total == 1 and explored is None else wall, build_time_s=build_time,
+        trajectory=traj, transcription=transcription.name, coupling=coupling.name, layout=form.layout, w=best.sol.w,
         lam_x=best.sol.lam_x, lam_g=best.sol.lam_g, residual_history=best.residuals, omega_history=best.omegas,
-        starts=reports, stats={**best.sol.stats, "nlp_solve_wall_time_s": best.sol.wall_time_s})
+        starts=reports, minima=minima, exploration=_exploration_report(explored),
+        stats={**best.sol.stats, "nlp_solve_wall_time_s": best.sol.wall_time_s})
+
+
+def transcription_label(tr: Transcription) -> str:
+    extra = f", {tr.control_points} control points" if hasattr(tr, "control_points") else ""
+    return f"{tr.name} ({tr.intervals} intervals{extra})"
+
+
+def _exploration_report(explored) -> dict | None:
+    """The coarse starts and minima, JSON-ready (``None`` when there was no exploration)."""
+    if explored is None:
+        return None
+    grid = f"{transcription_label(explored.coarse.transcription)}, coarse"
+    starts = []
+    for i, (label, out, wall_s) in enumerate(explored.starts):
+        if isinstance(out, Exception):
+            status = out.return_status if isinstance(out, SolverFailedError) else type(out).__name__
+            starts.append(StartReport(i, "failed", status, float("nan"), 0, wall_s, label=label).to_dict())
+        else:
+            starts.append(StartReport(i, SUCCESS[out.return_status], out.return_status, out.objective,
+                                      out.iterations, wall_s, label=label).to_dict())
+    minima = [LocalMinimum(sol.objective, grid, tuple(labels), best=i == 0).to_dict()
+              for i, (sol, labels) in enumerate(explored.minima)]
+    return {"grid": grid, "starts": starts, "minima": minima, "wall_time_s": explored.wall_time_s}

@@ -1,4 +1,5 @@
-"""Studies on the lift task: simultaneous against staggered over equipment mass and stiffness.
+"""Studies on the lift task: simultaneous against staggered over equipment mass and stiffness;
+the default's minimum on every grid the command line offers.
 
 For every ``(mass, k)`` the simultaneous problem is solved from several
 starts (the best kept: the lift has distinct local minima, elbow folded or
@@ -10,6 +11,10 @@ iterations, the effort and its gap to the simultaneous optimum.
 
 This is a study (minutes), run from the command line
 (``equipoise predict-sweep``), not a unit test.
+
+:func:`lift_grids` solves the lift with the defaults on each of
+:data:`LIFT_GRIDS` and compares the objective with the better basin's on
+the same grid (a solve warm-started from its motion on Hermite–Simpson 50).
 """
 
 from __future__ import annotations
@@ -20,7 +25,8 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from equipoise.prediction.collocation import HermiteSimpson
+from equipoise.prediction.bspline import BSpline
+from equipoise.prediction.collocation import HermiteSimpson, Trapezoidal
 from equipoise.prediction.coupling import RELAXATIONS, Staggered
 from equipoise.prediction.result import CouplingError, SolverFailedError
 from equipoise.prediction.solve import predict
@@ -70,7 +76,7 @@ def lift_sweep(masses: Sequence[float] = (0.2, 0.5, 1.0, 1.5, 2.0), stiffnesses:
                 emit(SweepRow(mass, k, "simultaneous", False, exc.return_status, np.nan, np.nan, 0, 0,
                               time.perf_counter() - t0))
                 continue
-            others = sorted({round(s.objective, 6) for s in sim.starts if s.status != "failed"})
+            others = [round(m.objective, 6) for m in sim.minima]
             emit(SweepRow(mass, k, "simultaneous", True, "converged", sim.objective, 0.0, sim.iterations, 0,
                           time.perf_counter() - t0, detail=f"local minima found: {others}"))
             for ex in exchanges:
@@ -91,4 +97,42 @@ def lift_sweep(masses: Sequence[float] = (0.2, 0.5, 1.0, 1.5, 2.0), stiffnesses:
                         continue
                     emit(SweepRow(mass, k, label, True, "converged", r.objective, r.objective - sim.objective,
                                   r.iterations, r.coupling_iterations, time.perf_counter() - t0))
+    return rows
+
+
+# the grids the command line offers: Hermite–Simpson and trapezoidal at 50-400 intervals, B-spline at its
+# default (180 intervals, 45 spans) and at 20-200 spans
+LIFT_GRIDS = ([HermiteSimpson(n) for n in (50, 100, 180, 400)] + [Trapezoidal(n) for n in (50, 100, 180, 400)]
+              + [BSpline(spans + 3, intervals) for spans, intervals in
+                 ((45, 180), (20, 180), (50, 200), (100, 200), (150, 300), (200, 200))])
+
+
+@dataclass(frozen=True)
+class GridRow:
+    grid: str
+    objective: float       # the default predict's
+    best_known: float      # the better basin's, on the same grid
+    minima: tuple          # distinct minima the default found (on the user's grid and the coarse one)
+    wall_time_s: float
+
+    @property
+    def relative_gap(self) -> float:
+        return (self.objective - self.best_known) / abs(self.best_known)
+
+
+def lift_grids(grids=None) -> list[GridRow]:
+    """The default lift prediction on every grid (see the module docstring)."""
+    from equipoise.prediction.solve import transcription_label
+
+    problem = lift_problem()
+    good = predict(problem, transcription=HermiteSimpson(50), explore=None)  # the better basin here
+    rows = []
+    for tr in LIFT_GRIDS if grids is None else grids:
+        t0 = time.perf_counter()
+        res = predict(problem, transcription=tr)
+        wall = time.perf_counter() - t0
+        ref = predict(problem, transcription=tr, guess=good.trajectory).objective
+        seen = [m.objective for m in res.minima] + [m["objective"] for m in res.exploration["minima"]]
+        rows.append(GridRow(transcription_label(tr), res.objective, min(ref, res.objective),
+                            tuple(round(j, 3) for j in seen), wall))
     return rows
