@@ -49,6 +49,20 @@ class InvalidProblemError(InvalidModelError):
         self.args = (f"{head}{n} problem{'s' if n != 1 else ''} in prediction problem:\n{lines}",)
 
 
+class EquilibriumError(InputError):
+    """No stable static equilibrium of the equipment exists (or was found) in the body's given pose.
+
+    ``items`` names the items that could not be balanced; the message says what to state instead.
+    """
+
+    def __init__(self, items, reason: str):
+        self.items = list(items)
+        self.reason = reason
+        super().__init__(f"static equilibrium of {', '.join(repr(i) for i in self.items)}: {reason}; state the "
+                         f"initial state of {'this item' if len(self.items) == 1 else 'these items'} explicitly "
+                         "(equipment_initial: item -> its q and v) instead of 'equilibrium'")
+
+
 class UnsupportedEquipmentError(InputError):
     """The requested solver does not support this item of equipment."""
 

@@ -25,14 +25,12 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Mapping, Sequence
 
-import casadi as ca
 import numpy as np
 
 from equipoise.system.assembly import System
-from equipoise.dynamics import kernel as K
-from equipoise.model.description import InvalidModelError
 from equipoise.prediction.objectives import Objective
 from equipoise.errors import InvalidProblemError
+from equipoise.prediction.equilibrium import static_equilibrium  # noqa: F401  (re-exported)
 
 
 
@@ -70,7 +68,7 @@ class PredictionProblem:
     """A predictive-dynamics problem on an assembled :class:`~equipoise.system.assembly.System`.
 
     ``equipment_initial``: ``"default"`` (each item's ``initial_state()``),
-    ``"equilibrium"`` (static equilibrium in the initial pose, which must
+    ``"equilibrium"`` (stable static equilibrium in the initial pose, :mod:`.equilibrium`, which must
     then prescribe every body coordinate) or a mapping item name →
     :class:`EquipmentState`.  ``joint_limits`` (lower, upper) and
     ``torque_limits`` (symmetric bound) override the model's, by coordinate.
@@ -238,34 +236,4 @@ def equipment_state_from(system: System, x0) -> dict[str, EquipmentState]:
     for e in system.equipment:
         s = system.equipment_slice(e.name)
         out[e.name] = EquipmentState(tuple(x0[s]), tuple(x0[n + s.start:n + s.stop]))
-    return out
-
-
-def static_equilibrium(system: System, q_primary: Sequence[float], *, tol: float = 1e-12) -> dict[str, np.ndarray]:
-    """Every item at rest in static equilibrium with the body held at ``q_primary`` (Newton's method).
-
-    Solves the equipment rows of ``ID(q, 0, 0) = 0`` for the equipment
-    coordinates, starting from their defaults; raises ``ValueError`` when
-    Newton's method does not converge in 50 steps.
-    """
-    n, m = system.nq, system.primary.nq
-    if n == m:
-        return {}
-    qe = ca.SX.sym("qe", n - m)
-    q = ca.vertcat(ca.DM(np.asarray(q_primary, float)), qe)
-    res = K.inverse_dynamics(system.model, q, ca.DM.zeros(n), ca.DM.zeros(n))[m:]
-    F = ca.Function("eq", [qe], [res, ca.jacobian(res, qe)])
-    x = np.concatenate([e.initial_state()[: e.nq] for e in system.equipment])
-    for _ in range(50):
-        r, J = (np.asarray(v, float) for v in F(x))
-        r = r.ravel()
-        if np.max(np.abs(r)) <= tol * max(1.0, float(np.max(np.abs(J)))):
-            break
-        x = x - np.linalg.solve(J, r)
-    else:
-        raise ValueError(f"static equilibrium of the equipment: Newton's method did not converge (residual {r})")
-    out = {}
-    for e in system.equipment:
-        s = system.equipment_slice(e.name)
-        out[e.name] = np.r_[x[s.start - m:s.stop - m], np.zeros(e.nq)]
     return out

@@ -44,6 +44,7 @@ from equipoise.prediction.coupling import Coupling, Simultaneous, Staggered
 from equipoise.prediction.mocap import MotionFileError, read_motion
 from equipoise.prediction.objectives import Effort, Objective, Tracking
 from equipoise.prediction.problem import EquipmentState, InvalidProblemError, PredictionProblem, StateTarget, equipment_state_from
+from equipoise.errors import EquilibriumError
 from equipoise.prediction.solve import SolverOptions
 from equipoise.prediction.transcription import Transcription
 
@@ -233,6 +234,11 @@ def build(doc: PredictionDocument, *, base: Path = Path("."), source: str = "pre
         final=None if c.final is None else _target(c.final, doc.horizon),
         waypoints=tuple(_target(w, np.nan) for w in c.waypoints), joint_limits=c.joint_limits,
         torque_limits=c.torque_limits, equipment_initial=equipment_initial, name=doc.name)
+    if equipment_initial == "equilibrium":  # found now, so that a failure names the file and key
+        try:
+            problem.equipment_x0()
+        except EquilibriumError as exc:
+            raise InvalidProblemError([f"constraints.equipment_initial: {exc}"], source=source) from None
     return PredictionSpec(problem, transcription, coupling, doc.starts, doc.seed, solver, doc.system.case,
                           doc.system.variant, x0)
 
