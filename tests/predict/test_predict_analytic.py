@@ -9,6 +9,7 @@ exactly: agreement to the solver tolerance.  Trapezoidal collocation is
 second order: the objective error falls by 4 per halving of h.
 """
 
+import casadi as ca
 import numpy as np
 import pytest
 
@@ -77,3 +78,21 @@ def test_structured_derivatives_match_automatic_ones(transcription, coupling):
     p = rng.normal(size=form.n_param * form.grid.times.size)
     d = check_derivatives(form.nlp, w, p, 0.8, rng.normal(size=form.nlp.ng))
     assert max(d.values()) < 1e-9, d
+
+
+def test_compiled_derivatives_equal_the_virtual_machine():
+    """``SolverOptions(compiled=True)``'s generated-C pointwise derivatives give the VM's values (1e-12)."""
+    from equipoise.codegen.cache import find_compiler
+
+    if find_compiler() is None:
+        pytest.skip("no C compiler")
+    case = get_case("two-link-smd", "intermediate")
+    names = case.system.primary.coordinate_names
+    pr = PredictionProblem(case.system, 0.5, (Effort(),), initial=StateTarget(0, dict(zip(names, (-0.7, 0.0)))))
+    nlp = Formulation(pr, HermiteSimpson(4), Simultaneous()).nlp
+    rng = np.random.default_rng(5)
+    w, p, lam = rng.normal(size=nlp.nw), np.zeros(0), rng.normal(size=nlp.ng)
+    vm, c = nlp.derivatives, nlp.compiled_derivatives
+    for key, args in (("jac_g", (w, p)), ("hess_lag", (w, p, 0.7, lam))):
+        a, b = (np.asarray(ca.densify(d[key](*args)[-1] if key == "jac_g" else d[key](*args))) for d in (vm, c))
+        assert np.max(np.abs(a - b)) <= 1e-12 * max(1.0, np.max(np.abs(a))), key

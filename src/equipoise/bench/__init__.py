@@ -15,6 +15,7 @@ BENCHMARKS = {
     "cosim": "equipoise.bench.cosim",
     "batch": "equipoise.bench.batch",
     "prediction": "equipoise.bench.prediction",
+    "prediction-scaling": "equipoise.bench.prediction_scaling",
 }
 
 

@@ -53,7 +53,7 @@ class Exploration:
     intervals: int = 30
     fold: float = 2.0
     refine: int = 2
-    refine_within: float = 0.1
+    refine_within: float = 0.25
     equipment_free: bool = True
 
     def __post_init__(self):

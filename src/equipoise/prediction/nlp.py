@@ -214,8 +214,20 @@ class StructuredNLP:
     @cached_property
     def derivatives(self) -> dict[str, ca.Function]:
         """The structured ``grad_f``, ``jac_g`` and ``hess_lag`` Functions (nlpsol's signatures)."""
+        return self._derivatives(False)
+
+    @cached_property
+    def compiled_derivatives(self) -> dict[str, ca.Function]:
+        """:attr:`derivatives` with the pointwise Jacobian and Hessian in generated C (the codegen cache)."""
+        return self._derivatives(True)
+
+    def _derivatives(self, compiled: bool) -> dict[str, ca.Function]:
         w, p, f, g = self.expressions
         _, _, jac, grad, hess = self._pointwise
+        if compiled:  # the two large ones; the gradient of the integrand is a few instructions
+            from equipoise.codegen.cache import compiled as to_c
+
+            jac, hess = to_c(jac), to_c(hess)
         Y, P = self._Y(w), self._P(p)
         c_row = ca.DM(self.c.reshape(1, -1))
         LY = grad.map(self.S)(Y, P)
@@ -234,12 +246,14 @@ class StructuredNLP:
                                ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
         return {"grad_f": grad_f, "jac_g": jac_g, "hess_lag": hess_lag}
 
-    def solver(self, options: dict, *, name: str = "predict", structured: bool = True) -> ca.Function:
-        """An IPOPT ``nlpsol`` for this NLP; ``structured=False`` lets CasADi differentiate instead."""
+    def solver(self, options: dict, *, name: str = "predict", structured: bool = True,
+               compiled: bool = False) -> ca.Function:
+        """An IPOPT ``nlpsol`` for this NLP; ``structured=False`` lets CasADi differentiate instead;
+        ``compiled=True`` evaluates the pointwise derivatives in generated C."""
         w, p, f, g = self.expressions
         opts = dict(options)
         if structured:
-            opts.update(self.derivatives)
+            opts.update(self.compiled_derivatives if compiled else self.derivatives)
         return ca.nlpsol(name, "ipopt", {"x": w, "p": p, "f": f, "g": g}, opts)
 
 

@@ -67,13 +67,21 @@ def _classify(status: str, stats: dict) -> bool:
 
 @dataclass(frozen=True)
 class SolverOptions:
-    """IPOPT settings.  ``structured=False`` lets CasADi differentiate the NLP itself (slower)."""
+    """IPOPT settings.  ``structured=False`` lets CasADi differentiate the NLP itself (slower).
+
+    ``compiled=True`` evaluates the pointwise Jacobian and Hessian in generated C
+    (:func:`equipoise.codegen.cache.compiled`; the VM where no compiler is found):
+    about 7× faster per evaluation on an 8-link chain, but the first build of a
+    new problem structure costs gcc seconds to tens of seconds (then cached), so
+    it is off by default.
+    """
 
     tol: float = 1e-10
     max_iter: int = 1000
     print_level: int = 0
     linear_solver: str = "mumps"
     structured: bool = True
+    compiled: bool = False
     ipopt: Mapping[str, object] = field(default_factory=dict)
 
     def options(self, *, warm: bool) -> dict:
@@ -160,7 +168,8 @@ class NLPSolver:
                     self._callback = _Progress(self.form.grid.nw, self.form.nlp.ng, self.lbg, self.ubg,
                                                self.on_iteration)
                 opts["iteration_callback"] = self._callback
-            self._solvers[warm] = self.form.nlp.solver(opts, structured=self.options.structured)
+            self._solvers[warm] = self.form.nlp.solver(opts, structured=self.options.structured,
+                                                       compiled=self.options.compiled)
         return self._solvers[warm]
 
     def solve(self, w0, p, *, warm: RawSolution | None = None) -> RawSolution:

@@ -14,6 +14,9 @@ zig-zag of the accelerations between samples is nearly invisible in θ and
 grows without bound), and since the free fall has zero torque the effort
 term does not bias the recovered motion.
 
+Chain lift (``chain_lift_problem``): the same task on an N-link chain with
+the arm's total length and mass, in 1.5 s: the scaling benchmark's problem.
+
 Lift (``lift_problem``): from hanging (``θ1 = −π/2, θ2 = 0``) to horizontal
 (``θ = 0``), at rest at both ends, in 0.9 s, at minimum effort, carrying the
 equipment (which starts in static equilibrium, at rest).
@@ -107,6 +110,27 @@ def lift_problem(system: System | None = None, *, horizon: float = HORIZON) -> P
     return PredictionProblem(system, horizon, (Effort(),), initial=StateTarget(0.0, q0, rest),
                              final=StateTarget(horizon, {c: 0.0 for c in names}, rest),
                              equipment_initial="equilibrium", name="lift")
+
+
+CHAIN_HORIZON = 1.5
+
+
+def chain_system(n_links: int, *, length: float = 2.1, mass: float = 2.0) -> System:
+    """A planar chain of ``n_links`` equal rods (the thesis arm's total length and mass) with the
+    thesis's spring-mass-damper at its tip, sliding along the last link."""
+    if int(n_links) != n_links or n_links < 1:
+        raise ValueError(f"n_links must be a positive integer, got {n_links}")
+    n = int(n_links)
+    from equipoise.model.builders import planar_chain
+
+    prim = planar_chain([length / n] * n, [mass / n] * n, name=f"chain{n}")
+    return assemble(prim, [SpringMassDamper("smd", f"tip{n}", **SMD_PARAMETERS)])
+
+
+def chain_lift_problem(n_links: int, *, horizon: float = CHAIN_HORIZON, **chain) -> PredictionProblem:
+    """The lift on an ``n_links`` chain (:func:`chain_system`): hanging to horizontal, at rest at both
+    ends, in ``horizon`` s, at minimum effort, the equipment starting in static equilibrium."""
+    return lift_problem(chain_system(n_links, **chain), horizon=horizon)
 
 
 def deviations(pred: Trajectory, ref: Trajectory) -> dict[str, float]:
