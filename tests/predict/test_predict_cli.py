@@ -123,3 +123,12 @@ def test_predict_lift_summary_lists_the_local_minima(tmp_path):
     assert summary["local_minima"][0]["objective"] == summary["objective"]
     assert [round(m["objective"], 1) for m in summary["exploration"]["minima"]] == [141.2, 171.2]
     assert "local minima" in res.output
+
+
+def test_predict_no_explore_is_the_single_interpolated_start(tmp_path):
+    out = tmp_path / "lift"
+    res = runner.invoke(app, ["predict", "two-link-smd", "--task", "lift", "--nodes", "100", "--no-explore",
+                              "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["exploration"] is None and abs(summary["objective"] - 171.19) < 0.01

@@ -95,7 +95,7 @@ def _ours(problem, **kw):
 
 
 def run(*, quick: bool = False, sizes=None) -> BenchTable:
-    sizes = sizes or ((2, 4) if quick else (2, 4, 8, 16))
+    sizes = sizes or ((2,) if quick else (2, 4, 8, 16))
     table = BenchTable(f"prediction scaling: N-link chain + SMD, hanging → horizontal in 1.5 s, "
                        f"Hermite–Simpson {INTERVALS}",
                        ["N", "solver", "CPU [s]", "wall [s]", "IPOPT iter", "objective", "status", "best J (N)"])

@@ -122,7 +122,7 @@ class _Display:
 
 
 def run_predict(target_arg: str, *, case, task, transcription, nodes, control_points, coupling, relaxation,
-                exchange, omega, objective, track, starts, out: Path, console: Console) -> dict:
+                exchange, omega, objective, track, starts, out: Path, console: Console, explore: bool = True) -> dict:
     from equipoise.prediction import predict
     from equipoise.prediction.spec import is_prediction_file, load_prediction
     from equipoise.prediction.tasks import deviations
@@ -154,7 +154,8 @@ def run_predict(target_arg: str, *, case, task, transcription, nodes, control_po
     console.print(f"[bold]{label}[/bold] — {tr.name} ({tr.intervals} intervals), {cp.name} coupling")
     with console.status("building the NLP") as status:
         disp = _Display(console, status)
-        result = predict(problem, transcription=tr, coupling=cp, starts=starts or 1, seed=seed, solver=solver,
+        extra = {} if explore else {"explore": None}
+        result = predict(problem, transcription=tr, coupling=cp, starts=starts or 1, seed=seed, solver=solver, **extra,
                          on_iteration=disp.ipopt, on_coupling=disp.coupling if cp.name == "staggered" else None)
     traj = result.trajectory
     summary = {"problem": problem.name, **result.summary()}
@@ -268,14 +269,15 @@ def register(app, console: Console) -> None:
         omega: Optional[float] = typer.Option(None, "--omega", help="staggered: relaxation factor (default 0.5)"),
         objective: str = typer.Option("effort", "--objective", help="free-fall: effort or track (follow-mocap)"),
         track: Optional[Path] = typer.Option(None, "--track", help="motion to track (.csv, .sto, .mot) for --objective track"),
-        starts: Optional[int] = typer.Option(None, "--starts", help="number of starts (the best is kept)"),
+        starts: Optional[int] = typer.Option(None, "--starts", help="starts on the grid (default 1; more add perturbed starts, the best is kept)"),
+        explore: bool = typer.Option(True, "--explore/--no-explore", help="first explore a coarse grid from several starts and refine its best minima (default; simultaneous coupling)"),
         out: Path = typer.Option(Path("out/predict"), "--out", help="output folder"),
     ) -> None:
         """Predict a motion by optimization; write solution.csv, summary.json and plots to --out."""
         run_guarded(lambda: run_predict(target, case=case, task=task, transcription=transcription, nodes=nodes,
                                         control_points=control_points, coupling=coupling, relaxation=relaxation,
                                         exchange=exchange, omega=omega, objective=objective, track=track,
-                                        starts=starts, out=out, console=console))
+                                        starts=starts, explore=explore, out=out, console=console))
 
     @app.command("predict-sweep")
     def predict_sweep_cmd(

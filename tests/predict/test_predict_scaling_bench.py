@@ -1,0 +1,15 @@
+"""The ``prediction-scaling`` benchmark in quick mode (the 2-link chain): well formed, and the
+defaults reach the best objective any row found (no timing asserted)."""
+
+from equipoise.bench import BENCHMARKS, run_benchmark
+
+
+def test_prediction_scaling_quick_table():
+    assert "prediction-scaling" in BENCHMARKS
+    t = run_benchmark("prediction-scaling", quick=True)
+    rows = {r[1]: r for r in t.rows}
+    assert set(rows) == {"predict (defaults)", "predict, explore=None", "plain CasADi Opti + ABA"}
+    assert all(r[0] == 2 and r[6] == "Solve_Succeeded" for r in t.rows)
+    best = rows["predict (defaults)"][7]
+    assert rows["predict (defaults)"][5] <= best * (1 + 1e-6)
+    assert any("load average" in n for n in t.notes)
