@@ -123,6 +123,9 @@ def test_predict_lift_summary_lists_the_local_minima(tmp_path):
     assert summary["local_minima"][0]["objective"] == summary["objective"]
     assert [round(m["objective"], 1) for m in summary["exploration"]["minima"]] == [141.2, 171.2]
     assert "local minima" in res.output
+    timing = summary["timing"]  # IPOPT's split: function evaluations within the solve
+    assert 0 < timing["evaluations_wall_s"] <= timing["nlp_solve_wall_s"]
+    assert {"hess_l", "jac_g"} <= set(timing["evaluations_wall_s_by_function"])
 
 
 def test_predict_no_explore_is_the_single_interpolated_start(tmp_path):

@@ -65,6 +65,18 @@ class PredictionResult:
     minima: list = field(default_factory=list)  # LocalMinimum, best first: distinct minima on this grid
     exploration: dict | None = None  # the coarse-grid starts and minima (see equipoise.prediction.explore)
 
+    def timing(self) -> dict:
+        """Where the kept solve's time went: IPOPT's function evaluations (wall and CPU, per function)
+        against the whole NLP solve; the rest is IPOPT itself, chiefly the KKT factorisations."""
+        st = self.stats
+        wall = {k[len("t_wall_nlp_"):]: v for k, v in st.items() if k.startswith("t_wall_nlp_")}
+        cpu = {k[len("t_proc_nlp_"):]: v for k, v in st.items() if k.startswith("t_proc_nlp_")}
+        total = st.get("nlp_solve_wall_time_s", float("nan"))
+        ev = float(sum(wall.values()))
+        return {"nlp_solve_wall_s": total, "evaluations_wall_s": ev, "evaluations_cpu_s": float(sum(cpu.values())),
+                "evaluations_fraction": ev / total if total and total > 0 else float("nan"),
+                "evaluations_wall_s_by_function": wall}
+
     def summary(self) -> dict:
         """The JSON-ready statistics (``summary.json``)."""
         return {
@@ -75,6 +87,7 @@ class PredictionResult:
             "transcription": self.transcription, "coupling": self.coupling, "layout": self.layout,
             "residual_history": list(self.residual_history), "omega_history": list(self.omega_history),
             "starts": [s.to_dict() for s in self.starts],
+            "timing": self.timing(),
             "local_minima": [m.to_dict() for m in self.minima],
             "exploration": self.exploration,
         }
