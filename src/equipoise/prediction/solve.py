@@ -275,20 +275,42 @@ def predict(problem: PredictionProblem, *, transcription: Transcription | None =
     coupling = coupling or Simultaneous()
     options = solver or SolverOptions()
     wall0 = time.perf_counter()
-    explored = None
+    explored, solvers = None, {}
+
+    def make_solver(f):
+        solvers[f] = NLPSolver(f, options, on_iteration if f.transcription == transcription else None)
+        return solvers[f]
+
     if explore is not None and guess is None and isinstance(coupling, Simultaneous):
-        explored = explore_coarse(problem, explore, lambda f: NLPSolver(f, options))
+        if isinstance(transcription, HermiteSimpson) and transcription.intervals <= explore.intervals:
+            explore = replace(explore, intervals=transcription.intervals)  # explore on the user's grid itself
+        explored = explore_coarse(problem, explore, make_solver)
+    # on the user's own grid the exploration's solutions are final: nothing to refine
+    same_grid = explored is not None and explored.coarse.transcription == transcription
     t_build = time.perf_counter()
-    form = Formulation(problem, transcription, coupling)
-    nlp_solver = NLPSolver(form, options, on_iteration)
+    form = explored.coarse if same_grid else Formulation(problem, transcription, coupling)
+    nlp_solver = solvers.get(form) or NLPSolver(form, options, on_iteration)
     build_time = time.perf_counter() - t_build
     base, warm, w_warm = _base_guess(form, guess)
-    candidates = _explored_starts(form, explored, explore) or [("interpolated" if guess is None else "given", base)]
+    reports, outcomes, errors = [], [], []
+    if same_grid:
+        candidates = []
+        for label, out, wall_s in explored.starts:
+            k = len(reports)
+            if isinstance(out, Exception):
+                status = out.return_status if isinstance(out, SolverFailedError) else type(out).__name__
+                reports.append(StartReport(k, "failed", status, float("nan"), 0, wall_s, label=label))
+                errors.append(out)
+                continue
+            reports.append(StartReport(k, SUCCESS[out.return_status], out.return_status, out.objective,
+                                       out.iterations, wall_s, label=label))
+            outcomes.append((k, _Outcome(out, nlp_iterations=out.iterations, wall_time_s=wall_s)))
+    else:
+        candidates = _explored_starts(form, explored, explore) or [("interpolated" if guess is None else "given", base)]
     rng = np.random.default_rng(seed)
     candidates += [(f"perturbed {s}", perturbed_guess(form, base, rng, perturbation)) for s in range(1, int(starts))]
-    n_total = len(candidates)
-    reports, outcomes, errors = [], [], []
-    for s, (label, g) in enumerate(candidates):
+    n_total = len(candidates) + len(reports)
+    for s, (label, g) in enumerate(candidates, start=len(reports)):
         w0 = w_warm if (s == 0 and w_warm is not None) else form.grid.pack(g)
         t0 = time.perf_counter()
         try:
@@ -323,7 +345,7 @@ def predict(problem: PredictionProblem, *, transcription: Transcription | None =
         wall_time_s=best.wall_time_s if n_total == 1 and explored is None else wall, build_time_s=build_time,
         trajectory=traj, transcription=transcription.name, coupling=coupling.name, layout=form.layout, w=best.sol.w,
         lam_x=best.sol.lam_x, lam_g=best.sol.lam_g, residual_history=best.residuals, omega_history=best.omegas,
-        starts=reports, minima=minima, exploration=_exploration_report(explored),
+        starts=reports, minima=minima, exploration=None if same_grid else _exploration_report(explored),
         stats={**best.sol.stats, "nlp_solve_wall_time_s": best.sol.wall_time_s})
 
 
