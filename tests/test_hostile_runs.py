@@ -192,5 +192,5 @@ def test_static_equilibrium_without_stiffness_is_a_clear_error():
 
     c = get_case("two-link-smd", "vertical")
     system = assemble(c.system.primary, [SpringMassDamper("smd", "tip2", mass=0.2, k=0.0, c=1.0)])
-    with pytest.raises(InputError, match="k = 0"):
+    with pytest.raises(InputError, match="no equilibrium found.*neither a spring"):
         static_equilibrium(system, [0.3, 0.2])

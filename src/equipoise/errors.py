@@ -51,6 +51,18 @@ class InvalidProblemError(InvalidModelError):
 
 class ModelImportError(InputError):
     """A URDF or MJCF file holds something an equipoise tree cannot represent; the message names the elements."""
+class EquilibriumError(InputError):
+    """No stable static equilibrium of the equipment exists (or was found) in the body's given pose.
+
+    ``items`` names the items that could not be balanced; the message says what to state instead.
+    """
+
+    def __init__(self, items, reason: str):
+        self.items = list(items)
+        self.reason = reason
+        super().__init__(f"static equilibrium of {', '.join(repr(i) for i in self.items)}: {reason}; state the "
+                         f"initial state of {'this item' if len(self.items) == 1 else 'these items'} explicitly "
+                         "(equipment_initial: item -> its q and v) instead of 'equilibrium'")
 
 
 class UnsupportedEquipmentError(InputError):

@@ -128,6 +128,8 @@ def test_predict_sweep_lists_are_space_separated_like_study(monkeypatch, tmp_pat
     assert [(list(m), list(k)) for m, k in seen] == [([0.2, 0.5], [1e3, 1e4])] * 3
     res = runner.invoke(app, ["predict-sweep", "--masses", "heavy", "--out", str(tmp_path)])
     assert res.exit_code == 2 and "Invalid value for '--masses'" in " ".join(res.output.split())  # typer's check
+
+
 def test_intervals_sets_the_grid_and_nodes_is_its_alias(tmp_path):
     """``--intervals`` counts intervals (the grid has intervals + 1 nodes); ``--nodes`` still means the same."""
     f = tmp_path / "lift.yaml"
@@ -139,3 +141,27 @@ def test_intervals_sets_the_grid_and_nodes_is_its_alias(tmp_path):
         assert json.loads((out / "summary.json").read_text())["layout"].startswith("hermite-simpson, N = 10:")
     res = runner.invoke(app, ["predict", "--help"])
     assert "--intervals" in res.output
+
+
+def test_predict_lift_summary_lists_the_local_minima(tmp_path):
+    """At 100 intervals a lone interpolated start finds the worse basin (J ≈ 171.2); the default does not."""
+    out = tmp_path / "lift"
+    res = runner.invoke(app, ["predict", "two-link-smd", "--task", "lift", "--nodes", "100", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    summary = json.loads((out / "summary.json").read_text())
+    assert abs(summary["objective"] - 141.2055) < 1e-3
+    assert summary["local_minima"][0]["objective"] == summary["objective"]
+    assert [round(m["objective"], 1) for m in summary["exploration"]["minima"]] == [141.2, 171.2]
+    assert "local minima" in res.output
+    timing = summary["timing"]  # IPOPT's split: function evaluations within the solve
+    assert 0 < timing["evaluations_wall_s"] <= timing["nlp_solve_wall_s"]
+    assert {"hess_l", "jac_g"} <= set(timing["evaluations_wall_s_by_function"])
+
+
+def test_predict_no_explore_is_the_single_interpolated_start(tmp_path):
+    out = tmp_path / "lift"
+    res = runner.invoke(app, ["predict", "two-link-smd", "--task", "lift", "--nodes", "100", "--no-explore",
+                              "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["exploration"] is None and abs(summary["objective"] - 171.19) < 0.01

@@ -66,7 +66,7 @@ def test_prediction_report_leads_with_what_was_asked_and_what_came_out(free_fall
     assert headings[:3] == ["What was asked", "What came out", "Figures"], headings
     for phrase in ("horizon [s]", "boundary conditions and waypoints", "waypoint 1", "joint limits",
                    "objective J = Σ weight · term", "objective per term", "torque per joint", "peak |τ|", "RMS τ",
-                   "constraint violation", "solve wall time [s]", "One start: other local minima were not searched"):
+                   "constraint violation", "solve wall time [s]", "distinct local minima the solve found"):
         assert phrase in text, phrase
     summary = json.loads((free_fall / "summary.json").read_text())
     peak = max(abs(Trajectory.from_csv(free_fall / "trajectory.csv")["tau_theta1"]))
@@ -88,7 +88,7 @@ def test_rms_torque_is_the_time_rms(free_fall):
 
 def test_problem_file_on_a_scenario_animates_and_lists_its_minima(tmp_path):
     """A problem file naming a scenario: the folder records the file (and its SHA-256), so animate rebuilds it;
-    two starts: the report lists the local minima they found."""
+    the report lists the local minima the solve found."""
     work = tmp_path / "ex"
     shutil.copytree(EXAMPLES / "scenarios", work / "scenarios")
     (work / "predictions").mkdir()
@@ -101,9 +101,12 @@ def test_problem_file_on_a_scenario_animates_and_lists_its_minima(tmp_path):
     assert res.exit_code == 0, res.output
     summary = json.loads((out / "summary.json").read_text())
     assert summary["target"]["prediction"] == str(f.resolve()) and summary["target"]["prediction_sha256"]
-    assert sum(len(m["starts"]) for m in summary["local_minima"]) == len(summary["starts"]) == 2
+    # the minima the solve found (its coarse exploration and the starts on the file's grid), best first
+    minima = summary["local_minima"]
+    assert minima and all(m["starts"] for m in minima)
+    assert [m["objective"] for m in minima] == sorted(m["objective"] for m in minima)
     report = _text(out / "report.html")
-    assert "local minima found by 2 starts" in report and "equilibrium" in report
+    assert "distinct local minima the solve found" in report and "equilibrium" in report
     assert "60" in report  # the torque limits of the file
     res = runner.invoke(app, ["animate", str(out), "--out", str(tmp_path / "a.gif"), "--fps", "5"])
     assert res.exit_code == 0, res.output

@@ -22,6 +22,7 @@ BENCHMARKS = {
     "batch": "equipoise.bench.batch",
     "prediction": "equipoise.bench.prediction",
     "humans": "equipoise.bench.humans",
+    "prediction-scaling": "equipoise.bench.prediction_scaling",
     "sweep": "equipoise.bench.sweep",
 }
 

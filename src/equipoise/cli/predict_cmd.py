@@ -102,7 +102,7 @@ class _Display:
 
 
 def run_predict(target_arg: str, *, case, task, transcription, nodes, control_points, coupling, relaxation,
-                exchange, omega, objective, track, starts, out: Path, console: Console) -> dict:
+                exchange, omega, objective, track, starts, out: Path, console: Console, explore: bool = True) -> dict:
     from equipoise.prediction import predict
     from equipoise.prediction.spec import is_prediction_file, load_prediction
     from equipoise.prediction.tasks import deviations
@@ -137,7 +137,8 @@ def run_predict(target_arg: str, *, case, task, transcription, nodes, control_po
     console.print(f"[bold]{label}[/bold] — {tr.name} ({tr.intervals} intervals), {cp.name} coupling")
     with console.status("building the NLP") as status:
         disp = _Display(console, status)
-        result = predict(problem, transcription=tr, coupling=cp, starts=starts or 1, seed=seed, solver=solver,
+        extra = {} if explore else {"explore": None}
+        result = predict(problem, transcription=tr, coupling=cp, starts=starts or 1, seed=seed, solver=solver, **extra,
                          on_iteration=disp.ipopt, on_coupling=disp.coupling if cp.name == "staggered" else None)
     traj = result.trajectory
     summary = {"problem": problem.name, **result.summary()}
@@ -175,8 +176,14 @@ def _report(console: Console, result, summary: dict, files: dict) -> None:
         table.add_row(*r)
     console.print(table)
     if len(result.starts) > 1:
-        console.print("starts: " + ", ".join(f"#{s.index} {s.status} J={s.objective:.6g}{' (best)' if s.best else ''}"
-                                             for s in result.starts))
+        console.print("starts: " + ", ".join(f"#{s.index} {s.label} {s.status} J={s.objective:.6g}"
+                                             f"{' (best)' if s.best else ''}" for s in result.starts))
+    if result.exploration is not None:
+        ex = result.exploration
+        console.print(f"local minima on the coarse grid ({ex['grid']}): " + ", ".join(
+            f"J={m['objective']:.6g} ({', '.join(m['starts'])})" for m in ex["minima"]))
+    console.print("local minima on this grid: " + ", ".join(
+        f"J={m.objective:.6g}{' (kept)' if m.best else ''}" for m in result.minima))
     console.print(f"wrote {files['trajectory'].parent}/: trajectory.csv, .h5, .sto, coordinates.mot, summary.json, "
                   f"plots{', animation.gif' if 'animation' in files else ''}")
     console.print(f"report: {files['report']}", soft_wrap=True, highlight=False)
@@ -241,7 +248,8 @@ def register(app, console: Console) -> None:
         omega: Optional[float] = typer.Option(None, "--omega", help="staggered: relaxation factor (default 0.5)"),
         objective: str = typer.Option("effort", "--objective", help="free-fall: effort or track (follow-mocap)"),
         track: Optional[Path] = typer.Option(None, "--track", help="motion to track (.csv, .sto, .mot) for --objective track"),
-        starts: Optional[int] = typer.Option(None, "--starts", help="number of starts (the best is kept)"),
+        starts: Optional[int] = typer.Option(None, "--starts", help="starts on the grid (default 1; more add perturbed starts, the best is kept)"),
+        explore: bool = typer.Option(True, "--explore/--no-explore", help="first explore a coarse grid from several starts and refine its best minima (default; simultaneous coupling)"),
         out: Path = typer.Option(Path("out/predict"), "--out", help="output folder"),
     ) -> None:
         """Predict a motion by optimization; write trajectory.csv/.h5/.sto, coordinates.mot, summary.json, plots,
@@ -249,7 +257,7 @@ def register(app, console: Console) -> None:
         run_guarded(lambda: run_predict(target, case=case, task=task, transcription=transcription, nodes=nodes,
                                         control_points=control_points, coupling=coupling, relaxation=relaxation,
                                         exchange=exchange, omega=omega, objective=objective, track=track,
-                                        starts=starts, out=out, console=console))
+                                        starts=starts, explore=explore, out=out, console=console))
 
     @app.command("predict-sweep")
     def predict_sweep_cmd(

@@ -162,17 +162,25 @@ def torque_stats(traj: Trajectory, problem) -> dict[str, dict[str, float]]:
 
 
 def local_minima(result) -> list[dict]:
-    """The distinct local minima the starts found, best first: objective, how many starts, which."""
+    """The distinct local minima the solve found, best first: objective, grid, and the starts that reached it.
+
+    The solve's own list (:attr:`PredictionResult.minima`: its exploration of a
+    coarse grid and the starts on the user's grid) when it has one; else the
+    starts' objectives grouped to a relative tolerance.
+    """
+    if getattr(result, "minima", None):
+        return [{"objective": float(m.objective), "grid": m.grid, "starts": list(m.starts), "best": bool(m.best)}
+                for m in result.minima]
     found: list[dict] = []
     for s in result.starts:
         if s.status not in ("success", "acceptable") or not np.isfinite(s.objective):
             continue
         for m in found:
             if abs(s.objective - m["objective"]) <= SAME_MINIMUM_RTOL * max(1.0, abs(m["objective"])):
-                m["starts"].append(s.index)
+                m["starts"].append(f"#{s.index}")
                 break
         else:
-            found.append({"objective": float(s.objective), "starts": [s.index]})
+            found.append({"objective": float(s.objective), "starts": [f"#{s.index}"]})
     return sorted(found, key=lambda m: m["objective"])
 
 
@@ -235,11 +243,13 @@ def prediction_sections(problem, result, traj: Trajectory, files: Mapping[str, P
                           [[c, d["unit"], d["peak_abs"], d["rms"]] for c, d in tq.items()],
                           "torque per joint (RMS: sqrt of ∫τ² dt / T)"))
     minima = extra["local_minima"]
-    if len(result.starts) > 1 and minima:
-        came.append(Table(("local minimum", "objective J", "starts that found it"),
-                          [[i + 1, m["objective"], ", ".join(f"#{k}" for k in m["starts"])] for i, m in enumerate(minima)],
-                          f"local minima found by {len(result.starts)} starts (the best is kept)"))
-    elif len(result.starts) <= 1:
+    searched = len(result.starts) > 1 or getattr(result, "exploration", None) is not None
+    if searched and minima:
+        came.append(Table(("local minimum", "objective J", "grid", "starts that found it"),
+                          [[i + 1, m["objective"], m.get("grid", ""), ", ".join(map(str, m["starts"]))]
+                           for i, m in enumerate(minima)],
+                          "distinct local minima the solve found (the best is kept)"))
+    elif not searched:
         came.append(Text("One start: other local minima were not searched for."))
     dev = extra.get("deviations_from_reference")
     if dev:
