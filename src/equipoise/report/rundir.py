@@ -5,6 +5,7 @@
     trajectory.csv      the column contract (see :mod:`.trajectory`), full precision
     trajectory.h5       the same columns with units, metadata and status (:mod:`.hdf5`)
     trajectory.sto      every column for OpenSim, radians (:mod:`.opensim`)
+    states.sto          coordinates and speeds as OpenSim/Moco states (:mod:`.opensim_states`)
     coordinates.mot     the coordinates for OpenSim, angles in degrees (inDegrees=yes)
     summary.json        status, metadata (model, options, solver statistics, energy
                         balance, versions, ``target``), units, final state, files
@@ -35,6 +36,7 @@ from typing import Callable, Mapping
 import numpy as np
 
 from equipoise.results.opensim import check_sto_labels
+from equipoise.results.opensim_states import write_states_sto
 from equipoise.report.plots import plot_coordinates, plot_torques, plot_wrenches, save_figure, torque_columns
 from equipoise.report.html import Image, KeyValues, Links, Section, Table, Text, write_report
 from equipoise.results.jsonable import write_json
@@ -88,6 +90,7 @@ def write_run_files(traj: Trajectory, out: Path, *, system=None, reference: Traj
     }
     coords = [c for c in traj.meta.get("coordinates", []) if c in traj]
     if coords:
+        files["states_sto"] = write_states_sto(traj, out / "states.sto", coordinates=coords)
         files["coordinates_mot"] = traj.save(out / "coordinates.mot", columns=coords, in_degrees=True)
     # the animation renders in a child process while this one writes the figures and the report
     gif = (start_animation(system, traj, out / ANIMATION, reference=reference,
