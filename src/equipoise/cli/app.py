@@ -17,6 +17,7 @@ from rich.table import Table
 from equipoise.cli.common import UserError, resolve, run_guarded
 from equipoise.cli.cosim_cmd import study_cosim_cmd, study_stability_cmd
 from equipoise.cli.human_cmd import register as register_humans
+from equipoise.cli.ik_cmd import register as register_ik
 from equipoise.cli.predict_cmd import register as register_predict
 from equipoise.cli.study_cmd import MultiValueGroup, study_app
 from equipoise.cli.sweep_cmd import register as register_sweep
@@ -141,6 +142,7 @@ study_app.command("stability")(study_stability_cmd)
 app.add_typer(study_app, name="study")
 register_predict(app, console)
 register_humans(app, console)
+register_ik(app, console)
 register_sweep(app, console)
 
 
