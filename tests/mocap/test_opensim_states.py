@@ -84,3 +84,11 @@ def test_opensim_reads_states_with_speeds(tmp_path):
     assert not got["nan_speed"]
     np.testing.assert_array_equal(np.array(got["u"]), np.column_stack([traj["theta1_dot"], traj["smd.r_dot"]]))
     np.testing.assert_array_equal(np.array(got["q"]), np.column_stack([traj["theta1"], traj["smd.r"]]))
+
+
+def test_run_folder_without_rates_has_no_states_file(tmp_path):
+    from equipoise.report.rundir import write_run
+
+    traj = _traj()
+    files = write_run(traj.select(["theta1", "smd.r"]), tmp_path / "run", animation=False)
+    assert "states_sto" not in files and "coordinates_mot" in files

@@ -17,7 +17,7 @@ from equipoise.results import Trajectory
 runner = CliRunner()
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
-RUN_FILES = ("trajectory.csv", "trajectory.h5", "trajectory.sto", "coordinates.mot", "summary.json",
+RUN_FILES = ("trajectory.csv", "trajectory.h5", "trajectory.sto", "states.sto", "coordinates.mot", "summary.json",
              "coordinates.png", "joint_torques.png", "animation.gif", "report.html")
 PREDICTION_FIGURES = ("theta.png", "theta_dot.png", "tau.png", "equipment.png", "reaction_force.png")
 

@@ -18,7 +18,7 @@ from equipoise.results.runfolder import write_manifest
 
 runner = CliRunner()
 
-RUN_FILES = {"trajectory.csv", "trajectory.h5", "trajectory.sto", "coordinates.mot", "summary.json",
+RUN_FILES = {"trajectory.csv", "trajectory.h5", "trajectory.sto", "states.sto", "coordinates.mot", "summary.json",
              "coordinates.png", "equipment_loads.png", "animation.gif", "report.html", "manifest.json"}
 
 

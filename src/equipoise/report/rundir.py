@@ -5,7 +5,8 @@
     trajectory.csv      the column contract (see :mod:`.trajectory`), full precision
     trajectory.h5       the same columns with units, metadata and status (:mod:`.hdf5`)
     trajectory.sto      every column for OpenSim, radians (:mod:`.opensim`)
-    states.sto          coordinates and speeds as OpenSim/Moco states (:mod:`.opensim_states`)
+    states.sto          coordinates and speeds as OpenSim/Moco states (:mod:`.opensim_states`;
+                        when the run has every coordinate's rate)
     coordinates.mot     the coordinates for OpenSim, angles in degrees (inDegrees=yes)
     summary.json        status, metadata (model, options, solver statistics, energy
                         balance, versions, ``target``), units, final state, files
@@ -89,8 +90,9 @@ def write_run_files(traj: Trajectory, out: Path, *, system=None, reference: Traj
         "trajectory_sto": traj.save(out / "trajectory.sto"),
     }
     coords = [c for c in traj.meta.get("coordinates", []) if c in traj]
-    if coords:
+    if coords and all(c + "_dot" in traj for c in coords):
         files["states_sto"] = write_states_sto(traj, out / "states.sto", coordinates=coords)
+    if coords:
         files["coordinates_mot"] = traj.save(out / "coordinates.mot", columns=coords, in_degrees=True)
     # the animation renders in a child process while this one writes the figures and the report
     gif = (start_animation(system, traj, out / ANIMATION, reference=reference,
