@@ -70,3 +70,14 @@ def test_ik_user_errors_exit_2(tmp_path):
         assert message in r.output.replace("\n", ""), (args, r.output)
         assert r.exception is None or isinstance(r.exception, SystemExit)
     assert not (tmp_path / "out").exists()
+
+
+def test_predict_tracks_markers_through_ik(tmp_path):
+    out = tmp_path / "follow"
+    r = runner.invoke(app, ["predict", "two-link-smd", "--case", "intermediate", "--objective", "track",
+                            "--track", str(EXAMPLE / "swing.trc"), "--intervals", "90", "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    pred, truth = Trajectory.from_csv(out / "trajectory.csv"), Trajectory.from_csv(EXAMPLE / "swing_truth.csv")
+    assert json.loads((out / "summary.json").read_text())["status"] == "success"
+    for c in ("theta1", "theta2"):  # 1 mm marker noise: the IK angles are within ~2e-3 rad RMS
+        assert np.sqrt(np.mean((pred[c] - np.interp(pred.time, truth.time, truth[c])) ** 2)) < 3e-3

@@ -74,7 +74,7 @@ def simulate_cmd(
     rtol: Optional[float] = typer.Option(None, "--rtol", help="reference: CVODES relative tolerance (default 1e-12)"),
     atol: Optional[float] = typer.Option(None, "--atol", help="reference: CVODES absolute tolerance (default 1e-14)"),
 ) -> None:
-    """Simulate a case or scenario; write trajectory.csv/.h5/.sto, coordinates.mot, summary.json, plots,
+    """Simulate a case or scenario; write trajectory.csv/.h5/.sto, states.sto, coordinates.mot, summary.json, plots,
     animation.gif and report.html to --out (cosim: also coupling.csv)."""
     from equipoise.cli.simulate_cmd import torque_input
 

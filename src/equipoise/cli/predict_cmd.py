@@ -61,7 +61,7 @@ def _coupling(kind: str, relaxation: str | None, exchange: str | None, omega: fl
 
 def _task(target: Target, task: str, objective: str, track: Path | None):
     """``(problem, start state for the reference, or None)`` for a case or scenario."""
-    from equipoise.prediction import Tracking, read_motion
+    from equipoise.prediction import Tracking
     from equipoise.prediction.tasks import TASKS, free_fall_problem, lift_problem, reference_free_fall
 
     if task not in TASKS:
@@ -79,10 +79,26 @@ def _task(target: Target, task: str, objective: str, track: Path | None):
             raise UserError("--track FILE needs --objective track")
         from dataclasses import replace
 
-        problem = replace(problem, objectives=(Tracking(read_motion(track), problem.coordinates),
+        problem = replace(problem, objectives=(Tracking(_tracked_motion(target, track), problem.coordinates),
                                                *problem.objectives[1:]),
                           name=f"follow-mocap ({track.name})")
     return problem, target.x0
+
+
+def _tracked_motion(target: Target, track: Path):
+    """The motion ``--track`` names: a motion file, or markers (``.c3d``, ``.trc``) turned into the body's angles by IK."""
+    from equipoise.prediction import read_motion
+
+    if track.suffix.lower() not in (".c3d", ".trc"):
+        return read_motion(track)
+    from equipoise.errors import RunError
+    from equipoise.prediction.ik import inverse_kinematics
+    from equipoise.results.markers import read_markers
+
+    ik = inverse_kinematics(target.system.primary, read_markers(track))
+    if not ik.ok:
+        raise RunError(f"{track}: inverse kinematics did not converge in {int((~ik.converged).sum())} frames")
+    return ik.to_motion()
 
 
 class _Display:
@@ -177,7 +193,7 @@ def _report(console: Console, result, summary: dict, files: dict) -> None:
     if len(result.starts) > 1:
         console.print("starts: " + ", ".join(f"#{s.index} {s.status} J={s.objective:.6g}{' (best)' if s.best else ''}"
                                              for s in result.starts))
-    console.print(f"wrote {files['trajectory'].parent}/: trajectory.csv, .h5, .sto, coordinates.mot, summary.json, "
+    console.print(f"wrote {files['trajectory'].parent}/: trajectory.csv, .h5, .sto, states.sto, coordinates.mot, summary.json, "
                   f"plots{', animation.gif' if 'animation' in files else ''}")
     console.print(f"report: {files['report']}", soft_wrap=True, highlight=False)
 
@@ -240,11 +256,11 @@ def register(app, console: Console) -> None:
         exchange: Optional[str] = typer.Option(None, "--exchange", help="staggered: wrench (default, the thesis) or state"),
         omega: Optional[float] = typer.Option(None, "--omega", help="staggered: relaxation factor (default 0.5)"),
         objective: str = typer.Option("effort", "--objective", help="free-fall: effort or track (follow-mocap)"),
-        track: Optional[Path] = typer.Option(None, "--track", help="motion to track (.csv, .sto, .mot) for --objective track"),
+        track: Optional[Path] = typer.Option(None, "--track", help="motion to track (.csv, .sto, .mot), or markers (.c3d, .trc: the body's angles by inverse kinematics), for --objective track"),
         starts: Optional[int] = typer.Option(None, "--starts", help="number of starts (the best is kept)"),
         out: Path = typer.Option(Path("out/predict"), "--out", help="output folder"),
     ) -> None:
-        """Predict a motion by optimization; write trajectory.csv/.h5/.sto, coordinates.mot, summary.json, plots,
+        """Predict a motion by optimization; write trajectory.csv/.h5/.sto, states.sto, coordinates.mot, summary.json, plots,
         animation.gif and report.html to --out."""
         run_guarded(lambda: run_predict(target, case=case, task=task, transcription=transcription, nodes=nodes,
                                         control_points=control_points, coupling=coupling, relaxation=relaxation,

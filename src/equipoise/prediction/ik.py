@@ -33,6 +33,7 @@ import numpy as np
 
 from equipoise.errors import InputError
 from equipoise.model.description import Model
+from equipoise.prediction.mocap import MotionData
 from equipoise.results.markers import MarkerData
 from equipoise.results.trajectory import Trajectory
 
@@ -86,6 +87,11 @@ class IKResult:
         """Largest distance per marker over the frames where it was seen (m)."""
         return {m: float(np.nanmax(self.residual[:, j])) if np.isfinite(self.residual[:, j]).any()
                 else float("nan") for j, m in enumerate(self.markers)}
+
+    def to_motion(self) -> MotionData:
+        """The angles as the :class:`~equipoise.prediction.mocap.MotionData` a ``Tracking`` objective follows (SI)."""
+        return MotionData(self.time, {c: self.q[:, i] for i, c in enumerate(self.coordinates)}, False,
+                          str(self.meta.get("markers_source") or "inverse kinematics"))
 
     def to_trajectory(self) -> Trajectory:
         """The angles as a :class:`~equipoise.results.Trajectory` (``time`` and one column per coordinate)."""
