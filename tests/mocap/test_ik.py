@@ -132,6 +132,8 @@ def test_bad_inputs_are_one_clear_error():
         inverse_kinematics(arm, other, sites={"a": "elbow"})
     with pytest.raises(InputError, match="weight"):
         inverse_kinematics(arm, mk, weights={"tip1": -1})
+    with pytest.raises(InputError, match="tol must be a positive"):
+        inverse_kinematics(arm, mk, tol=0.0)
     with pytest.raises(InputError, match="q0"):
         inverse_kinematics(arm, mk, q0=[0.0])
     r = inverse_kinematics(arm, other, sites={"a": "tip1", "b": "tip2"}, q0=[-0.7, 0.5])

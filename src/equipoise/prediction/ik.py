@@ -169,6 +169,8 @@ def inverse_kinematics(model: Model, markers: MarkerData, *, sites: Mapping[str,
     """
     import casadi as ca
 
+    if not (np.isfinite(tol) and tol > 0):
+        raise InputError(f"tol must be a positive number (rad or m), got {tol}")
     mapping = marker_sites(model, markers, sites)
     names = tuple(mapping)
     site_names = tuple(mapping[m] for m in names)
