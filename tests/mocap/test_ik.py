@@ -61,12 +61,12 @@ def test_arm_noise_free_is_exact_and_residual_zero():
     assert max(r.max.values()) < 1e-12 and r.rank == 2 and not r.undetermined
 
 
-def test_arm_from_trc_and_c3d_files(tmp_path):
+def test_arm_from_trc_and_c3d_files(tmp_path, request):
     t, q, mk = arm_motion()
     arm = get_case("two-link-smd", None).system.primary
     r = inverse_kinematics(arm, read_trc(write_trc(mk, tmp_path / "arm.trc", units="mm")), q0=[-0.7, 0.5])
     assert np.abs(r.q - q).max() < 1e-8
-    pytest.importorskip("ezc3d", reason="ezc3d (the mocap extra) is not installed")
+    request.getfixturevalue("ezc3d")
     r = inverse_kinematics(arm, read_c3d(write_c3d(mk, tmp_path / "arm.c3d")), q0=[-0.7, 0.5])
     # C3D's 32-bit floats: 2e-3 m * 2^-24 per coordinate -> below 1e-6 rad
     assert r.ok and np.abs(r.q - q).max() < 1e-6

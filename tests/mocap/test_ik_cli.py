@@ -22,9 +22,9 @@ runner = CliRunner()
 
 
 @pytest.mark.parametrize("name", ["swing.trc", "swing.c3d"])
-def test_ik_on_the_example_recovers_the_simulated_swing(tmp_path, name):
+def test_ik_on_the_example_recovers_the_simulated_swing(tmp_path, name, request):
     if name.endswith(".c3d"):
-        pytest.importorskip("ezc3d", reason="ezc3d (the mocap extra) is not installed")
+        request.getfixturevalue("ezc3d")
     out = tmp_path / "ik"
     r = runner.invoke(app, ["ik", str(EXAMPLE / name), "--model", "two-link-smd", "--out", str(out)])
     assert r.exit_code == 0, r.output
@@ -44,15 +44,14 @@ def test_ik_on_the_example_recovers_the_simulated_swing(tmp_path, name):
     assert res[0] == "time,tip1,tip2" and res[41].startswith("0.4,,")  # tip1 not seen from 0.40 s
 
 
-def test_example_files_are_what_the_script_makes(tmp_path, monkeypatch):
+def test_example_files_are_what_the_script_makes(tmp_path, monkeypatch, ezc3d):
     monkeypatch.setattr(sys, "argv", ["make_markers.py", str(tmp_path)])
     runpy.run_path(str(EXAMPLE / "make_markers.py"), run_name="__main__")
     made, kept = read_trc(tmp_path / "swing.trc"), read_trc(EXAMPLE / "swing.trc")
     np.testing.assert_allclose(made.positions, kept.positions, rtol=1e-12, atol=1e-15)
     assert np.array_equal(np.isnan(made.positions), np.isnan(kept.positions))
-    if (tmp_path / "swing.c3d").exists():
-        np.testing.assert_allclose(read_c3d(tmp_path / "swing.c3d").positions, read_c3d(EXAMPLE / "swing.c3d").positions,
-                                   rtol=1e-6)
+    np.testing.assert_allclose(read_c3d(tmp_path / "swing.c3d").positions, read_c3d(EXAMPLE / "swing.c3d").positions,
+                               rtol=1e-6)
 
 
 def test_ik_user_errors_exit_2(tmp_path):

@@ -74,8 +74,8 @@ def test_bad_trc_is_one_clear_error(tmp_path, edit, match):
         read_trc(p)
 
 
-def test_c3d_round_trip_to_float32(tmp_path):
-    pytest.importorskip("ezc3d", reason="ezc3d (the mocap extra) is not installed")
+def test_c3d_round_trip_to_float32(tmp_path, request):
+    request.getfixturevalue("ezc3d")
     mk = _markers()
     back = read_c3d(write_c3d(mk, tmp_path / "m.c3d"))
     assert back.names == mk.names and back.rate == mk.rate
@@ -85,8 +85,8 @@ def test_c3d_round_trip_to_float32(tmp_path):
     np.testing.assert_allclose(back.positions, mk.positions, rtol=2**-23, atol=0)
 
 
-def test_bad_c3d_and_suffix(tmp_path):
-    pytest.importorskip("ezc3d", reason="ezc3d (the mocap extra) is not installed")
+def test_bad_c3d_and_suffix(tmp_path, request):
+    request.getfixturevalue("ezc3d")
     p = tmp_path / "junk.c3d"
     p.write_bytes(b"not a c3d file at all" * 10)
     with pytest.raises(MotionFileError, match="junk.c3d"):
