@@ -17,6 +17,7 @@ from rich.table import Table
 from equipoise.cli.common import UserError, resolve, run_guarded
 from equipoise.cli.cosim_cmd import study_cosim_cmd, study_stability_cmd
 from equipoise.cli.human_cmd import register as register_humans
+from equipoise.cli.ik_cmd import register as register_ik
 from equipoise.cli.predict_cmd import register as register_predict
 from equipoise.cli.study_cmd import MultiValueGroup, study_app
 from equipoise.cli.sweep_cmd import register as register_sweep
@@ -73,7 +74,7 @@ def simulate_cmd(
     rtol: Optional[float] = typer.Option(None, "--rtol", help="reference: CVODES relative tolerance (default 1e-12)"),
     atol: Optional[float] = typer.Option(None, "--atol", help="reference: CVODES absolute tolerance (default 1e-14)"),
 ) -> None:
-    """Simulate a case or scenario; write trajectory.csv/.h5/.sto, coordinates.mot, summary.json, plots,
+    """Simulate a case or scenario; write trajectory.csv/.h5/.sto, states.sto, coordinates.mot, summary.json, plots,
     animation.gif and report.html to --out (cosim: also coupling.csv)."""
     from equipoise.cli.simulate_cmd import torque_input
 
@@ -141,6 +142,7 @@ study_app.command("stability")(study_stability_cmd)
 app.add_typer(study_app, name="study")
 register_predict(app, console)
 register_humans(app, console)
+register_ik(app, console)
 register_sweep(app, console)
 
 
