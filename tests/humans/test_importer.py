@@ -33,7 +33,7 @@ from equipoise.dynamics import kernel as K  # noqa: E402
 from equipoise.errors import InvalidModelError, ModelImportError  # noqa: E402
 from equipoise.export.mujoco import state_map, to_mjcf  # noqa: E402
 from equipoise.model.human import human  # noqa: E402
-from equipoise.scenario.importer import compile_mujoco, load_model  # noqa: E402
+from equipoise.scenario.importer import compile_mujoco, load_model, shipped_human_urdf  # noqa: E402
 
 MODELS = Path(__file__).parent / "models"
 TOL = 1e-9
@@ -41,12 +41,7 @@ N_STATES = 100
 
 
 def _human_urdf() -> Path | None:
-    try:
-        dist = importlib.metadata.distribution("example-robot-data")
-    except importlib.metadata.PackageNotFoundError:
-        return None
-    p = Path(dist.locate_file("cmeel.prefix/share/example-robot-data/robots/human_description/robots/human.urdf"))
-    return p if p.is_file() else None
+    return shipped_human_urdf()
 
 
 def _dm_control(name: str) -> Path | None:

@@ -25,6 +25,7 @@ from equipoise.codegen.cache import find_compiler
 from equipoise.equipment.types import PointMassSpring
 from equipoise.model.description import Model
 from equipoise.model.human import human
+from equipoise.scenario.importer import shipped_human_urdf
 from equipoise.system.assembly import assemble
 
 TARGET_RATIO = 3.0
@@ -33,14 +34,7 @@ BUILD_LIMIT_S = 60.0
 
 def human_urdf() -> Path | None:
     """example-robot-data's human.urdf, where the package is installed."""
-    import importlib.metadata
-
-    try:
-        dist = importlib.metadata.distribution("example-robot-data")
-    except importlib.metadata.PackageNotFoundError:
-        return None
-    p = Path(dist.locate_file("cmeel.prefix/share/example-robot-data/robots/human_description/robots/human.urdf"))
-    return p if p.is_file() else None
+    return shipped_human_urdf()
 
 
 def benchmark_models(*, quick: bool = False) -> list[tuple[str, Model]]:

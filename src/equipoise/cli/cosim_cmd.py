@@ -177,14 +177,10 @@ def _study_figures(st, where: Path, label: str, quantities, orders) -> None:
 
 
 def _finite(obj):
-    """NaN (an order fitted from fewer than two points) becomes null in JSON."""
-    import math
+    """JSON-safe: NaN and infinities become None (:func:`~equipoise.results.jsonable.finite_or_none`)."""
+    from equipoise.results.jsonable import finite_or_none
 
-    if isinstance(obj, dict):
-        return {k: _finite(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_finite(v) for v in obj]
-    return None if isinstance(obj, float) and not math.isfinite(obj) else obj
+    return finite_or_none(obj)
 
 
 def _compact_table(title: str, **kw) -> Table:

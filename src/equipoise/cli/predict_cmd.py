@@ -168,15 +168,10 @@ def run_predict(target_arg: str, *, case, task, transcription, nodes, control_po
 
 
 def _finite(obj):
-    """JSON-safe: NaN and infinities become None."""
-    import numpy as np
-    if isinstance(obj, dict):
-        return {k: _finite(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_finite(v) for v in obj]
-    if isinstance(obj, float) and not np.isfinite(obj):
-        return None
-    return obj
+    """JSON-safe: NaN and infinities become None (:func:`~equipoise.results.jsonable.finite_or_none`)."""
+    from equipoise.results.jsonable import finite_or_none
+
+    return finite_or_none(obj)
 
 
 def _report(console: Console, result, summary: dict, files: dict) -> None:

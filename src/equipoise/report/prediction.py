@@ -28,6 +28,7 @@ import numpy as np
 from equipoise.report.html import Image, KeyValues, Links, Section, Table, Text
 from equipoise.report.plots import plot_overlay, plot_torques, save_figure
 from equipoise.report.rundir import write_run
+from equipoise.results.jsonable import finite_or_none
 from equipoise.results.trajectory import Trajectory
 
 # two starts' objectives within this relative difference are the same local minimum
@@ -59,7 +60,7 @@ def write_prediction(out: str | Path, problem, result, *, target: Mapping, title
     """
     system = problem.system
     asked = asked_record(problem, result)
-    extra = _finite({"problem": problem.name, **(dict(summary) if summary is not None else result.summary()),
+    extra = finite_or_none({"problem": problem.name, **(dict(summary) if summary is not None else result.summary()),
                      "asked": asked, "torques": torque_stats(result.trajectory, problem),
                      "local_minima": local_minima(result)})
     meta = {**result.trajectory.meta, "model": system.model.name, "target": dict(target),
@@ -183,16 +184,6 @@ def local_minima(result) -> list[dict]:
             found.append({"objective": float(s.objective), "starts": [f"#{s.index}"]})
     return sorted(found, key=lambda m: m["objective"])
 
-
-def _finite(obj):
-    """JSON-safe: NaN and infinities become None."""
-    if isinstance(obj, dict):
-        return {k: _finite(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_finite(v) for v in obj]
-    if isinstance(obj, float) and not np.isfinite(obj):
-        return None
-    return obj
 
 
 def _limit(x) -> object:

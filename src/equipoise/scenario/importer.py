@@ -350,3 +350,19 @@ def density_notes(path) -> list[str]:
             out.append(f"body '{b.name}': mass from {len(geoms)} geom(s) at MuJoCo's default density "
                        f"{DEFAULT_DENSITY:g} kg/m³ (no mass or density given in the file)")
     return out
+
+
+def shipped_human_urdf():
+    """example-robot-data's ``human.urdf`` (36 revolute DOF, 74.71 kg) where that package is installed, else None.
+
+    Its frames are Y-up, but URDF carries no gravity: load it with
+    ``gravity=(0, -9.81, 0)`` (see docs/humans.md).
+    """
+    import importlib.metadata
+
+    try:
+        dist = importlib.metadata.distribution("example-robot-data")
+    except importlib.metadata.PackageNotFoundError:
+        return None
+    p = Path(dist.locate_file("cmeel.prefix/share/example-robot-data/robots/human_description/robots/human.urdf"))
+    return p if p.is_file() else None
