@@ -47,7 +47,8 @@ class Exploration:
     minima are solved on the user's grid, those whose objective lies within
     ``refine_within`` (relative) of the best coarse one, since the ranking
     of nearly equal minima can change with the grid; ``equipment_free``:
-    also start from the body-alone solution.
+    also start from the body-alone solution; ``max_iter``: IPOPT's iteration limit for each coarse
+    start (a start that needs more is dropped: it would cost more than the solve it serves).
     """
 
     intervals: int = 30
@@ -55,9 +56,10 @@ class Exploration:
     refine: int = 2
     refine_within: float = 0.25
     equipment_free: bool = True
+    max_iter: int = 300
 
     def __post_init__(self):
-        for name in ("intervals", "refine"):
+        for name in ("intervals", "refine", "max_iter"):
             v = getattr(self, name)
             if int(v) != v or v < 1:
                 raise ValueError(f"Exploration.{name} must be a positive integer, got {v}")

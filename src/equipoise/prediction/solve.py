@@ -278,7 +278,9 @@ def predict(problem: PredictionProblem, *, transcription: Transcription | None =
     explored, solvers = None, {}
 
     def make_solver(f):
-        solvers[f] = NLPSolver(f, options, on_iteration if f.transcription == transcription else None)
+        own = f.transcription == transcription  # the user's grid: its own options
+        opts = options if own else replace(options, max_iter=min(options.max_iter, explore.max_iter))
+        solvers[f] = NLPSolver(f, opts, on_iteration if own else None)
         return solvers[f]
 
     if explore is not None and guess is None and isinstance(coupling, Simultaneous):
