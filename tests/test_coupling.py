@@ -18,7 +18,7 @@ from equipoise.cases import get_case
 from equipoise.coupling import (CosimMaster, CouplingDivergedError, CouplingNotConvergedError, Implicit, Iterate,
                                 Partition, ZOH, cosimulate, initial_exchange)
 from equipoise.coupling.interface import lagrange_weights
-from equipoise.coupling.schemes import parse_scheme
+from equipoise.coupling.labels import parse_scheme
 from equipoise.results.compare import compare, fit_order
 from equipoise.studies.cosim import smd_variant
 from equipoise.system.monolithic import SystemFunctions

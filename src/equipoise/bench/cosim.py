@@ -25,7 +25,7 @@ from equipoise.cases import get_case
 from equipoise.coupling import Partition, cosimulate, initial_exchange
 from equipoise.coupling.errors import CouplingError
 from equipoise.coupling.master import _loop
-from equipoise.coupling.schemes import parse_scheme
+from equipoise.coupling.labels import parse_scheme
 from equipoise.codegen.fastrun import make_run
 from equipoise.integrate.steppers import rk_step_function
 from equipoise.system.monolithic import SystemFunctions

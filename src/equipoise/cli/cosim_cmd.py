@@ -50,7 +50,7 @@ MAX_SUBSTEPS = 10_000  # equipment steps per macro step: beyond this a run is a 
 
 
 def _schemes(specs, *, degree=None, ordering=None):
-    from equipoise.coupling.schemes import parse_scheme
+    from equipoise.coupling.labels import parse_scheme
 
     labels = [str(getattr(s, "value", s)).strip().lower() for s in specs]
     if ordering is not None and labels and all(lab.startswith(("iterate", "implicit")) for lab in labels):

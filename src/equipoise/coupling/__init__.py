@@ -10,9 +10,9 @@
 from equipoise.coupling.errors import CouplingDivergedError, CouplingError, CouplingNotConvergedError
 from equipoise.coupling.interface import Partition, SubsystemMethod
 from equipoise.coupling.master import CosimMaster, CosimResult, cosimulate, initial_exchange
-from equipoise.coupling.schemes import (SCHEMES, ZOH, CouplingScheme, Extrapolate, Implicit, Iterate, make_scheme,
-                                      parse_scheme)
+from equipoise.coupling.labels import parse_scheme, resolve_scheme
+from equipoise.coupling.schemes import SCHEMES, ZOH, CouplingScheme, Extrapolate, Implicit, Iterate, make_scheme
 
 __all__ = ["CosimMaster", "CosimResult", "CouplingDivergedError", "CouplingError", "CouplingNotConvergedError",
            "CouplingScheme", "Extrapolate", "Implicit", "Iterate", "Partition", "SCHEMES", "SubsystemMethod", "ZOH",
-           "cosimulate", "initial_exchange", "make_scheme", "parse_scheme"]
+           "cosimulate", "initial_exchange", "make_scheme", "parse_scheme", "resolve_scheme"]

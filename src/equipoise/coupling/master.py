@@ -43,7 +43,8 @@ from equipoise.integrate.time_grid import time_grid
 from equipoise.simulation.run import _columns, trajectory_from_states
 from equipoise.coupling.errors import CouplingDivergedError, CouplingNotConvergedError, diagnose
 from equipoise.coupling.interface import Partition, SubsystemMethod, subsystem_method, tau_nodes
-from equipoise.coupling.schemes import CouplingScheme, resolve_scheme
+from equipoise.coupling.labels import resolve_scheme
+from equipoise.coupling.schemes import CouplingScheme
 from equipoise.errors import InputError
 from equipoise.integrate.tableau import ButcherTableau
 from equipoise.system.inputs import InputLaw, check_input, check_state, is_constant
