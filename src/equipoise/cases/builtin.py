@@ -22,7 +22,11 @@ INITIAL_ANGLES = {"vertical": -math.pi / 2, "intermediate": -math.pi / 4, "horiz
 SMD_PARAMETERS = {"mass": 0.2, "k": 1000.0, "c": 30.0, "r0": 0.0}
 
 # the thesis's own start: chapter 2 releases the link from horizontal, chapter 3 from -pi/4
-DEFAULT_VARIANTS = {"one-link": "horizontal", "one-link-smd": "horizontal", "two-link-smd": "intermediate"}
+DEFAULT_VARIANTS = {"one-link": "horizontal", "one-link-smd": "horizontal", "two-link-smd": "intermediate",
+                    "human-stand": "backpack"}
+HUMAN_STAND_VARIANTS = ("backpack", "no-backpack")
+HUMAN_STAND = ("a sagittal 75 kg, 1.78 m human, feet fixed, holding an upright posture by joint PD control, "
+               "a 15 kg backpack on springs at 'back' swaying after a push")
 
 
 @dataclass(frozen=True, eq=False)
@@ -33,6 +37,7 @@ class Case:
     x0: np.ndarray
     default_variant: str
     t_end: float = 3.0
+    tau: object = None  # the input the case runs with (anything simulate's tau= takes), None: no actuation
 
 
 def _build(name: str, variant: str) -> Case:
@@ -40,6 +45,13 @@ def _build(name: str, variant: str) -> Case:
     from equipoise.model.builders import planar_chain
     from equipoise.system.assembly import assemble
 
+    if name == "human-stand":
+        from equipoise.cases.human_stand import human_stand
+
+        if variant not in HUMAN_STAND_VARIANTS:
+            raise KeyError(f"unknown variant '{variant}' of human-stand; choose one of {', '.join(HUMAN_STAND_VARIANTS)}")
+        sysm, x0, ctrl = human_stand(backpack=variant == "backpack")
+        return Case(name, HUMAN_STAND, sysm, x0, DEFAULT_VARIANTS[name], tau=ctrl)
     if variant not in INITIAL_ANGLES:
         raise KeyError(f"unknown initial position '{variant}'; choose one of {', '.join(INITIAL_ANGLES)}")
     th1 = INITIAL_ANGLES[variant]
@@ -64,6 +76,7 @@ CASES = {
     "one-link": "one uniform rod pendulum (Table 2-1)",
     "one-link-smd": "one rod with a spring-mass-damper at its tip (Table 2-2)",
     "two-link-smd": "two rods with a spring-mass-damper at the tip of link 2 (Table 3-1)",
+    "human-stand": HUMAN_STAND,
 }
 
 

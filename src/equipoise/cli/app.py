@@ -32,7 +32,7 @@ console = Console()
 def cases_cmd() -> None:
     """List the built-in cases."""
     from equipoise.cases import CASES, INITIAL_ANGLES
-    from equipoise.cases.builtin import DEFAULT_VARIANTS
+    from equipoise.cases.builtin import DEFAULT_VARIANTS, HUMAN_STAND_VARIANTS
 
     table = Table(title="built-in cases")
     table.add_column("case")
@@ -42,6 +42,7 @@ def cases_cmd() -> None:
         table.add_row(name, desc, DEFAULT_VARIANTS[name])
     console.print(table)
     console.print("initial positions (--case): " + ", ".join(f"{k} (θ1 = {v:+.4f} rad)" for k, v in INITIAL_ANGLES.items()))
+    console.print("human-stand --case: " + ", ".join(HUMAN_STAND_VARIANTS))
 
 
 @app.command("simulate")

@@ -37,6 +37,7 @@ class Target:
     case: str | None  # built-in case name, or None for a scenario file
     variant: str | None
     source: Path | None = None  # the scenario file, or None for a built-in case
+    tau: object = None  # the case's own input (a built-in case's controller), used when the command gives none
 
     def record(self) -> dict:
         """What rebuilds this target later (``summary.json``'s ``target``; see :func:`resolve_record`)."""
@@ -56,8 +57,8 @@ def resolve(target: str, variant: str | None) -> Target:
             c = get_case(target, variant)
         except KeyError as exc:
             raise UserError(str(exc.args[0])) from None
-        v = variant or c.default_variant if target == "two-link-smd" else (variant or "horizontal")
-        return Target(f"{target} ({v})", c.system, c.x0, c.t_end, None, target, v)
+        v = variant or c.default_variant
+        return Target(f"{target} ({v})", c.system, c.x0, c.t_end, None, target, v, tau=c.tau)
     path = Path(target)
     if path.suffix.lower() in (".yaml", ".yml") or path.exists():
         if not path.exists():

@@ -77,7 +77,7 @@ def run_cosim_simulate(target: Target, *, t_end, dt, scheme: str, degree, orderi
     t_end = target.t_end if t_end is None else t_end
     dt = (target.dt or DEFAULT_DT) if dt is None else dt
     res = cosimulate(target.system, target.x0, t_end=t_end, dt=dt, scheme=sch,
-                     equipment=SubsystemMethod(substeps=substeps), tau=tau)
+                     equipment=SubsystemMethod(substeps=substeps), tau=target.tau if tau is None else tau)
     traj = res.trajectory
     traj.meta["target"] = target.record()
     with run_folder(out) as tmp:  # the run and its coupling.csv: one unit

@@ -55,6 +55,7 @@ def run_simulate(target: Target, *, t_end, dt, method: str, out: Path, console: 
     if method not in METHODS:
         raise UserError(f"unknown --method '{method}'; choose one of {', '.join(METHODS)} or cosim")
     preflight(target, out)
+    tau = target.tau if tau is None else tau
     if method != "reference" and (rtol is not None or atol is not None):
         raise UserError("--rtol and --atol set the reference's tolerances; a fixed-step method has none")
     tols = {k: v for k, v in (("rtol", rtol), ("atol", atol)) if v is not None}
