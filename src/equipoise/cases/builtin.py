@@ -80,6 +80,10 @@ CASES = {
 }
 
 
+# the --case values of each case
+VARIANTS = {name: (HUMAN_STAND_VARIANTS if name == "human-stand" else tuple(INITIAL_ANGLES)) for name in CASES}
+
+
 def get_case(name: str, variant: str | None = None) -> Case:
     """Built-in case ``name`` from initial position ``variant`` (default: the thesis's own)."""
     if name not in CASES:
