@@ -87,3 +87,16 @@ def test_cli_runs_both_variants(tmp_path, variant):
     html = (out / "report.html").read_text()
     assert ("point-mass-spring" in html) == (variant == "backpack")  # the loads on back
     assert "pd" in json.dumps(summary)
+    assert "max joint deviation" in r.output and "max_joint_deviation_deg" in html
+    assert ("max_load_on_back_N" in html) == (variant == "backpack")
+
+
+def test_stance_numbers_measure_the_sway():
+    from equipoise.cases.human_stand import stance_numbers
+
+    c = get_case("human-stand")
+    traj = _run(c.system, c.x0, c.tau, 1.0)
+    st = stance_numbers(traj, c.system)
+    x, y = traj["backpack.x"], traj["backpack.y"] - traj["backpack.y"][0]
+    assert st["backpack_sway_first_m"] == pytest.approx(np.hypot(x, y)[traj.time <= 0.5].max())
+    assert st["max_joint_deviation_deg"] == pytest.approx(max(np.degrees(np.abs(traj[j])).max() for j in BODY))

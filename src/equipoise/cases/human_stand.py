@@ -86,3 +86,20 @@ def human_stand(*, backpack: bool = True, push_mps: float = PUSH_MPS):
     ctrl = PDController(reference=ref, kp=(m_diag * wn ** 2).tolist(),
                         kd=(2.0 * POSTURE_ZETA * wn * m_diag).tolist(), feedforward=tau_g.tolist())
     return system, np.concatenate([q, v]), ctrl
+
+
+def stance_numbers(traj, system: System) -> dict:
+    """How well the posture held and how the backpack swayed: the numbers a human-stand report leads with."""
+    body = system.coordinate_names[:system.primary.nq]
+    dev = {j: float(np.abs(traj[j]).max()) for j in body}
+    worst = max(dev, key=dev.get)
+    out = {"max_joint_deviation_deg": math.degrees(dev[worst]), "at_joint": worst}
+    if "backpack.x" in traj:
+        t, half = traj.time, min(0.5, float(traj.time[-1]) / 2)
+        x0, y0 = 0.0, traj["backpack.y"][0]  # from the static pose (x rest, y sagged)
+        sway = np.hypot(traj["backpack.x"] - x0, traj["backpack.y"] - y0)
+        F = np.sqrt(sum(traj[f"backpack.{c}"] ** 2 for c in ("Fx", "Fy", "Fz")))
+        out.update({"backpack_sway_first_m": float(sway[t <= half].max()),
+                    "backpack_sway_last_m": float(sway[t >= t[-1] - half].max()),
+                    "window_s": half, "max_load_on_back_N": float(F.max())})
+    return out
