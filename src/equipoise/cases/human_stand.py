@@ -10,7 +10,7 @@ moves.
 Gains per joint from the joint-space inertia diagonal at the pose:
 ``kp_i = M_ii ωn²``, ``kd_i = 2 ζ ωn M_ii`` (``ωn = 2π · 1.5 Hz``, ``ζ = 0.8``).
 The smallest ``kp`` (the ankle's ~9e3 N·m/rad) is an order of magnitude above
-the gravitational toppling stiffness ``m g h`` (~7e2), so the posture is stable
+the gravitational toppling stiffness ``m g h`` (~9e2, body and pack), so the posture is stable
 and stiff; the backpack's own frequency (2.6 Hz) sits above the posture's.
 
 The backpack: 15 kg on a 2D spring (``k = 4000`` N/m per axis) at ``back``,
