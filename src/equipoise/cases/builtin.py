@@ -38,6 +38,8 @@ class Case:
     default_variant: str
     t_end: float = 3.0
     tau: object = None  # the input the case runs with (anything simulate's tau= takes), None: no actuation
+    # (traj, system) -> (summary key, numbers, one console line): what a run of this case leads with, or None
+    key_numbers: object = None
 
 
 def _build(name: str, variant: str) -> Case:
@@ -50,8 +52,10 @@ def _build(name: str, variant: str) -> Case:
 
         if variant not in HUMAN_STAND_VARIANTS:
             raise KeyError(f"unknown variant '{variant}' of human-stand; choose one of {', '.join(HUMAN_STAND_VARIANTS)}")
+        from equipoise.cases.human_stand import stance_key_numbers
+
         sysm, x0, ctrl = human_stand(backpack=variant == "backpack")
-        return Case(name, HUMAN_STAND, sysm, x0, DEFAULT_VARIANTS[name], tau=ctrl)
+        return Case(name, HUMAN_STAND, sysm, x0, DEFAULT_VARIANTS[name], tau=ctrl, key_numbers=stance_key_numbers)
     if variant not in INITIAL_ANGLES:
         raise KeyError(f"unknown initial position '{variant}'; choose one of {', '.join(INITIAL_ANGLES)}")
     th1 = INITIAL_ANGLES[variant]

@@ -103,3 +103,14 @@ def stance_numbers(traj, system: System) -> dict:
                     "backpack_sway_last_m": float(sway[t >= t[-1] - half].max()),
                     "window_s": half, "max_load_on_back_N": float(F.max())})
     return out
+
+
+def stance_key_numbers(traj, system: System) -> tuple[str, dict, str]:
+    """``("stance", numbers, one line)``: what a human-stand run's summary and console lead with."""
+    st = stance_numbers(traj, system)
+    line = f"posture: max joint deviation {st['max_joint_deviation_deg']:.2f}° ({st['at_joint']})"
+    if "backpack_sway_first_m" in st:
+        line += (f"; backpack sway {1e3 * st['backpack_sway_first_m']:.1f} mm in the first {st['window_s']:g} s, "
+                 f"{1e3 * st['backpack_sway_last_m']:.2f} mm in the last; max load on back "
+                 f"{st['max_load_on_back_N']:.0f} N")
+    return "stance", st, line

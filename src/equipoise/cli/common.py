@@ -38,6 +38,7 @@ class Target:
     variant: str | None
     source: Path | None = None  # the scenario file, or None for a built-in case
     tau: object = None  # the case's own input (a built-in case's controller), used when the command gives none
+    key_numbers: object = None  # the case's own summary of a run (Case.key_numbers), or None
 
     def record(self) -> dict:
         """What rebuilds this target later (``summary.json``'s ``target``; see :func:`resolve_record`)."""
@@ -58,7 +59,8 @@ def resolve(target: str, variant: str | None) -> Target:
         except KeyError as exc:
             raise UserError(str(exc.args[0])) from None
         v = variant or c.default_variant
-        return Target(f"{target} ({v})", c.system, c.x0, c.t_end, None, target, v, tau=c.tau)
+        return Target(f"{target} ({v})", c.system, c.x0, c.t_end, None, target, v, tau=c.tau,
+                      key_numbers=c.key_numbers)
     path = Path(target)
     if path.suffix.lower() in (".yaml", ".yml") or path.exists():
         if not path.exists():

@@ -66,22 +66,15 @@ def run_simulate(target: Target, *, t_end, dt, method: str, out: Path, console: 
         prog.add_task(f"simulating {target.label} ({method}, {t_end} s)", total=None)
         traj = simulate(target.system, target.x0, t_end=t_end, dt=dt, method=method, tau=tau, **tols)
     traj.meta["target"] = target.record()
-    extra = None
-    if target.case == "human-stand":
-        from equipoise.cases.human_stand import stance_numbers
-
-        extra = {"stance": stance_numbers(traj, target.system)}
+    extra, line = None, None
+    if target.key_numbers is not None:  # the case's own summary (human-stand: posture and sway)
+        key, numbers, line = target.key_numbers(traj, target.system)
+        extra = {key: numbers}
     files = write_run(traj, out, system=target.system, animation=animation, extra=extra)
     e = traj.meta["energy"]
     console.print(f"[green]{target.label}[/green]: {len(traj)} samples, energy balance error "
                   f"{e['max_abs_balance_error_J']:.2e} J; wrote {files['trajectory'].parent}/")
-    if extra:
-        st = extra["stance"]
-        line = f"posture: max joint deviation {st['max_joint_deviation_deg']:.2f}° ({st['at_joint']})"
-        if "backpack_sway_first_m" in st:
-            line += (f"; backpack sway {1e3 * st['backpack_sway_first_m']:.1f} mm in the first {st['window_s']:g} s, "
-                     f"{1e3 * st['backpack_sway_last_m']:.2f} mm in the last; max load on back "
-                     f"{st['max_load_on_back_N']:.0f} N")
+    if line:
         console.print(line, highlight=False)
     for w in traj.meta.get("warnings", []):
         console.print(f"[yellow]warning:[/yellow] status {traj.status}: {w}", highlight=False)
