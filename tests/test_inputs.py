@@ -70,7 +70,8 @@ def test_one_method_convention(case):
 
 def test_top_level_names_each_mode():
     for name in ("simulate", "cosimulate", "drive_secondary", "drive_primary", "predict", "simulate_batch",
-                 "load_run", "get_case", "load_scenario", "Trajectory", "EquipoiseError"):
+                 "load_run", "get_case", "load_scenario", "Trajectory", "EquipoiseError", "human", "load_model",
+                 "mass_report", "InputSignal", "PDController", "run_sweep", "load_sweep"):
         assert callable(getattr(eq, name)), name
     assert eq.simulate.__module__ == "equipoise.simulation.run"
     with pytest.raises(AttributeError):

@@ -16,8 +16,12 @@ a :class:`~equipoise.integrate.ButcherTableau`).
 ``drive_primary``           the body loaded by a known equipment motion (thesis §3.5)
 ``predict``                 predictive dynamics: an optimal motion with the equipment coupled in
 ``simulate_batch``          many parameter variants through one compiled step
+``run_sweep``               many variants of any mode, resumable, on processes or Dask
 ``load_run``                a saved run folder back as a :class:`Trajectory`
 ==========================  ============================================================
+
+Bodies: ``planar_chain``, ``human`` (de Leva), ``load_model`` (URDF/MJCF), ``mass_report``;
+inputs over time: ``InputSignal``, ``PDController``.
 
 Names are imported on first use, so ``import equipoise`` stays light.
 """
@@ -34,7 +38,8 @@ _EXPORTS = {
     "Body": "equipoise.model.description", "Inertial": "equipoise.model.description",
     "Joint": "equipoise.model.description", "JointSpring": "equipoise.model.description",
     "Model": "equipoise.model.description", "Site": "equipoise.model.description",
-    "planar_chain": "equipoise.model.builders",
+    "planar_chain": "equipoise.model.builders", "human": "equipoise.model.human",
+    "load_model": "equipoise.scenario.importer", "mass_report": "equipoise.system.mass_report",
     "Equipment": "equipoise.equipment.base", "Pendulum": "equipoise.equipment.types",
     "PointMassSpring": "equipoise.equipment.types", "RigidPayload": "equipoise.equipment.types",
     "SpringMassDamper": "equipoise.equipment.types",
@@ -43,11 +48,13 @@ _EXPORTS = {
     # inputs
     "get_case": "equipoise.cases.builtin", "load_scenario": "equipoise.scenario.loader",
     "SampledMotion": "equipoise.driven.motion",
+    "InputSignal": "equipoise.system.signals", "PDController": "equipoise.system.signals",
     # the modes
     "simulate": "equipoise.simulation.run", "simulate_batch": "equipoise.simulation.batch",
     "cosimulate": "equipoise.coupling.master", "drive_secondary": "equipoise.driven.secondary",
     "drive_primary": "equipoise.driven.primary", "predict": "equipoise.prediction.solve",
     "PredictionProblem": "equipoise.prediction.problem",
+    "load_sweep": "equipoise.sweeps.spec", "run_sweep": "equipoise.sweeps.runner",
     # results
     "Trajectory": "equipoise.results.trajectory", "load_run": "equipoise.report.rundir",
     # errors
