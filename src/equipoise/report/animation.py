@@ -111,7 +111,7 @@ def coordinate_frames(traj: Trajectory, system: System, times: np.ndarray) -> np
 
 @dataclass(frozen=True)
 class _Scene:
-    """2D drawing data for all frames (projected), for one run."""
+    """Drawing data for all frames, on the plane's axes (two for the GIF, all three for the 3D view), for one run."""
 
     rods: list  # list of (N, 2, 2) arrays: segment endpoints per frame
     joints: np.ndarray  # (N, 2, J)
@@ -123,8 +123,8 @@ class _Scene:
 def _scene(system: System, pts: np.ndarray, layout: PointLayout, plane: tuple[int, int], *,
            rest_length: float, exaggerate: float) -> _Scene:
     model = system.model
-    a, b = plane
-    P2 = pts[:, [a, b], :]  # (N, 2, P)
+    axes = list(plane)
+    P2 = pts[:, axes, :]  # (N, len(plane), P)
     prim = {bb.name for bb in system.primary.bodies}
     site_index = {s.name: k for k, s in enumerate(model.sites)}
     rods, joint_idx = [], []
@@ -146,7 +146,7 @@ def _scene(system: System, pts: np.ndarray, layout: PointLayout, plane: tuple[in
         massive = [i for i in idx if model.bodies[i].inertial.mass > 0]
         if item.kind in SPRING_KINDS and massive:
             k_axis = layout.prismatic.index(idx[0])
-            u = pts[:, [a, b], layout.axes.start + k_axis]  # first prismatic axis, projected
+            u = pts[:, axes, layout.axes.start + k_axis]  # first prismatic axis, projected
             for i in massive:
                 d = P2[:, :, layout.coms.start + i] - site
                 mass_pos = site + rest_length * u + exaggerate * d

@@ -1,0 +1,167 @@
+"""An interactive 3D view of a run: rotate, zoom, a time slider and play, in one offline HTML file.
+
+Built with plotly: the figure is made in Python (no JavaScript build step),
+``go.Scatter3d`` draws lines and markers with WebGL, plotly's frames with a
+slider and play/pause buttons step through time, and ``include_plotlyjs=True``
+embeds plotly.js so the page works offline.  The point layout is the GIF's
+(:func:`~equipoise.report.animation.mechanism_frames`): the body as segments
+joint to joint, each spring-type item as a coil from its site to its mass
+(rest length and displacement scale as the GIF, named in the title), other
+items as a rod to a marker at their centre of mass, and the reference as a
+translucent grey ghost.  plotly is imported only when a view is made.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from equipoise.report.animation import (_auto_exaggeration, _scene, coordinate_frames, mechanism_frames)
+from equipoise.results.atomic import atomic_output
+from equipoise.results.trajectory import Trajectory
+from equipoise.system.assembly import System
+
+VIEW3D = "view3d.html"
+_BODY, _GHOST, _MASS = "#1f77b4", "rgba(120,120,120,1)", "#c0392b"
+
+
+def _coil(p0: np.ndarray, p1: np.ndarray, coils: int = 7, width: float = 0.04) -> np.ndarray:
+    """A 3D zig-zag from ``p0`` to ``p1`` (K × 3), across a direction perpendicular to the spring."""
+    d = p1 - p0
+    L = float(np.linalg.norm(d))
+    if L < 1e-12:
+        return np.stack([p0, p1])
+    u = d / L
+    e = np.eye(3)[int(np.argmin(np.abs(u)))]
+    n = np.cross(u, e)
+    n /= np.linalg.norm(n)
+    s = np.linspace(0.0, 1.0, 2 * coils + 4)
+    side = np.zeros_like(s)  # straight ends, alternating sides between
+    side[2:-2] = np.where(np.arange(2 * coils) % 2 == 0, 1.0, -1.0)
+    return p0 + np.outer(s, d) + np.outer(side * width * min(L, 0.3), n)
+
+
+def _polyline(pieces: list[np.ndarray]) -> tuple[list, list, list]:
+    """x, y, z lists of several polylines (each K × 3) joined with gaps."""
+    xs, ys, zs = [], [], []
+    for p in pieces:
+        xs += [*p[:, 0].tolist(), None]
+        ys += [*p[:, 1].tolist(), None]
+        zs += [*p[:, 2].tolist(), None]
+    return xs, ys, zs
+
+
+def _frame_traces(go, scene, k: int, *, ghost: bool) -> list:
+    """The traces of frame ``k``: body segments, joints, springs, equipment rods and masses."""
+    colour = _GHOST if ghost else _BODY
+    opacity = 0.3 if ghost else 1.0
+    tag = "reference " if ghost else ""
+    body = _polyline([seg[k] for seg in scene.rods])
+    joints = scene.joints[k]
+    springs = _polyline([_coil(a[k], m[k]) for _, a, m, _ in scene.springs]
+                        + [np.stack([p0[k], p1[k]]) for p0, p1 in scene.lines])
+    masses = [m[k] for _, _, m, _ in scene.springs] + [p[k] for p, _, _ in scene.blobs]
+    kg = [mm for *_, mm in scene.springs] + [mm for _, mm, _ in scene.blobs]
+    M = np.array(masses).reshape(-1, 3)
+    return [
+        go.Scatter3d(x=body[0], y=body[1], z=body[2], mode="lines", name=f"{tag}body", opacity=opacity,
+                     line=dict(color=colour, width=9 if ghost else 7), hoverinfo="skip"),
+        go.Scatter3d(x=joints[0], y=joints[1], z=joints[2], mode="markers", name=f"{tag}joints", opacity=opacity,
+                     marker=dict(size=3, color="white", line=dict(color=colour, width=2)), showlegend=False),
+        go.Scatter3d(x=springs[0], y=springs[1], z=springs[2], mode="lines", name=f"{tag}springs and rods",
+                     opacity=opacity, line=dict(color=colour if ghost else "#404040", width=3), hoverinfo="skip"),
+        go.Scatter3d(x=M[:, 0], y=M[:, 1], z=M[:, 2], mode="markers", name=f"{tag}equipment masses",
+                     opacity=opacity, text=[f"{m:g} kg" for m in kg],
+                     marker=dict(size=[6 + 6 * m ** (1 / 3) for m in kg], color=colour if ghost else _MASS)),
+    ]
+
+
+def _eye(up: np.ndarray) -> np.ndarray:
+    """A camera position looking at the scene from the front, a little from above and from the side."""
+    others = [i for i in np.argsort(np.abs(up)) if i != int(np.argmax(np.abs(up)))]
+    e = 0.6 * up
+    e[others[0]] += 0.8
+    e[others[1]] += 1.5
+    return e
+
+
+def view3d_figure(system: System, traj: Trajectory, *, reference: Trajectory | None = None, fps: int = 25,
+                  max_frames: int = 200, title: str | None = None):
+    """The plotly Figure of :func:`view3d_html`: one frame per sampled time, a slider and play/pause."""
+    import plotly.graph_objects as go
+
+    if not (fps >= 1 and max_frames >= 2):
+        raise ValueError(f"need fps >= 1 and max_frames >= 2, got fps={fps}, max_frames={max_frames}")
+    t0, t1 = float(traj.time[0]), float(traj.time[-1])
+    n = max(1, min(max_frames, int(math.floor((t1 - t0) * fps + 1e-9)) + 1))
+    times = np.linspace(t0, t1, n) if n > 1 else np.array([t0])
+    pts, layout = mechanism_frames(system, coordinate_frames(traj, system, times))
+    ghost_pts = None if reference is None else mechanism_frames(system, coordinate_frames(reference, system, times))[0]
+    allp = pts if ghost_pts is None else np.concatenate([pts, ghost_pts], axis=2)
+    lo, hi = allp.min(axis=(0, 2)), allp.max(axis=(0, 2))
+    size = float(max((hi - lo).max(), 1e-3))
+    rest = 0.12 * size
+    exaggerate = _auto_exaggeration(system, traj, times, rest)
+    scenes = [_scene(system, pts, layout, (0, 1, 2), rest_length=rest, exaggerate=exaggerate)]
+    if ghost_pts is not None:
+        scenes.append(_scene(system, ghost_pts, layout, (0, 1, 2), rest_length=rest, exaggerate=exaggerate))
+
+    def traces(k):
+        return [t for i, s in enumerate(scenes) for t in _frame_traces(go, s, k, ghost=i == 1)]
+
+    names = [f"{t:.3f}" for t in times]
+    frames = [go.Frame(data=traces(k), name=names[k]) for k in range(n)]
+    step_ms = 1000.0 * (t1 - t0) / (n - 1) if n > 1 else 40.0
+    still = dict(mode="immediate", frame=dict(duration=0, redraw=True), transition=dict(duration=0))
+    # equal scale on the three axes: a cube around everything drawn, padded for the springs
+    centre, half = (lo + hi) / 2, 0.5 * size + 0.15 * size + rest
+    g = np.asarray(system.model.gravity, float)
+    up = -g / np.linalg.norm(g) if np.linalg.norm(g) > 0 else np.array([0.0, 0.0, 1.0])
+    note = f"springs: rest drawn {rest:.2g} m, displacement ×{exaggerate:g}" if scenes[0].springs else ""
+    heading = title or traj.meta.get("model", "mechanism")
+    fig = go.Figure(data=traces(0), frames=frames)
+    fig.update_layout(
+        title=dict(text=f"{heading}<br><sup>{note}</sup>" if note else heading),
+        scene=dict(aspectmode="cube", camera=dict(up=dict(zip("xyz", up.tolist())),
+                                                  eye=dict(zip("xyz", _eye(up).tolist()))),
+                   **{f"{a}axis": dict(range=[centre[i] - half, centre[i] + half], title=f"{a} [m]", autorange=False)
+                      for i, a in enumerate("xyz")}),
+        uirevision="view", height=720, margin=dict(l=0, r=0, t=60, b=0), legend=dict(x=0.01, y=0.98),
+        updatemenus=[dict(type="buttons", direction="left", x=0.05, y=0.02, xanchor="left", yanchor="bottom",
+                          showactive=False, buttons=[
+                              dict(label="play", method="animate",
+                                   args=[None, dict(frame=dict(duration=step_ms, redraw=True), fromcurrent=True,
+                                                    transition=dict(duration=0))]),
+                              dict(label="pause", method="animate", args=[[None], still])])],
+        sliders=[dict(active=0, x=0.2, len=0.78, y=0.02, yanchor="bottom",
+                      currentvalue=dict(prefix="t = ", suffix=" s"),
+                      # many steps' labels would overlap: the current time is shown above instead
+                      font=dict(color="rgba(0,0,0,0)" if n > 15 else "#444"),
+                      steps=[dict(label=f"{t:.2f}", method="animate", args=[[names[k]], still])
+                             for k, t in enumerate(times)])],
+    )
+    return fig
+
+
+def view3d_html(system: System, traj: Trajectory, *, reference: Trajectory | None = None, fps: int = 25,
+                max_frames: int = 200, title: str | None = None, full_html: bool = True) -> str:
+    """The 3D view of ``traj`` (a run of ``system``) as HTML with plotly.js embedded (works offline).
+
+    At most ``max_frames`` frames, ``fps`` per second of simulated time below
+    that; ``reference`` is drawn as a ghost.  ``full_html=False`` gives a
+    ``<div>`` fragment (still with plotly.js) to place in another page.
+    """
+    fig = view3d_figure(system, traj, reference=reference, fps=fps, max_frames=max_frames, title=title)
+    return fig.to_html(include_plotlyjs=True, full_html=full_html, div_id="view3d", auto_play=False,
+                       config=dict(displaylogo=False, responsive=True))
+
+
+def write_view3d(system: System, traj: Trajectory, path: str | Path, **options) -> Path:
+    """Write :func:`view3d_html` to ``path`` (atomically)."""
+    path = Path(path)
+    text = view3d_html(system, traj, **options)
+    with atomic_output(path) as tmp:
+        Path(tmp).write_text(text, encoding="utf-8")
+    return path

@@ -1,0 +1,141 @@
+"""The interactive 3D view: its figure has a frame per sampled time and a slider, and it draws in Chromium.
+
+Headless Chromium renders WebGL with SwiftShader (software), offline from the
+one file.  A script appended to a copy of the page waits for plotly, renders
+the 3D scene to an image and counts its colours, then moves the slider the
+way a click does (``Plotly.animate`` with the step's own arguments) and checks
+that the drawn points and the slider's position changed.  The result comes
+back through ``--dump-dom``.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import re
+import subprocess
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("plotly")
+
+from equipoise.equipment.types import PointMassSpring  # noqa: E402
+from equipoise.model.human import human  # noqa: E402
+from equipoise.report.view3d import view3d_figure, write_view3d  # noqa: E402
+from equipoise.results.trajectory import Trajectory  # noqa: E402
+from equipoise.system.assembly import assemble  # noqa: E402
+
+from results_runs import short_run  # noqa: E402
+from test_results_report import chromium  # noqa: E402
+
+FLAGS = ["--headless", "--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+         "--disable-background-networking", "--disable-component-update", "--disable-sync", "--no-first-run",
+         "--virtual-time-budget=60000", "--window-size=900,760"]
+
+PROBE = """<pre id="view3d-status">pending</pre><script>
+(async () => {
+  const out = document.getElementById("view3d-status");
+  // WebGL work runs in real time while headless virtual time skips idle gaps: ticking keeps the page alive
+  const alive = setInterval(() => {}, 5);
+  try {
+    const gd = document.getElementById("view3d");
+    for (let i = 0; i < 200 && !(gd && gd._fullLayout && gd._fullLayout.scene); i++)
+      await new Promise(r => setTimeout(r, 50));
+    const webgl = [...document.querySelectorAll("canvas")].some(
+      c => c.getContext("webgl") || c.getContext("webgl2") || c.getContext("experimental-webgl"));
+    async function colours() {
+      const url = await Plotly.toImage(gd, {format: "png", width: 300, height: 300});
+      const img = new Image(); img.src = url; await img.decode();
+      const c = document.createElement("canvas"); c.width = 300; c.height = 300;
+      const g = c.getContext("2d"); g.drawImage(img, 0, 0);
+      const px = g.getImageData(0, 0, 300, 300).data, seen = new Set();
+      for (let i = 0; i < px.length; i += 4) seen.add((px[i] << 16) | (px[i + 1] << 8) | px[i + 2]);
+      return {n: seen.size, url: url};
+    }
+    const before = await colours();
+    const x0 = Array.from(gd.data[0].x);
+    const steps = gd._fullLayout.sliders[0].steps, k = steps.length - 1;
+    await Plotly.animate(gd, ...steps[k].args);
+    const after = await colours();
+    out.textContent = JSON.stringify({
+      webgl: webgl, colours: before.n, colours_after: after.n, image_changed: before.url !== after.url,
+      frames: gd._transitionData._frames.length, steps: steps.length,
+      active: gd._fullLayout.sliders[0].active, target: k,
+      moved: JSON.stringify(Array.from(gd.data[0].x)) !== JSON.stringify(x0)});
+  } catch (e) { out.textContent = "error: " + e; }
+  clearInterval(alive);
+})();
+</script>"""
+
+
+def _human_run():
+    body = human(height=1.75, mass=70.0, sex="female", plane="3d", base="pelvis")
+    system = assemble(body, [PointMassSpring("pack", "back", mass=15.0, k=[3000.0, 2500.0, 2000.0],
+                                             c=[60.0, 50.0, 40.0])])
+    t = np.linspace(0.0, 1.0, 51)
+    # a made-up but smooth motion of every coordinate: the view needs only the coordinates' columns
+    cols = {c: 0.3 * np.sin(2 * np.pi * t + i) for i, c in enumerate(system.coordinate_names)}
+    cols.update({c: 0.01 * np.sin(6 * t) for c in system.coordinate_names if c.startswith("pack.")})
+    return system, Trajectory(t, cols, meta={"model": "de Leva 3D + backpack"})
+
+
+def test_the_figure_has_a_frame_per_time_a_slider_and_play():
+    case, tr = short_run("two-link-smd")
+    fig = view3d_figure(case.system, tr, reference=tr, fps=20)
+    n = 11  # 0.5 s at 20 frames per second, both ends
+    assert len(fig.frames) == n and len(fig.layout.sliders[0].steps) == n
+    assert [s.args[0][0] for s in fig.layout.sliders[0].steps] == [f.name for f in fig.frames]
+    assert [b.label for b in fig.layout.updatemenus[0].buttons] == ["play", "pause"]
+    assert len(fig.data) == 8 and fig.data[4].opacity < 1  # the run, then its ghost
+    # the first frame is the initial state: the spring's mass sits at the model's point, as the GIF draws it
+    body = np.array([fig.data[0].x, fig.data[0].y], float)
+    assert np.isfinite(body[:, 0]).all() and body[0, 0] == pytest.approx(0.0)
+    assert fig.frames[-1].data[0].x != fig.frames[0].data[0].x  # the body moves
+
+
+def test_a_3d_human_with_a_backpack():
+    system, tr = _human_run()
+    fig = view3d_figure(system, tr, max_frames=12)
+    assert len(fig.frames) == 12 and len(fig.layout.sliders[0].steps) == 12
+    z = np.array([v for v in fig.data[0].y if v is not None])  # gravity −y: height is y
+    assert z.max() - z.min() > 1.2  # a standing human's extent
+    assert list(fig.data[3].text) == ["15 kg"]  # the backpack's mass, drawn as a marker on its spring
+    cube = [fig.layout.scene[a].range for a in ("xaxis", "yaxis", "zaxis")]
+    assert len({round(r[1] - r[0], 9) for r in cube}) == 1 and fig.layout.scene.aspectmode == "cube"
+
+
+def _probe(page: Path, tmp: Path) -> dict:
+    text = page.read_text(encoding="utf-8")
+    assert "Plotly" in text and not re.search(r"<script[^>]*\bsrc=", text)  # plotly.js embedded: offline
+    probed = tmp / "probed.html"
+    probed.write_text(text.replace("</body>", PROBE + "</body>"), encoding="utf-8")
+    with tempfile.TemporaryDirectory() as profile:
+        out = subprocess.run([chromium(), *FLAGS, f"--user-data-dir={profile}", "--dump-dom", probed.as_uri()],
+                             capture_output=True, text=True, timeout=180)
+    assert out.returncode == 0, out.stderr[-2000:]
+    m = re.search(r'<pre id="view3d-status">([^<]*)</pre>', out.stdout)
+    assert m and m.group(1).startswith("{"), (m and m.group(1), out.stderr[-2000:])
+    return json.loads(html.unescape(m.group(1)))
+
+
+def test_the_view_draws_with_webgl_and_the_slider_moves_it(tmp_path):
+    system, tr = _human_run()
+    page = write_view3d(system, tr, tmp_path / "view3d.html", max_frames=12)
+    s = _probe(page, tmp_path)
+    assert s["webgl"] and s["frames"] == 12 and s["steps"] == 12, s
+    assert s["colours"] > 20, s  # a blank scene is one or two colours
+    assert s["active"] == s["target"] and s["moved"] and s["image_changed"], s
+
+
+def test_the_probe_sees_a_blank_page(tmp_path):
+    page = tmp_path / "blank.html"
+    page.write_text('<html><body><div id="view3d"></div></body></html>')
+    out = tmp_path / "probed.html"
+    out.write_text(page.read_text().replace("</body>", PROBE + "</body>"))
+    with tempfile.TemporaryDirectory() as profile:
+        got = subprocess.run([chromium(), *FLAGS, f"--user-data-dir={profile}", "--dump-dom", out.as_uri()],
+                             capture_output=True, text=True, timeout=180)
+    assert re.search(r'<pre id="view3d-status">error: ', got.stdout), got.stdout[-500:]
