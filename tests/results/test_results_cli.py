@@ -19,7 +19,7 @@ from equipoise.results.runfolder import write_manifest
 runner = CliRunner()
 
 RUN_FILES = {"trajectory.csv", "trajectory.h5", "trajectory.sto", "states.sto", "coordinates.mot", "summary.json",
-             "coordinates.png", "equipment_loads.png", "animation.gif", "report.html", "manifest.json"}
+             "coordinates.png", "equipment_loads.png", "animation.gif", "view3d.html", "report.html", "manifest.json"}
 
 
 def simulate(out, *extra):
@@ -53,6 +53,7 @@ def test_animate_rebuilds_the_model_from_a_saved_run(tmp_path):
     simulate(tmp_path / "run", "--no-animation")
     simulate(tmp_path / "ref")
     assert not (tmp_path / "run" / "animation.gif").exists()
+    assert not (tmp_path / "run" / "view3d.html").exists()
     res = runner.invoke(app, ["animate", str(tmp_path / "run"), "--reference", str(tmp_path / "ref"),
                               "--fps", "10"])
     assert res.exit_code == 0, res.output

@@ -139,3 +139,18 @@ def test_the_probe_sees_a_blank_page(tmp_path):
         got = subprocess.run([chromium(), *FLAGS, f"--user-data-dir={profile}", "--dump-dom", out.as_uri()],
                              capture_output=True, text=True, timeout=180)
     assert re.search(r'<pre id="view3d-status">error: ', got.stdout), got.stdout[-500:]
+
+
+def test_the_run_folder_holds_the_view_and_its_report_links_to_it(tmp_path):
+    from equipoise.report.rundir import write_run
+    from equipoise.results.runfolder import verify_run_folder
+
+    case, tr = short_run("two-link-smd")
+    files = write_run(tr, tmp_path / "run", system=case.system)
+    page = files["view3d"]
+    assert page.name == "view3d.html" and "view3d.html" in verify_run_folder(tmp_path / "run")["files"]
+    report = files["report"].read_text()
+    assert '<a href="view3d.html">interactive 3D view</a>' in report
+    assert "Plotly" not in report and len(report) < page.stat().st_size / 10  # the report stays small
+    none = write_run(tr, tmp_path / "quiet", system=case.system, animation=False)
+    assert "view3d" not in none

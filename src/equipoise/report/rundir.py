@@ -14,6 +14,7 @@
     equipment_loads.png the equipment's wrench on the body (when there is equipment)
     joint_torques.png   the ``tau_<joint>`` columns (when there are any)
     animation.gif       the mechanism and its equipment (when the system is given)
+    view3d.html         the same as an interactive 3D view, offline (:mod:`.view3d`)
     report.html         all of the above in one self-contained page
     manifest.json       written last: size and SHA-256 of every file above
 
@@ -105,6 +106,11 @@ def write_run_files(traj: Trajectory, out: Path, *, system=None, reference: Traj
         files["torques_png"] = save_figure(plot_torques({"equipoise": traj}), out / "joint_torques.png")
     if plots is not None:
         files.update(plots(out))
+    if system is not None and animation:
+        from equipoise.report.view3d import VIEW3D, write_view3d  # plotly loads only here
+
+        files["view3d"] = write_view3d(system, traj, out / VIEW3D, reference=reference,
+                                       title=title or traj.meta.get("target", {}).get("label"))
     if gif is not None:
         files["animation"] = gif()
     summary = {"status": traj.status, **traj.meta, "units": traj.units, "final_state": traj.final(),
@@ -219,7 +225,10 @@ def run_sections(traj: Trajectory, files: Mapping[str, Path], *, extra: Mapping 
         sections.append(Section("Figures", figs))
     if "animation" in files:
         sections.append(Section("Animation", [Image(files["animation"], "the mechanism and its equipment")]))
-    links = {p.name: p.name for k, p in files.items() if k != "report"}
+    if "view3d" in files:  # a page of its own (plotly.js is 4.6 MB), so this report stays small
+        sections.append(Section("Links", [Links({"interactive 3D view": files["view3d"].name},
+                                                "rotate, zoom, a time slider and play; works offline")]))
+    links = {p.name: p.name for k, p in files.items() if k not in ("report", "view3d")}
     sections.append(Section("Files", [Links(links, "data files beside this report")]))
     return sections
 
