@@ -53,7 +53,7 @@ def simulate_cmd(
     method: str = typer.Option("reference", "--method",
                                help="reference (adaptive CVODES), rk4, rk3, heun, euler, or cosim (co-simulation)"),
     out: Path = typer.Option(Path("out/simulate"), "--out", help="output folder"),
-    animation: bool = typer.Option(True, "--animation/--no-animation", help="write animation.gif"),
+    animation: bool = typer.Option(True, "--animation/--no-animation", help="write animation.gif and view3d.html"),
     scheme: str = typer.Option("implicit", "--scheme", help="cosim: zoh, extrapolate, iterate or implicit, or a label "
                                "such as zoh-gauss-seidel, extrapolate1, implicit2-c0"),
     degree: Optional[int] = typer.Option(None, "--degree", help="cosim: degree of the exchanged-signal polynomials"),
@@ -100,7 +100,7 @@ def simulate_cmd(
 
 @app.command("demo")
 def demo_cmd(out: Path = typer.Option(Path("out/demo"), "--out", help="output folder"),
-             animation: bool = typer.Option(True, "--animation/--no-animation", help="write animation.gif")) -> None:
+             animation: bool = typer.Option(True, "--animation/--no-animation", help="write animation.gif and view3d.html")) -> None:
     """The two-link + spring-mass-damper case from all three initial positions (monolithic reference, 3 s);
     prints the paths of the reports."""
     from equipoise.cli.simulate_cmd import run_demo
