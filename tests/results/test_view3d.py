@@ -154,3 +154,15 @@ def test_the_run_folder_holds_the_view_and_its_report_links_to_it(tmp_path):
     assert "Plotly" not in report and len(report) < page.stat().st_size / 10  # the report stays small
     none = write_run(tr, tmp_path / "quiet", system=case.system, animation=False)
     assert "view3d" not in none
+
+
+def test_inspect_out_writes_the_model_at_its_reference_pose(tmp_path):
+    from typer.testing import CliRunner
+
+    from equipoise.cli.app import app
+
+    res = CliRunner().invoke(app, ["inspect", "human-male-3d", "--out", str(tmp_path / "v")])
+    assert res.exit_code == 0, res.output
+    page = tmp_path / "v" / "view3d.html"
+    assert f"3D view: {page}" in res.output.replace("\n", "")
+    assert "human-male-3d at its reference pose" in page.read_text()

@@ -57,7 +57,7 @@ def _load(target: str, base: Optional[str], drop: List[str]):
                     f"a built-in case ({', '.join(CASES)}), a scenario YAML or a URDF/MJCF file")
 
 
-def _inspect(target: str, base: Optional[str], drop: List[str], console: Console) -> None:
+def _inspect(target: str, base: Optional[str], drop: List[str], console: Console, out: Optional[Path] = None) -> None:
     import numpy as np
 
     from equipoise.system.assembly import System
@@ -82,6 +82,23 @@ def _inspect(target: str, base: Optional[str], drop: List[str], console: Console
     for line in report.lines():
         console.print(line, markup=False, highlight=False, soft_wrap=True)
     console.print(f"mass report: {report.status}")
+    if out is not None:
+        console.print(f"3D view: {_write_pose_view(obj, out)}")
+
+
+def _write_pose_view(obj, out: Path) -> Path:
+    """``out/view3d.html``: the model (and its equipment) at its reference pose, every coordinate zero."""
+    import numpy as np
+
+    from equipoise.report.view3d import VIEW3D, write_view3d
+    from equipoise.results.trajectory import Trajectory
+    from equipoise.system.assembly import System, assemble
+
+    system = obj if isinstance(obj, System) else assemble(obj, [])
+    pose = Trajectory(np.zeros(1), {c: np.zeros(1) for c in system.coordinate_names},
+                      meta={"model": f"{system.model.name} at its reference pose"})
+    out.mkdir(parents=True, exist_ok=True)
+    return write_view3d(system, pose, out / VIEW3D)
 
 
 def register(app: typer.Typer, console: Console) -> None:
@@ -100,6 +117,8 @@ def register(app: typer.Typer, console: Console) -> None:
                                            "(default: the file's own base)"),
         drop: List[str] = typer.Option([], "--drop", help="URDF/MJCF: discard a feature the tree cannot hold "
                                        "(equalities, armature, frictionloss, gravcomp, fluid, tendons); repeatable"),
+        out: Optional[Path] = typer.Option(None, "--out", help="also write DIR/view3d.html, an interactive 3D view "
+                                           "of the model at its reference pose"),
     ) -> None:
         """Print a model's tree, masses and sites, and its mass and sanity report."""
-        run_guarded(lambda: _inspect(target, base, drop, console))
+        run_guarded(lambda: _inspect(target, base, drop, console, out))
