@@ -1,7 +1,7 @@
 """An interactive 3D view of a run: rotate, zoom, a time slider and play, in one offline HTML file.
 
 Built with plotly: the figure is made in Python (no JavaScript build step),
-``go.Scatter3d`` draws lines and markers with WebGL, plotly's frames with a
+plotly's ``scatter3d`` traces draw lines and markers with WebGL, plotly's frames with a
 slider and play/pause buttons step through time, and ``include_plotlyjs=True``
 embeds plotly.js so the page works offline.  The point layout is the GIF's
 (:func:`~equipoise.report.animation.mechanism_frames`): the body as segments
@@ -53,7 +53,11 @@ def _polyline(pieces: list[np.ndarray]) -> tuple[list, list, list]:
     return xs, ys, zs
 
 
-def _frame_traces(go, scene, k: int, *, ghost: bool) -> list:
+def _xyz(x, y, z) -> dict:
+    return dict(x=list(x), y=list(y), z=list(z))
+
+
+def _frame_traces(scene, k: int, *, ghost: bool) -> list[dict]:
     """The traces of frame ``k``: body segments, joints, springs, equipment rods and masses."""
     colour = _GHOST if ghost else _BODY
     opacity = 0.3 if ghost else 1.0
@@ -65,16 +69,16 @@ def _frame_traces(go, scene, k: int, *, ghost: bool) -> list:
     masses = [m[k] for _, _, m, _ in scene.springs] + [p[k] for p, _, _ in scene.blobs]
     kg = [mm for *_, mm in scene.springs] + [mm for _, mm, _ in scene.blobs]
     M = np.array(masses).reshape(-1, 3)
+    line = dict(type="scatter3d", mode="lines", opacity=opacity, hoverinfo="skip")
+    dots = dict(type="scatter3d", mode="markers", opacity=opacity)
     return [
-        go.Scatter3d(x=body[0], y=body[1], z=body[2], mode="lines", name=f"{tag}body", opacity=opacity,
-                     line=dict(color=colour, width=9 if ghost else 7), hoverinfo="skip"),
-        go.Scatter3d(x=joints[0], y=joints[1], z=joints[2], mode="markers", name=f"{tag}joints", opacity=opacity,
-                     marker=dict(size=3, color="white", line=dict(color=colour, width=2)), showlegend=False),
-        go.Scatter3d(x=springs[0], y=springs[1], z=springs[2], mode="lines", name=f"{tag}springs and rods",
-                     opacity=opacity, line=dict(color=colour if ghost else "#404040", width=3), hoverinfo="skip"),
-        go.Scatter3d(x=M[:, 0], y=M[:, 1], z=M[:, 2], mode="markers", name=f"{tag}equipment masses",
-                     opacity=opacity, text=[f"{m:g} kg" for m in kg],
-                     marker=dict(size=[6 + 6 * m ** (1 / 3) for m in kg], color=colour if ghost else _MASS)),
+        {**line, **_xyz(*body), "name": f"{tag}body", "line": dict(color=colour, width=9 if ghost else 7)},
+        {**dots, **_xyz(*joints.tolist()), "name": f"{tag}joints", "showlegend": False,
+         "marker": dict(size=3, color="white", line=dict(color=colour, width=2))},
+        {**line, **_xyz(*springs), "name": f"{tag}springs and rods",
+         "line": dict(color=colour if ghost else "#404040", width=3)},
+        {**dots, **_xyz(*M.T.tolist()), "name": f"{tag}equipment masses", "text": [f"{m:g} kg" for m in kg],
+         "marker": dict(size=[6 + 6 * m ** (1 / 3) for m in kg], color=colour if ghost else _MASS)},
     ]
 
 
@@ -109,10 +113,10 @@ def view3d_figure(system: System, traj: Trajectory, *, reference: Trajectory | N
         scenes.append(_scene(system, ghost_pts, layout, (0, 1, 2), rest_length=rest, exaggerate=exaggerate))
 
     def traces(k):
-        return [t for i, s in enumerate(scenes) for t in _frame_traces(go, s, k, ghost=i == 1)]
+        return [t for i, s in enumerate(scenes) for t in _frame_traces(s, k, ghost=i == 1)]
 
     names = [f"{t:.3f}" for t in times]
-    frames = [go.Frame(data=traces(k), name=names[k]) for k in range(n)]
+    frames = [dict(data=traces(k), name=names[k]) for k in range(n)]
     step_ms = 1000.0 * (t1 - t0) / (n - 1) if n > 1 else 40.0
     still = dict(mode="immediate", frame=dict(duration=0, redraw=True), transition=dict(duration=0))
     # equal scale on the three axes: a cube around everything drawn, padded for the springs
@@ -121,7 +125,10 @@ def view3d_figure(system: System, traj: Trajectory, *, reference: Trajectory | N
     up = -g / np.linalg.norm(g) if np.linalg.norm(g) > 0 else np.array([0.0, 0.0, 1.0])
     note = f"springs: rest drawn {rest:.2g} m, displacement ×{exaggerate:g}" if scenes[0].springs else ""
     heading = title or traj.meta.get("model", "mechanism")
-    fig = go.Figure(data=traces(0), frames=frames)
+    # plain dicts, checked by plotly once (the first frame) rather than per frame: validating every
+    # frame's traces took most of the time
+    fig = go.Figure(data=traces(0))
+    fig = go.Figure(data=fig.data, frames=frames, _validate=False)
     fig.update_layout(
         title=dict(text=f"{heading}<br><sup>{note}</sup>" if note else heading),
         scene=dict(aspectmode="cube", camera=dict(up=dict(zip("xyz", up.tolist())),
