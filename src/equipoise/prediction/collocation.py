@@ -99,6 +99,17 @@ class _NodeGrid(Grid):
                 hi[self.iz(k, 3 * nc):self.iz(k, 3 * nc + nt)] = tau_hi
         return lo, hi
 
+    def value_row(self, i: int, order: int, t: float) -> sps.csr_matrix:
+        """The row that reads coordinate ``i``'s derivative of ``order`` at time ``t`` from ``w``."""
+        nc = self.sizes.nc
+        k, s = self._locate(t)
+        R = Triplets()
+        if s in (0.0, 1.0):  # on a node: its own value
+            R.add(0, self.iz(k + int(s), order * nc + i), 1.0)
+        else:  # between nodes: the transcription's own interpolant of that value and its slope
+            self._interior_row(R, k, s, order * nc + i, (order + 1) * nc + i)
+        return R.matrix((1, self.nw))
+
     def _node_values(self, w):
         nc, nt = self.sizes.nc, self.sizes.n_torques
         Z = np.asarray(w, float)[: self.nz * (self.N + 1)].reshape(self.N + 1, self.nz).T
@@ -148,18 +159,10 @@ class HermiteSimpsonGrid(_NodeGrid):
     def im(self, k: int, j: int) -> int:
         return self.nz * (self.N + 1) + k * self.nm + j
 
-    def value_row(self, i: int, order: int, t: float) -> sps.csr_matrix:
-        nc = self.sizes.nc
-        k, s = self._locate(t)
-        R = Triplets()
-        if s in (0.0, 1.0):
-            R.add(0, self.iz(k + int(s), order * nc + i), 1.0)
-        else:
-            c0, c1, c2, c3 = hermite_coefficients(s, self.h, 0)
-            base, slope = order * nc + i, (order + 1) * nc + i
-            R.add(0, self.iz(k, base), c0), R.add(0, self.iz(k, slope), c1)
-            R.add(0, self.iz(k + 1, base), c2), R.add(0, self.iz(k + 1, slope), c3)
-        return R.matrix((1, self.nw))
+    def _interior_row(self, R: Triplets, k: int, s: float, value: int, slope: int) -> None:
+        c0, c1, c2, c3 = hermite_coefficients(s, self.h, 0)
+        R.add(0, self.iz(k, value), c0), R.add(0, self.iz(k, slope), c1)
+        R.add(0, self.iz(k + 1, value), c2), R.add(0, self.iz(k + 1, slope), c3)
 
     def bounds(self, q_lo, q_hi, tau_lo, tau_hi):
         lo, hi = self._node_bounds(q_lo, q_hi, tau_lo, tau_hi)
@@ -212,18 +215,11 @@ class TrapezoidalGrid(_NodeGrid):
         self.defects = D.matrix((2 * nc * N, self.nw))
         self.layout = f"trapezoidal, N = {N}: w = [z_0..z_{N} (each [q, v, a, tau] = {self.nz})], nw = {self.nw}"
 
-    def value_row(self, i: int, order: int, t: float) -> sps.csr_matrix:
-        nc = self.sizes.nc
-        k, s = self._locate(t)
-        R = Triplets()
-        if s in (0.0, 1.0):
-            R.add(0, self.iz(k + int(s), order * nc + i), 1.0)
-        else:
-            sig = s * self.h  # x(t) = x_k + f_k σ + (f_k+1 − f_k) σ² / (2h)
-            R.add(0, self.iz(k, order * nc + i), 1.0)
-            R.add(0, self.iz(k, (order + 1) * nc + i), sig - sig**2 / (2 * self.h))
-            R.add(0, self.iz(k + 1, (order + 1) * nc + i), sig**2 / (2 * self.h))
-        return R.matrix((1, self.nw))
+    def _interior_row(self, R: Triplets, k: int, s: float, value: int, slope: int) -> None:
+        sig = s * self.h  # x(t) = x_k + f_k σ + (f_k+1 − f_k) σ² / (2h)
+        R.add(0, self.iz(k, value), 1.0)
+        R.add(0, self.iz(k, slope), sig - sig**2 / (2 * self.h))
+        R.add(0, self.iz(k + 1, slope), sig**2 / (2 * self.h))
 
     def bounds(self, q_lo, q_hi, tau_lo, tau_hi):
         return self._node_bounds(q_lo, q_hi, tau_lo, tau_hi)
