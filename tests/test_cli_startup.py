@@ -1,7 +1,7 @@
 """The command line starts without the heavy libraries: a structural check (what is imported), not a timing.
 
 ``equipoise cases`` lists the built-in cases: it needs neither the kernel
-(CasADi, NumPy) nor plotting (matplotlib), files (h5py) or SciPy.
+(CasADi, NumPy) nor plotting (matplotlib), files (h5py), SciPy or pydantic.
 """
 
 import os
@@ -10,7 +10,8 @@ import sys
 from pathlib import Path
 
 SRC = Path(__file__).resolve().parents[1] / "src"
-HEAVY = ("matplotlib", "h5py", "scipy", "casadi", "numpy", "PIL")
+# pydantic: typer 0.26+ imports it for every option it coerces (about 0.13 s per command)
+HEAVY = ("matplotlib", "h5py", "scipy", "casadi", "numpy", "PIL", "pydantic")
 
 
 def test_cases_imports_no_heavy_library():
