@@ -36,7 +36,7 @@ nav:
       - drive (driven solves): api/drive.md
       - predict: api/predict.md
       - Prediction problem files: api/problem-files.md
-      - simulate_batch: api/batch.md
+      - simulate_batch, cosimulate_batch: api/batch.md
       - load_run and run folders: api/load_run.md
       - Errors: api/errors.md
   - Guides:

@@ -1,4 +1,4 @@
-"""Batch: many parameter variants of one system through one compiled step.
+"""Batch: many parameter variants of one system through one compiled step (or co-simulation loop).
 
 ``eq.simulate_batch`` makes the varied equipment parameters symbols of one
 compiled RK4 step and runs every variant through it.  Each variant must
@@ -28,3 +28,11 @@ single = eq.simulate(system_with(stiffness[-1]), x0, t_end=0.5, dt=1e-3, method=
 gap = np.abs(batch["smd.r"][-1] - single["smd.r"]).max()
 print(f"batch variant vs its own simulate: max |Δr| = {gap:.1e} m")
 assert gap < 1e-12                                      # the same RK4 on the same numbers
+
+# the same variants co-simulated: body and spring-mass-damper stepped apart, one compiled loop for all
+cobatch = eq.cosimulate_batch(system, x0, variants={"smd.k": stiffness}, t_end=0.5, dt=1e-3, scheme="implicit")
+alone = eq.cosimulate(system_with(stiffness[-1]), x0, t_end=0.5, dt=1e-3, scheme="implicit").trajectory
+gap = np.abs(cobatch["smd.r"][-1] - alone["smd.r"]).max()
+print(f"co-simulated variant vs its own cosimulate: max |Δr| = {gap:.1e} m; "
+      f"vs the monolithic run: {np.abs(cobatch['smd.r'] - batch['smd.r']).max():.1e} m")
+assert gap < 1e-12

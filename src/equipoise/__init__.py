@@ -16,6 +16,7 @@ a :class:`~equipoise.integrate.ButcherTableau`).
 ``drive_primary``           the body loaded by a known equipment motion (thesis §3.5)
 ``predict``                 predictive dynamics: an optimal motion with the equipment coupled in
 ``simulate_batch``          many parameter variants through one compiled step
+``cosimulate_batch``        many co-simulation variants through one compiled loop
 ``run_sweep``               many variants of any mode, resumable, on processes or Dask
 ``load_run``                a saved run folder back as a :class:`Trajectory`
 ==========================  ============================================================
@@ -51,7 +52,8 @@ _EXPORTS = {
     "InputSignal": "equipoise.system.signals", "PDController": "equipoise.system.signals",
     # the modes
     "simulate": "equipoise.simulation.run", "simulate_batch": "equipoise.simulation.batch",
-    "cosimulate": "equipoise.coupling.master", "drive_secondary": "equipoise.driven.secondary",
+    "cosimulate": "equipoise.coupling.master", "cosimulate_batch": "equipoise.coupling.variants",
+    "drive_secondary": "equipoise.driven.secondary",
     "drive_primary": "equipoise.driven.primary", "predict": "equipoise.prediction.solve",
     "PredictionProblem": "equipoise.prediction.problem",
     "load_sweep": "equipoise.sweeps.spec", "run_sweep": "equipoise.sweeps.runner",

@@ -246,3 +246,21 @@ def test_a_run_that_cannot_be_written_whole_writes_nothing(tmp_path):
     with pytest.raises(ValueError, match="whitespace"):
         write_run(traj, tmp_path / "run", animation=False)
     assert not (tmp_path / "run").exists()
+
+
+def test_atomic_write_many_is_all_complete_or_nothing_renamed(tmp_path, monkeypatch):
+    from equipoise.results import atomic
+
+    files = [(tmp_path / f"r{i}.json", f'{{"i": {i}}}\n'.encode()) for i in range(5)]
+    atomic.atomic_write_many(files)
+    assert [p.read_bytes() for p, _ in files] == [d for _, d in files]
+    assert not list(tmp_path.glob(".*"))  # no temporary file left behind
+
+    def fail():
+        raise OSError("disk full")
+
+    monkeypatch.setattr(atomic.os, "sync", fail)  # the flush fails after every temporary file is written
+    fresh = [(tmp_path / "new" / f"n{i}.json", b"{}\n") for i in range(3)]
+    with pytest.raises(OSError, match="disk full"):
+        atomic.atomic_write_many(fresh)
+    assert not [p for p in (tmp_path / "new").iterdir()]  # neither a final name nor a temporary file

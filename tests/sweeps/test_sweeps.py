@@ -113,6 +113,26 @@ def test_cosimulate_chunk_equals_cosimulate_and_failures_are_recorded():
     assert bad["status"] == "failed" and bad["error_type"] == "CouplingDivergedError" and bad["error"]
 
 
+def test_cosimulate_fast_path_equals_cosimulate_and_records_failures():
+    """State-only outputs: every variant through one compiled co-simulation loop, failures typed as cosimulate's."""
+    from equipoise.coupling.variants import CosimVariants
+    from equipoise.sweeps import variants as V
+
+    spec = _spec(mode="cosimulate", options={"t_end": 0.2, "dt": 2e-3, "scheme": "zoh"},
+                 parameters={"smd.k": {"values": [1000.0, 1e7, 300.0]}}, outputs=["max_abs:smd.r", "final:theta1"])
+    recs = run_chunk(spec.model_dump(mode="json"), str(ROOT), ["smd.k"], [[1000.0], [1e7], [300.0]], ["a", "b", "c"])
+    assert any(isinstance(r, CosimVariants) for r in V._RUNS.values())
+    c = eq.get_case("two-link-smd", "horizontal")
+    for rec, k in zip(recs, (1000.0, None, 300.0)):
+        if k is None:
+            assert rec["status"] == "failed" and rec["error_type"] == "CouplingDivergedError"
+            continue
+        tr = eq.cosimulate(with_parameters(c.system, {"smd.k": k}), c.x0, t_end=0.2, dt=2e-3, scheme="zoh").trajectory
+        assert rec["status"] == "success"
+        assert rec["outputs"]["max_abs:smd.r"] == pytest.approx(np.abs(tr["smd.r"]).max(), rel=1e-12)
+        assert rec["outputs"]["final:theta1"] == pytest.approx(tr["theta1"][-1], rel=1e-12)
+
+
 def test_resume_skips_what_is_done_and_a_second_writer_is_refused(tmp_path):
     out = tmp_path / "r"
     first = run_sweep(_spec(), out=out, executor=LocalProcesses(1), report=False)

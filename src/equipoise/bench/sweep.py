@@ -7,7 +7,8 @@ Rows (each the public call, wall time, the load printed):
   ``eq.simulate`` per variant, rebuilt system, in this process);
 * a ``cosimulate`` sweep of the same case (implicit scheme, H = 1e-3) on 2
   local processes against the same plain loop of ``eq.cosimulate``; the
-  goal is 10,000 variants per minute on 2 cores;
+  goal is 10,000 variants per minute on 2 cores (both sweeps run the compiled
+  parametric fast path of :mod:`equipoise.sweeps.variants`);
 * the same co-simulation sweep on a Dask LocalCluster of 1 and of 2 workers
   (the scaling, expected about 2x);
 * the per-task overhead of each executor (no-op tasks), and the rate a
@@ -89,7 +90,7 @@ def _overhead(executor, n: int) -> float:
 def run(*, quick: bool = False) -> BenchTable:
     from equipoise.sweeps import DaskExecutor, LocalProcesses
 
-    n_sim, n_cos, n_plain = (25, 3, 2) if quick else (500, 20, 4)
+    n_sim, n_cos, n_plain = (25, 16, 2) if quick else (500, 1000, 4)
     table = BenchTable("6. sweeps: whole run_sweep calls (two-link + SMD, 3 s at 1e-3)",
                        ["sweep", "executor", "variants", "wall [s]", "variants/min", "plain loop [variants/min]",
                         "ratio", "target", "met"])
@@ -102,11 +103,11 @@ def run(*, quick: bool = False) -> BenchTable:
         rate = n / wall * 60
         table.add("simulate (compiled fast path)", local.description, n, wall, rate, 60 / plain, rate * plain / 60,
                   "", "")
-        cos = _spec("cosimulate", n_cos // 2, batch=max(1, n_cos // 4))
+        cos = _spec("cosimulate", n_cos // 2, batch=max(1, n_cos // 8))
         wall, n = _timed_sweep(cos, local)
         plain_c = _plain_loop(cos, n_plain)
         rate = n / wall * 60
-        table.add("cosimulate (rebuilt per variant)", local.description, n, wall, rate, 60 / plain_c,
+        table.add("cosimulate (compiled fast path)", local.description, n, wall, rate, 60 / plain_c,
                   rate * plain_c / 60, f"≥ {TARGET_COSIM_PER_MINUTE}", "yes" if rate >= TARGET_COSIM_PER_MINUTE else "no")
         over_local = _overhead(local, 50 if quick else 200)
     finally:
@@ -127,11 +128,13 @@ def run(*, quick: bool = False) -> BenchTable:
                        f"dask LocalCluster {over_dask * 1e3:.2f} ms")
     table.notes.append(f"dask scaling, co-simulation: 2 workers {per_variant[1] / per_variant[2]:.2f}x the rate "
                        "of 1 (2 cores)")
-    cost = plain_c  # one co-simulation variant on one core, rebuilt (seconds)
-    table.notes.append(f"projected 64-core cluster (dask): 64 / ({cost:.3f} s per variant + {over_dask * 1e3:.1f} ms "
-                       f"overhead) = {64 / (cost + over_dask) * 60:,.0f} co-simulation variants/min")
-    table.notes.append("co-simulation variants rebuild their Functions (the parameters are constants in them) and "
-                       "run in CasADi's VM; the simulate sweep runs one parametric compiled step for every variant")
+    cost = per_variant[1]  # one co-simulation variant on one dask worker, its share of the overhead included (s)
+    table.notes.append(f"projected 64-core cluster (dask): 64 / {cost * 1e3:.2f} ms per variant (1 worker, measured "
+                       f"above) = {64 / cost * 60:,.0f} co-simulation variants/min, if the scheduler keeps up "
+                       f"({over_dask * 1e3:.1f} ms per task, {cos.batch} variants per task)")
+    table.notes.append("both sweeps run every variant through one parametric compiled loop (co-simulation: "
+                       "equipoise.coupling.variants.CosimVariants, with cosimulate's checks on each); the plain loop "
+                       "rebuilds each system and calls the public mode")
     table.notes.append(f"wall time of whole calls (process pools started inside); load average "
                        f"{load0:.2f} at start, {os.getloadavg()[0]:.2f} at end (2 cores)")
     return table

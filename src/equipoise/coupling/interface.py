@@ -44,6 +44,7 @@ from equipoise.dynamics.functions import function_name
 from equipoise.integrate.steppers import explicit_rk
 from equipoise.integrate.tableau import RK4, ButcherTableau, resolve_tableau
 from equipoise.dynamics.records import KIN_SIZE, WRENCH_SIZE
+from equipoise.errors import InputError
 from equipoise.system.subsystems import ACC_SLICE, EquipmentSubsystem, PrimarySubsystem
 
 
@@ -112,12 +113,15 @@ class Partition:
     """The body and its items as separately stepped subsystems (see the module docstring)."""
 
     def __init__(self, system: System, *, primary: SubsystemMethod = SubsystemMethod(),
-                 equipment: SubsystemMethod = SubsystemMethod()):
+                 equipment: SubsystemMethod = SubsystemMethod(), parameters: tuple[str, ...] = ()):
         if not system.equipment:
             raise ValueError("co-simulation needs at least one item of equipment")
         self.system = system
+        self.parameters = tuple(parameters)
+        per_item = _parameters_per_item(system, self.parameters)
         self.primary = PrimarySubsystem.of(system)
-        self.items = tuple(EquipmentSubsystem.of(system, e.name) for e in system.equipment)
+        self.items = tuple(EquipmentSubsystem.of(system, e.name, parameters=per_item[e.name])
+                           for e in system.equipment)
         self.primary_method = primary
         self.equipment_method = equipment
         self.m = system.primary.nq
@@ -131,14 +135,25 @@ class Partition:
             off += it.nx + 1
         self.item_slices = tuple(slices)
         self.n_plant = off
+        # where each varied parameter sits in z: the tail of its item's state
+        where = {}
+        for e, it, (sl, _) in zip(system.equipment, self.items, slices):
+            for j, par in enumerate(it.parameters):
+                where[f"{e.name}.{par}"] = sl.start + it.nx_own + j
+        self.parameter_index = np.array([where[n] for n in self.parameters], dtype=int)
         self._functions: dict = {}
 
     @classmethod
     def of(cls, system: System, *, primary: SubsystemMethod = SubsystemMethod(),
-           equipment: SubsystemMethod = SubsystemMethod()) -> "Partition":
+           equipment: SubsystemMethod = SubsystemMethod(), parameters: tuple[str, ...] = ()) -> "Partition":
         """The partition of ``system`` with these methods, built once for the last few used (systems are
-        immutable), so that repeated runs reuse its compiled Functions."""
-        return _partition_of(system, primary, equipment)
+        immutable), so that repeated runs reuse its compiled Functions.
+
+        ``parameters`` (``<item>.<parameter>``, e.g. ``smd.k``) are carried in the
+        packed state instead of being constants of the Functions: set them per run
+        with ``plant_state(x0, p)``.
+        """
+        return _partition_of(system, primary, equipment, tuple(parameters))
 
     # -- sizes -----------------------------------------------------------------
     @property
@@ -196,19 +211,23 @@ class Partition:
 
         def ode(y, Kv, sigma):
             x = y[:it.nx]
-            return ca.vertcat(it.ode(x, Kv), it.equipment.dissipation(x))
+            return ca.vertcat(it.ode(x, Kv), it.dissipation(x))
 
         out = _substepped(ode, self.equipment_method, xa, ca.reshape(Kn, KIN_SIZE, nn), nodes, H)
         return ca.Function(function_name(it.equipment.name, "step"), [xa, Kn, H], [out])
 
     # -- packing -----------------------------------------------------------------
-    def plant_state(self, x0) -> np.ndarray:
-        """Packed plant part of ``z`` from an assembled state ``[q; v]`` (quadratures zero)."""
+    def plant_state(self, x0, p=None) -> np.ndarray:
+        """Packed plant part of ``z`` from an assembled state ``[q; v]`` (quadratures zero) and the values
+        ``p`` of :attr:`parameters` (by default the system's own)."""
         q_p, v_p, parts = self.system.split_state(np.asarray(x0, float).reshape(-1))
         out = [q_p, v_p, [0.0, 0.0]]
-        for xe in parts:
-            out += [xe, [0.0]]
-        return np.concatenate([np.asarray(a, float).reshape(-1) for a in out])
+        for e, it, xe in zip(self.system.equipment, self.items, parts):
+            out += [xe, [parameter_value(e, k) for k in it.parameters], [0.0]]
+        z = np.concatenate([np.asarray(a, float).reshape(-1) for a in out])
+        if p is not None:
+            z[self.parameter_index] = np.asarray(p, float).reshape(len(self.parameters))
+        return z
 
     def split(self, zp):
         """``(x_p, [x_e ...])`` from the plant part of ``z`` (NumPy or CasADi, columns kept)."""
@@ -222,7 +241,7 @@ class Partition:
         for e, it, (s, _) in zip(sysm.equipment, self.items, self.item_slices):
             c = sysm.equipment_slice(e.name)
             xe = Zp[s]
-            X[c], X[sysm.nq + c.start:sysm.nq + c.stop] = xe[:e.nq], xe[e.nq:]
+            X[c], X[sysm.nq + c.start:sysm.nq + c.stop] = xe[:e.nq], xe[e.nq:2 * e.nq]
         return X
 
     def quadratures(self, Zp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -231,6 +250,35 @@ class Partition:
         return w_diss, Zp[self.wp_slice.start + 1]
 
 
+def parameter_value(item, name: str) -> float:
+    """The value of ``item``'s varied parameter ``name`` as its subtree holds it (a body mass, a spring's k or c)."""
+    kind, element = item.parameter_paths()[name]
+    tree = item.tree((0.0, 0.0, 0.0))
+    if kind == "mass":
+        return float(next(b.inertial.mass for b in tree.bodies if b.name == element))
+    spring = next(j.spring for j in tree.joints if j.name == element)
+    return float(getattr(spring, kind)) if spring is not None else 0.0
+
+
+def _parameters_per_item(system: System, names: tuple[str, ...]) -> dict[str, tuple[str, ...]]:
+    """``{item: (parameter, ...)}`` from ``<item>.<parameter>`` names, each checked against the item."""
+    by_name = {e.name: e for e in system.equipment}
+    out: dict[str, list[str]] = {e.name: [] for e in system.equipment}
+    if len(set(names)) != len(names):
+        raise InputError(f"co-simulation parameters: each name once, got {', '.join(names)}")
+    for full in names:
+        item, _, par = str(full).partition(".")
+        if item not in by_name:
+            raise InputError(f"co-simulation parameter '{full}': no equipment '{item}' "
+                             f"(have {', '.join(by_name)})")
+        paths = by_name[item].parameter_paths()
+        if par not in paths:
+            raise InputError(f"co-simulation parameter '{full}': '{item}' can vary {', '.join(paths) or 'nothing'}")
+        out[item].append(par)
+    return {k: tuple(v) for k, v in out.items()}
+
+
 @lru_cache(maxsize=16)  # a System hashes by identity; bounded, so systems are not kept forever
-def _partition_of(system: System, primary: SubsystemMethod, equipment: SubsystemMethod) -> Partition:
-    return Partition(system, primary=primary, equipment=equipment)
+def _partition_of(system: System, primary: SubsystemMethod, equipment: SubsystemMethod,
+                  parameters: tuple[str, ...] = ()) -> Partition:
+    return Partition(system, primary=primary, equipment=equipment, parameters=parameters)

@@ -56,9 +56,10 @@ RESIDUAL_BLOWUP = 1000.0  # |interface residual| / wrench scale (see _wrench_sca
 
 
 def initial_exchange(part: Partition, x0, tau, *, scheme: str = "initial exchange", max_iterations: int = 200,
-                     rtol: float = 1e-13):
-    """Consistent records ``(W0, K0)`` at ``t0``: the loop solved by Aitken-relaxed fixed-point iteration."""
-    x_p, x_e = part.split(part.plant_state(x0))
+                     rtol: float = 1e-13, p=None):
+    """Consistent records ``(W0, K0)`` at ``t0``: the loop solved by Aitken-relaxed fixed-point iteration
+    (``p``: the values of the partition's carried parameters, by default the system's own)."""
+    x_p, x_e = part.split(part.plant_state(x0, p))
     W, omega, r_prev = np.zeros(part.nW), 0.5, None
     for _ in range(max_iterations):
         K = np.asarray(part.primary.kin(x_p, tau, W), float).ravel()
@@ -120,14 +121,16 @@ def _wrench_scale(part, W0, W_max) -> tuple[float, str]:
     return max(value, 1e-300), what
 
 
-def check_run(part, scheme, fns, t, Z, diag, tau, H):
-    """Raise on divergence or non-convergence; else return ``(X, energy residual, energy dict)``."""
+def check_run(part, scheme, fns, t, Z, diag, tau, H, *, energy_of=None):
+    """Raise on divergence or non-convergence; else return ``(X, energy residual, energy dict)``.
+
+    ``energy_of(X) -> (T, V)`` replaces ``fns``' energy (a run whose parameters differ from the system's)."""
     bad = _first(~np.all(np.isfinite(Z), axis=0) | ~np.all(np.isfinite(np.c_[np.zeros((2, 1)), diag]), axis=0))
     if bad is not None:
         _fail(CouplingDivergedError, part, scheme, Z, bad, t[bad], tau, H, "a state became non-finite")
     zp, Wn, _ = scheme.unpack(part, Z)
     X = part.assembled_states(zp)
-    T, V, _ = (v.ravel() for v in _columns(fns, "energy", X))
+    T, V = energy_of(X) if energy_of is not None else [v.ravel() for v in _columns(fns, "energy", X)[:2]]
     w_diss, w_in = part.quadratures(zp)
     E = T + V
     res = E - E[0] + w_diss - w_in

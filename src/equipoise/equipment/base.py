@@ -161,3 +161,35 @@ class Equipment(metaclass=_FrozenAfterInit):
     def __repr__(self) -> str:
         params = ", ".join(f"{k}={v!r}" for k, v in self.parameters().items())
         return f"{type(self).__name__}(name={self.name!r}, site={self.site!r}, {params})"
+
+    def with_symbolic(self, values) -> "SymbolicEquipment":
+        """The same item with some of its :meth:`parameter_paths` as CasADi symbols or expressions.
+
+        ``values`` maps parameter names (``"k"``, ``"mass"``, ...) to SX; every
+        method then builds expressions in them, so one compiled Function serves
+        every value (a co-simulation over many variants, a design sensitivity).
+        """
+        return SymbolicEquipment(self, values)
+
+
+class SymbolicEquipment(Equipment):
+    """An item whose subtree carries symbolic parameters (see :meth:`Equipment.with_symbolic`)."""
+
+    def __init__(self, item: Equipment, values):
+        paths = item.parameter_paths()
+        unknown = [k for k in values if k not in paths]
+        if unknown:
+            raise KeyError(f"'{item.name}' can vary {', '.join(paths) or 'nothing'}, not {', '.join(unknown)}")
+        self.item = item
+        self.overrides = {paths[k]: v for k, v in values.items()}
+        self.kind = item.kind
+        super().__init__(item.name, item.site)
+
+    def subtree(self, gravity) -> Model:
+        return self.item.subtree(gravity).with_symbolic(self.overrides)
+
+    def initial_state(self) -> np.ndarray:
+        return self.item.initial_state()
+
+    def parameters(self) -> dict:
+        return self.item.parameters()

@@ -49,3 +49,35 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
 
 def atomic_write_text(path: str | Path, text: str) -> Path:
     return atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def atomic_write_many(files) -> None:
+    """Write many small files atomically with one flush to disk for all of them.
+
+    ``files`` is a sequence of ``(path, bytes)``.  Each goes to a hidden
+    temporary file beside its target; one ``os.sync`` then makes every one
+    durable before any is renamed into place, so a final name always holds
+    complete data, at the cost of one flush instead of one ``fsync`` per file
+    (about 4 ms each here: the bound on writing thousands of sweep records).
+    """
+    files = [(Path(p), bytes(data)) for p, data in files]
+    if len(files) == 1:
+        atomic_write_bytes(*files[0])
+        return
+    temps = []
+    try:
+        for path, data in files:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=f".tmp{path.suffix}", dir=path.parent)
+            temps.append(Path(tmp))
+            with os.fdopen(fd, "wb") as fh:
+                fh.write(data)
+            os.chmod(tmp, 0o644)
+        os.sync()
+        for (path, _), tmp in zip(files, temps):
+            os.replace(tmp, path)
+    except BaseException:
+        for tmp in temps:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(tmp)
+        raise

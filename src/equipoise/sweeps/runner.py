@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from equipoise.errors import InputError
-from equipoise.results.atomic import atomic_write_text
+from equipoise.results.atomic import atomic_write_many
 from equipoise.results.jsonable import json_default, write_json
 from equipoise.sweeps.sampling import question_key, variant_key, variant_table
 from equipoise.sweeps.spec import SweepSpec
@@ -113,15 +113,17 @@ def _read(runs: Path, key: str) -> dict | None:
         return None
 
 
-def _write_record(out: Path, record: dict) -> None:
-    traj = record.pop("trajectory", None)
-    if traj is not None:
-        from equipoise.results.trajectory import Trajectory
+def _write_records(out: Path, records: list[dict]) -> None:
+    """One chunk's run files (and trajectories), each complete or absent, flushed to disk together."""
+    for record in records:
+        traj = record.pop("trajectory", None)
+        if traj is not None:
+            from equipoise.results.trajectory import Trajectory
 
-        Trajectory(np.asarray(traj["time"]), {k: np.asarray(v) for k, v in traj["columns"].items()},
-                   traj["units"], {"sweep_key": record["key"]}).save(out / "trajectories" / f"{record['key']}.h5")
-    atomic_write_text(out / "runs" / f"{record['key']}.json",
-                      json.dumps(record, default=json_default, allow_nan=True) + "\n")
+            Trajectory(np.asarray(traj["time"]), {k: np.asarray(v) for k, v in traj["columns"].items()},
+                       traj["units"], {"sweep_key": record["key"]}).save(out / "trajectories" / f"{record['key']}.h5")
+    atomic_write_many([(out / "runs" / f"{r['key']}.json",
+                        (json.dumps(r, default=json_default, allow_nan=True) + "\n").encode("utf-8")) for r in records])
 
 
 def _chunks(items: list, size: int):
@@ -186,9 +188,9 @@ def run_sweep(spec: SweepSpec, *, out: str | Path, root: str | Path = ".", execu
                                        [list(map(float, r)) for _, r in chunk], [k for k, _ in chunk])
                        for chunk in _chunks(pending, spec.batch)] if pending else []
             for fut in (executor.as_completed(futures) if futures else ()):
-                for record in fut.result():
-                    _write_record(out, record)
-                    finished += 1
+                records = fut.result()
+                _write_records(out, records)
+                finished += len(records)
                 if progress:
                     progress(finished, len(keys))
         except KeyboardInterrupt:

@@ -7,11 +7,12 @@ so it pickles for any executor; a compiled library never travels (a
 its kernels from the cache once (:data:`_BASES`, :data:`_RUNS`) and reuses
 them for every chunk it is given.
 
-Fast path: a fixed-step ``simulate`` sweep over parameters the batch
-machinery can make symbolic (equipment masses, stiffnesses, dampings), with
-outputs read from the states, runs every variant of a chunk through one
-compiled step (:func:`equipoise.simulation.batch.parametric_ode`).  Every
-other variant rebuilds its system and calls the public mode.
+Fast path: a fixed-step ``simulate`` or a ``cosimulate`` sweep over
+parameters the batch machinery can make symbolic (equipment masses,
+stiffnesses, dampings), with outputs read from the states, runs every variant
+of a chunk through one compiled step (:func:`equipoise.simulation.batch.parametric_ode`;
+for co-simulation :class:`equipoise.coupling.variants.CosimVariants`, the same
+checks as ``cosimulate``).  Every other variant rebuilds its system and calls the public mode.
 """
 
 from __future__ import annotations
@@ -109,7 +110,9 @@ def _columns_needed(spec: SweepSpec) -> set[str]:
 
 def _fast_path(spec: SweepSpec, base: Base) -> bool:
     """Whether every variant can run through one parametric compiled step (see the module docstring)."""
-    if spec.mode != "simulate" or spec.options.get("method", "rk4") == "reference" or spec.keep_trajectories:
+    if spec.mode not in ("simulate", "cosimulate") or spec.keep_trajectories:
+        return False
+    if spec.options.get("method", "rk4") == "reference":
         return False
     if any(o.partition(":")[0] not in ("max_abs", "final", "rms") for o in spec.outputs):
         return False
@@ -161,13 +164,29 @@ def _run_fast(spec: SweepSpec, base: Base, names, rows, keys) -> list[dict]:
     from equipoise.simulation.batch import _variant_table, parametric_ode
 
     method = str(spec.options.get("method", "rk4"))
-    cache_key = (id(base), tuple(names), method)
-    if cache_key not in _RUNS:
-        _RUNS[cache_key] = make_run(rk_step_function(parametric_ode(base.system, names), resolve_tableau(method)))
-    run = _RUNS[cache_key]
     t_end, dt = float(spec.options.get("t_end", base.t_end)), float(spec.options.get("dt", base.dt or 1e-3))
     t = time_grid(t_end, dt)
-    sysm, m = base.system, base.system.primary.nq
+    if spec.mode == "cosimulate":
+        from equipoise.coupling.variants import CosimVariants
+
+        scheme = str(spec.options.get("scheme", "implicit"))
+        cache_key = (id(base), tuple(names), method, scheme)
+        if cache_key not in _RUNS:
+            _RUNS[cache_key] = CosimVariants.of(base.system, names, scheme=scheme, primary=method, equipment=method)
+        runner = _RUNS[cache_key]
+
+        def states(row):
+            return runner.run(base.x0, row, t_end=t_end, dt=dt, where="sweep variant")
+    else:
+        cache_key = (id(base), tuple(names), method)
+        if cache_key not in _RUNS:
+            _RUNS[cache_key] = make_run(rk_step_function(parametric_ode(base.system, names), resolve_tableau(method)))
+        run, m = _RUNS[cache_key], base.system.primary.nq
+
+        def states(row):
+            return np.column_stack([base.x0, run(base.x0, np.r_[np.zeros(m), row], dt, t.size - 1,
+                                                 where="sweep variant")])
+    sysm = base.system
     cols = {c: i for i, c in enumerate(sysm.coordinate_names)}
     cols.update({c + "_dot": sysm.nq + i for i, c in enumerate(sysm.coordinate_names)})
     records = []
@@ -176,9 +195,7 @@ def _run_fast(spec: SweepSpec, base: Base, names, rows, keys) -> list[dict]:
         t0 = time.perf_counter()
         try:
             _variant_table(sysm, {n: [v] for n, v in values.items()})  # the item's own checks (mass > 0, ...)
-            X = np.column_stack([base.x0, run(base.x0, np.r_[np.zeros(m), row], dt, t.size - 1,
-                                              where="sweep variant")])
-            traj = _StateColumns(X, cols)
+            traj = _StateColumns(states(row), cols)
             records.append({"key": key, "status": "success", "parameters": values,
                             "outputs": reduce_outputs(spec, traj), "wall_time_s": time.perf_counter() - t0})
         except Exception as exc:  # recorded with its type: one variant never stops the others

@@ -25,6 +25,7 @@ site accelerations are affine in the applied wrenches, exactly.
 
 ============ ================================= ======================================
 ``ode``      x_e, K (24)                       xdot_e
+``dissipation`` x_e                            P: power dissipated in its dampers
 ``wrench``   x_e, K                            W (6): the wrench on the body
 ``feedthrough`` x_e, K                         D (6 × 6): ∂W/∂[a_WS; alpha_WS]
 ============ ================================= ======================================
@@ -115,36 +116,59 @@ class PrimarySubsystem:
 
 @dataclass(frozen=True, eq=False)
 class EquipmentSubsystem:
-    """One item of equipment driven by its site's kinematics record."""
+    """One item of equipment driven by its site's kinematics record.
+
+    With ``parameters`` (names of the item's :meth:`~equipoise.equipment.Equipment.parameter_paths`),
+    those parameters are appended to its state as constants (``x_e = [q_e; v_e; p]``,
+    ``ṗ = 0``): one set of Functions, and one compiled co-simulation loop, serves
+    every value, read from the state.
+    """
 
     equipment: Equipment
     gravity: tuple[float, float, float]
+    parameters: tuple[str, ...] = ()
 
     @classmethod
-    def of(cls, system: System, name: str) -> "EquipmentSubsystem":
+    def of(cls, system: System, name: str, *, parameters: tuple[str, ...] = ()) -> "EquipmentSubsystem":
         for e in system.equipment:
             if e.name == name:
-                return cls(e, tuple(float(g) for g in system.primary.gravity))
+                return cls(e, tuple(float(g) for g in system.primary.gravity), tuple(parameters))
         raise KeyError(f"no equipment '{name}'")
 
     @property
-    def nx(self) -> int:
+    def nx_own(self) -> int:
+        """Size of the item's physical state ``[q_e; v_e]``."""
         return self.equipment.nx
+
+    @property
+    def nx(self) -> int:
+        return self.equipment.nx + len(self.parameters)
 
     @cached_property
     def _sym(self):
         return ca.SX.sym("x_e", self.nx), ca.SX.sym("K", KIN_SIZE)
 
     @cached_property
+    def _item(self) -> Equipment:
+        """The item, its varied parameters read from the state's tail."""
+        if not self.parameters:
+            return self.equipment
+        x, _ = self._sym
+        n = self.nx_own
+        return self.equipment.with_symbolic({k: x[n + j] for j, k in enumerate(self.parameters)})
+
+    @cached_property
     def ode(self) -> ca.Function:
         x, Kv = self._sym
-        xdot = self.equipment.rhs(x, AttachmentKinematics.from_vector(Kv), gravity=self.gravity)
+        n = self.nx_own
+        xdot = self._item.rhs(x[:n], AttachmentKinematics.from_vector(Kv), gravity=self.gravity)
+        xdot = ca.vertcat(xdot, ca.DM.zeros(len(self.parameters), 1))
         return ca.Function(function_name(self.equipment.name, "ode"), [x, Kv], [xdot], ["x", "K"], ["xdot"])
 
     @cached_property
     def _wrench_expr(self):
         x, Kv = self._sym
-        return self.equipment.wrench(x, AttachmentKinematics.from_vector(Kv), gravity=self.gravity).to_vector()
+        return self._item.wrench(x[:self.nx_own], AttachmentKinematics.from_vector(Kv), gravity=self.gravity).to_vector()
 
     @cached_property
     def wrench(self) -> ca.Function:
@@ -156,3 +180,10 @@ class EquipmentSubsystem:
         x, Kv = self._sym
         D = ca.jacobian(self._wrench_expr, Kv[ACC_SLICE])
         return ca.Function(function_name(self.equipment.name, "feedthrough"), [x, Kv], [D], ["x", "K"], ["D"])
+
+    @cached_property
+    def dissipation(self) -> ca.Function:
+        """``x_e -> P`` (W): the power dissipated in the item's dampers."""
+        x, _ = self._sym
+        return ca.Function(function_name(self.equipment.name, "dissipation"), [x],
+                           [self._item.dissipation(x[:self.nx_own])], ["x"], ["P"])
