@@ -56,6 +56,26 @@ def _timed_sweep(spec, executor) -> tuple[float, int]:
     return wall, res.counts["variants"]
 
 
+def _local_sweep(spec, workers: int) -> tuple[float, float, int, str]:
+    """A whole sweep on a fresh pool of local processes, started and shut down inside the timing:
+    ``(wall s, CPU s of this process and the workers, variants, executor)``."""
+    import resource
+
+    from equipoise.sweeps import LocalProcesses
+
+    def cpu():
+        own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+        return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+    c, t = cpu(), time.perf_counter()
+    local = LocalProcesses(workers)
+    try:
+        _, n = _timed_sweep(spec, local)
+    finally:
+        local.shutdown()
+    return time.perf_counter() - t, cpu() - c, n, local.description
+
+
 def _plain_loop(spec, n: int) -> float:
     """What a user writes without a sweep: rebuild and run each variant in turn, in one process."""
     from equipoise.cases.builtin import get_case
@@ -95,20 +115,22 @@ def run(*, quick: bool = False) -> BenchTable:
                        ["sweep", "executor", "variants", "wall [s]", "variants/min", "plain loop [variants/min]",
                         "ratio", "target", "met"])
     load0 = os.getloadavg()[0]
-    sim = _spec("simulate", n_sim, batch=max(1, n_sim))  # 2 chunks: one per worker
+    sim = _spec("simulate", n_sim, batch=max(1, n_sim // 4))
+    cos = _spec("cosimulate", n_cos // 2, batch=max(1, n_cos // 8))
+    cpu_ms = {}
+    for label, spec in (("simulate", sim), ("cosimulate", cos)):
+        wall, cpu, n, desc = _local_sweep(spec, 2)
+        plain = _plain_loop(spec, n_plain)
+        rate = n / wall * 60
+        cpu_ms[label] = 1e3 * cpu / n
+        target = label == "cosimulate"
+        table.add(f"{label} (compiled fast path)", desc, n, wall, rate, 60 / plain, rate * plain / 60,
+                  f"≥ {TARGET_COSIM_PER_MINUTE}" if target else "",
+                  ("yes" if rate >= TARGET_COSIM_PER_MINUTE else "no") if target else "")
+        if label == "cosimulate":
+            plain_c = plain
     local = LocalProcesses(2)
     try:
-        wall, n = _timed_sweep(sim, local)
-        plain = _plain_loop(sim, n_plain)
-        rate = n / wall * 60
-        table.add("simulate (compiled fast path)", local.description, n, wall, rate, 60 / plain, rate * plain / 60,
-                  "", "")
-        cos = _spec("cosimulate", n_cos // 2, batch=max(1, n_cos // 8))
-        wall, n = _timed_sweep(cos, local)
-        plain_c = _plain_loop(cos, n_plain)
-        rate = n / wall * 60
-        table.add("cosimulate (compiled fast path)", local.description, n, wall, rate, 60 / plain_c,
-                  rate * plain_c / 60, f"≥ {TARGET_COSIM_PER_MINUTE}", "yes" if rate >= TARGET_COSIM_PER_MINUTE else "no")
         over_local = _overhead(local, 50 if quick else 200)
     finally:
         local.shutdown()
@@ -135,6 +157,10 @@ def run(*, quick: bool = False) -> BenchTable:
     table.notes.append("both sweeps run every variant through one parametric compiled loop (co-simulation: "
                        "equipoise.coupling.variants.CosimVariants, with cosimulate's checks on each); the plain loop "
                        "rebuilds each system and calls the public mode")
+    table.notes.append("CPU per variant (this process and its workers, pool start included): "
+                       + ", ".join(f"{k} {v:.2f} ms" for k, v in cpu_ms.items())
+                       + f"; on two idle cores that is {2 * 60e3 / cpu_ms['cosimulate']:,.0f} co-simulation "
+                         "variants/min")
     table.notes.append(f"wall time of whole calls (process pools started inside); load average "
                        f"{load0:.2f} at start, {os.getloadavg()[0]:.2f} at end (2 cores)")
     return table

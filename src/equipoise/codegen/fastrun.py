@@ -76,9 +76,11 @@ class Run:
     def nu(self) -> int:
         return self.step.size1_in(1)
 
-    def __call__(self, x0, u, h, n: int, *, where: str = "fixed-step run", t0: float = 0.0) -> np.ndarray:
+    def __call__(self, x0, u, h, n: int, *, where: str = "fixed-step run", t0: float = 0.0,
+                 out: np.ndarray | None = None) -> np.ndarray:
         """The ``n`` states after ``x0``; a non-finite one raises :class:`NonFiniteStateError` at its time
-        (``t0`` plus the steps taken)."""
+        (``t0`` plus the steps taken).  ``out``: a Fortran-ordered (nx × n) float array to write them
+        into (a view of a larger history, so that nothing is copied twice)."""
         n = int(n)
         if n < 1:
             raise ValueError(f"{where}: needs n >= 1 steps, got {n}")
@@ -101,8 +103,16 @@ class Run:
             bad = ~np.all(np.isfinite(X), axis=0)
             if bad.any():
                 raise NonFiniteStateError(where, time_after(int(np.argmax(bad))))
+            if out is not None:
+                out[...] = X
+                return out
             return X
-        X = np.empty((self.nx, n), order="F")
+        if out is None:
+            X = np.empty((self.nx, n), order="F")
+        elif out.shape != (self.nx, n) or out.dtype != np.float64 or not out.flags.f_contiguous:
+            raise ValueError(f"{where}: out must be a Fortran-ordered float array of shape {(self.nx, n)}")
+        else:
+            X = out
         ptr = ctypes.POINTER(ctypes.c_double)
         done = self._lib.equipoise_run(x0.ctypes.data_as(ptr), U.ctypes.data_as(ptr), self.nu if per_step else 0,
                                        H.ctypes.data_as(ptr), 1 if h_steps else 0, n, X.ctypes.data_as(ptr))

@@ -91,19 +91,19 @@ class CosimVariants:
             z[part.parameter_index] = p
             Tau = np.tile(tau_c, 3)
             n_b = min(scheme.degree, N)
-            # one Fortran-ordered block filled in place: the loop's columns are contiguous there
-            Z, diag = np.empty((z.size, N + 1), order="F"), np.empty((2, N), order="F")
-            Z[:, 0] = z
+            # one Fortran-ordered block [z; diag] filled in place: the loop writes its columns straight into it
+            ZD = np.empty((z.size + 2, N + 1), order="F")
+            ZD[:-2, 0], ZD[-2:, 0] = z, 0.0
             if n_b:
                 Zb, Db = scheme.startup_block(part, n_b)(z, np.tile(Tau, n_b), dt)
-                Z[:, 1:n_b + 1], diag[:, :n_b] = np.asarray(Zb, float), np.asarray(Db, float)
+                ZD[:-2, 1:n_b + 1], ZD[-2:, 1:n_b + 1] = np.asarray(Zb, float), np.asarray(Db, float)
             if N > n_b:
                 try:
-                    ZD = self.loop(np.r_[Z[:, n_b], 0.0, 0.0], Tau, dt, N - n_b, where=f"{scheme.label}, {where}")
-                    Z[:, n_b + 1:], diag[:, n_b:] = ZD[:-2], ZD[-2:]
+                    self.loop(ZD[:, n_b], Tau, dt, N - n_b, where=f"{scheme.label}, {where}", out=ZD[:, n_b + 1:])
                 except NonFiniteStateError:  # the loop stops at a blow-up: rerun in the VM to diagnose it
-                    Zr, Dr = scheme.macro_step(part).mapaccum(N - n_b)(Z[:, n_b], Tau, dt)
-                    Z[:, n_b + 1:], diag[:, n_b:] = np.asarray(Zr, float), np.asarray(Dr, float)
+                    Zr, Dr = scheme.macro_step(part).mapaccum(N - n_b)(ZD[:-2, n_b], Tau, dt)
+                    ZD[:-2, n_b + 1:], ZD[-2:, n_b + 1:] = np.asarray(Zr, float), np.asarray(Dr, float)
+            Z, diag = ZD[:-2], ZD[-2:, 1:]
             energy = self._energy()
 
             def energy_of(X):
