@@ -69,6 +69,11 @@ class UnsupportedEquipmentError(InputError):
     """The requested solver does not support this item of equipment."""
 
 
+class FmuError(InputError):
+    """An FMU cannot serve as equipment as asked: its file, its modelDescription, its variable mapping, or a
+    capability the chosen co-simulation scheme needs (saving and restoring its state); the message says which."""
+
+
 class ResultFileError(InputError):
     """A result or motion file cannot be read; the message says where (``file:line``) and why."""
 

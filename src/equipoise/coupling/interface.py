@@ -117,7 +117,11 @@ class Partition:
             raise ValueError("co-simulation needs at least one item of equipment")
         self.system = system
         self.primary = PrimarySubsystem.of(system)
-        self.items = tuple(EquipmentSubsystem.of(system, e.name) for e in system.equipment)
+        # an item may bring its own subsystem (an FMU: its state held outside z, behind a token)
+        self.items = tuple(e.cosim_subsystem(system.primary.gravity) if hasattr(e, "cosim_subsystem")
+                           else EquipmentSubsystem.of(system, e.name) for e in system.equipment)
+        self.opaque = any(getattr(it, "opaque", False) for it in self.items)
+        self.sym = ca.MX if self.opaque else ca.SX  # an opaque item's Functions are callbacks: MX, never compiled
         self.primary_method = primary
         self.equipment_method = equipment
         self.m = system.primary.nq
@@ -192,6 +196,8 @@ class Partition:
 
     def _item_step(self, i, nodes):
         it, nn = self.items[i], len(nodes)
+        if getattr(it, "opaque", False):
+            return it.step_function(nodes)
         xa, Kn, H = ca.SX.sym("xa_e", it.nx + 1), ca.SX.sym("K_nodes", KIN_SIZE * nn), ca.SX.sym("H")
 
         def ode(y, Kv, sigma):
@@ -206,9 +212,28 @@ class Partition:
         """Packed plant part of ``z`` from an assembled state ``[q; v]`` (quadratures zero)."""
         q_p, v_p, parts = self.system.split_state(np.asarray(x0, float).reshape(-1))
         out = [q_p, v_p, [0.0, 0.0]]
-        for xe in parts:
-            out += [xe, [0.0]]
+        for it, xe in zip(self.items, parts):
+            out += [it.initial_state() if getattr(it, "opaque", False) else xe, [0.0]]
         return np.concatenate([np.asarray(a, float).reshape(-1) for a in out])
+
+    def check_scheme(self, scheme) -> None:
+        """Raise if an item cannot run under ``scheme`` (an FMU that cannot restore its state, under a scheme that
+        rolls back)."""
+        for it in self.items:
+            if hasattr(it, "check_scheme"):
+                it.check_scheme(scheme)
+
+    def opaque_energy(self, Zp, Kn):
+        """The energy (J) of the opaque items at each column (plant ``Zp``, kinematics ``Kn``): zeros when there are
+        none, ``None`` when one of them does not report its energy."""
+        total = np.zeros(Zp.shape[1])
+        for i, (it, (s, _)) in enumerate(zip(self.items, self.item_slices)):
+            if getattr(it, "opaque", False):
+                e = it.energy(Zp[s][0], Kn[KIN_SIZE * i:KIN_SIZE * (i + 1)])
+                if e is None:
+                    return None
+                total = total + e
+        return total
 
     def split(self, zp):
         """``(x_p, [x_e ...])`` from the plant part of ``z`` (NumPy or CasADi, columns kept)."""

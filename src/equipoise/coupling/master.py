@@ -125,15 +125,17 @@ def check_run(part, scheme, fns, t, Z, diag, tau, H):
     bad = _first(~np.all(np.isfinite(Z), axis=0) | ~np.all(np.isfinite(np.c_[np.zeros((2, 1)), diag]), axis=0))
     if bad is not None:
         _fail(CouplingDivergedError, part, scheme, Z, bad, t[bad], tau, H, "a state became non-finite")
-    zp, Wn, _ = scheme.unpack(part, Z)
+    zp, Wn, Kn = scheme.unpack(part, Z)
     X = part.assembled_states(zp)
     T, V, _ = (v.ravel() for v in _columns(fns, "energy", X))
     w_diss, w_in = part.quadratures(zp)
-    E = T + V
+    extra = part.opaque_energy(zp, Kn) if part.opaque else 0.0
+    E = T + V + (0.0 if extra is None else extra)
     res = E - E[0] + w_diss - w_in
     scale = max(abs(E[0]), float(np.max(T)), float(np.max(np.abs(V - V[0]))), 1e-300)
     r, (wscale, wwhat) = diag[0], _wrench_scale(part, Wn[:, 0], diag[1])
-    checks = [(np.abs(res) > ENERGY_BLOWUP * scale, CouplingDivergedError,
+    checks = [(np.abs(res) > ENERGY_BLOWUP * scale if extra is not None else np.zeros(res.shape, bool),
+               CouplingDivergedError,
                lambda n: f"the energy balance error blew up ({res[n]:.3g} J against an energy scale of {scale:.3g} J)"),
               (np.r_[False, r > RESIDUAL_BLOWUP * wscale], CouplingDivergedError,
                lambda n: f"the interface residual blew up ({r[n - 1]:.3g} against a wrench scale of {wscale:.3g}, "
@@ -149,7 +151,8 @@ def check_run(part, scheme, fns, t, Z, diag, tau, H):
         _fail(cls, part, scheme, Z, n, t[n], tau, H, why(n))
     energy = {"E0_J": float(E[0]), "E_end_J": float(E[-1]), "dissipated_J": float(w_diss[-1]),
               "input_work_J": float(w_in[-1]), "max_abs_balance_error_J": float(np.max(np.abs(res))),
-              "max_rel_balance_error": float(np.max(np.abs(res)) / scale)}
+              "max_rel_balance_error": float(np.max(np.abs(res)) / scale),
+              "balance_checked": extra is not None}  # False: an FMU item reports no energy
     return X, res, energy
 
 
@@ -180,10 +183,11 @@ def _loop(part: Partition, scheme: CouplingScheme, compile: bool | None):
     def build():
         f = scheme.macro_step(part)
         nz = f.size1_in(0)
-        z, tau, H = ca.SX.sym("z", nz + 2), ca.SX.sym("tau", f.size1_in(1)), ca.SX.sym("H")
+        S = part.sym
+        z, tau, H = S.sym("z", nz + 2), S.sym("tau", f.size1_in(1)), S.sym("H")
         z_next, diag = f(z[:nz], tau, H)
         ext = ca.Function(f"{f.name()}_run", [z, tau, H], [ca.vertcat(z_next, diag)], {"cse": True})
-        return make_run(ext, compile=compile)
+        return make_run(ext, compile=False if part.opaque else compile)  # callbacks run in the VM
 
     return part.cached((scheme.cache_key, "loop", compile), build)
 
@@ -222,6 +226,7 @@ def cosimulate(system: System, x0, *, t_end: float, dt: float, scheme: str | Cou
                                      equipment=subsystem_method(equipment))
     if part.system is not system:
         raise InputError("partition was built for another system")
+    part.check_scheme(scheme)
     fns = functions or SystemFunctions.of(system)
     t = time_grid(t_end, dt)
     N = t.size - 1
@@ -304,6 +309,7 @@ class CosimMaster:
             raise InputError(f"dt must be finite and > 0, got {dt}")
         self.part = Partition(system, primary=subsystem_method(primary), equipment=subsystem_method(equipment))
         self.scheme, self.H = resolve_scheme(scheme), float(dt)
+        self.part.check_scheme(self.scheme)
         if t_end is None and not is_constant(tau):
             raise InputError("CosimMaster needs t_end= with a time-varying tau (the input is sampled and "
                              "checked over [0, t_end])")

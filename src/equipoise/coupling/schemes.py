@@ -188,8 +188,9 @@ def _pass(scheme, part, xa_p, xa_e, W_nodes, W_end, K_nodes_of, w_nodes, k_nodes
 
 def _macro_step(scheme: CouplingScheme, part: Partition) -> ca.Function:
     plan = scheme.plan()
-    z = ca.SX.sym("z", scheme.state_size(part))
-    tau, H = ca.SX.sym("tau", 3 * part.m), ca.SX.sym("H")
+    S = part.sym
+    z = S.sym("z", scheme.state_size(part))
+    tau, H = S.sym("tau", 3 * part.m), S.sym("H")
     xa_p, xa_e, Wh, Kh = _views(scheme, part, z)
 
     def values(hist, nodes, end):
@@ -215,8 +216,9 @@ def _macro_step(scheme: CouplingScheme, part: Partition) -> ca.Function:
 
 
 def _startup_block(scheme: CouplingScheme, part: Partition, n: int) -> ca.Function:
-    z = ca.SX.sym("z", scheme.state_size(part))
-    tau, H = ca.SX.sym("tau", 3 * part.m * n), ca.SX.sym("H")  # sub-step j's input nodes: tau[3m j : 3m (j+1)]
+    S = part.sym
+    z = S.sym("z", scheme.state_size(part))
+    tau, H = S.sym("tau", 3 * part.m * n), S.sym("H")  # sub-step j's input nodes: tau[3m j : 3m (j+1)]
     xa_p0, xa_e0, Wh, Kh = _views(scheme, part, z)
     W0, K0, nW, d = Wh[0], Kh[0], part.nW, scheme.depth
     Wg, Kg = [W0] * (n + 1), [K0] * (n + 1)  # node values over the block; node 0 is known
@@ -370,7 +372,7 @@ class Iterate(CouplingScheme):
         if self.relaxation != "aitken":
             return W_end + float(self.relaxation) * r, None
         if mem is None:
-            omega = ca.SX(self.omega0)
+            omega = ca.DM(self.omega0)
         else:
             omega_prev, r_prev = mem
             dr = r - r_prev
@@ -434,7 +436,7 @@ class Implicit(CouplingScheme):
             Ki = K0[KIN_SIZE * i:KIN_SIZE * (i + 1)]
             w0.append(it.wrench(x, Ki))
             D.append(it.feedthrough(x, Ki))
-        A = ca.SX.eye(WRENCH_SIZE * part.E) - ca.mtimes(ca.diagcat(*D), G)
+        A = ca.DM.eye(WRENCH_SIZE * part.E) - ca.mtimes(ca.diagcat(*D), G)
         W = ca.solve(A, ca.vertcat(*w0))
         return W, K0 + ca.mtimes(part.acc_selector, ca.mtimes(G, W))
 

@@ -1,0 +1,176 @@
+"""An item of equipment backed by an FMI 3 co-simulation FMU: co-simulation only.
+
+:class:`FmuEquipment` is an :class:`~equipoise.equipment.Equipment` without a tree of its own
+(its dynamics are inside the FMU), so it assembles onto the body as nothing and has no
+coordinates; the monolithic and driven solvers refuse it.  In co-simulation
+(:class:`~equipoise.coupling.interface.Partition` asks :meth:`FmuEquipment.cosim_subsystem`)
+it is stepped by :class:`FmuSubsystem`, whose Functions call the FMU (CasADi callbacks; see
+:mod:`.unit` for how rollback works through state tokens).
+
+Which schemes it runs under: every scheme that never steps it twice from one state (``zoh``),
+always; the others (``extrapolate`` through its startup, ``iterate``, ``implicit``) only if the
+FMU can get and set its state (:meth:`FmuSubsystem.check_scheme`, before any work starts).
+``implicit`` takes the interface Jacobian from the FMU's directional derivatives when it
+provides them, central differences otherwise (``jacobian`` in the run's equipment meta).
+"""
+
+from __future__ import annotations
+
+from functools import cached_property
+
+import casadi as ca
+import numpy as np
+
+from equipoise.dynamics.records import KIN_SIZE, WRENCH_SIZE
+from equipoise.equipment.base import Equipment
+from equipoise.errors import FmuError
+from equipoise.fmi.names import INPUT_DERIVATIVE_ORDERS
+from equipoise.fmi.spec import FmuSpec, fmu_spec
+from equipoise.model.description import Model
+
+ACC_SLICE = slice(18, 24)  # [a_WS; alpha_WS] inside the kinematics record
+
+
+class FmuEquipment(Equipment):
+    """Equipment ``name`` on ``site`` backed by the FMU at ``fmu`` with a checked mapping (see :mod:`.spec`)."""
+
+    kind = "fmu"
+
+    def __init__(self, name: str, site: str, *, fmu, inputs: dict | None = None, outputs: dict | None = None,
+                 energy: str | None = None, dissipated_work: str | None = None, source: str | None = None,
+                 key: str = "fmu"):
+        super().__init__(name, site)
+        self.spec: FmuSpec = fmu_spec(fmu, inputs=inputs, outputs=outputs, energy=energy,
+                                      dissipated_work=dissipated_work, source=source, key=key)
+
+    def subtree(self, gravity) -> Model:
+        return Model(f"{self.name}_fmu", (), (), ())
+
+    def parameters(self) -> dict:
+        sp = self.spec
+        return {"fmu": str(sp.path), "fmi_version": str(sp.description.fmiVersion),
+                "inputs": len(sp.input_vrs), "input_derivatives": len(sp.derivative_vrs),
+                "outputs": len(sp.output_vrs), "can_get_set_state": sp.can_get_set_state, "jacobian": sp.jacobian,
+                "energy_output": sp.energy_vr is not None}
+
+    def _refuse(self, *_, **__):
+        raise FmuError(f"equipment '{self.name}' is an FMU: it runs only in co-simulation (cosimulate)")
+
+    rhs = wrench = energy = accelerations = _refuse
+
+    def cosim_subsystem(self, gravity) -> "FmuSubsystem":
+        return FmuSubsystem(self, tuple(float(g) for g in gravity))
+
+
+class _Call(ca.Callback):
+    """A Python function of numeric arguments as a CasADi Function (evaluated in the VM, never compiled)."""
+
+    def __init__(self, name: str, sizes_in, sizes_out, fn):
+        ca.Callback.__init__(self)
+        self._in, self._out, self._fn = list(sizes_in), list(sizes_out), fn
+        self.construct(name, {})
+
+    def get_n_in(self):
+        return len(self._in)
+
+    def get_n_out(self):
+        return len(self._out)
+
+    def get_sparsity_in(self, i):
+        return ca.Sparsity.dense(*self._in[i])
+
+    def get_sparsity_out(self, i):
+        return ca.Sparsity.dense(*self._out[i])
+
+    def eval(self, args):
+        return [ca.DM(np.asarray(v, float).reshape(s, order="F")) for v, s in
+                zip(self._fn(*[np.asarray(a, float) for a in args]), self._out)]
+
+
+def _monomials(nodes) -> np.ndarray:
+    """``M[j, k]``: the coefficient of ``σ^k`` in the Lagrange basis polynomial ``ℓ_j`` on ``nodes``."""
+    nodes = [float(s) for s in nodes]
+    M = np.zeros((len(nodes), INPUT_DERIVATIVE_ORDERS + 1))
+    for j, sj in enumerate(nodes):
+        p = np.poly1d([1.0])
+        for i, si in enumerate(nodes):
+            if i != j:
+                p = p * np.poly1d([1.0, -si]) / (sj - si)
+        c = p.coeffs[::-1]
+        M[j, :min(len(c), M.shape[1])] = c[:M.shape[1]]
+    return M
+
+
+class FmuSubsystem:
+    """The co-simulation face of an :class:`FmuEquipment` (what :class:`~.coupling.interface.Partition` steps).
+
+    Its state inside the master's ``z`` is one number, the FMU state's token (:mod:`.unit`), and its
+    quadrature the FMU's dissipated work (zero without such an output).  One FMU instance per subsystem.
+    """
+
+    opaque = True
+    nx = 1
+
+    def __init__(self, equipment: FmuEquipment, gravity):
+        self.equipment, self.gravity = equipment, gravity
+        self._functions: dict = {}
+
+    @cached_property
+    def unit(self):
+        from equipoise.fmi.unit import FmuUnit
+
+        return FmuUnit(self.equipment.spec, instance_name=self.equipment.name)
+
+    # -- what the master asks ----------------------------------------------------------
+    def check_scheme(self, scheme) -> None:
+        """Refuse a scheme that would step the FMU again from an earlier state when it cannot restore one."""
+        sp = self.equipment.spec
+        if sp.can_get_set_state or (scheme.passes == 1 and scheme.degree == 0):
+            return
+        raise FmuError(f"{sp.path}: equipment '{self.equipment.name}': scheme {scheme.label} steps the FMU again "
+                       "from an earlier state (iterations, or its startup steps), but the FMU cannot get and set "
+                       "its state (canGetAndSetFMUState is false); use zoh")
+
+    def initial_state(self) -> np.ndarray:
+        return np.array([float(self.unit.restart())])
+
+    @cached_property
+    def ode(self) -> ca.Function:
+        """Zero: the FMU's dynamics are hidden (the divergence diagnosis then finds no stepper limit here)."""
+        x, K = ca.SX.sym("x", 1), ca.SX.sym("K", KIN_SIZE)
+        return ca.Function(f"{self.equipment.name}_ode", [x, K], [ca.SX.zeros(1)])
+
+    @cached_property
+    def wrench(self) -> ca.Function:
+        return _Call(f"{self.equipment.name}_fmu_wrench", [(1, 1), (KIN_SIZE, 1)], [(WRENCH_SIZE, 1)],
+                     lambda x, K: [self.unit.wrench(x.ravel()[0], K.ravel())])
+
+    @cached_property
+    def feedthrough(self) -> ca.Function:
+        return _Call(f"{self.equipment.name}_fmu_feedthrough", [(1, 1), (KIN_SIZE, 1)], [(6, 6)],
+                     lambda x, K: [self.unit.feedthrough(x.ravel()[0], K.ravel(), ACC_SLICE)])
+
+    def energy(self, tokens, K) -> np.ndarray | None:
+        """The item's energy (J) at each column (token, kinematics), or ``None`` without an energy output."""
+        if self.equipment.spec.energy_vr is None:
+            return None
+        tokens, K = np.asarray(tokens, float).reshape(-1), np.asarray(K, float).reshape(KIN_SIZE, -1)
+        return np.array([self.unit.energy(t, K[:, j]) for j, t in enumerate(tokens)])
+
+    def step_function(self, nodes: tuple[float, ...]) -> ca.Function:
+        """``(xa [token; w_diss], K_nodes (24 × len(nodes)), H) -> xa``: one communication step of the FMU with
+        the input polynomial through ``nodes`` (its value and, where the FMU takes them, its time derivatives
+        at the step's start)."""
+        if nodes not in self._functions:
+            M, nn = _monomials(nodes), len(nodes)
+            fact = np.cumprod([1.0] + list(range(1, INPUT_DERIVATIVE_ORDERS + 1)))
+
+            def step(xa, Kn, H):
+                h = float(H.ravel()[0])
+                C = (Kn.reshape(KIN_SIZE, nn, order="F") @ M).T * (fact / h ** np.arange(len(fact)))[:, None]
+                tok = self.unit.step(xa.ravel()[0], C, h)
+                return [np.array([float(tok), self.unit.dissipated(tok)])]
+
+            self._functions[nodes] = _Call(f"{self.equipment.name}_fmu_step", [(2, 1), (KIN_SIZE * nn, 1), (1, 1)],
+                                           [(2, 1)], step)
+        return self._functions[nodes]

@@ -1,0 +1,228 @@
+"""Export an item of equipment as an FMI 3 co-simulation FMU.
+
+The FMU is built from CasADi-generated C of the item's subsystem Functions (the
+:class:`~equipoise.system.subsystems.EquipmentSubsystem` ``ode`` and ``wrench`` that the
+co-simulation loops compile) and a fixed-step integrator of its own: ``substeps`` steps of
+an explicit Runge–Kutta tableau per communication step, exactly as the co-simulation master
+steps a native item (:mod:`equipoise.coupling.interface`).  Within a step the input is the
+Taylor polynomial set by the importer: the 24 kinematics values and their first
+:data:`~.names.INPUT_DERIVATIVE_ORDERS` time derivatives (inputs ``der1_*``, ``der2_*``, ...,
+declared with FMI 3's ``derivative`` attribute; left at zero they hold the input).  The FMU
+gets, sets and serializes its state and gives the directional derivatives of its outputs
+(wrench, energy) with respect to the kinematics.
+
+Outputs: the 6 wrench values, ``energy`` (J: the item's kinetic, gravitational and spring
+energy, absolute), ``dissipated_work`` (J since the start) and the item's state ``[q; v]``.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import shutil
+import subprocess
+import tempfile
+import uuid
+import zipfile
+from pathlib import Path
+from xml.sax.saxutils import quoteattr
+
+import casadi as ca
+import numpy as np
+
+from equipoise.codegen.cache import find_compiler
+from equipoise.dynamics.records import KIN_SIZE, AttachmentKinematics
+from equipoise.errors import InputError, RunError
+from equipoise.fmi.glue3 import GLUE, implemented, stubs
+from equipoise.fmi.names import (DISSIPATED_NAME, ENERGY_NAME, INPUT_DERIVATIVE_ORDERS, KIN_NAMES, KIN_UNITS,
+                                 WRENCH_NAMES, WRENCH_UNITS, derivative_name)
+from equipoise.integrate.steppers import explicit_rk
+from equipoise.integrate.tableau import ButcherTableau, resolve_tableau
+from equipoise.system.assembly import System
+from equipoise.system.subsystems import EquipmentSubsystem
+
+
+def _identifier(name: str) -> str:
+    out = "".join(ch if ch.isalnum() else "_" for ch in name)
+    return out if out[:1].isalpha() else f"eqp_{out}"
+
+
+def item_functions(system: System, item: str, *, method: str | ButcherTableau = "rk4", substeps: int = 1,
+                   prefix: str = "item") -> tuple[ca.Function, ca.Function, ca.Function]:
+    """``(step, out, jac)`` of item ``item`` as the FMU runs them (see :mod:`.glue3`)."""
+    it = EquipmentSubsystem.of(system, item)
+    tab, s, D = resolve_tableau(method), int(substeps), INPUT_DERIVATIVE_ORDERS
+    nx = it.nx
+    xa, u, h = ca.SX.sym("xa", nx + 1), ca.SX.sym("u", KIN_SIZE * (1 + D)), ca.SX.sym("h")
+    coef = [u[KIN_SIZE * k:KIN_SIZE * (k + 1)] for k in range(D + 1)]
+
+    def K_at(tau):  # the input's Taylor polynomial, tau the time since the step's start
+        out, fact = coef[0], 1.0
+        for k in range(1, D + 1):
+            fact *= k
+            out = out + coef[k] * (tau ** k / fact)
+        return out
+
+    def ode(y, tau):
+        x = y[:nx]
+        return ca.vertcat(it.ode(x, K_at(tau)), it.equipment.dissipation(x))
+
+    y, hs = xa, h / s
+    for j in range(s):  # the item's own sub-steps, as the co-simulation master unrolls them
+        y = explicit_rk(lambda i, yi, j=j: ode(yi, (j + float(tab.c[i])) * hs), y, hs, tab)
+    step = ca.Function(f"{prefix}_step", [xa, u, h], [y])
+    K = u[:KIN_SIZE]
+    energy = it.equipment.energy(xa[:nx], AttachmentKinematics.from_vector(K), gravity=it.gravity)
+    yv = ca.vertcat(it.wrench(xa[:nx], K), energy)
+    out = ca.Function(f"{prefix}_out", [xa, u], [yv])
+    jac = ca.Function(f"{prefix}_jac", [xa, u], [ca.densify(ca.jacobian(yv, K))])
+    return step, out, jac
+
+
+_BASE = {"m": 'm="1"', "m/s": 'm="1" s="-1"', "rad/s": 'rad="1" s="-1"', "m/s2": 'm="1" s="-2"',
+         "rad/s2": 'rad="1" s="-2"', "N": 'kg="1" m="1" s="-2"', "N.m": 'kg="1" m="2" s="-2"',
+         "J": 'kg="1" m="2" s="-2"'}
+_UNITS = ("  <UnitDefinitions>\n" + "\n".join(f'    <Unit name="{u}"><BaseUnit {b}/></Unit>' for u, b in _BASE.items())
+          + "\n  </UnitDefinitions>")
+
+
+def _model_description(system: System, item: str, ident: str, token: str, *, method: str, substeps: int) -> str:
+    e = next(e for e in system.equipment if e.name == item)
+    D = INPUT_DERIVATIVE_ORDERS
+    rows, outputs = [], []
+
+    def var(name, vr, causality, variability="continuous", unit=None, start=None, extra="", desc=""):
+        attrs = f'name={quoteattr(name)} valueReference="{vr}" causality="{causality}" variability="{variability}"'
+        if unit and unit != "1":
+            attrs += f' unit="{unit}"'
+        if start is not None:
+            attrs += f' start="{start!r}"'
+        rows.append(f"    <Float64 {attrs}{extra} description={quoteattr(desc)}/>")
+
+    var("time", 0, "independent", desc="time")
+    vr, x0 = 1, np.asarray(e.initial_state(), float)
+    for name, unit in zip(KIN_NAMES, KIN_UNITS):
+        start = 1.0 if name in ("R_WS_11", "R_WS_22", "R_WS_33") else 0.0
+        var(name, vr, "input", unit=unit, start=start, desc=f"attachment kinematics: {name}")
+        vr += 1
+    for order in range(1, D + 1):
+        for k, name in enumerate(KIN_NAMES):
+            var(derivative_name(name, order), vr, "input", start=0.0,
+                extra=f' derivative="{vr - KIN_SIZE}"', desc=f"time derivative {order} of {name} over a step")
+            vr += 1
+    for name, unit in zip(WRENCH_NAMES, WRENCH_UNITS):
+        var(name, vr, "output", unit=unit, desc=f"wrench on the body at the site, world axes: {name}")
+        outputs.append(vr)
+        vr += 1
+    var(ENERGY_NAME, vr, "output", unit="J", desc="kinetic, gravitational and spring energy of the item")
+    outputs.append(vr)
+    vr += 1
+    var(DISSIPATED_NAME, vr, "output", unit="J", desc="work dissipated in the item's dampers since the start")
+    outputs.append(vr)
+    vr += 1
+    names = [f"q.{c}" for c in e.coordinate_names] + [f"v.{c}" for c in e.coordinate_names]
+    for name in names:
+        var(name, vr, "output", desc="the item's state")
+        outputs.append(vr)
+        vr += 1
+    structure = "\n".join(f'    <Output valueReference="{r}"/>' for r in outputs)
+    initial = "\n".join(f'    <InitialUnknown valueReference="{r}"/>' for r in outputs)
+    tab = resolve_tableau(method)
+    return f"""<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription
+  fmiVersion="3.0"
+  modelName={quoteattr(item)}
+  description={quoteattr(f"{e.kind} '{item}' on site '{e.site}' ({tab.name}, {substeps} sub-steps per step)")}
+  generationTool="equipoise"
+  instantiationToken="{token}">
+  <CoSimulation modelIdentifier="{ident}" canHandleVariableCommunicationStepSize="true"
+    canGetAndSetFMUState="true" canSerializeFMUState="true" providesDirectionalDerivatives="true"/>
+{_UNITS}
+  <LogCategories>
+    <Category name="logStatusError" description="errors"/>
+  </LogCategories>
+  <DefaultExperiment startTime="0" stopTime="1" stepSize="0.001"/>
+  <ModelVariables>
+{chr(10).join(rows)}
+  </ModelVariables>
+  <ModelStructure>
+{structure}
+{initial}
+  </ModelStructure>
+</fmiModelDescription>
+"""
+
+
+def _headers_dir() -> Path:
+    try:
+        import fmpy
+    except ImportError:
+        raise InputError("exporting an FMU needs FMPy (for the FMI headers): pip install 'equipoise[fmi]'") from None
+    return Path(fmpy.__file__).resolve().parent / "c-code"
+
+
+def _platform() -> tuple[str, str]:
+    machine = {"AMD64": "x86_64", "arm64": "aarch64"}.get(platform.machine(), platform.machine())
+    system = {"Linux": "linux", "Darwin": "darwin", "Windows": "windows"}[platform.system()]
+    return f"{machine}-{system}", {"linux": ".so", "darwin": ".dylib", "windows": ".dll"}[system]
+
+
+def export_fmu(system: System, item: str, path, *, method: str | ButcherTableau = "rk4",
+               substeps: int = 1) -> Path:
+    """Write item ``item`` of ``system`` as an FMI 3 co-simulation FMU at ``path``; returns the path.
+
+    ``method`` and ``substeps``: the FMU's own integrator per communication step (the co-simulation
+    master's ``equipment=`` stepper, so that importing the FMU reproduces a native run).
+    """
+    if item not in {e.name for e in system.equipment}:
+        raise InputError(f"no equipment '{item}'; the items are {', '.join(e.name for e in system.equipment)}")
+    if int(substeps) != substeps or substeps < 1:
+        raise InputError(f"substeps must be an integer >= 1, got {substeps}")
+    cc = find_compiler()
+    if cc is None:
+        raise RunError("exporting an FMU needs a C compiler (gcc or cc, or EQUIPOISE_CC)")
+    headers = _headers_dir()
+    ident = _identifier(item)
+    token = "{" + str(uuid.uuid4()) + "}"
+    tab = resolve_tableau(method)
+    step, out, jac = item_functions(system, item, method=tab, substeps=int(substeps), prefix=ident)
+    nx = EquipmentSubsystem.of(system, item).nx
+    x0 = np.r_[np.asarray(next(e for e in system.equipment if e.name == item).initial_state(), float), 0.0]
+    u0 = "m->d.u[3] = 1.0; m->d.u[7] = 1.0; m->d.u[11] = 1.0;"  # R_WS = I until set
+    glue = (GLUE.replace("@P@", ident).replace("@NX@", str(nx + 1)).replace("@NU@", str(step.size1_in(1)))
+            .replace("@NY@", str(out.size1_out(0))).replace("@TOKEN@", token).replace("@U0@", u0)
+            .replace("@X0@", ", ".join(repr(float(v)) for v in x0)))
+    glue += stubs((headers / "fmi3FunctionTypes.h").read_text(), implemented(glue))
+    plat, ext = _platform()
+    path = Path(path)
+    with tempfile.TemporaryDirectory() as tmp:
+        root = Path(tmp, "fmu")
+        src = root / "sources"
+        src.mkdir(parents=True)
+        cg = ca.CodeGenerator(f"{ident}_model.c", {"with_header": True, "casadi_real": "double"})
+        for f in (step, out, jac):
+            cg.add(f)
+        cg.generate(str(src) + os.sep)
+        (src / f"{ident}.c").write_text(f'#include "{ident}_model.h"\n' + glue)
+        (root / "modelDescription.xml").write_text(
+            _model_description(system, item, ident, token, method=tab.name, substeps=int(substeps)))
+        (src / "buildDescription.xml").write_text(
+            '<?xml version="1.0" encoding="UTF-8"?>\n<fmiBuildDescription fmiVersion="3.0">\n'
+            f'  <BuildConfiguration modelIdentifier="{ident}">\n    <SourceFileSet language="C99">\n'
+            f'      <SourceFile name="{ident}_model.c"/>\n      <SourceFile name="{ident}.c"/>\n'
+            '    </SourceFileSet>\n  </BuildConfiguration>\n</fmiBuildDescription>\n')
+        binary = root / "binaries" / plat / f"{ident}{ext}"
+        binary.parent.mkdir(parents=True)
+        cmd = [cc.path, "-O2", "-fPIC", "-shared", "-fno-math-errno", "-fvisibility=default", f"-I{headers}",
+               f"-I{src}", str(src / f"{ident}_model.c"), str(src / f"{ident}.c"), "-o", str(binary), "-lm"]
+        done = subprocess.run(cmd, capture_output=True, text=True)
+        if done.returncode:
+            raise RunError(f"building the FMU of '{item}' failed: {done.stderr.strip()[:2000]}")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        partial = path.with_name(path.name + ".partial")
+        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as z:
+            for f in sorted(root.rglob("*")):
+                if f.is_file():
+                    z.write(f, f.relative_to(root).as_posix())
+        shutil.move(partial, path)  # complete or absent
+    return path

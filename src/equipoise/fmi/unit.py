@@ -1,0 +1,165 @@
+"""One running instance of an FMI 3 co-simulation FMU, its states named by integer tokens.
+
+The co-simulation master's macro step is a pure function of its packed state ``z``; an FMU's
+state lives inside the FMU.  :class:`FmuUnit` bridges the two: every state the FMU reaches
+gets a *token* (an integer, held as a float in ``z``), and every call names the token it starts
+from.  An FMU that can get and set its state (``canGetAndSetFMUState``) is put back into any
+recent token's state (:meth:`goto`), so a scheme may roll a step back and redo it; one that
+cannot only ever moves forward from its current token, and a call from another token raises
+:class:`~equipoise.errors.FmuError`.
+
+FMPy is imported here, lazily: importing equipoise does not need it.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+
+import numpy as np
+
+from equipoise.errors import FmuError, RunError
+
+KEEP_STATES = 256  # recent FMU states kept for rollback (a macro step needs a few; the initial one is kept too)
+
+
+class FmuUnit:
+    """An instantiated FMU (see the module docstring); ``spec`` is the item's :class:`~.equipment.FmuSpec`."""
+
+    def __init__(self, spec, *, instance_name: str):
+        from fmpy import extract
+        from fmpy.fmi3 import FMU3Slave
+
+        self.spec = spec
+        self._dir = extract(str(spec.path))
+        md = spec.description
+        self._fmu = FMU3Slave(guid=md.instantiationToken, unzipDirectory=self._dir,
+                              modelIdentifier=md.coSimulation.modelIdentifier, instanceName=instance_name)
+        self._fmu.instantiate()
+        self._fmu.enterInitializationMode(startTime=0.0)
+        self._fmu.exitInitializationMode()
+        self._states: OrderedDict[int, object] = OrderedDict()
+        self._times: dict[int, float] = {}
+        self._energy: dict[int, tuple[bytes, float]] = {}
+        self._next, self._current = 0, -1
+        self.initial = self._new_token(0.0)
+
+    # -- tokens ------------------------------------------------------------------
+    def _new_token(self, time: float) -> int:
+        tok = self._next
+        self._next += 1
+        self._times[tok] = time
+        if self.spec.can_get_set_state:
+            self._states[tok] = self._fmu.getFMUState()
+            while len(self._states) > KEEP_STATES:
+                old = next(k for k in self._states if k != self.initial)
+                self._fmu.freeFMUState(self._states.pop(old))
+                self._times.pop(old, None)  # its energy stays: the energy balance reads it after the run
+        self._current = tok
+        return tok
+
+    def goto(self, token) -> None:
+        """Put the FMU into ``token``'s state."""
+        tok = int(round(float(token)))
+        if tok == self._current:
+            return
+        if not self.spec.can_get_set_state:
+            raise FmuError(f"{self.spec.path}: the FMU cannot get and set its state (canGetAndSetFMUState is false), "
+                           "but the scheme steps it again from an earlier state; use a scheme that does not roll "
+                           "back (zoh)")
+        if tok not in self._states:
+            raise RunError(f"{self.spec.path}: FMU state {tok} is no longer kept (only the last {KEEP_STATES})")
+        self._fmu.setFMUState(self._states[tok])
+        self._current = tok
+
+    def restart(self) -> int:
+        """The token of the initial state: kept when the FMU can restore states, else a reset and a new token."""
+        if self.spec.can_get_set_state:
+            return self.initial
+        self._fmu.reset()
+        self._fmu.enterInitializationMode(startTime=0.0)
+        self._fmu.exitInitializationMode()
+        self._times.clear()
+        self._energy.clear()
+        self.initial = self._new_token(0.0)
+        return self.initial
+
+    # -- the calls the master makes -------------------------------------------------
+    def _set_inputs(self, K) -> None:
+        sp = self.spec
+        if sp.input_vrs:
+            self._fmu.setFloat64(sp.input_vrs, [float(K[i]) for i in sp.input_index])
+
+    def step(self, token, coefficients: np.ndarray, H: float) -> int:
+        """One communication step of ``H`` from ``token`` with the input's Taylor ``coefficients``
+        ((D + 1) × 24: value and time derivatives at the step's start); the new state's token."""
+        sp = self.spec
+        self.goto(token)
+        t0 = self._times[self._current]
+        self._set_inputs(coefficients[0])
+        for order, vrs in enumerate(sp.derivative_vrs, start=1):
+            self._fmu.setFloat64(vrs, [float(coefficients[order][i]) for i in sp.input_index])
+        _, terminate, _, _ = self._fmu.doStep(t0, float(H), noSetFMUStatePriorToCurrentPoint=False)
+        if terminate:
+            raise RunError(f"{sp.path}: the FMU asked to terminate at t = {t0 + H:g} s")
+        return self._new_token(t0 + float(H))
+
+    def wrench(self, token, K) -> np.ndarray:
+        """The 6 wrench values in ``token``'s state with kinematics ``K`` (unmapped components zero)."""
+        sp = self.spec
+        self.goto(token)
+        self._set_inputs(K)
+        W = np.zeros(6)
+        names = list(sp.output_vrs) + ([sp.energy_vr] if sp.energy_vr is not None else [])
+        vals = self._fmu.getFloat64(names) if names else []
+        W[list(sp.output_index)] = vals[:len(sp.output_vrs)]
+        if sp.energy_vr is not None:  # kept for the energy balance: read at the records exchanged
+            self._energy[self._current] = (np.asarray(K, float).tobytes(), float(vals[-1]))
+        return W
+
+    def dissipated(self, token) -> float:
+        sp = self.spec
+        if sp.dissipated_vr is None:
+            return 0.0
+        self.goto(token)
+        return float(self._fmu.getFloat64([sp.dissipated_vr])[0])
+
+    def energy(self, token, K) -> float:
+        """The item's energy in ``token``'s state at kinematics ``K`` (J); needs an energy output."""
+        hit = self._energy.get(int(round(float(token))))
+        if hit is not None and hit[0] == np.asarray(K, float).tobytes():
+            return hit[1]
+        self.wrench(token, K)
+        return self._energy[self._current][1]
+
+    def feedthrough(self, token, K, acc_slice: slice) -> np.ndarray:
+        """``D = ∂W/∂[a; alpha]`` (6 × 6) in ``token``'s state: directional derivatives, or central differences."""
+        sp = self.spec
+        self.goto(token)
+        self._set_inputs(K)
+        D = np.zeros((6, 6))
+        rows = list(sp.output_index)
+        for col, k in enumerate(range(acc_slice.start, acc_slice.stop)):
+            if k not in sp.input_index or not rows:
+                continue
+            vr = sp.input_vrs[sp.input_index.index(k)]
+            if sp.directional_derivatives:
+                D[rows, col] = self._fmu.getDirectionalDerivative(list(sp.output_vrs), [vr], [1.0])
+            else:
+                h = 1e-6 * (1.0 + abs(float(K[k])))
+                vals = []
+                for du in (h, -h):
+                    self._fmu.setFloat64([vr], [float(K[k]) + du])
+                    vals.append(np.asarray(self._fmu.getFloat64(list(sp.output_vrs)), float))
+                self._fmu.setFloat64([vr], [float(K[k])])
+                D[rows, col] = (vals[0] - vals[1]) / (2 * h)
+        return D
+
+    def close(self) -> None:
+        try:
+            for s in self._states.values():
+                self._fmu.freeFMUState(s)
+            self._states.clear()
+            self._fmu.terminate()
+            self._fmu.freeInstance()
+        except Exception:  # a broken FMU must not hide the error that brought us here
+            pass
