@@ -171,6 +171,7 @@ class FmuSubsystem:
                 tok = self.unit.step(xa.ravel()[0], C, h)
                 return [np.array([float(tok), self.unit.dissipated(tok)])]
 
-            self._functions[nodes] = _Call(f"{self.equipment.name}_fmu_step", [(2, 1), (KIN_SIZE * nn, 1), (1, 1)],
+            tag = "_".join(f"{s:+g}".replace("+", "p").replace("-", "m").replace(".", "_") for s in nodes)
+            self._functions[nodes] = _Call(f"{self.equipment.name}_fmu_step_{tag}", [(2, 1), (KIN_SIZE * nn, 1), (1, 1)],
                                            [(2, 1)], step)
         return self._functions[nodes]

@@ -19,7 +19,6 @@ import numpy as np
 
 from equipoise.errors import FmuError, RunError
 
-KEEP_STATES = 256  # recent FMU states kept for rollback (a macro step needs a few; the initial one is kept too)
 
 
 class FmuUnit:
@@ -40,6 +39,7 @@ class FmuUnit:
         self._states: OrderedDict[int, object] = OrderedDict()
         self._times: dict[int, float] = {}
         self._energy: dict[int, tuple[bytes, float]] = {}
+        self._child: dict[int, int] = {}  # start token -> the latest step's result
         self._next, self._current = 0, -1
         self.initial = self._new_token(0.0)
 
@@ -50,12 +50,12 @@ class FmuUnit:
         self._times[tok] = time
         if self.spec.can_get_set_state:
             self._states[tok] = self._fmu.getFMUState()
-            while len(self._states) > KEEP_STATES:
-                old = next(k for k in self._states if k != self.initial)
-                self._fmu.freeFMUState(self._states.pop(old))
-                self._times.pop(old, None)  # its energy stays: the energy balance reads it after the run
         self._current = tok
         return tok
+
+    def _forget(self, tok: int) -> None:
+        if tok != self.initial and tok != self._current and tok in self._states:
+            self._fmu.freeFMUState(self._states.pop(tok))
 
     def goto(self, token) -> None:
         """Put the FMU into ``token``'s state."""
@@ -67,7 +67,7 @@ class FmuUnit:
                            "but the scheme steps it again from an earlier state; use a scheme that does not roll "
                            "back (zoh)")
         if tok not in self._states:
-            raise RunError(f"{self.spec.path}: FMU state {tok} is no longer kept (only the last {KEEP_STATES})")
+            raise RunError(f"{self.spec.path}: FMU state {tok} is no longer kept (a superseded pass of a step)")
         self._fmu.setFMUState(self._states[tok])
         self._current = tok
 
@@ -80,6 +80,7 @@ class FmuUnit:
         self._fmu.exitInitializationMode()
         self._times.clear()
         self._energy.clear()
+        self._child.clear()
         self.initial = self._new_token(0.0)
         return self.initial
 
@@ -101,7 +102,12 @@ class FmuUnit:
         _, terminate, _, _ = self._fmu.doStep(t0, float(H), noSetFMUStatePriorToCurrentPoint=False)
         if terminate:
             raise RunError(f"{sp.path}: the FMU asked to terminate at t = {t0 + H:g} s")
-        return self._new_token(t0 + float(H))
+        start = self._current
+        tok = self._new_token(t0 + float(H))
+        if start in self._child:  # a redo of this step (a scheme's next pass): the earlier result is not read again
+            self._forget(self._child[start])
+        self._child[start] = tok
+        return tok
 
     def wrench(self, token, K) -> np.ndarray:
         """The 6 wrench values in ``token``'s state with kinematics ``K`` (unmapped components zero)."""
