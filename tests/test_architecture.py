@@ -24,6 +24,7 @@ LAYERS = [
     ["codegen"],
     ["simulation"],
     ["export"],
+    ["fmi"],
     ["cases"],
     ["scenario"],
     ["driven", "coupling"],

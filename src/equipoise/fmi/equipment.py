@@ -16,6 +16,7 @@ provides them, central differences otherwise (``jacobian`` in the run's equipmen
 
 from __future__ import annotations
 
+from dataclasses import replace
 from functools import cached_property
 
 import casadi as ca
@@ -35,13 +36,18 @@ class FmuEquipment(Equipment):
     """Equipment ``name`` on ``site`` backed by the FMU at ``fmu`` with a checked mapping (see :mod:`.spec`)."""
 
     kind = "fmu"
+    cosim_only = True
 
     def __init__(self, name: str, site: str, *, fmu, inputs: dict | None = None, outputs: dict | None = None,
-                 energy: str | None = None, dissipated_work: str | None = None, source: str | None = None,
-                 key: str = "fmu"):
+                 energy: str | None = None, dissipated_work: str | None = None, jacobian: str = "auto",
+                 source: str | None = None, key: str = "fmu"):
         super().__init__(name, site)
-        self.spec: FmuSpec = fmu_spec(fmu, inputs=inputs, outputs=outputs, energy=energy,
-                                      dissipated_work=dissipated_work, source=source, key=key)
+        if jacobian not in ("auto", "finite-differences"):
+            raise FmuError(f"{source or fmu}: {key}.jacobian: expected 'auto' or 'finite-differences', got {jacobian!r}")
+        spec = fmu_spec(fmu, inputs=inputs, outputs=outputs, energy=energy, dissipated_work=dissipated_work,
+                        source=source, key=key)
+        # "finite-differences": ignore the FMU's directional derivatives (to check them, or where they are wrong)
+        self.spec: FmuSpec = replace(spec, directional_derivatives=False) if jacobian != "auto" else spec
 
     def subtree(self, gravity) -> Model:
         return Model(f"{self.name}_fmu", (), (), ())
@@ -155,7 +161,8 @@ class FmuSubsystem:
         if self.equipment.spec.energy_vr is None:
             return None
         tokens, K = np.asarray(tokens, float).reshape(-1), np.asarray(K, float).reshape(KIN_SIZE, -1)
-        return np.array([self.unit.energy(t, K[:, j]) for j, t in enumerate(tokens)])
+        out = [self.unit.energy(t, K[:, j]) for j, t in enumerate(tokens)]
+        return None if any(e is None for e in out) else np.array(out)
 
     def step_function(self, nodes: tuple[float, ...]) -> ca.Function:
         """``(xa [token; w_diss], K_nodes (24 × len(nodes)), H) -> xa``: one communication step of the FMU with

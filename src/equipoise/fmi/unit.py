@@ -73,7 +73,7 @@ class FmuUnit:
 
     def restart(self) -> int:
         """The token of the initial state: kept when the FMU can restore states, else a reset and a new token."""
-        if self.spec.can_get_set_state:
+        if self.spec.can_get_set_state or self._current == self.initial:  # restorable, or not moved yet
             return self.initial
         self._fmu.reset()
         self._fmu.enterInitializationMode(startTime=0.0)
@@ -129,11 +129,14 @@ class FmuUnit:
         self.goto(token)
         return float(self._fmu.getFloat64([sp.dissipated_vr])[0])
 
-    def energy(self, token, K) -> float:
-        """The item's energy in ``token``'s state at kinematics ``K`` (J); needs an energy output."""
+    def energy(self, token, K) -> float | None:
+        """The item's energy in ``token``'s state at kinematics ``K`` (J); needs an energy output.  ``None`` when
+        that state is gone (an FMU that cannot restore states, read at other kinematics than it was stepped to)."""
         hit = self._energy.get(int(round(float(token))))
         if hit is not None and hit[0] == np.asarray(K, float).tobytes():
             return hit[1]
+        if not self.spec.can_get_set_state and int(round(float(token))) != self._current:
+            return None
         self.wrench(token, K)
         return self._energy[self._current][1]
 

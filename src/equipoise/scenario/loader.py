@@ -34,6 +34,7 @@ from pydantic import BaseModel, ValidationError
 
 from equipoise.system.assembly import System, assemble
 from equipoise.equipment import Pendulum, PointMassSpring, RigidPayload, SpringMassDamper
+from equipoise.errors import FmuError
 from equipoise.model.description import InvalidModelError, Model
 from equipoise.scenario.checks import check_document, equipment_kind
 from equipoise.scenario.schema import EQUIPMENT_TYPES, ScenarioDocument, field_names
@@ -42,6 +43,17 @@ from equipoise.results.names import name_rule_problem
 
 _BUILD = {"spring-mass-damper": SpringMassDamper, "point-mass-spring": PointMassSpring,
           "pendulum": Pendulum, "rigid-payload": RigidPayload}
+
+
+def _fmu_item(e, i: int, source: str | None):
+    """An FMU item, its file relative to the scenario file, checked against its modelDescription now."""
+    from equipoise.fmi.equipment import FmuEquipment
+
+    params = e.parameters()
+    path = Path(params.pop("fmu")).expanduser()
+    if source is not None and not path.is_absolute():
+        path = Path(source).parent / path
+    return FmuEquipment(e.name, e.site, fmu=path, source=source, key=f"equipment[{i}]", **params)
 
 
 @dataclass(frozen=True, eq=False)
@@ -246,8 +258,11 @@ def _build(raw, *, source: str | None, lines: dict, early: list, default_name: s
     try:
         primary = Model(model_name, plan.bodies, plan.joints, plan.sites,
                         gravity=np.array(doc.model.gravity if plan.gravity is None else plan.gravity, float))
-        equipment = [_BUILD[e.type](e.name, e.site, **e.parameters()) for e in doc.equipment]
+        equipment = [_fmu_item(e, i, source) if e.type == "fmu" else _BUILD[e.type](e.name, e.site, **e.parameters())
+                     for i, e in enumerate(doc.equipment)]
         system = assemble(primary, equipment)
+    except FmuError:  # names the file and the key already
+        raise
     except InvalidModelError as exc:  # not expected after stage 3: report, never hide
         _raise([((), f"building the model failed: {p}") for p in exc.problems], source=source, lines=lines)
     except (ValueError, ArithmeticError) as exc:

@@ -406,10 +406,31 @@ class RigidPayloadSpec(EquipmentSpec):
         return mass_and_inertia(self.mass, self.inertia)
 
 
+class FmuEquipmentSpec(EquipmentSpec):
+    """:class:`equipoise.fmi.FmuEquipment`: an FMI 3 co-simulation FMU (``file``, relative to the scenario file)
+    with the mapping of its variables onto the records (``inputs``: kinematics names, ``outputs``: wrench names, to
+    FMU variable names; by default the FMU's variables of those names); co-simulation only."""
+
+    type: Literal["fmu"]
+    file: str
+    inputs: dict[str, str] | None = None
+    outputs: dict[str, str] | None = None
+    energy: str | None = None
+    dissipated_work: str | None = None
+    jacobian: Literal["auto", "finite-differences"] = "auto"
+
+    def parameters(self) -> dict:
+        return {"fmu": self.file, "inputs": self.inputs, "outputs": self.outputs, "energy": self.energy,
+                "dissipated_work": self.dissipated_work, "jacobian": self.jacobian}
+
+    def problems(self) -> list[Problem]:
+        return []
+
+
 EQUIPMENT_TYPES = {"spring-mass-damper": SpringMassDamperSpec, "point-mass-spring": PointMassSpringSpec,
-                   "pendulum": PendulumSpec, "rigid-payload": RigidPayloadSpec}
-AnyEquipment = Annotated[Union[SpringMassDamperSpec, PointMassSpringSpec, PendulumSpec, RigidPayloadSpec],
-                         Field(discriminator="type")]
+                   "pendulum": PendulumSpec, "rigid-payload": RigidPayloadSpec, "fmu": FmuEquipmentSpec}
+AnyEquipment = Annotated[Union[SpringMassDamperSpec, PointMassSpringSpec, PendulumSpec, RigidPayloadSpec,
+                               FmuEquipmentSpec], Field(discriminator="type")]
 
 
 # --- the document --------------------------------------------------------------------------------

@@ -32,7 +32,7 @@ from equipoise.codegen.fastrun import make_run, run_source
 from equipoise.system.monolithic import SystemFunctions
 from equipoise.integrate.steppers import NonFiniteStateError, rk_step_function
 from equipoise.integrate.tableau import TABLEAUX, ButcherTableau, resolve_tableau
-from equipoise.system.inputs import InputLaw, check_input, check_state
+from equipoise.system.inputs import InputLaw, check_input, check_monolithic, check_state
 from equipoise.integrate.budget import check_memory
 from equipoise.integrate.staged import rk_staged_step_function, stage_inputs, stage_nodes
 from equipoise.integrate.time_grid import time_grid
@@ -169,6 +169,7 @@ def simulate(system: System, x0, *, t_end: float, dt: float, method: str | Butch
     # the states (with quadratures) twice (run, column stack), the output columns twice (arrays, trajectory)
     check_memory(8.0 * t.size * (2 * (system.nx + 2) + 2 * n_cols), f"a {label} run of {t.size:,} samples",
                  hint="raise dt or shorten t_end")
+    check_monolithic(system, "simulate")
     fns = functions or SystemFunctions.of(system)
     x0 = check_state(x0, system.nx)
     m = system.primary.nq

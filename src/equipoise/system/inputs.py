@@ -17,9 +17,17 @@ from typing import Mapping, Sequence
 import casadi as ca
 import numpy as np
 
-from equipoise.errors import InputError
+from equipoise.errors import InputError, UnsupportedEquipmentError
 from equipoise.results.trajectory import Trajectory
 from equipoise.system.signals import InputSignal, PDController, read_reference, read_signal
+
+
+def check_monolithic(system, mode: str) -> None:
+    """Refuse a system whose equipment runs only in co-simulation (an FMU: no dynamics to assemble)."""
+    only = [e.name for e in system.equipment if getattr(e, "cosim_only", False)]
+    if only:
+        raise UnsupportedEquipmentError(f"{mode} cannot run equipment {', '.join(repr(n) for n in only)}: an FMU item "
+                                        "runs only in co-simulation (cosimulate)")
 
 
 def check_state(x0, size: int, *, what: str = "x0", alternatives: str = "") -> np.ndarray:
