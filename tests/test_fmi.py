@@ -181,3 +181,22 @@ horizon: {t_end: 0.1}
     with pytest.raises(FmuError) as err:
         load_scenario(tmp_path / "bad.yaml")
     assert "bad.yaml" in str(err.value) and "equipment[0].outputs.f_W_y" in str(err.value)
+
+
+def test_cli_export_fmu_then_cosim_refuses_monolithic(tmp_path):
+    from typer.testing import CliRunner
+
+    from equipoise.cli.app import app
+    from fmpy.validation import validate_fmu
+
+    runner = CliRunner()
+    out = tmp_path / "smd.fmu"
+    res = runner.invoke(app, ["export-fmu", "one-link-smd", "--out", str(out), "--substeps", "2"])
+    assert res.exit_code == 0, res.output
+    assert validate_fmu(str(out)) == []
+    res = runner.invoke(app, ["export-fmu", "one-link-smd", "--item", "nope", "--out", str(out)])
+    assert res.exit_code == 2 and "--item nope" in res.output
+    (tmp_path / "s.yaml").write_text("model:\n  planar_chain: {masses: [1.0], lengths: [1.0]}\nequipment:\n"
+                                     "  - {type: fmu, name: smd, site: tip1, file: smd.fmu}\nhorizon: {t_end: 0.1}\n")
+    res = runner.invoke(app, ["simulate", str(tmp_path / "s.yaml"), "--out", str(tmp_path / "run")])
+    assert res.exit_code == 2 and "only in co-simulation" in res.output
