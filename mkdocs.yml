@@ -44,6 +44,7 @@ nav:
       - Scenario files: scenario-files.md
       - Results and file formats: results.md
       - Co-simulation: cosimulation.md
+      - "FMI: FMUs both ways": fmi.md
       - Driven solves: driven-solves.md
       - Prediction: prediction.md
       - Motion capture: mocap.md
