@@ -1,8 +1,8 @@
-"""FMI both ways: an item exported as an FMI 3 FMU (checked by FMPy), and FMUs as equipment in co-simulation.
+"""FMI both ways: an item exported as an FMI 3 or FMI 2 FMU (checked by FMPy), and FMUs as equipment in co-simulation.
 
 The round trip (export, import, co-simulate) must equal the native co-simulation to 1e-12 under every
-scheme; the standalone FMU must follow the closed-form solution of its spring-mass-damper.  One FMU is
-built per test session (a fixture); the variants (no state get/set, another mapping) rewrite its XML.
+scheme; the standalone FMU must follow the closed-form solution of its spring-mass-damper.  One FMU per FMI
+version is built per test session (a fixture); the variants (no state get/set, another mapping) rewrite its XML.
 """
 
 import shutil
@@ -28,9 +28,15 @@ BODY = ["theta1", "theta1_dot", "theta2", "theta2_dot", "smd.Fx", "smd.Fy", "smd
 
 
 @pytest.fixture(scope="session")
-def smd_fmu(tmp_path_factory):
-    case = get_case("two-link-smd")
-    return case, export_fmu(case.system, "smd", tmp_path_factory.mktemp("fmu") / "smd.fmu")
+def built(tmp_path_factory):
+    """The two-link case's spring-mass-damper as an FMI 3 and an FMI 2 FMU, built once."""
+    case, d = get_case("two-link-smd"), tmp_path_factory.mktemp("fmu")
+    return case, {v: export_fmu(case.system, "smd", d / f"smd{v}.fmu", fmi_version=v) for v in (3, 2)}
+
+
+@pytest.fixture
+def smd_fmu(built):
+    return built[0], built[1][3]
 
 
 def _variant(src, dst, **replace):
@@ -59,15 +65,17 @@ def _max_diff(a, b):
     return max(float(np.max(np.abs(np.asarray(a.columns[k]) - np.asarray(b.columns[k])))) for k in BODY)
 
 
-def test_exported_fmu_passes_fmpy_validation(smd_fmu):
+@pytest.mark.parametrize("version", [3, 2])
+def test_exported_fmu_passes_fmpy_validation(built, version):
     from fmpy.validation import validate_fmu
 
-    _, path = smd_fmu
+    path = built[1][version]
     assert validate_fmu(str(path)) == []
     md = fmpy.read_model_description(str(path))
-    assert md.fmiVersion == "3.0" and md.coSimulation.canGetAndSetFMUstate
+    assert md.fmiVersion == f"{version}.0" and md.coSimulation.canGetAndSetFMUstate
     names = {v.name for v in md.modelVariables}
-    assert {"a_WS_x", "der3_alpha_WS_z", "f_W_y", "n_W_z", "energy", "dissipated_work", "q.smd.r"} <= names
+    assert {"a_WS_x", "f_W_y", "n_W_z", "energy", "dissipated_work", "q.smd.r"} <= names
+    assert ("der3_alpha_WS_z" in names) == (version == 3)  # FMI 2 takes input derivatives by its API
 
 
 def test_fmpy_master_runs_the_fmu_standalone_against_the_closed_form(smd_fmu):
@@ -88,9 +96,10 @@ def test_fmpy_master_runs_the_fmu_standalone_against_the_closed_form(smd_fmu):
     assert np.max(np.abs(res["f_W_x"] - (k * exact[:, 0] + c * exact[:, 1]))) < 1e-3 * m * a
 
 
-@pytest.mark.parametrize("scheme", ["zoh", "zoh-gauss-seidel", "iterate2-aitken", "implicit3-c1"])
-def test_round_trip_equals_the_native_cosimulation(smd_fmu, scheme):
-    case, path = smd_fmu
+@pytest.mark.parametrize("version, scheme", [(3, "zoh"), (3, "zoh-gauss-seidel"), (3, "iterate2-aitken"),
+                                             (3, "implicit3-c1"), (2, "zoh"), (2, "implicit3-c1")])
+def test_round_trip_equals_the_native_cosimulation(built, version, scheme):
+    case, path = built[0], built[1][version]
     sysf, x0f = _fmu_system(case, path)
     native = cosimulate(case.system, case.x0, t_end=T, dt=DT, scheme=scheme).trajectory
     fmu = cosimulate(sysf, x0f, t_end=T, dt=DT, scheme=scheme).trajectory
@@ -122,6 +131,18 @@ def test_without_state_get_set_only_zoh_runs(smd_fmu, tmp_path):
     fmu = cosimulate(sysf, x0f, t_end=T, dt=DT, scheme="zoh").trajectory
     assert _max_diff(native, fmu) < 1e-12
     assert fmu.meta["equipment"][0]["can_get_set_state"] is False
+
+
+def test_without_input_derivatives_the_inputs_are_held(built, tmp_path):
+    """An FMI 2 FMU that cannot interpolate its inputs gets each step's starting kinematics, held: a different
+    (lower-order) input than the scheme's cubic, so the run departs from the native one, slightly."""
+    case, path = built[0], built[1][2]
+    held = _variant(path, tmp_path / "held.fmu", s=('canInterpolateInputs="true"', 'canInterpolateInputs="false"'))
+    sysf, x0f = _fmu_system(case, held)
+    assert sysf.equipment[0].parameters()["input_derivatives"] == 0
+    native = cosimulate(case.system, case.x0, t_end=T, dt=DT, scheme="implicit3-c1").trajectory
+    diff = _max_diff(native, cosimulate(sysf, x0f, t_end=T, dt=DT, scheme="implicit3-c1").trajectory)
+    assert 1e-9 < diff < 1e-2
 
 
 def test_a_subset_mapping_and_renamed_variables(smd_fmu, tmp_path):
@@ -191,7 +212,7 @@ def test_cli_export_fmu_then_cosim_refuses_monolithic(tmp_path):
 
     runner = CliRunner()
     out = tmp_path / "smd.fmu"
-    res = runner.invoke(app, ["export-fmu", "one-link-smd", "--out", str(out), "--substeps", "2"])
+    res = runner.invoke(app, ["export-fmu", "one-link-smd", "--out", str(out), "--substeps", "2", "--fmi-version", "2"])
     assert res.exit_code == 0, res.output
     assert validate_fmu(str(out)) == []
     res = runner.invoke(app, ["export-fmu", "one-link-smd", "--item", "nope", "--out", str(out)])

@@ -1,4 +1,4 @@
-"""``equipoise export-fmu``: an item of equipment of a case or scenario as an FMI 3 co-simulation FMU."""
+"""``equipoise export-fmu``: an item of equipment of a case or scenario as an FMI 3 (or 2) co-simulation FMU."""
 
 from __future__ import annotations
 
@@ -11,7 +11,8 @@ from rich.console import Console
 from equipoise.cli.common import UserError, resolve, run_guarded
 
 
-def _export(target: str, item: Optional[str], out: Path, method: str, substeps: int, console: Console) -> None:
+def _export(target: str, item: Optional[str], out: Path, method: str, substeps: int, fmi_version: int,
+            console: Console) -> None:
     import time
 
     from equipoise.fmi.export import export_fmu
@@ -29,9 +30,9 @@ def _export(target: str, item: Optional[str], out: Path, method: str, substeps: 
     elif item not in names:
         raise UserError(f"--item {item}: no such item in {tg.label} (its items: {', '.join(names)})")
     wall = time.perf_counter()
-    path = export_fmu(tg.system, item, out, method=method, substeps=substeps)
+    path = export_fmu(tg.system, item, out, method=method, substeps=substeps, fmi_version=fmi_version)
     wall = time.perf_counter() - wall
-    console.print(f"wrote {path} (FMI 3 co-simulation, '{item}' of {tg.label}, {method} with {substeps} sub-step"
+    console.print(f"wrote {path} (FMI {fmi_version} co-simulation, '{item}' of {tg.label}, {method} with {substeps} sub-step"
                   f"{'s' if substeps != 1 else ''} per communication step; built in {wall:.1f} s)")
 
 
@@ -43,7 +44,8 @@ def register(app: typer.Typer, console: Console) -> None:
         out: Path = typer.Option(..., "--out", help="the FMU file to write (.fmu)"),
         method: str = typer.Option("rk4", "--method", help="the FMU's own fixed-step method: rk4, rk3, heun or euler"),
         substeps: int = typer.Option(1, "--substeps", min=1, help="the FMU's steps per communication step"),
+        fmi_version: int = typer.Option(3, "--fmi-version", min=2, max=3, help="FMI 3 (default) or 2"),
     ) -> None:
-        """Export an item of equipment as an FMI 3 co-simulation FMU (CasADi-generated C of its dynamics and wrench,
+        """Export an item of equipment as an FMI 3 (or 2) co-simulation FMU (CasADi-generated C of its dynamics and wrench,
         its own fixed-step integrator, state get/set, directional derivatives); needs FMPy and a C compiler."""
-        run_guarded(lambda: _export(target, item, out, method, substeps, console))
+        run_guarded(lambda: _export(target, item, out, method, substeps, fmi_version, console))

@@ -1,4 +1,4 @@
-"""An item of equipment backed by an FMI 3 co-simulation FMU: co-simulation only.
+"""An item of equipment backed by an FMI 3 or FMI 2 co-simulation FMU: co-simulation only.
 
 :class:`FmuEquipment` is an :class:`~equipoise.equipment.Equipment` without a tree of its own
 (its dynamics are inside the FMU), so it assembles onto the body as nothing and has no
@@ -55,7 +55,7 @@ class FmuEquipment(Equipment):
     def parameters(self) -> dict:
         sp = self.spec
         return {"fmu": str(sp.path), "fmi_version": str(sp.description.fmiVersion),
-                "inputs": len(sp.input_vrs), "input_derivatives": len(sp.derivative_vrs),
+                "inputs": len(sp.input_vrs), "input_derivatives": sp.input_derivatives,
                 "outputs": len(sp.output_vrs), "can_get_set_state": sp.can_get_set_state, "jacobian": sp.jacobian,
                 "energy_output": sp.energy_vr is not None}
 

@@ -1,4 +1,4 @@
-"""Export an item of equipment as an FMI 3 co-simulation FMU.
+"""Export an item of equipment as an FMI 3 (or FMI 2) co-simulation FMU.
 
 The FMU is built from CasADi-generated C of the item's subsystem Functions (the
 :class:`~equipoise.system.subsystems.EquipmentSubsystem` ``ode`` and ``wrench`` that the
@@ -7,7 +7,8 @@ an explicit Runge–Kutta tableau per communication step, exactly as the co-simu
 steps a native item (:mod:`equipoise.coupling.interface`).  Within a step the input is the
 Taylor polynomial set by the importer: the 24 kinematics values and their first
 :data:`~.names.INPUT_DERIVATIVE_ORDERS` time derivatives (inputs ``der1_*``, ``der2_*``, ...,
-declared with FMI 3's ``derivative`` attribute; left at zero they hold the input).  The FMU
+declared with FMI 3's ``derivative`` attribute; FMI 2: ``fmi2SetRealInputDerivatives``; left at zero
+they hold the input).  The FMU
 gets, sets and serializes its state and gives the directional derivatives of its outputs
 (wrench, energy) with respect to the kinematics.
 
@@ -25,7 +26,6 @@ import tempfile
 import uuid
 import zipfile
 from pathlib import Path
-from xml.sax.saxutils import quoteattr
 
 import casadi as ca
 import numpy as np
@@ -33,9 +33,9 @@ import numpy as np
 from equipoise.codegen.cache import find_compiler
 from equipoise.dynamics.records import KIN_SIZE, AttachmentKinematics
 from equipoise.errors import InputError, RunError
-from equipoise.fmi.glue3 import GLUE, implemented, stubs
-from equipoise.fmi.names import (DISSIPATED_NAME, ENERGY_NAME, INPUT_DERIVATIVE_ORDERS, KIN_NAMES, KIN_UNITS,
-                                 WRENCH_NAMES, WRENCH_UNITS, derivative_name)
+from equipoise.fmi.description import model_description
+from equipoise.fmi.glue import CORE, FMI2, FMI3, implemented, stubs
+from equipoise.fmi.names import INPUT_DERIVATIVE_ORDERS
 from equipoise.integrate.steppers import explicit_rk
 from equipoise.integrate.tableau import ButcherTableau, resolve_tableau
 from equipoise.system.assembly import System
@@ -79,80 +79,6 @@ def item_functions(system: System, item: str, *, method: str | ButcherTableau = 
     return step, out, jac
 
 
-_BASE = {"m": 'm="1"', "m/s": 'm="1" s="-1"', "rad/s": 'rad="1" s="-1"', "m/s2": 'm="1" s="-2"',
-         "rad/s2": 'rad="1" s="-2"', "N": 'kg="1" m="1" s="-2"', "N.m": 'kg="1" m="2" s="-2"',
-         "J": 'kg="1" m="2" s="-2"'}
-_UNITS = ("  <UnitDefinitions>\n" + "\n".join(f'    <Unit name="{u}"><BaseUnit {b}/></Unit>' for u, b in _BASE.items())
-          + "\n  </UnitDefinitions>")
-
-
-def _model_description(system: System, item: str, ident: str, token: str, *, method: str, substeps: int) -> str:
-    e = next(e for e in system.equipment if e.name == item)
-    D = INPUT_DERIVATIVE_ORDERS
-    rows, outputs = [], []
-
-    def var(name, vr, causality, variability="continuous", unit=None, start=None, extra="", desc=""):
-        attrs = f'name={quoteattr(name)} valueReference="{vr}" causality="{causality}" variability="{variability}"'
-        if unit and unit != "1":
-            attrs += f' unit="{unit}"'
-        if start is not None:
-            attrs += f' start="{start!r}"'
-        rows.append(f"    <Float64 {attrs}{extra} description={quoteattr(desc)}/>")
-
-    var("time", 0, "independent", desc="time")
-    vr, x0 = 1, np.asarray(e.initial_state(), float)
-    for name, unit in zip(KIN_NAMES, KIN_UNITS):
-        start = 1.0 if name in ("R_WS_11", "R_WS_22", "R_WS_33") else 0.0
-        var(name, vr, "input", unit=unit, start=start, desc=f"attachment kinematics: {name}")
-        vr += 1
-    for order in range(1, D + 1):
-        for k, name in enumerate(KIN_NAMES):
-            var(derivative_name(name, order), vr, "input", start=0.0,
-                extra=f' derivative="{vr - KIN_SIZE}"', desc=f"time derivative {order} of {name} over a step")
-            vr += 1
-    for name, unit in zip(WRENCH_NAMES, WRENCH_UNITS):
-        var(name, vr, "output", unit=unit, desc=f"wrench on the body at the site, world axes: {name}")
-        outputs.append(vr)
-        vr += 1
-    var(ENERGY_NAME, vr, "output", unit="J", desc="kinetic, gravitational and spring energy of the item")
-    outputs.append(vr)
-    vr += 1
-    var(DISSIPATED_NAME, vr, "output", unit="J", desc="work dissipated in the item's dampers since the start")
-    outputs.append(vr)
-    vr += 1
-    names = [f"q.{c}" for c in e.coordinate_names] + [f"v.{c}" for c in e.coordinate_names]
-    for name in names:
-        var(name, vr, "output", desc="the item's state")
-        outputs.append(vr)
-        vr += 1
-    structure = "\n".join(f'    <Output valueReference="{r}"/>' for r in outputs)
-    initial = "\n".join(f'    <InitialUnknown valueReference="{r}"/>' for r in outputs)
-    tab = resolve_tableau(method)
-    return f"""<?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription
-  fmiVersion="3.0"
-  modelName={quoteattr(item)}
-  description={quoteattr(f"{e.kind} '{item}' on site '{e.site}' ({tab.name}, {substeps} sub-steps per step)")}
-  generationTool="equipoise"
-  instantiationToken="{token}">
-  <CoSimulation modelIdentifier="{ident}" canHandleVariableCommunicationStepSize="true"
-    canGetAndSetFMUState="true" canSerializeFMUState="true" providesDirectionalDerivatives="true"/>
-{_UNITS}
-  <LogCategories>
-    <Category name="logStatusError" description="errors"/>
-  </LogCategories>
-  <DefaultExperiment startTime="0" stopTime="1" stepSize="0.001"/>
-  <ModelVariables>
-{chr(10).join(rows)}
-  </ModelVariables>
-  <ModelStructure>
-{structure}
-{initial}
-  </ModelStructure>
-</fmiModelDescription>
-"""
-
-
 def _headers_dir() -> Path:
     try:
         import fmpy
@@ -161,19 +87,26 @@ def _headers_dir() -> Path:
     return Path(fmpy.__file__).resolve().parent / "c-code"
 
 
-def _platform() -> tuple[str, str]:
+def _platform(fmi_version: int) -> tuple[str, str]:
+    """The ``binaries/`` folder name of this platform (FMI 3: ``x86_64-linux``; FMI 2: ``linux64``) and the suffix."""
     machine = {"AMD64": "x86_64", "arm64": "aarch64"}.get(platform.machine(), platform.machine())
     system = {"Linux": "linux", "Darwin": "darwin", "Windows": "windows"}[platform.system()]
-    return f"{machine}-{system}", {"linux": ".so", "darwin": ".dylib", "windows": ".dll"}[system]
+    ext = {"linux": ".so", "darwin": ".dylib", "windows": ".dll"}[system]
+    if fmi_version == 2:
+        return {"windows": "win"}.get(system, system) + ("64" if "64" in machine else "32"), ext
+    return f"{machine}-{system}", ext
 
 
 def export_fmu(system: System, item: str, path, *, method: str | ButcherTableau = "rk4",
-               substeps: int = 1) -> Path:
-    """Write item ``item`` of ``system`` as an FMI 3 co-simulation FMU at ``path``; returns the path.
+               substeps: int = 1, fmi_version: int = 3) -> Path:
+    """Write item ``item`` of ``system`` as an FMI 3 (or, ``fmi_version=2``, FMI 2) co-simulation FMU at
+    ``path``; returns the path.
 
     ``method`` and ``substeps``: the FMU's own integrator per communication step (the co-simulation
     master's ``equipment=`` stepper, so that importing the FMU reproduces a native run).
     """
+    if fmi_version not in (2, 3):
+        raise InputError(f"fmi_version must be 2 or 3, got {fmi_version!r}")
     if item not in {e.name for e in system.equipment}:
         raise InputError(f"no equipment '{item}'; the items are {', '.join(e.name for e in system.equipment)}")
     if int(substeps) != substeps or substeps < 1:
@@ -188,12 +121,11 @@ def export_fmu(system: System, item: str, path, *, method: str | ButcherTableau 
     step, out, jac = item_functions(system, item, method=tab, substeps=int(substeps), prefix=ident)
     nx = EquipmentSubsystem.of(system, item).nx
     x0 = np.r_[np.asarray(next(e for e in system.equipment if e.name == item).initial_state(), float), 0.0]
-    u0 = "m->d.u[3] = 1.0; m->d.u[7] = 1.0; m->d.u[11] = 1.0;"  # R_WS = I until set
-    glue = (GLUE.replace("@P@", ident).replace("@NX@", str(nx + 1)).replace("@NU@", str(step.size1_in(1)))
-            .replace("@NY@", str(out.size1_out(0))).replace("@TOKEN@", token).replace("@U0@", u0)
+    glue = ((CORE + (FMI3 if fmi_version == 3 else FMI2)).replace("@P@", ident).replace("@NX@", str(nx + 1))
+            .replace("@NU@", str(step.size1_in(1))).replace("@NY@", str(out.size1_out(0))).replace("@TOKEN@", token)
             .replace("@X0@", ", ".join(repr(float(v)) for v in x0)))
-    glue += stubs((headers / "fmi3FunctionTypes.h").read_text(), implemented(glue))
-    plat, ext = _platform()
+    glue += stubs((headers / f"fmi{fmi_version}FunctionTypes.h").read_text(), implemented(glue), version=fmi_version)
+    plat, ext = _platform(fmi_version)
     path = Path(path)
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp, "fmu")
@@ -204,13 +136,16 @@ def export_fmu(system: System, item: str, path, *, method: str | ButcherTableau 
             cg.add(f)
         cg.generate(str(src) + os.sep)
         (src / f"{ident}.c").write_text(f'#include "{ident}_model.h"\n' + glue)
-        (root / "modelDescription.xml").write_text(
-            _model_description(system, item, ident, token, method=tab.name, substeps=int(substeps)))
-        (src / "buildDescription.xml").write_text(
-            '<?xml version="1.0" encoding="UTF-8"?>\n<fmiBuildDescription fmiVersion="3.0">\n'
-            f'  <BuildConfiguration modelIdentifier="{ident}">\n    <SourceFileSet language="C99">\n'
-            f'      <SourceFile name="{ident}_model.c"/>\n      <SourceFile name="{ident}.c"/>\n'
-            '    </SourceFileSet>\n  </BuildConfiguration>\n</fmiBuildDescription>\n')
+        e = next(e for e in system.equipment if e.name == item)
+        (root / "modelDescription.xml").write_text(model_description(
+            item=item, ident=ident, token=token, coordinates=e.coordinate_names, fmi_version=fmi_version,
+            description=f"{e.kind} '{item}' on site '{e.site}' ({tab.name}, {substeps} sub-steps per step)"))
+        if fmi_version == 3:  # FMI 3's description of how to build the sources (FMI 2 has none)
+            (src / "buildDescription.xml").write_text(
+                '<?xml version="1.0" encoding="UTF-8"?>\n<fmiBuildDescription fmiVersion="3.0">\n'
+                f'  <BuildConfiguration modelIdentifier="{ident}">\n    <SourceFileSet language="C99">\n'
+                f'      <SourceFile name="{ident}_model.c"/>\n      <SourceFile name="{ident}.c"/>\n'
+                '    </SourceFileSet>\n  </BuildConfiguration>\n</fmiBuildDescription>\n')
         binary = root / "binaries" / plat / f"{ident}{ext}"
         binary.parent.mkdir(parents=True)
         cmd = [cc.path, "-O2", "-fPIC", "-shared", "-fno-math-errno", "-fvisibility=default", f"-I{headers}",

@@ -1,7 +1,7 @@
 """What an FMU offers as equipment: its mapping onto the boundary records, checked against its modelDescription.
 
 :func:`fmu_spec` reads the FMU's ``modelDescription.xml`` (through FMPy) and checks, before any
-work starts, that it is an FMI 3 co-simulation FMU and that every mapped name is a Float64
+work starts, that it is an FMI 3 or FMI 2 co-simulation FMU and that every mapped name is a Float64
 variable of the right causality; a problem raises one :class:`~equipoise.errors.FmuError`
 naming the file and the key.
 
@@ -10,7 +10,9 @@ A mapping is ``{record name: FMU variable name}``: ``inputs`` from the 24 kinema
 from the 6 wrench names of :data:`~.names.WRENCH_NAMES` (default likewise; at least one), and
 optional ``energy`` and ``dissipated_work`` outputs that make the run's energy balance checkable.
 Inputs declared with FMI 3's ``derivative`` attribute (derivative of a mapped input, chained
-for higher orders) receive the time derivatives of the scheme's input polynomial at each step.
+for higher orders) receive the time derivatives of the scheme's input polynomial at each step; an
+FMI 2 FMU that can interpolate its inputs (``canInterpolateInputs``) receives them through
+``fmi2SetRealInputDerivatives``.
 """
 
 from __future__ import annotations
@@ -30,9 +32,11 @@ class FmuSpec:
 
     path: Path
     description: object           # FMPy's ModelDescription
+    fmi_version: int              # 3 or 2
+    input_derivatives: int        # orders of input derivatives the FMU takes (0: inputs held over a step)
     input_index: tuple[int, ...]  # kinematics record index of each mapped input
     input_vrs: tuple[int, ...]
-    derivative_vrs: tuple[tuple[int, ...], ...]  # per order 1.., the derivative inputs of the mapped inputs
+    derivative_vrs: tuple[tuple[int, ...], ...]  # FMI 3: per order 1.., the derivative inputs of the mapped inputs
     output_index: tuple[int, ...]  # wrench record index of each mapped output
     output_vrs: tuple[int, ...]
     energy_vr: int | None
@@ -69,12 +73,15 @@ def fmu_spec(path, *, inputs: dict | None = None, outputs: dict | None = None, e
             root = ElementTree.fromstring(z.read("modelDescription.xml"))
     except Exception as exc:  # a corrupt archive or XML: one line naming the file
         _fail(where, key, f"'{path}' is not a readable FMU ({type(exc).__name__}: {exc})")
-    if not str(md.fmiVersion).startswith("3"):
-        _fail(where, key, f"'{path}' is an FMI {md.fmiVersion} FMU; FMU equipment takes FMI 3 co-simulation FMUs")
+    version = {"3": 3, "2": 2}.get(str(md.fmiVersion)[:1])
+    if version is None:
+        _fail(where, key, f"'{path}' is an FMI {md.fmiVersion} FMU; FMU equipment takes FMI 3 or FMI 2 co-simulation "
+                          "FMUs")
     if md.coSimulation is None:
         _fail(where, key, f"'{path}' has no co-simulation interface (model exchange only)")
     cs = root.find("CoSimulation")
-    directional = cs is not None and cs.get("providesDirectionalDerivatives") in ("true", "1")
+    flag = "providesDirectionalDerivatives" if version == 3 else "providesDirectionalDerivative"
+    directional = cs is not None and cs.get(flag) in ("true", "1")
     by_name = {v.name: v for v in md.modelVariables}
 
     def variable(name, causality, k):
@@ -108,9 +115,10 @@ def fmu_spec(path, *, inputs: dict | None = None, outputs: dict | None = None, e
         if name is None and default in by_name and by_name[default].causality == "output":
             name = default
         extra[what] = variable(name, "output", f"{key}.{what}").valueReference if name is not None else None
-    # input derivatives: inputs whose `derivative` is a mapped input (order 1), or such a derivative (order 2, ...)
+    # input derivatives: FMI 3, inputs whose `derivative` is a mapped input (order 1), or such a derivative
+    # (order 2, ...); FMI 2, through fmi2SetRealInputDerivatives where the FMU can interpolate its inputs
     derivs, level = [], {id(v): v for v in in_vars.values()}
-    for _ in range(INPUT_DERIVATIVE_ORDERS):
+    for _ in range(INPUT_DERIVATIVE_ORDERS if version == 3 and in_vars else 0):
         nxt = {id(v.derivative): v for v in md.modelVariables
                if v.causality == "input" and v.derivative is not None and id(v.derivative) in level}
         if len(nxt) != len(level):
@@ -119,7 +127,10 @@ def fmu_spec(path, *, inputs: dict | None = None, outputs: dict | None = None, e
         derivs.append(tuple(v.valueReference for v in ordered))
         level = {id(v): v for v in ordered}
     order = [KIN_NAMES.index(r) for r in in_vars]
-    return FmuSpec(path=path.resolve(), description=md, input_index=tuple(order),
+    n_derivs = len(derivs) if version == 3 else \
+        INPUT_DERIVATIVE_ORDERS if (in_vars and md.coSimulation.canInterpolateInputs) else 0
+    return FmuSpec(path=path.resolve(), description=md, fmi_version=version, input_derivatives=n_derivs,
+                   input_index=tuple(order),
                    input_vrs=tuple(v.valueReference for v in in_vars.values()), derivative_vrs=tuple(derivs),
                    output_index=tuple(WRENCH_NAMES.index(r) for r in out_vars),
                    output_vrs=tuple(v.valueReference for v in out_vars.values()),

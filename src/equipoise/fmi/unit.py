@@ -1,4 +1,4 @@
-"""One running instance of an FMI 3 co-simulation FMU, its states named by integer tokens.
+"""One running instance of an FMI 3 or FMI 2 co-simulation FMU, its states named by integer tokens.
 
 The co-simulation master's macro step is a pure function of its packed state ``z``; an FMU's
 state lives inside the FMU.  :class:`FmuUnit` bridges the two: every state the FMU reaches
@@ -26,16 +26,14 @@ class FmuUnit:
 
     def __init__(self, spec, *, instance_name: str):
         from fmpy import extract
-        from fmpy.fmi3 import FMU3Slave
 
         self.spec = spec
         self._dir = extract(str(spec.path))
-        md = spec.description
-        self._fmu = FMU3Slave(guid=md.instantiationToken, unzipDirectory=self._dir,
-                              modelIdentifier=md.coSimulation.modelIdentifier, instanceName=instance_name)
-        self._fmu.instantiate()
-        self._fmu.enterInitializationMode(startTime=0.0)
-        self._fmu.exitInitializationMode()
+        try:
+            self._fmu = _Fmi3(spec, self._dir, instance_name) if spec.fmi_version == 3 else \
+                _Fmi2(spec, self._dir, instance_name)
+        except Exception as exc:  # the FMU's own failure to load or start: a run that cannot go on
+            raise RunError(f"{spec.path}: the FMU failed to start ({type(exc).__name__}: {exc})") from None
         self._states: OrderedDict[int, object] = OrderedDict()
         self._times: dict[int, float] = {}
         self._energy: dict[int, tuple[bytes, float]] = {}
@@ -49,13 +47,13 @@ class FmuUnit:
         self._next += 1
         self._times[tok] = time
         if self.spec.can_get_set_state:
-            self._states[tok] = self._fmu.getFMUState()
+            self._states[tok] = self._fmu.get_state()
         self._current = tok
         return tok
 
     def _forget(self, tok: int) -> None:
         if tok != self.initial and tok != self._current and tok in self._states:
-            self._fmu.freeFMUState(self._states.pop(tok))
+            self._fmu.free_state(self._states.pop(tok))
 
     def goto(self, token) -> None:
         """Put the FMU into ``token``'s state."""
@@ -68,16 +66,14 @@ class FmuUnit:
                            "back (zoh)")
         if tok not in self._states:
             raise RunError(f"{self.spec.path}: FMU state {tok} is no longer kept (a superseded pass of a step)")
-        self._fmu.setFMUState(self._states[tok])
+        self._fmu.set_state(self._states[tok])
         self._current = tok
 
     def restart(self) -> int:
         """The token of the initial state: kept when the FMU can restore states, else a reset and a new token."""
         if self.spec.can_get_set_state or self._current == self.initial:  # restorable, or not moved yet
             return self.initial
-        self._fmu.reset()
-        self._fmu.enterInitializationMode(startTime=0.0)
-        self._fmu.exitInitializationMode()
+        self._fmu.restart()
         self._times.clear()
         self._energy.clear()
         self._child.clear()
@@ -88,7 +84,7 @@ class FmuUnit:
     def _set_inputs(self, K) -> None:
         sp = self.spec
         if sp.input_vrs:
-            self._fmu.setFloat64(sp.input_vrs, [float(K[i]) for i in sp.input_index])
+            self._fmu.set(sp.input_vrs, [float(K[i]) for i in sp.input_index])
 
     def step(self, token, coefficients: np.ndarray, H: float) -> int:
         """One communication step of ``H`` from ``token`` with the input's Taylor ``coefficients``
@@ -97,9 +93,12 @@ class FmuUnit:
         self.goto(token)
         t0 = self._times[self._current]
         self._set_inputs(coefficients[0])
-        for order, vrs in enumerate(sp.derivative_vrs, start=1):
-            self._fmu.setFloat64(vrs, [float(coefficients[order][i]) for i in sp.input_index])
-        _, terminate, _, _ = self._fmu.doStep(t0, float(H), noSetFMUStatePriorToCurrentPoint=False)
+        for order in range(1, sp.input_derivatives + 1):
+            self._fmu.set_derivatives(order, [float(coefficients[order][i]) for i in sp.input_index])
+        try:
+            terminate = self._fmu.do_step(t0, float(H))
+        except Exception as exc:
+            raise RunError(f"{sp.path}: the FMU's step at t = {t0:g} s failed ({type(exc).__name__}: {exc})") from None
         if terminate:
             raise RunError(f"{sp.path}: the FMU asked to terminate at t = {t0 + H:g} s")
         start = self._current
@@ -116,7 +115,7 @@ class FmuUnit:
         self._set_inputs(K)
         W = np.zeros(6)
         names = list(sp.output_vrs) + ([sp.energy_vr] if sp.energy_vr is not None else [])
-        vals = self._fmu.getFloat64(names) if names else []
+        vals = self._fmu.get(names) if names else []
         W[list(sp.output_index)] = vals[:len(sp.output_vrs)]
         if sp.energy_vr is not None:  # kept for the energy balance: read at the records exchanged
             self._energy[self._current] = (np.asarray(K, float).tobytes(), float(vals[-1]))
@@ -127,7 +126,7 @@ class FmuUnit:
         if sp.dissipated_vr is None:
             return 0.0
         self.goto(token)
-        return float(self._fmu.getFloat64([sp.dissipated_vr])[0])
+        return float(self._fmu.get([sp.dissipated_vr])[0])
 
     def energy(self, token, K) -> float | None:
         """The item's energy in ``token``'s state at kinematics ``K`` (J); needs an energy output.  ``None`` when
@@ -152,23 +151,116 @@ class FmuUnit:
                 continue
             vr = sp.input_vrs[sp.input_index.index(k)]
             if sp.directional_derivatives:
-                D[rows, col] = self._fmu.getDirectionalDerivative(list(sp.output_vrs), [vr], [1.0])
+                D[rows, col] = self._fmu.directional(list(sp.output_vrs), vr)
             else:
                 h = 1e-6 * (1.0 + abs(float(K[k])))
                 vals = []
                 for du in (h, -h):
-                    self._fmu.setFloat64([vr], [float(K[k]) + du])
-                    vals.append(np.asarray(self._fmu.getFloat64(list(sp.output_vrs)), float))
-                self._fmu.setFloat64([vr], [float(K[k])])
+                    self._fmu.set([vr], [float(K[k]) + du])
+                    vals.append(np.asarray(self._fmu.get(list(sp.output_vrs)), float))
+                self._fmu.set([vr], [float(K[k])])
                 D[rows, col] = (vals[0] - vals[1]) / (2 * h)
         return D
 
     def close(self) -> None:
         try:
             for s in self._states.values():
-                self._fmu.freeFMUState(s)
+                self._fmu.free_state(s)
             self._states.clear()
-            self._fmu.terminate()
-            self._fmu.freeInstance()
+            self._fmu.close()
         except Exception:  # a broken FMU must not hide the error that brought us here
             pass
+
+
+class _Fmi3:
+    """FMI 3 calls through FMPy; input derivatives are the FMU's ``derivative`` input variables."""
+
+    def __init__(self, spec, unzipdir, name):
+        from fmpy.fmi3 import FMU3Slave
+
+        md = spec.description
+        self.spec = spec
+        self.fmu = FMU3Slave(guid=md.instantiationToken, unzipDirectory=unzipdir,
+                             modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+        self.fmu.instantiate()
+        self._init()
+
+    def _init(self):
+        self.fmu.enterInitializationMode(startTime=0.0)
+        self.fmu.exitInitializationMode()
+
+    def restart(self):
+        self.fmu.reset()
+        self._init()
+
+    def set(self, vrs, values):
+        self.fmu.setFloat64(list(vrs), list(values))
+
+    def get(self, vrs):
+        return self.fmu.getFloat64(list(vrs))
+
+    def set_derivatives(self, order, values):
+        self.fmu.setFloat64(list(self.spec.derivative_vrs[order - 1]), values)
+
+    def do_step(self, t, h) -> bool:
+        return bool(self.fmu.doStep(t, h, noSetFMUStatePriorToCurrentPoint=False)[1])
+
+    def get_state(self):
+        return self.fmu.getFMUState()
+
+    def set_state(self, state):
+        self.fmu.setFMUState(state)
+
+    def free_state(self, state):
+        self.fmu.freeFMUState(state)
+
+    def directional(self, unknowns, known):
+        return self.fmu.getDirectionalDerivative(unknowns, [known], [1.0])
+
+    def close(self):
+        self.fmu.terminate()
+        self.fmu.freeInstance()
+
+
+class _Fmi2(_Fmi3):
+    """FMI 2 calls through FMPy; input derivatives through ``fmi2SetRealInputDerivatives``."""
+
+    def __init__(self, spec, unzipdir, name):
+        from fmpy.fmi2 import FMU2Slave
+
+        md = spec.description
+        self.spec = spec
+        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=md.coSimulation.modelIdentifier,
+                             instanceName=name)
+        self.fmu.instantiate()
+        self._init()
+
+    def _init(self):
+        self.fmu.setupExperiment(startTime=0.0)
+        self.fmu.enterInitializationMode()
+        self.fmu.exitInitializationMode()
+
+    def set(self, vrs, values):
+        self.fmu.setReal(list(vrs), list(values))
+
+    def get(self, vrs):
+        return self.fmu.getReal(list(vrs))
+
+    def set_derivatives(self, order, values):
+        self.fmu.setRealInputDerivatives(list(self.spec.input_vrs), [order] * len(values), values)
+
+    def do_step(self, t, h) -> bool:
+        self.fmu.doStep(t, h, noSetFMUStatePriorToCurrentPoint=False)
+        return False
+
+    def get_state(self):
+        return self.fmu.getFMUstate()
+
+    def set_state(self, state):
+        self.fmu.setFMUstate(state)
+
+    def free_state(self, state):
+        self.fmu.freeFMUstate(state)
+
+    def directional(self, unknowns, known):
+        return self.fmu.getDirectionalDerivative(unknowns, [known], [1.0])

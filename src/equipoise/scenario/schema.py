@@ -407,7 +407,7 @@ class RigidPayloadSpec(EquipmentSpec):
 
 
 class FmuEquipmentSpec(EquipmentSpec):
-    """:class:`equipoise.fmi.FmuEquipment`: an FMI 3 co-simulation FMU (``file``, relative to the scenario file)
+    """:class:`equipoise.fmi.FmuEquipment`: an FMI 3 or FMI 2 co-simulation FMU (``file``, relative to the scenario file)
     with the mapping of its variables onto the records (``inputs``: kinematics names, ``outputs``: wrench names, to
     FMU variable names; by default the FMU's variables of those names); co-simulation only."""
 
