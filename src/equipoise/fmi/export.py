@@ -34,7 +34,9 @@ from equipoise.codegen.cache import find_compiler
 from equipoise.dynamics.records import KIN_SIZE, AttachmentKinematics
 from equipoise.errors import InputError, RunError
 from equipoise.fmi.description import model_description
-from equipoise.fmi.glue import CORE, FMI2, FMI3, implemented, stubs
+from equipoise.fmi.glue import CORE, implemented, stubs
+from equipoise.fmi.glue2 import FMI2
+from equipoise.fmi.glue3 import FMI3
 from equipoise.fmi.names import INPUT_DERIVATIVE_ORDERS
 from equipoise.integrate.steppers import explicit_rk
 from equipoise.integrate.tableau import ButcherTableau, resolve_tableau
