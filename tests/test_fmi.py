@@ -221,3 +221,36 @@ def test_cli_export_fmu_then_cosim_refuses_monolithic(tmp_path):
                                      "  - {type: fmu, name: smd, site: tip1, file: smd.fmu}\nhorizon: {t_end: 0.1}\n")
     res = runner.invoke(app, ["simulate", str(tmp_path / "s.yaml"), "--out", str(tmp_path / "run")])
     assert res.exit_code == 2 and "only in co-simulation" in res.output
+
+
+def test_start_values_set_the_exported_initial_state(smd_fmu):
+    case, path = smd_fmu
+    sysf, x0f = _fmu_system(case, path, start={"q0.smd.r": 0.01, "v0.smd.r": -0.2})
+    x0 = np.array(case.x0, float)
+    i = case.system.coordinate_names.index("smd.r")
+    x0[i], x0[case.system.nq + i] = 0.01, -0.2
+    native = cosimulate(case.system, x0, t_end=T, dt=DT, scheme="implicit3-c1").trajectory
+    assert _max_diff(native, cosimulate(sysf, x0f, t_end=T, dt=DT, scheme="implicit3-c1").trajectory) < 1e-12
+    with pytest.raises(FmuError, match=r"fmu\.start\.f_W_x: 'f_W_x' is a Float64 output"):
+        FmuEquipment("smd", "tip2", fmu=path, start={"f_W_x": 1.0})
+
+
+def test_a_rigid_payload_fmu_beside_a_native_item(tmp_path):
+    """The scenario's camera (a rigid payload: no coordinates, all feedthrough) exported from the scenario's start,
+    coupled as an FMU beside the native spring-mass-damper: equal to the all-native run."""
+    from pathlib import Path
+
+    from equipoise.scenario import load_scenario
+
+    sc = load_scenario(Path(__file__).resolve().parents[1] / "examples" / "scenarios" / "four_link_two_items.yaml")
+    s = sc.system
+    camera = next(e for e in s.equipment if e.name == "camera")
+    path = export_fmu(s, "camera", tmp_path / "camera.fmu", x0=sc.x0)
+    items = [FmuEquipment("camera", camera.site, fmu=path) if e.name == "camera" else e for e in s.equipment]
+    mixed = assemble(s.primary, items)
+    x0 = np.r_[sc.x0[:mixed.nq], sc.x0[s.nq:s.nq + mixed.nq]]  # the camera has no coordinates: the rest align
+    native = cosimulate(s, sc.x0, t_end=T, dt=DT, scheme="implicit3-c1").trajectory
+    fmu = cosimulate(mixed, x0, t_end=T, dt=DT, scheme="implicit3-c1").trajectory
+    keys = [k for k in fmu.columns if k in native.columns and not k.endswith("_ddot")]
+    assert len(keys) > 20
+    assert max(float(np.max(np.abs(native[k] - fmu[k]))) for k in keys) < 1e-12

@@ -30,7 +30,8 @@ def _export(target: str, item: Optional[str], out: Path, method: str, substeps: 
     elif item not in names:
         raise UserError(f"--item {item}: no such item in {tg.label} (its items: {', '.join(names)})")
     wall = time.perf_counter()
-    path = export_fmu(tg.system, item, out, method=method, substeps=substeps, fmi_version=fmi_version)
+    # the item starts where the case or scenario starts it (the FMU's q0.*/v0.* parameters can change that)
+    path = export_fmu(tg.system, item, out, method=method, substeps=substeps, fmi_version=fmi_version, x0=tg.x0)
     wall = time.perf_counter() - wall
     console.print(f"wrote {path} (FMI {fmi_version} co-simulation, '{item}' of {tg.label}, {method} with {substeps} sub-step"
                   f"{'s' if substeps != 1 else ''} per communication step; built in {wall:.1f} s)")

@@ -3,7 +3,7 @@
 Value references: 0 time; 1–24 the kinematics inputs; 25–96 their derivatives (FMI 3 variables
 ``der<k>_*`` with the ``derivative`` attribute; FMI 2 takes them through
 ``fmi2SetRealInputDerivatives`` instead); then the wrench (6), ``energy``, ``dissipated_work`` and
-the item's state.
+the item's state; then its initial state, parameters ``q0.<item>.<joint>``, ``v0.<item>.<joint>``.
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ class _Var:
     derivative_of: int | None = None  # FMI 3 only
 
 
-def _variables(coordinates, *, fmi_version: int) -> list[_Var]:
+def _variables(coordinates, x0, *, fmi_version: int) -> list[_Var]:
     out = [_Var("time", 0, "independent", "time")]
     for i, (name, unit) in enumerate(zip(KIN_NAMES, KIN_UNITS)):
         start = 1.0 if name in ("R_WS_11", "R_WS_22", "R_WS_33") else 0.0
@@ -51,19 +51,30 @@ def _variables(coordinates, *, fmi_version: int) -> list[_Var]:
     out.append(_Var(ENERGY_NAME, vr, "output", "kinetic, gravitational and spring energy of the item", "J"))
     out.append(_Var(DISSIPATED_NAME, vr + 1, "output", "work dissipated in the item's dampers since the start", "J"))
     vr += 2
-    for k, name in enumerate([f"q.{c}" for c in coordinates] + [f"v.{c}" for c in coordinates]):
+    state = [f"q.{c}" for c in coordinates] + [f"v.{c}" for c in coordinates]
+    for k, name in enumerate(state):
         out.append(_Var(name, vr + k, "output", "the item's state"))
+    vr += len(state)
+    for k, name in enumerate(state):
+        out.append(_Var(name.replace(".", "0.", 1), vr + k, "parameter", "the item's initial state", None,
+                        float(x0[k])))
     return out
 
 
+def _variability(v: _Var) -> str:
+    return "fixed" if v.causality == "parameter" else "continuous"
+
+
 def _attrs(v: _Var) -> str:
-    return f'name={quoteattr(v.name)} valueReference="{v.vr}" causality="{v.causality}" variability="continuous"'
+    return (f'name={quoteattr(v.name)} valueReference="{v.vr}" causality="{v.causality}" '
+            f'variability="{_variability(v)}"')
 
 
-def model_description(*, item: str, description: str, ident: str, token: str, coordinates,
+def model_description(*, item: str, description: str, ident: str, token: str, coordinates, x0,
                       fmi_version: int = 3) -> str:
-    """The XML text for an item with ``coordinates`` (its ``<item>.<joint>`` names)."""
-    variables = _variables(coordinates, fmi_version=fmi_version)
+    """The XML text for an item with ``coordinates`` (its ``<item>.<joint>`` names) starting from ``x0``
+    (``[q; v]``, the default of its ``q0.*``/``v0.*`` parameters)."""
+    variables = _variables(coordinates, x0, fmi_version=fmi_version)
     outputs = [v for v in variables if v.causality == "output"]
     if fmi_version == 3:
         rows = []

@@ -39,13 +39,13 @@ class FmuEquipment(Equipment):
     cosim_only = True
 
     def __init__(self, name: str, site: str, *, fmu, inputs: dict | None = None, outputs: dict | None = None,
-                 energy: str | None = None, dissipated_work: str | None = None, jacobian: str = "auto",
-                 source: str | None = None, key: str = "fmu"):
+                 energy: str | None = None, dissipated_work: str | None = None, start: dict | None = None,
+                 jacobian: str = "auto", source: str | None = None, key: str = "fmu"):
         super().__init__(name, site)
         if jacobian not in ("auto", "finite-differences"):
             raise FmuError(f"{source or fmu}: {key}.jacobian: expected 'auto' or 'finite-differences', got {jacobian!r}")
         spec = fmu_spec(fmu, inputs=inputs, outputs=outputs, energy=energy, dissipated_work=dissipated_work,
-                        source=source, key=key)
+                        start=start, source=source, key=key)
         # "finite-differences": ignore the FMU's directional derivatives (to check them, or where they are wrong)
         self.spec: FmuSpec = replace(spec, directional_derivatives=False) if jacobian != "auto" else spec
 

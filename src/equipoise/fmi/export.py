@@ -13,7 +13,8 @@ gets, sets and serializes its state and gives the directional derivatives of its
 (wrench, energy) with respect to the kinematics.
 
 Outputs: the 6 wrench values, ``energy`` (J: the item's kinetic, gravitational and spring
-energy, absolute), ``dissipated_work`` (J since the start) and the item's state ``[q; v]``.
+energy, absolute), ``dissipated_work`` (J since the start) and the item's state ``[q; v]``;
+parameters: its initial state (``q0.*``, ``v0.*``, set before initialization).
 """
 
 from __future__ import annotations
@@ -100,12 +101,14 @@ def _platform(fmi_version: int) -> tuple[str, str]:
 
 
 def export_fmu(system: System, item: str, path, *, method: str | ButcherTableau = "rk4",
-               substeps: int = 1, fmi_version: int = 3) -> Path:
+               substeps: int = 1, fmi_version: int = 3, x0=None) -> Path:
     """Write item ``item`` of ``system`` as an FMI 3 (or, ``fmi_version=2``, FMI 2) co-simulation FMU at
     ``path``; returns the path.
 
     ``method`` and ``substeps``: the FMU's own integrator per communication step (the co-simulation
-    master's ``equipment=`` stepper, so that importing the FMU reproduces a native run).
+    master's ``equipment=`` stepper, so that importing the FMU reproduces a native run).  ``x0``: an
+    assembled state of ``system`` whose item part is the FMU's default initial state (its ``q0.*``,
+    ``v0.*`` parameters); default the item's own initial state.
     """
     if fmi_version not in (2, 3):
         raise InputError(f"fmi_version must be 2 or 3, got {fmi_version!r}")
@@ -122,7 +125,15 @@ def export_fmu(system: System, item: str, path, *, method: str | ButcherTableau 
     tab = resolve_tableau(method)
     step, out, jac = item_functions(system, item, method=tab, substeps=int(substeps), prefix=ident)
     nx = EquipmentSubsystem.of(system, item).nx
-    x0 = np.r_[np.asarray(next(e for e in system.equipment if e.name == item).initial_state(), float), 0.0]
+    e = next(e for e in system.equipment if e.name == item)
+    if x0 is None:
+        xe = np.asarray(e.initial_state(), float)
+    else:
+        x0 = np.asarray(x0, float).reshape(-1)
+        if x0.size != system.nx:
+            raise InputError(f"x0 must have {system.nx} entries (an assembled state of the system), got {x0.size}")
+        xe = np.asarray(system.split_state(x0)[2][[i.name for i in system.equipment].index(item)], float)
+    x0 = np.r_[xe, 0.0]
     glue = ((CORE + (FMI3 if fmi_version == 3 else FMI2)).replace("@P@", ident).replace("@NX@", str(nx + 1))
             .replace("@NU@", str(step.size1_in(1))).replace("@NY@", str(out.size1_out(0))).replace("@TOKEN@", token)
             .replace("@X0@", ", ".join(repr(float(v)) for v in x0)))
@@ -138,9 +149,8 @@ def export_fmu(system: System, item: str, path, *, method: str | ButcherTableau 
             cg.add(f)
         cg.generate(str(src) + os.sep)
         (src / f"{ident}.c").write_text(f'#include "{ident}_model.h"\n' + glue)
-        e = next(e for e in system.equipment if e.name == item)
         (root / "modelDescription.xml").write_text(model_description(
-            item=item, ident=ident, token=token, coordinates=e.coordinate_names, fmi_version=fmi_version,
+            item=item, ident=ident, token=token, coordinates=e.coordinate_names, x0=xe, fmi_version=fmi_version,
             description=f"{e.kind} '{item}' on site '{e.site}' ({tab.name}, {substeps} sub-steps per step)"))
         if fmi_version == 3:  # FMI 3's description of how to build the sources (FMI 2 has none)
             (src / "buildDescription.xml").write_text(

@@ -28,13 +28,16 @@ CORE = r"""
 #define VR_U0 1
 #define VR_Y0 (VR_U0 + NU)
 #define VR_WD (VR_Y0 + NY)   /* dissipated work */
+#define NS (NX - 1)          /* the item's state [q; v] */
 #define VR_X0 (VR_WD + 1)    /* the item's state, read-only outputs */
-#define NVR (VR_X0 + NX - 1)
+#define VR_P0 (VR_X0 + NS)   /* its initial state, parameters fixed at initialization */
+#define NP (NS > 0 ? NS : 1)
 
 typedef struct {
     double time;
     double xa[NX];
     double u[NU];
+    double x0[NP];
 } Data;
 
 static const double XA0[NX] = {@X0@};
@@ -42,6 +45,7 @@ static const double XA0[NX] = {@X0@};
 static void reset(Data* d) {
     memset(d, 0, sizeof(Data));
     memcpy(d->xa, XA0, sizeof(XA0));
+    memcpy(d->x0, XA0, sizeof(double) * NS);
     d->u[3] = 1.0; d->u[7] = 1.0; d->u[11] = 1.0;  /* R_WS = I until set */
 }
 
@@ -64,6 +68,36 @@ static int call(int (*f)(const casadi_real**, casadi_real**, casadi_int*, casadi
 static int outputs(Data* d, double* y) {
     const double* a[2] = {d->xa, d->u};
     return call(@P@_out, @P@_out_work, a, 2, y);
+}
+
+/* One value by reference; y caches the computed outputs of this call (have_y). 0 on success. */
+static int get_value(Data* d, unsigned int r, double* value, double* y, int* have_y) {
+    if (r == 0) *value = d->time;
+    else if (r >= VR_U0 && r < VR_Y0) *value = d->u[r - VR_U0];
+    else if (r >= VR_Y0 && r < VR_WD) {
+        if (!*have_y) {
+            if (outputs(d, y)) return 2;
+            *have_y = 1;
+        }
+        *value = y[r - VR_Y0];
+    }
+    else if (r == VR_WD) *value = d->xa[NX - 1];
+    else if (r >= VR_X0 && r < VR_X0 + NS) *value = d->xa[r - VR_X0];
+    else if (r >= VR_P0 && r < VR_P0 + NS) *value = d->x0[r - VR_P0];
+    else return 1;
+    return 0;
+}
+
+/* Inputs at any time; the initial-state parameters only before initialization ends. 0 on success. */
+static int set_value(Data* d, unsigned int r, double value, int initialized) {
+    if (r >= VR_U0 && r < VR_Y0) d->u[r - VR_U0] = value;
+    else if (r >= VR_P0 && r < VR_P0 + NS) {
+        if (initialized) return 2;
+        d->x0[r - VR_P0] = value;
+        d->xa[r - VR_P0] = value;
+    }
+    else return 1;
+    return 0;
 }
 
 """

@@ -6,6 +6,7 @@ FMI2 = r"""
 
 typedef struct {
     Data d;
+    int initialized;
     fmi2CallbackFunctions cb;
     fmi2String name;
 } Model;
@@ -54,12 +55,17 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
 }
 
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) { return c ? fmi2OK : fmi2Error; }
-fmi2Status fmi2ExitInitializationMode(fmi2Component c) { return c ? fmi2OK : fmi2Error; }
+fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
+    if (!c) return fmi2Error;
+    ((Model*)c)->initialized = 1;
+    return fmi2OK;
+}
 fmi2Status fmi2Terminate(fmi2Component c) { return c ? fmi2OK : fmi2Error; }
 
 fmi2Status fmi2Reset(fmi2Component c) {
     if (!c) return fmi2Error;
     reset(&((Model*)c)->d);
+    ((Model*)c)->initialized = 0;
     return fmi2OK;
 }
 
@@ -70,19 +76,8 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     size_t i;
     if (!m) return fmi2Error;
     for (i = 0; i < nvr; ++i) {
-        fmi2ValueReference r = vr[i];
-        if (r == 0) value[i] = m->d.time;
-        else if (r >= VR_U0 && r < VR_U0 + NK) value[i] = m->d.u[r - VR_U0];
-        else if (r >= VR_Y0 && r < VR_WD) {
-            if (!have_y) {
-                if (outputs(&m->d, y)) { fail(m, "output evaluation failed"); return fmi2Error; }
-                have_y = 1;
-            }
-            value[i] = y[r - VR_Y0];
-        }
-        else if (r == VR_WD) value[i] = m->d.xa[NX - 1];
-        else if (r >= VR_X0 && r <= NVR) value[i] = m->d.xa[r - VR_X0];
-        else { fail(m, "unknown value reference"); return fmi2Error; }
+        int rc = get_value(&m->d, vr[i], &value[i], y, &have_y);
+        if (rc) { fail(m, rc == 1 ? "unknown value reference" : "output evaluation failed"); return fmi2Error; }
     }
     return fmi2OK;
 }
@@ -92,8 +87,11 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     size_t i;
     if (!m) return fmi2Error;
     for (i = 0; i < nvr; ++i) {
-        if (vr[i] >= VR_U0 && vr[i] < VR_U0 + NK) m->d.u[vr[i] - VR_U0] = value[i];
-        else { fail(m, "only inputs can be set"); return fmi2Error; }
+        int rc = (vr[i] >= VR_U0 + NK && vr[i] < VR_Y0) ? 1 : set_value(&m->d, vr[i], value[i], m->initialized);
+        if (rc) {
+            fail(m, rc == 1 ? "only inputs and the initial state can be set" : "the initial state is fixed once initialized");
+            return fmi2Error;
+        }
     }
     return fmi2OK;
 }

@@ -4,6 +4,7 @@ FMI3 = r"""#include "fmi3Functions.h"
 
 typedef struct {
     Data d;
+    int initialized;
     fmi3InstanceEnvironment env;
     fmi3LogMessageCallback log;
 } Model;
@@ -51,13 +52,18 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean tolera
     return fmi3OK;
 }
 
-fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) { return instance ? fmi3OK : fmi3Error; }
+fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) {
+    if (!instance) return fmi3Error;
+    ((Model*)instance)->initialized = 1;
+    return fmi3OK;
+}
 fmi3Status fmi3EnterStepMode(fmi3Instance instance) { return instance ? fmi3OK : fmi3Error; }
 fmi3Status fmi3Terminate(fmi3Instance instance) { return instance ? fmi3OK : fmi3Error; }
 
 fmi3Status fmi3Reset(fmi3Instance instance) {
     if (!instance) return fmi3Error;
     reset(&((Model*)instance)->d);
+    ((Model*)instance)->initialized = 0;
     return fmi3OK;
 }
 
@@ -69,19 +75,8 @@ fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], 
     size_t i;
     if (!m || nvr != nValues) return fmi3Error;
     for (i = 0; i < nvr; ++i) {
-        fmi3ValueReference r = vr[i];
-        if (r == 0) values[i] = m->d.time;
-        else if (r >= VR_U0 && r < VR_Y0) values[i] = m->d.u[r - VR_U0];
-        else if (r >= VR_Y0 && r < VR_WD) {
-            if (!have_y) {
-                if (outputs(&m->d, y)) { fail(m, "output evaluation failed"); return fmi3Error; }
-                have_y = 1;
-            }
-            values[i] = y[r - VR_Y0];
-        }
-        else if (r == VR_WD) values[i] = m->d.xa[NX - 1];
-        else if (r >= VR_X0 && r <= NVR) values[i] = m->d.xa[r - VR_X0];
-        else { fail(m, "unknown value reference"); return fmi3Error; }
+        int rc = get_value(&m->d, vr[i], &values[i], y, &have_y);
+        if (rc) { fail(m, rc == 1 ? "unknown value reference" : "output evaluation failed"); return fmi3Error; }
     }
     return fmi3OK;
 }
@@ -92,8 +87,11 @@ fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], 
     size_t i;
     if (!m || nvr != nValues) return fmi3Error;
     for (i = 0; i < nvr; ++i) {
-        if (vr[i] >= VR_U0 && vr[i] < VR_Y0) m->d.u[vr[i] - VR_U0] = values[i];
-        else { fail(m, "only inputs can be set"); return fmi3Error; }
+        int rc = set_value(&m->d, vr[i], values[i], m->initialized);
+        if (rc) {
+            fail(m, rc == 1 ? "only inputs and the initial state can be set" : "the initial state is fixed once initialized");
+            return fmi3Error;
+        }
     }
     return fmi3OK;
 }

@@ -8,7 +8,9 @@ naming the file and the key.
 A mapping is ``{record name: FMU variable name}``: ``inputs`` from the 24 kinematics names of
 :data:`~.names.KIN_NAMES` (default: every one the FMU has as an input of that name), ``outputs``
 from the 6 wrench names of :data:`~.names.WRENCH_NAMES` (default likewise; at least one), and
-optional ``energy`` and ``dissipated_work`` outputs that make the run's energy balance checkable.
+optional ``energy`` and ``dissipated_work`` outputs that make the run's energy balance checkable;
+``start`` sets parameters (or inputs) by name before the FMU initializes (an exported item's initial
+state is its parameters ``q0.*``, ``v0.*``).
 Inputs declared with FMI 3's ``derivative`` attribute (derivative of a mapped input, chained
 for higher orders) receive the time derivatives of the scheme's input polynomial at each step; an
 FMI 2 FMU that can interpolate its inputs (``canInterpolateInputs``) receives them through
@@ -44,6 +46,7 @@ class FmuSpec:
     can_get_set_state: bool
     directional_derivatives: bool
     mapping: dict
+    start_values: tuple[tuple[int, float], ...] = ()  # (value reference, value) set before initialization
 
     @property
     def jacobian(self) -> str:
@@ -56,7 +59,8 @@ def _fail(where: str, key: str, why: str):
 
 
 def fmu_spec(path, *, inputs: dict | None = None, outputs: dict | None = None, energy: str | None = None,
-             dissipated_work: str | None = None, source: str | None = None, key: str = "fmu") -> FmuSpec:
+             dissipated_work: str | None = None, start: dict | None = None, source: str | None = None,
+             key: str = "fmu") -> FmuSpec:
     """Check FMU ``path`` and the mapping (see the module docstring); ``source``/``key`` name where it was
     declared (a scenario file and its key) in error messages."""
     path = Path(path)
@@ -126,6 +130,17 @@ def fmu_spec(path, *, inputs: dict | None = None, outputs: dict | None = None, e
         ordered = [nxt[id(p)] for p in level.values()]
         derivs.append(tuple(v.valueReference for v in ordered))
         level = {id(v): v for v in ordered}
+    starts = []
+    for name, value in (start or {}).items():
+        v = by_name.get(name)
+        if v is None:
+            _fail(where, f"{key}.start.{name}", f"no variable '{name}' in '{path.name}'")
+        if v.causality not in ("parameter", "input") or v.type not in ("Float64", "Real"):
+            _fail(where, f"{key}.start.{name}", f"'{name}' is a {v.type} {v.causality}; a start value sets a Float64 "
+                                                "parameter or input")
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or value != value or abs(value) == float("inf"):
+            _fail(where, f"{key}.start.{name}", f"expected a finite number, got {value!r}")
+        starts.append((v.valueReference, float(value)))
     order = [KIN_NAMES.index(r) for r in in_vars]
     n_derivs = len(derivs) if version == 3 else \
         INPUT_DERIVATIVE_ORDERS if (in_vars and md.coSimulation.canInterpolateInputs) else 0
@@ -136,5 +151,5 @@ def fmu_spec(path, *, inputs: dict | None = None, outputs: dict | None = None, e
                    output_vrs=tuple(v.valueReference for v in out_vars.values()),
                    energy_vr=extra["energy"], dissipated_vr=extra["dissipated_work"],
                    can_get_set_state=bool(md.coSimulation.canGetAndSetFMUstate),
-                   directional_derivatives=directional,
+                   directional_derivatives=directional, start_values=tuple(starts),
                    mapping={"inputs": ins, "outputs": outs, "energy": energy, "dissipated_work": dissipated_work})

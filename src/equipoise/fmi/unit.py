@@ -185,7 +185,13 @@ class _Fmi3:
         self.fmu.instantiate()
         self._init()
 
+    def _starts(self):
+        if self.spec.start_values:
+            vrs, values = zip(*self.spec.start_values)
+            self.set(vrs, values)
+
     def _init(self):
+        self._starts()
         self.fmu.enterInitializationMode(startTime=0.0)
         self.fmu.exitInitializationMode()
 
@@ -236,6 +242,7 @@ class _Fmi2(_Fmi3):
         self._init()
 
     def _init(self):
+        self._starts()
         self.fmu.setupExperiment(startTime=0.0)
         self.fmu.enterInitializationMode()
         self.fmu.exitInitializationMode()

@@ -417,11 +417,12 @@ class FmuEquipmentSpec(EquipmentSpec):
     outputs: dict[str, str] | None = None
     energy: str | None = None
     dissipated_work: str | None = None
+    start: dict[str, Number] | None = None
     jacobian: Literal["auto", "finite-differences"] = "auto"
 
     def parameters(self) -> dict:
         return {"fmu": self.file, "inputs": self.inputs, "outputs": self.outputs, "energy": self.energy,
-                "dissipated_work": self.dissipated_work, "jacobian": self.jacobian}
+                "dissipated_work": self.dissipated_work, "start": self.start, "jacobian": self.jacobian}
 
     def problems(self) -> list[Problem]:
         return []
