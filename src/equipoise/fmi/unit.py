@@ -13,6 +13,7 @@ FMPy is imported here, lazily: importing equipoise does not need it.
 
 from __future__ import annotations
 
+import weakref
 from collections import OrderedDict
 
 import numpy as np
@@ -34,6 +35,7 @@ class FmuUnit:
                 _Fmi2(spec, self._dir, instance_name)
         except Exception as exc:  # the FMU's own failure to load or start: a run that cannot go on
             raise RunError(f"{spec.path}: the FMU failed to start ({type(exc).__name__}: {exc})") from None
+        weakref.finalize(self, _close, self._fmu, self.__dict__)  # the instance and its states go with the unit
         self._states: OrderedDict[int, object] = OrderedDict()
         self._times: dict[int, float] = {}
         self._energy: dict[int, tuple[bytes, float]] = {}
@@ -71,7 +73,14 @@ class FmuUnit:
 
     def restart(self) -> int:
         """The token of the initial state: kept when the FMU can restore states, else a reset and a new token."""
-        if self.spec.can_get_set_state or self._current == self.initial:  # restorable, or not moved yet
+        if self.spec.can_get_set_state:  # a new run from the kept initial state: the last run's states go
+            for tok in [t for t in self._states if t != self.initial]:
+                self._fmu.free_state(self._states.pop(tok))
+            self._child.clear()
+            self._energy = {t: e for t, e in self._energy.items() if t == self.initial}
+            self._times = {self.initial: self._times[self.initial]}
+            return self.initial
+        if self._current == self.initial:  # not moved yet
             return self.initial
         self._fmu.restart()
         self._times.clear()
@@ -162,14 +171,16 @@ class FmuUnit:
                 D[rows, col] = (vals[0] - vals[1]) / (2 * h)
         return D
 
-    def close(self) -> None:
-        try:
-            for s in self._states.values():
-                self._fmu.free_state(s)
-            self._states.clear()
-            self._fmu.close()
-        except Exception:  # a broken FMU must not hide the error that brought us here
-            pass
+
+
+def _close(fmu, attrs) -> None:
+    try:
+        for s in attrs.get("_states", {}).values():
+            fmu.free_state(s)
+        attrs.get("_states", {}).clear()
+        fmu.close()
+    except Exception:  # a broken FMU at exit must not hide the error that brought us here
+        pass
 
 
 class _Fmi3:
