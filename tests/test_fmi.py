@@ -112,8 +112,11 @@ def test_round_trip_equals_the_native_cosimulation(built, version, scheme):
         native.meta["energy"]["max_abs_balance_error_J"], rel=1e-6, abs=1e-12)
 
 
-def test_finite_difference_jacobian_is_said_and_close(smd_fmu):
+def test_finite_difference_jacobian_is_said_and_close(smd_fmu, tmp_path):
     case, path = smd_fmu
+    plain = _variant(path, tmp_path / "plain.fmu", s=('providesDirectionalDerivatives="true"',
+                                                      'providesDirectionalDerivatives="false"'))
+    assert FmuEquipment("smd", "tip2", fmu=plain).parameters()["jacobian"] == "finite differences"  # auto
     sysf, x0f = _fmu_system(case, path, jacobian="finite-differences")
     native = cosimulate(case.system, case.x0, t_end=T, dt=DT, scheme="implicit").trajectory
     fmu = cosimulate(sysf, x0f, t_end=T, dt=DT, scheme="implicit").trajectory
