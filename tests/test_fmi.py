@@ -257,3 +257,33 @@ def test_a_rigid_payload_fmu_beside_a_native_item(tmp_path):
     keys = [k for k in fmu.columns if k in native.columns and not k.endswith("_ddot")]
     assert len(keys) > 20
     assert max(float(np.max(np.abs(native[k] - fmu[k]))) for k in keys) < 1e-12
+
+
+def test_an_fmu_failing_mid_run_raises_its_own_error(smd_fmu, monkeypatch):
+    """An error inside the FMU's callbacks (CasADi would make it a bare RuntimeError) reaches the caller as itself."""
+    from equipoise.errors import RunError
+    from equipoise.fmi.unit import FmuUnit
+
+    case, path = smd_fmu
+    sysf, x0f = _fmu_system(case, path)
+    step, calls = FmuUnit.step, []
+
+    def failing(self, *args):
+        calls.append(1)
+        if len(calls) == 50:
+            raise RunError("the FMU gave up")
+        return step(self, *args)
+
+    monkeypatch.setattr(FmuUnit, "step", failing)
+    with pytest.raises(RunError, match="the FMU gave up"):
+        cosimulate(sysf, x0f, t_end=T, dt=DT, scheme="implicit3-c1")
+
+
+def test_a_diverging_run_without_state_get_set_is_diagnosed(smd_fmu, tmp_path):
+    from equipoise.errors import CouplingDivergedError
+
+    case, path = smd_fmu
+    flat = _variant(path, tmp_path / "flat.fmu", s=('canGetAndSetFMUState="true"', 'canGetAndSetFMUState="false"'))
+    sysf, x0f = _fmu_system(case, flat)
+    with pytest.raises(CouplingDivergedError, match="diverged at macro step"):
+        cosimulate(sysf, x0f, t_end=1.0, dt=0.1, scheme="zoh")

@@ -24,7 +24,7 @@ import casadi as ca
 import numpy as np
 
 from equipoise.dynamics.records import KIN_SIZE
-from equipoise.errors import CouplingDivergedError, CouplingError, CouplingNotConvergedError
+from equipoise.errors import CouplingDivergedError, CouplingError, CouplingNotConvergedError, FmuError
 
 # |λ h| extent of explicit RK stability regions on the negative real axis, by order
 RK_REAL_LIMIT = {1: 2.0, 2: 2.0, 3: 2.51, 4: 2.79}
@@ -44,6 +44,14 @@ def loop_ratio(part, z_plant, tau) -> float:
     return float(np.max(np.abs(np.linalg.eigvals(D @ np.asarray(G, float)))))
 
 
+def _loop_ratio_or_nan(part, z_plant, tau) -> float:
+    """:func:`loop_ratio`, or NaN where an FMU item cannot be put back into that state to be asked."""
+    try:
+        return loop_ratio(part, z_plant, tau)
+    except FmuError:
+        return float("nan")
+
+
 def _stepper_ratio(ode, fixed, x, h: float) -> float:
     """``max |λ| h`` of ``∂ode(x, *fixed)/∂x`` at ``x``: where a subsystem's sub-step ``h`` sits."""
     xs = ca.SX.sym("x", ode.size1_in(0))
@@ -53,15 +61,20 @@ def _stepper_ratio(ode, fixed, x, h: float) -> float:
 
 def diagnose(part, scheme, z_plants, W, K, tau, H, *, convergence: bool = False) -> tuple[str, str]:
     """``(cause, suggestion)`` from plant states ``z_plants`` (the initial one, then the last finite one)
-    and the last finite records ``W``, ``K``; ``convergence`` for an iteration that missed its tolerance."""
+    and the last finite records ``W``, ``K``; ``convergence`` for an iteration that missed its tolerance.
+
+    An item that failed on its own (an FMU's error, kept as ``failure``) raises that error instead."""
+    for it in part.items:
+        if getattr(it, "failure", None) is not None:
+            raise it.failure
     if convergence:
-        rho = loop_ratio(part, z_plants[0], tau)
+        rho = _loop_ratio_or_nan(part, z_plants[0], tau)
         return (f"{scheme.passes} passes do not contract the interface residual enough (added-mass ratio "
                 f"ρ(−DG) = {rho:.3g} at t0; scalar relaxation contracts slowly when ρ is large)",
                 "raise max_iterations, loosen rtol, reduce --dt, or use --scheme implicit")
     bound = scheme.loop_bound()
     for zp, when in zip(z_plants, ("at t0", "at the last finite state")):
-        rho = loop_ratio(part, zp, tau)
+        rho = _loop_ratio_or_nan(part, zp, tau)
         if rho >= bound:
             return (f"the algebraic loop is unstable: the added-mass ratio ρ(−DG) = {rho:.3g} {when} exceeds "
                     f"{bound:.3g}, the bound of {scheme.label}'s lagged loop, at any macro step",

@@ -187,7 +187,7 @@ def _loop(part: Partition, scheme: CouplingScheme, compile: bool | None):
         z, tau, H = S.sym("z", nz + 2), S.sym("tau", f.size1_in(1)), S.sym("H")
         z_next, diag = f(z[:nz], tau, H)
         ext = ca.Function(f"{f.name()}_run", [z, tau, H], [ca.vertcat(z_next, diag)], {"cse": True})
-        return make_run(ext, compile=False if part.opaque else compile)  # callbacks run in the VM
+        return make_run(ext, compile=False if part.opaque else compile)  # callbacks: never compiled
 
     return part.cached((scheme.cache_key, "loop", compile), build)
 
@@ -250,11 +250,17 @@ def cosimulate(system: System, x0, *, t_end: float, dt: float, scheme: str | Cou
     if run is not None:  # every other step: one call
         z_start = cols[-1][:, -1]
         tau_run = Tau[:, 0] if law.kind == "constant" else Tau[:, n_b:]
-        try:
-            ZD = run(np.r_[z_start, 0.0, 0.0], tau_run, dt, n_run, where=scheme.label)
-            Zr, Dr = ZD[:-2], ZD[-2:]
-        except NonFiniteStateError:  # the loop stops at a blow-up: rerun in the VM to diagnose it
-            Zr, Dr = (np.asarray(a, float) for a in scheme.macro_step(part).mapaccum(n_run)(z_start, tau_run, dt))
+        def in_vm():
+            return (np.asarray(a, float) for a in scheme.macro_step(part).mapaccum(n_run)(z_start, tau_run, dt))
+
+        if part.opaque:  # an FMU's callbacks: in the VM, once (an FMU's steps are never replayed)
+            Zr, Dr = in_vm()
+        else:
+            try:
+                ZD = run(np.r_[z_start, 0.0, 0.0], tau_run, dt, n_run, where=scheme.label)
+                Zr, Dr = ZD[:-2], ZD[-2:]
+            except NonFiniteStateError:  # the loop stops at a blow-up: rerun in the VM to diagnose it
+                Zr, Dr = in_vm()
         cols.append(Zr)
         diags.append(Dr)
     wall = _time.perf_counter() - wall

@@ -24,7 +24,7 @@ import numpy as np
 
 from equipoise.dynamics.records import KIN_SIZE, WRENCH_SIZE
 from equipoise.equipment.base import Equipment
-from equipoise.errors import FmuError
+from equipoise.errors import EquipoiseError, FmuError, RunError
 from equipoise.fmi.names import INPUT_DERIVATIVE_ORDERS
 from equipoise.fmi.spec import FmuSpec, fmu_spec
 from equipoise.model.description import Model
@@ -69,11 +69,17 @@ class FmuEquipment(Equipment):
 
 
 class _Call(ca.Callback):
-    """A Python function of numeric arguments as a CasADi Function (evaluated in the VM, never compiled)."""
+    """A Python function of numeric arguments as a CasADi Function (evaluated in the VM, never compiled).
 
-    def __init__(self, name: str, sizes_in, sizes_out, fn):
+    CasADi turns an exception inside a callback into a bare ``RuntimeError``; so a failure is kept on
+    ``owner.failure`` (the first one of the run) and the outputs become NaN: the master then stops on a
+    non-finite state, and its diagnosis raises the kept error instead (:func:`equipoise.coupling.errors.diagnose`).
+    NaN inputs (a run already failing) give NaN outputs without calling the FMU.
+    """
+
+    def __init__(self, name: str, sizes_in, sizes_out, fn, owner):
         ca.Callback.__init__(self)
-        self._in, self._out, self._fn = list(sizes_in), list(sizes_out), fn
+        self._in, self._out, self._fn, self._owner = list(sizes_in), list(sizes_out), fn, owner
         self.construct(name, {})
 
     def get_n_in(self):
@@ -89,8 +95,31 @@ class _Call(ca.Callback):
         return ca.Sparsity.dense(*self._out[i])
 
     def eval(self, args):
-        return [ca.DM(np.asarray(v, float).reshape(s, order="F")) for v, s in
-                zip(self._fn(*[np.asarray(a, float) for a in args]), self._out)]
+        vals = [np.asarray(a, float) for a in args]
+        out = None
+        if all(np.all(np.isfinite(v)) for v in vals):
+            try:
+                out = self._fn(*vals)
+            except EquipoiseError as exc:
+                self._owner.failure = self._owner.failure or exc
+            except Exception as exc:  # FMPy's own errors: the FMU failed
+                self._owner.failure = self._owner.failure or RunError(
+                    f"{self._owner.equipment.spec.path}: the FMU failed ({type(exc).__name__}: {exc})")
+        if out is None:
+            out = [np.full(s, np.nan) for s in self._out]
+        return [ca.DM(np.asarray(v, float).reshape(s, order="F")) for v, s in zip(out, self._out)]
+
+
+class _Numeric:
+    """A callback that numeric arguments call directly (its errors raise as they are), symbolic ones as MX."""
+
+    def __init__(self, call: _Call, fn):
+        self.call, self.fn = call, fn
+
+    def __call__(self, *args):
+        if any(isinstance(a, (ca.MX, ca.SX)) for a in args):
+            return self.call(*args)
+        return ca.DM(self.fn(*[np.asarray(a, float) for a in args])[0])
 
 
 def _monomials(nodes) -> np.ndarray:
@@ -137,7 +166,10 @@ class FmuSubsystem:
                        "from an earlier state (iterations, or its startup steps), but the FMU cannot get and set "
                        "its state (canGetAndSetFMUState is false); use zoh")
 
+    failure = None  # the first error inside a callback of this run (see _Call)
+
     def initial_state(self) -> np.ndarray:
+        self.failure = None
         return np.array([float(self.unit.restart())])
 
     @cached_property
@@ -147,14 +179,20 @@ class FmuSubsystem:
         return ca.Function(f"{self.equipment.name}_ode", [x, K], [ca.SX.zeros(1)])
 
     @cached_property
-    def wrench(self) -> ca.Function:
-        return _Call(f"{self.equipment.name}_fmu_wrench", [(1, 1), (KIN_SIZE, 1)], [(WRENCH_SIZE, 1)],
-                     lambda x, K: [self.unit.wrench(x.ravel()[0], K.ravel())])
+    def wrench(self) -> _Numeric:
+        def fn(x, K):
+            return [self.unit.wrench(x.ravel()[0], K.ravel())]
+
+        return _Numeric(_Call(f"{self.equipment.name}_fmu_wrench", [(1, 1), (KIN_SIZE, 1)], [(WRENCH_SIZE, 1)], fn,
+                              self), fn)
 
     @cached_property
-    def feedthrough(self) -> ca.Function:
-        return _Call(f"{self.equipment.name}_fmu_feedthrough", [(1, 1), (KIN_SIZE, 1)], [(6, 6)],
-                     lambda x, K: [self.unit.feedthrough(x.ravel()[0], K.ravel(), ACC_SLICE)])
+    def feedthrough(self) -> _Numeric:
+        def fn(x, K):
+            return [self.unit.feedthrough(x.ravel()[0], K.ravel(), ACC_SLICE)]
+
+        return _Numeric(_Call(f"{self.equipment.name}_fmu_feedthrough", [(1, 1), (KIN_SIZE, 1)], [(6, 6)], fn, self),
+                        fn)
 
     def energy(self, tokens, K) -> np.ndarray | None:
         """The item's energy (J) at each column (token, kinematics), or ``None`` without an energy output."""
@@ -180,5 +218,5 @@ class FmuSubsystem:
 
             tag = "_".join(f"{s:+g}".replace("+", "p").replace("-", "m").replace(".", "_") for s in nodes)
             self._functions[nodes] = _Call(f"{self.equipment.name}_fmu_step_{tag}", [(2, 1), (KIN_SIZE * nn, 1), (1, 1)],
-                                           [(2, 1)], step)
+                                           [(2, 1)], step, self)
         return self._functions[nodes]
