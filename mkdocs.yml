@@ -33,6 +33,7 @@ nav:
       - Overview: api/index.md
       - simulate: api/simulate.md
       - cosimulate: api/cosimulate.md
+      - FMI (export_fmu, FmuEquipment): api/fmi.md
       - drive (driven solves): api/drive.md
       - predict: api/predict.md
       - Prediction problem files: api/problem-files.md
