@@ -151,7 +151,8 @@ def export_fmu(system: System, item: str, path, *, method: str | ButcherTableau 
         (src / f"{ident}.c").write_text(f'#include "{ident}_model.h"\n' + glue)
         (root / "modelDescription.xml").write_text(model_description(
             item=item, ident=ident, token=token, coordinates=e.coordinate_names, x0=xe, fmi_version=fmi_version,
-            description=f"{e.kind} '{item}' on site '{e.site}' ({tab.name}, {substeps} sub-steps per step)"))
+            description=f"{e.kind} '{item}' on site '{e.site}' under gravity {list(map(float, system.primary.gravity))} "
+                        f"m/s2 ({tab.name}, {substeps} sub-steps per step)"))
         if fmi_version == 3:  # FMI 3's description of how to build the sources (FMI 2 has none)
             (src / "buildDescription.xml").write_text(
                 '<?xml version="1.0" encoding="UTF-8"?>\n<fmiBuildDescription fmiVersion="3.0">\n'
