@@ -33,6 +33,7 @@ nav:
       - Overview: api/index.md
       - simulate: api/simulate.md
       - cosimulate: api/cosimulate.md
+      - FMI (export_fmu, FmuEquipment): api/fmi.md
       - drive (driven solves): api/drive.md
       - predict: api/predict.md
       - Prediction problem files: api/problem-files.md
@@ -44,6 +45,7 @@ nav:
       - Scenario files: scenario-files.md
       - Results and file formats: results.md
       - Co-simulation: cosimulation.md
+      - "FMI: FMUs both ways": fmi.md
       - Driven solves: driven-solves.md
       - Prediction: prediction.md
       - Motion capture: mocap.md

@@ -120,8 +120,12 @@ class Partition:
         self.parameters = tuple(parameters)
         per_item = _parameters_per_item(system, self.parameters)
         self.primary = PrimarySubsystem.of(system)
-        self.items = tuple(EquipmentSubsystem.of(system, e.name, parameters=per_item[e.name])
+        # an item may bring its own subsystem (an FMU: its state held outside z, behind a token)
+        self.items = tuple(e.cosim_subsystem(system.primary.gravity) if hasattr(e, "cosim_subsystem")
+                           else EquipmentSubsystem.of(system, e.name, parameters=per_item[e.name])
                            for e in system.equipment)
+        self.opaque = any(getattr(it, "opaque", False) for it in self.items)
+        self.sym = ca.MX if self.opaque else ca.SX  # an opaque item's Functions are callbacks: MX, never compiled
         self.primary_method = primary
         self.equipment_method = equipment
         self.m = system.primary.nq
@@ -138,7 +142,7 @@ class Partition:
         # where each varied parameter sits in z: the tail of its item's state
         where = {}
         for e, it, (sl, _) in zip(system.equipment, self.items, slices):
-            for j, par in enumerate(it.parameters):
+            for j, par in enumerate(getattr(it, "parameters", ())):
                 where[f"{e.name}.{par}"] = sl.start + it.nx_own + j
         self.parameter_index = np.array([where[n] for n in self.parameters], dtype=int)
         self._functions: dict = {}
@@ -207,6 +211,8 @@ class Partition:
 
     def _item_step(self, i, nodes):
         it, nn = self.items[i], len(nodes)
+        if getattr(it, "opaque", False):
+            return it.step_function(nodes)
         xa, Kn, H = ca.SX.sym("xa_e", it.nx + 1), ca.SX.sym("K_nodes", KIN_SIZE * nn), ca.SX.sym("H")
 
         def ode(y, Kv, sigma):
@@ -223,11 +229,33 @@ class Partition:
         q_p, v_p, parts = self.system.split_state(np.asarray(x0, float).reshape(-1))
         out = [q_p, v_p, [0.0, 0.0]]
         for e, it, xe in zip(self.system.equipment, self.items, parts):
-            out += [xe, [parameter_value(e, k) for k in it.parameters], [0.0]]
+            if getattr(it, "opaque", False):
+                out += [it.initial_state(), [0.0]]
+            else:
+                out += [xe, [parameter_value(e, k) for k in it.parameters], [0.0]]
         z = np.concatenate([np.asarray(a, float).reshape(-1) for a in out])
         if p is not None:
             z[self.parameter_index] = np.asarray(p, float).reshape(len(self.parameters))
         return z
+
+    def check_scheme(self, scheme) -> None:
+        """Raise if an item cannot run under ``scheme`` (an FMU that cannot restore its state, under a scheme that
+        rolls back)."""
+        for it in self.items:
+            if hasattr(it, "check_scheme"):
+                it.check_scheme(scheme)
+
+    def opaque_energy(self, Zp, Kn):
+        """The energy (J) of the opaque items at each column (plant ``Zp``, kinematics ``Kn``): zeros when there are
+        none, ``None`` when one of them does not report its energy."""
+        total = np.zeros(Zp.shape[1])
+        for i, (it, (s, _)) in enumerate(zip(self.items, self.item_slices)):
+            if getattr(it, "opaque", False):
+                e = it.energy(Zp[s][0], Kn[KIN_SIZE * i:KIN_SIZE * (i + 1)])
+                if e is None:
+                    return None
+                total = total + e
+        return total
 
     def split(self, zp):
         """``(x_p, [x_e ...])`` from the plant part of ``z`` (NumPy or CasADi, columns kept)."""

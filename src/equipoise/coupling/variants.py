@@ -57,6 +57,9 @@ class CosimVariants:
         names = tuple(str(n) for n in names)
         part = Partition.of(system, primary=subsystem_method(primary), equipment=subsystem_method(equipment),
                             parameters=names)
+        if part.opaque:
+            raise InputError("co-simulation variants run one compiled loop, which an FMU item cannot join (its "
+                             "state lives in the FMU); run cosimulate once per variant")
         return cls(system, names, resolve_scheme(scheme), part, compile)
 
     def _energy(self):
