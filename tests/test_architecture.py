@@ -28,6 +28,7 @@ LAYERS = [
     ["scenario"],
     ["driven", "coupling"],
     ["prediction"],
+    ["design"],
     ["report"],
     ["studies"],
     ["sweeps"],

@@ -157,6 +157,11 @@ class SolverFailedError(PredictionError):
         super().__init__(f"{where}: IPOPT ended with '{self.return_status}' after {it} iterations")
 
 
+class SensitivityError(PredictionError):
+    """The sensitivities of an optimum cannot be computed: its KKT matrix on the active set is singular
+    (the active constraints are not independent, or the optimum is not a strict local minimum)."""
+
+
 class CompilationError(RunError):
     """The C compiler failed on generated code (or cannot be run)."""
 

@@ -58,10 +58,12 @@ def _spring(model: Model, i: int) -> JointSpring | None:
     j = model.joints[i]
     k = model.overrides.get(("k", j.name))
     c = model.overrides.get(("c", j.name))
+    q0 = model.overrides.get(("q0", j.name))
     if j.spring is None and k is None and c is None:
         return None
     spring = j.spring or JointSpring()
-    return replace(spring, k=spring.k if k is None else k, c=spring.c if c is None else c)
+    return replace(spring, k=spring.k if k is None else k, c=spring.c if c is None else c,
+                   q0=spring.q0 if q0 is None else q0)
 
 
 def _site_forces_in_bodies(model: Model, fk: BodyKinematics, wrenches: Mapping[str, Wrench] | None):

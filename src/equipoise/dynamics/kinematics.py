@@ -67,10 +67,13 @@ def as_matrix(x):
     return ca.DM(np.asarray(x, float))
 
 
-def joint_transform(joint: Joint, qi):
-    """Pose ``(R_PC, p_PC)`` of the child body frame in the parent body frame."""
+def joint_transform(joint: Joint, qi, *, p_PJ=None):
+    """Pose ``(R_PC, p_PC)`` of the child body frame in the parent body frame.
+
+    ``p_PJ`` replaces the joint's placement offset (a symbolic override, :meth:`Model.with_symbolic`).
+    """
     R_PJ = ca.DM(joint.R_PJ)
-    p_PJ = ca.DM(joint.p_PJ)
+    p_PJ = ca.DM(joint.p_PJ) if p_PJ is None else p_PJ
     if joint.kind == "revolute":
         return ca.mtimes(R_PJ, rodrigues(joint.axis, qi)), p_PJ
     if joint.kind == "prismatic":
@@ -117,7 +120,7 @@ def forward_kinematics(model: Model, q, v=None, a=None, *, base: Base | None = N
     R_WB, p_WB, R_PB, p_PB, vs, as_ = [], [], [], [], [], []
     for i, joint in enumerate(model.joints):
         lam = model.parent[i]
-        R, p = joint_transform(joint, _qi(model, q, i))
+        R, p = joint_transform(joint, _qi(model, q, i), p_PJ=model.overrides.get(("p_PJ", joint.name)))
         if lam < 0:
             Rw, pw = compose(base.R_W0, base.p_W0, R, p)
             vp, ap = base.v0, base.a0

@@ -225,8 +225,9 @@ class Model:
     def with_symbolic(self, overrides: Mapping[tuple[str, str], object]) -> "Model":
         """A copy whose kernel expressions use symbolic parameters (Pinocchio's ``cast``).
 
-        Keys are ``("mass", body)``, ``("k", joint)`` or ``("c", joint)`` (a moving joint); values are
-        CasADi symbols or expressions.  A body's mass override replaces its
+        Keys are ``("mass", body)``, ``("k", joint)``, ``("c", joint)`` or ``("q0", joint)`` (the
+        spring's rest position; a moving joint), or ``("p_PJ", joint)`` (the joint's placement offset in
+        its parent, a 3-vector); values are CasADi symbols or expressions.  A body's mass override replaces its
         mass only: the centre of mass and the rotational inertia ``I_c`` stay
         as described, as when the body is built with that mass.  The numeric
         values stay in the description and are what validation checks.
@@ -234,7 +235,8 @@ class Model:
         bodies = {b.name for b in self.bodies}
         joints = {j.name for j in self.joints if j.nq}  # a fixed joint has no coordinate to spring
         for kind, name in overrides:
-            ok = (kind == "mass" and name in bodies) or (kind in ("k", "c") and name in joints)
+            ok = ((kind == "mass" and name in bodies) or (kind in ("k", "c", "q0") and name in joints)
+                  or (kind == "p_PJ" and name in {j.name for j in self.joints}))
             if not ok:
                 raise KeyError(f"model '{self.name}': cannot override {kind!r} of {name!r}")
         return replace(self, overrides={**self.overrides, **overrides})

@@ -1,0 +1,163 @@
+"""Sensitivities of a predicted optimum to design parameters, from one linear solve.
+
+At a solution ``(w*, λ*)`` of the fixed-design NLP (:mod:`.formulation`; CasADi's
+convention ``L = f + λ_gᵀ g + λ_xᵀ w``):
+
+* the envelope theorem gives ``dJ*/dθ = ∂L/∂θ = ∂f/∂θ + λ_gᵀ ∂g/∂θ``;
+* the implicit function theorem on the KKT conditions restricted to the
+  active set ``𝒜`` gives ``dw*/dθ`` (and ``dλ*/dθ``) from one sparse
+  factorisation, one right-hand side per parameter::
+
+      [ ∇²_ww L   J_𝒜ᵀ ] [ dw ]     [ ∇²_wθ L ]
+      [ J_𝒜       0    ] [ dλ ] = − [ ∂g_𝒜/∂θ ]
+
+  with the variables at an active bound held (``dw_i = 0``).  Every block
+  is a block of the co-design NLP's exact derivatives at ``[w*; θ]``.
+
+The active set is decided from the primal slack *and* the multiplier: an
+interior-point solution leaves tiny multipliers (~1e-9) on inactive
+inequalities, and taking those as active (as a test on the multiplier alone
+does) pins constraints that are not binding and gives a wrong derivative.
+A constraint at its bound whose multiplier is below ``lam_tol`` is *weakly
+active*: the derivative then exists only one-sided, and
+:attr:`Sensitivities.one_sided` says on which side of ``θ`` it holds.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+import scipy.sparse as sps
+import scipy.sparse.linalg as spla
+
+from equipoise.design.formulation import DesignNLP
+from equipoise.errors import SensitivityError
+
+ACTIVE_TOL = 1e-7    # slack (relative to 1 + |bound|) below which a constraint is at its bound
+LAM_TOL = 1e-6       # multiplier (relative to 1 + max |λ|) above which a constraint at its bound is active
+
+
+def to_scipy(M) -> sps.csc_matrix:
+    """A CasADi ``DM`` as a SciPy CSC matrix with the same sparsity."""
+    sp = M.sparsity()
+    return sps.csc_matrix((np.asarray(M.nonzeros(), float), np.asarray(sp.row(), np.int64),
+                           np.asarray(sp.colind(), np.int64)), shape=M.shape)
+
+
+@dataclass(frozen=True)
+class ActiveSet:
+    """Which inequalities and bounds are active (``+1`` upper, ``-1`` lower, ``0`` not), and which only weakly."""
+
+    g: np.ndarray
+    x: np.ndarray
+    weak_g: np.ndarray   # indices of weakly active constraint rows
+    weak_x: np.ndarray   # indices of weakly active bounds
+
+    @property
+    def strict(self) -> bool:
+        return not (self.weak_g.size or self.weak_x.size)
+
+
+def classify(val, lo, hi, lam, *, active_tol: float = ACTIVE_TOL, lam_tol: float = LAM_TOL):
+    """``(side, weak)`` of each row: ``side`` as in :class:`ActiveSet`; equalities are ``+1``."""
+    val, lo, hi, lam = (np.asarray(a, float).ravel() for a in (val, lo, hi, lam))
+    scale = lam_tol * (1.0 + (np.max(np.abs(lam)) if lam.size else 0.0))
+    eq = lo == hi
+    at_lo = np.isfinite(lo) & (val - lo <= active_tol * (1 + np.abs(lo)))
+    at_hi = np.isfinite(hi) & (hi - val <= active_tol * (1 + np.abs(hi)))
+    strong_lo = at_lo & (lam < -scale)
+    strong_hi = at_hi & (lam > scale)
+    side = np.where(eq | strong_hi, 1, np.where(strong_lo, -1, 0))
+    weak = np.flatnonzero(~eq & (at_lo | at_hi) & ~(strong_lo | strong_hi))
+    return side, weak
+
+
+@dataclass(frozen=True, eq=False)
+class Sensitivities:
+    """``dJ*/dθ`` (``dJ``), ``dw*/dθ`` (``dw``, nw × nθ), ``dλ_g*/dθ`` on the active rows, and the active set.
+
+    ``one_sided[i]`` is ``""`` where the derivative with respect to parameter
+    ``i`` is two-sided, ``"+"`` or ``"-"`` where it holds only for increasing
+    or decreasing ``θ_i`` (a weakly active constraint), ``"?"`` where neither
+    side can be assured.  ``dJ_direct`` is ``∇f·dw + ∂f/∂θ``, the same
+    derivative by the chain rule (a consistency check on the linear solve).
+    """
+
+    names: tuple[str, ...]
+    dJ: np.ndarray
+    dJ_direct: np.ndarray
+    dw: np.ndarray
+    active: ActiveSet
+    one_sided: tuple[str, ...]
+    kkt_size: int
+    cpu_time_s: float
+    wall_time_s: float
+    residual: float = field(default=0.0)
+
+
+def sensitivities(dnlp: DesignNLP, w, theta, lam_g, lam_x, *, names=None, active_tol: float = ACTIVE_TOL,
+                  lam_tol: float = LAM_TOL) -> Sensitivities:
+    """The sensitivities of the solution ``(w, λ_g, λ_x)`` of ``dnlp``'s fixed-design NLP at ``theta``."""
+    t0, c0 = time.perf_counter(), time.process_time()
+    nw, nth = dnlp.nw, dnlp.nth
+    z = np.r_[np.asarray(w, float).ravel(), np.asarray(theta, float).ravel()]
+    lam_g, lam_x = np.asarray(lam_g, float).ravel(), np.asarray(lam_x, float).ravel()
+    fn = dnlp.codesign_functions()
+    _, gf = fn["grad_f"](z, ca.DM(0, 1))
+    g, J = fn["jac_g"](z, ca.DM(0, 1))
+    Hu = to_scipy(fn["hess_lag"](z, ca.DM(0, 1), 1.0, lam_g))
+    gf, g, J = np.asarray(gf, float).ravel(), np.asarray(g, float).ravel(), to_scipy(J)
+    H = (Hu + sps.triu(Hu, 1).T).tocsc()
+    side_g, weak_g = classify(g, dnlp.lbg, dnlp.ubg, lam_g, active_tol=active_tol, lam_tol=lam_tol)
+    side_x, weak_x = classify(w, dnlp.lbx, dnlp.ubx, lam_x, active_tol=active_tol, lam_tol=lam_tol)
+    active = ActiveSet(side_g, side_x, weak_g, weak_x)
+    dJ = gf[nw:] + J[:, nw:].T @ lam_g
+    free = np.flatnonzero(side_x == 0)
+    rows = np.flatnonzero(side_g != 0)
+    Jw, Jth = J[:, :nw].tocsr(), J[:, nw:].tocsr()
+    JA = Jw[rows][:, free]
+    Hww, Hwt = H[:nw, :nw][free][:, free], H[:nw, nw:][free]
+    K = sps.bmat([[Hww, JA.T], [JA, None]], format="csc")
+    rhs = -np.vstack([Hwt.toarray(), Jth[rows].toarray()])
+    try:
+        sol = spla.splu(K).solve(rhs) if nth else np.zeros((K.shape[0], 0))
+    except RuntimeError as exc:  # SuperLU: "Factor is exactly singular"
+        raise SensitivityError(f"the KKT matrix on the active set ({rows.size} active rows, {nw - free.size} "
+                               f"variables at a bound) is singular: {exc}") from None
+    residual = float(np.max(np.abs(K @ sol - rhs))) if nth else 0.0
+    dw = np.zeros((nw, nth))
+    dw[free] = sol[:free.size]
+    dJ_direct = gf[:nw] @ dw + gf[nw:]
+    one_sided = _sides(weak_g, weak_x, side_g, dnlp, g, w, Jw, Jth, dw)
+    names = tuple(names) if names is not None else tuple(p.name for p in dnlp.form.params)
+    return Sensitivities(names, dJ, dJ_direct, dw, active, one_sided, K.shape[0], time.process_time() - c0,
+                         time.perf_counter() - t0, residual)
+
+
+def _sides(weak_g, weak_x, side_g, dnlp, g, w, Jw, Jth, dw) -> tuple[str, ...]:
+    """For each parameter, the side on which the derivative (weak constraints left inactive) stays feasible."""
+    out = []
+    for i in range(dw.shape[1]):
+        rates = []  # d(slack)/dθ_i of each weak constraint: the step keeps it feasible where the slack grows
+        if weak_g.size:
+            dg = Jw[weak_g] @ dw[:, i] + Jth[weak_g][:, i].toarray().ravel()
+            at_hi = np.abs(dnlp.ubg[weak_g] - g[weak_g]) < np.abs(g[weak_g] - dnlp.lbg[weak_g])
+            rates += list(np.where(at_hi, -dg, dg))
+        if weak_x.size:
+            at_hi = np.abs(dnlp.ubx[weak_x] - w[weak_x]) < np.abs(w[weak_x] - dnlp.lbx[weak_x])
+            rates += list(np.where(at_hi, -dw[weak_x, i], dw[weak_x, i]))
+        rates = np.asarray(rates)
+        tol = 1e-9 * (1 + np.max(np.abs(dw[:, i])))
+        rates = rates[np.abs(rates) > tol]  # a weak constraint the step does not move leaves both sides valid
+        if not rates.size:
+            out.append("")
+        elif np.all(rates > 0):
+            out.append("+")
+        elif np.all(rates < 0):
+            out.append("-")
+        else:
+            out.append("?")
+    return tuple(out)

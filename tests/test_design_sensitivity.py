@@ -1,0 +1,117 @@
+"""Sensitivities of a predicted optimum to design parameters, against central finite differences of re-solves."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from equipoise.design.api import design_sensitivities
+from equipoise.design.parameters import resolve
+from equipoise.design.sensitivity import classify, sensitivities
+from equipoise.errors import InputError, SensitivityError
+from equipoise.prediction.collocation import HermiteSimpson
+from equipoise.prediction.solve import predict
+from equipoise.prediction.tasks import lift_problem
+from equipoise.sweeps.variants import with_parameters
+from equipoise.system.assembly import assemble
+
+TR = HermiteSimpson(20)
+NAMES = ["smd.mass", "smd.k", "smd.c", "smd.r0", "smd.site_x"]
+
+
+def _moved(system, name, value):
+    """``system`` rebuilt with parameter ``name`` at ``value`` (numbers, no symbols: the independent side)."""
+    item, _, q = name.partition(".")
+    if q.startswith("site_"):
+        ax = "xyz".index(q[-1])
+        site = next(e.site for e in system.equipment if e.name == item)
+        prim = system.primary
+        sites = tuple(replace(s, p_BS=np.where(np.arange(3) == ax, value, s.p_BS)) if s.name == site else s
+                      for s in prim.sites)
+        return assemble(replace(prim, sites=sites), system.equipment)
+    return with_parameters(system, {name: value})
+
+
+def _central(problem, name, value, h, start):
+    out = []
+    for sgn in (1, -1):
+        r = predict(replace(problem, system=_moved(problem.system, name, value + sgn * h)), transcription=TR,
+                    guess=start)
+        out.append(r)
+    return (out[0].objective - out[1].objective) / (2 * h), (out[0].w - out[1].w) / (2 * h)
+
+
+@pytest.fixture(scope="module")
+def lift():
+    problem = lift_problem()
+    start = predict(problem, transcription=TR)
+    return problem, start, design_sensitivities(problem, NAMES, transcription=TR, start=start)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_sensitivities_of_the_lift_match_central_differences_of_full_re_solves(lift, name):
+    problem, start, s = lift
+    i = NAMES.index(name)
+    value = s.params[i].nominal
+    dJ_fd, dw_fd = _central(problem, name, value, 1e-4 * max(1.0, abs(value)), start)
+    assert s.dJ[name] == pytest.approx(dJ_fd, rel=1e-5)
+    dw = s.raw.dw[:, i]
+    assert np.max(np.abs(dw - dw_fd)) <= 1e-5 * np.max(np.abs(dw_fd))
+    assert s.one_sided[name] == ""
+
+
+def test_the_envelope_derivative_equals_the_chain_rule_through_the_trajectory(lift):
+    s = lift[2]
+    assert np.allclose(s.raw.dJ, s.raw.dJ_direct, rtol=1e-8, atol=1e-10)
+    assert s.raw.residual < 1e-8
+    assert s.raw.active.strict
+
+
+def test_joint_and_torque_rates_are_reported_per_coordinate(lift):
+    s = lift[2]
+    coords = lift[0].coordinates
+    assert set(s.dq["smd.mass"]) == set(coords) == set(s.dtau["smd.mass"])
+    assert s.dq["smd.mass"][coords[0]].shape == s.times.shape
+    # the ends are prescribed: the optimal angles there do not move with the design
+    assert abs(s.dq["smd.mass"][coords[0]][0]) < 1e-12 and abs(s.dq["smd.mass"][coords[0]][-1]) < 1e-12
+    row = s.rows()[0]
+    assert row["parameter"] == "smd.mass" and row["max_abs_dtau_" + coords[0] + "_dp"] > 0
+
+
+def test_inactive_torque_limits_keep_tiny_multipliers_that_must_not_count_as_active():
+    # generous torque limits: never reached, yet the interior point leaves ~1e-9 multipliers on them
+    base = lift_problem()
+    problem = replace(base, torque_limits={c: 400.0 for c in base.coordinates})
+    start = predict(problem, transcription=TR)
+    s = design_sensitivities(problem, ["smd.mass"], transcription=TR, start=start)
+    sol, nlp = s.solve, s.nlp
+    finite = np.isfinite(nlp.ubx)
+    assert finite.any() and np.all(np.abs(sol.lam_x[finite]) < 1e-6) and np.any(sol.lam_x[finite] != 0)
+    assert not np.any(s.raw.active.x)  # no bound active
+    dJ_fd, dw_fd = _central(problem, "smd.mass", 0.2, 1e-4, start)
+    assert s.dJ["smd.mass"] == pytest.approx(dJ_fd, rel=1e-5)
+    assert np.max(np.abs(s.raw.dw[:, 0] - dw_fd)) <= 1e-5 * np.max(np.abs(dw_fd))
+    # the multiplier-only rule (any nonzero multiplier of the bound's sign is active) pins the torques
+    # (every torque at every node held): no motion is left to move, the KKT system is singular
+    with pytest.raises(SensitivityError, match="singular"):
+        sensitivities(nlp, sol.w, sol.theta, sol.lam_g, sol.lam_x, active_tol=np.inf, lam_tol=0.0)
+
+
+def test_classify_separates_strict_weak_and_inactive_rows():
+    val = np.array([0.0, 1.0, 1.0, 0.5, 2.0])
+    lo = np.array([0.0, 0.0, 0.0, 0.0, 2.0])
+    hi = np.array([0.0, 1.0, 1.0, 1.0, 2.0])
+    lam = np.array([3.0, 2.0, 1e-12, 5e-9, -1.0])
+    side, weak = classify(val, lo, hi, lam)
+    assert side.tolist() == [1, 1, 0, 0, 1]  # equality, active upper, weak, inactive, equality
+    assert weak.tolist() == [2]
+
+
+def test_an_unknown_parameter_is_one_input_error_naming_it():
+    problem = lift_problem()
+    with pytest.raises(InputError, match=r"parameters\[1\].*no design parameter 'stiffness'"):
+        resolve(problem.system, ["smd.mass", "smd.stiffness"])
+    with pytest.raises(InputError, match=r"parameters\[0\].*no equipment 'pack'"):
+        resolve(problem.system, ["pack.mass"])
+    with pytest.raises(InputError, match="named twice"):
+        resolve(problem.system, ["smd.k", "smd.k"])
