@@ -182,22 +182,29 @@ class DesignNLP:
         Po = ca.reshape(self.p_objective, self.form.n_param - self.nth, S)
         return ca.vec(ca.vertcat(ca.repmat(th, 1, S), Po))
 
-    def fixed_solver(self, options: dict):
-        key = ("fixed", repr(options))
+    def _extra(self, w, th, rows):
+        h = self._h(w, th)
+        return h if rows is None else ca.vertcat(h, ca.mtimes(to_dm(rows), w))
+
+    def fixed_solver(self, options: dict, rows: sps.csr_matrix | None = None):
+        """IPOPT on the fixed-design NLP (parameter ``θ``); ``rows`` (``k × nw``) appends linear rows ``rows @ w``."""
+        key = ("fixed", repr(options), id(rows))
         if key not in self._solvers:
             w, th = ca.MX.sym("w", self.nw), ca.MX.sym("theta", self.nth)
-            self._solvers[key] = _full_structured(self.fixed, w, self.p_struct(th), self._h(w, th), options,
-                                                  par=th, name="design_fixed")
-        return self._solvers[key]
+            self._solvers[key] = (*_full_structured(self.fixed, w, self.p_struct(th), self._extra(w, th, rows),
+                                                    options, par=th, name="design_fixed"), rows)
+        return self._solvers[key][:2]
 
     def codesign_functions(self):
         """The co-design NLP's ``grad_f``, ``jac_g``, ``hess_lag`` (in ``z = [w; θ]``, no parameter)."""
         return self.codesign_solver({"ipopt": {"print_level": 0, "sb": "yes"}, "print_time": False})[1]
 
-    def codesign_solver(self, options: dict):
-        key = ("codesign", repr(options))
+    def codesign_solver(self, options: dict, rows: sps.csr_matrix | None = None):
+        """IPOPT on the co-design NLP in ``z = [w; θ]``; ``rows`` as for :meth:`fixed_solver`."""
+        key = ("codesign", repr(options), id(rows))
         if key not in self._solvers:
             z = ca.MX.sym("z", self.nw + self.nth)
-            self._solvers[key] = _full_structured(self.codesign, z, self.p_objective,
-                                                  self._h(z[:self.nw], z[self.nw:]), options, name="design_co")
-        return self._solvers[key]
+            self._solvers[key] = (*_full_structured(self.codesign, z, self.p_objective,
+                                                    self._extra(z[:self.nw], z[self.nw:], rows), options,
+                                                    name="design_co"), rows)
+        return self._solvers[key][:2]

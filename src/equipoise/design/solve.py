@@ -53,14 +53,23 @@ def _ipopt(options: SolverOptions, warm: bool) -> dict:
     return options.options(warm=warm)
 
 
+def _row_bounds(dnlp, rows, lo, hi):
+    if rows is None:
+        return dnlp.lbg, dnlp.ubg
+    return np.r_[dnlp.lbg, np.broadcast_to(lo, rows.shape[0])], np.r_[dnlp.ubg, np.broadcast_to(hi, rows.shape[0])]
+
+
 def solve_fixed(dnlp: DesignNLP, theta, w0, *, options: SolverOptions | None = None, lam_g0=None,
-                lam_x0=None, lbg=None, ubg=None) -> DesignSolution:
-    """The optimal motion for design ``theta`` from ``w0`` (warm when multipliers are given)."""
+                lam_x0=None, rows=None, rows_lower=-np.inf, rows_upper=np.inf) -> DesignSolution:
+    """The optimal motion for design ``theta`` from ``w0`` (warm when multipliers are given).
+
+    ``rows`` (``k × nw``, sparse) adds the linear constraints ``rows_lower ≤ rows @ w ≤ rows_upper``
+    after the design NLP's own rows.
+    """
     options = options or SolverOptions()
     warm = lam_g0 is not None
-    solver, _ = dnlp.fixed_solver(_ipopt(options, warm))
-    lbg = dnlp.lbg if lbg is None else lbg
-    ubg = dnlp.ubg if ubg is None else ubg
+    solver, _ = dnlp.fixed_solver(_ipopt(options, warm), rows)
+    lbg, ubg = _row_bounds(dnlp, rows, rows_lower, rows_upper)
     args = dict(x0=w0, p=np.asarray(theta, float), lbx=dnlp.lbx, ubx=dnlp.ubx, lbg=lbg, ubg=ubg)
     if warm:
         args.update(lam_g0=lam_g0, lam_x0=lam_x0)
@@ -69,14 +78,13 @@ def solve_fixed(dnlp: DesignNLP, theta, w0, *, options: SolverOptions | None = N
 
 
 def solve_codesign(dnlp: DesignNLP, theta0, w0, lower, upper, *, options: SolverOptions | None = None,
-                   lam_g0=None, lam_x0=None, lbg=None, ubg=None) -> DesignSolution:
-    """Motion and design together, ``lower ≤ θ ≤ upper``, from ``(w0, θ0)``."""
+                   lam_g0=None, lam_x0=None, rows=None, rows_lower=-np.inf, rows_upper=np.inf) -> DesignSolution:
+    """Motion and design together, ``lower ≤ θ ≤ upper``, from ``(w0, θ0)``; ``rows`` as for :func:`solve_fixed`."""
     options = options or SolverOptions()
     warm = lam_g0 is not None
-    solver, _ = dnlp.codesign_solver(_ipopt(options, warm))
+    solver, _ = dnlp.codesign_solver(_ipopt(options, warm), rows)
     lbx, ubx = np.r_[dnlp.lbx, np.asarray(lower, float)], np.r_[dnlp.ubx, np.asarray(upper, float)]
-    lbg = dnlp.lbg if lbg is None else lbg
-    ubg = dnlp.ubg if ubg is None else ubg
+    lbg, ubg = _row_bounds(dnlp, rows, rows_lower, rows_upper)
     args = dict(x0=np.r_[w0, theta0], lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
     if warm:
         args.update(lam_g0=lam_g0, lam_x0=lam_x0)
