@@ -16,6 +16,7 @@ from rich.table import Table
 
 from equipoise.cli.common import UserError, resolve, run_guarded
 from equipoise.cli.cosim_cmd import study_cosim_cmd, study_stability_cmd
+from equipoise.cli.design_cmd import register as register_design
 from equipoise.cli.human_cmd import register as register_humans
 from equipoise.cli.ik_cmd import register as register_ik
 from equipoise.cli.predict_cmd import register as register_predict
@@ -145,6 +146,7 @@ register_predict(app, console)
 register_humans(app, console)
 register_ik(app, console)
 register_sweep(app, console)
+register_design(app, console)
 
 
 def main() -> None:  # console-script entry point

@@ -29,6 +29,7 @@ from equipoise.system.assembly import System
 _REST = {"r0": "r", "phi0": "phi"}
 _SITE_AXES = {"site_x": 0, "site_y": 1, "site_z": 2}
 UNITS = {"mass": "kg", "k": "N/m", "c": "N s/m", "q0": "m", "p_PJ": "m"}
+ROTATIONAL_UNITS = {"k": "N m/rad", "c": "N m s/rad", "q0": "rad"}
 
 
 @dataclass(frozen=True)
@@ -42,10 +43,7 @@ class DesignParameter:
     lower: float         # the physically admissible range (mass > 0, k, c >= 0)
     upper: float
     axis: int = -1       # for a mount position: the site axis
-
-    @property
-    def unit(self) -> str:
-        return UNITS[self.kind]
+    unit: str = ""
 
 
 def _quantities(item) -> list[str]:
@@ -80,17 +78,18 @@ def resolve(system: System, names: Sequence[str], *, where: str = "parameters") 
             ax = _SITE_AXES[q]
             site = system.primary.site(item.site)
             roots = tuple(f"{item.name}.{j.name}" for j in item._layout().joints if j.parent is None)
-            out.append(DesignParameter(full, "p_PJ", roots, float(site.p_BS[ax]), -np.inf, np.inf, ax))
+            out.append(DesignParameter(full, "p_PJ", roots, float(site.p_BS[ax]), -np.inf, np.inf, ax, "m"))
             continue
         kind, element = ("q0", _REST[q]) if q in _REST else item.parameter_paths()[q]
         target = f"{item.name}.{element}"
         if kind == "mass":
-            nominal, lo = model.bodies[model.body_index(target)].inertial.mass, 0.0
+            nominal, lo, unit = model.bodies[model.body_index(target)].inertial.mass, 0.0, "kg"
         else:
-            spring = next(j for j in model.joints if j.name == target).spring
-            nominal = getattr(spring, kind)
+            joint = next(j for j in model.joints if j.name == target)
+            nominal = getattr(joint.spring, kind)
             lo = -np.inf if kind == "q0" else 0.0
-        out.append(DesignParameter(full, kind, (target,), float(nominal), lo, np.inf))
+            unit = (ROTATIONAL_UNITS if joint.kind == "revolute" else UNITS)[kind]
+        out.append(DesignParameter(full, kind, (target,), float(nominal), lo, np.inf, -1, unit))
     return tuple(out)
 
 
