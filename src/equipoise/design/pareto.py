@@ -65,25 +65,30 @@ class ParetoFront:
         return np.array([getattr(p, key) for p in self.points], float)
 
 
-def measure_rows(nlp: DesignNLP, column: str) -> sps.csr_matrix:
-    """``S × nw``: the sampled ``column`` (a coordinate, ``_dot``, ``_ddot`` or ``tau_<coordinate>``) as rows of ``w``."""
-    f = nlp.form
-    names = f.problem.system.coordinate_names
-    nc, ny, S = f.sizes.nc, f.grid.ny, f.grid.times.size
-    if column.startswith("tau_") and column[4:] in names[:f.sizes.n_primary]:
-        if not f.transcription.torques_are_variables:
+def column_index(names, n_primary: int, torques_are_variables: bool, column: str) -> int:
+    """Where ``column`` (a coordinate, ``_dot``, ``_ddot`` or ``tau_<coordinate>``) sits in a sample's ``y``."""
+    nc = len(names)
+    if column.startswith("tau_") and column[4:] in names[:n_primary]:
+        if not torques_are_variables:
             raise InputError(f"second: 'peak:{column}' needs a transcription with torques as variables")
-        k = 3 * nc + names.index(column[4:])
-    else:
-        base, order = column, 0
-        for suffix, o in (("_ddot", 2), ("_dot", 1)):
-            if column.endswith(suffix):
-                base, order = column[: -len(suffix)], o
-                break
-        if base not in names:
-            raise InputError(f"second: 'peak:{column}' names no coordinate '{base}' (have {', '.join(names)}; "
-                             "add _dot or _ddot for a rate or an acceleration, or use tau_<coordinate>)")
-        k = order * nc + names.index(base)
+        return 3 * nc + names.index(column[4:])
+    base, order = column, 0
+    for suffix, o in (("_ddot", 2), ("_dot", 1)):
+        if column.endswith(suffix):
+            base, order = column[: -len(suffix)], o
+            break
+    if base not in names:
+        raise InputError(f"second: 'peak:{column}' names no coordinate '{base}' (have {', '.join(names)}; "
+                         "add _dot or _ddot for a rate or an acceleration, or use tau_<coordinate>)")
+    return order * nc + names.index(base)
+
+
+def measure_rows(nlp: DesignNLP, column: str) -> sps.csr_matrix:
+    """``S × nw``: the sampled ``column`` (see :func:`column_index`) as rows of ``w``."""
+    f = nlp.form
+    k = column_index(f.problem.system.coordinate_names, f.sizes.n_primary, f.transcription.torques_are_variables,
+                     column)
+    ny, S = f.grid.ny, f.grid.times.size
     return f.grid.Phi[np.arange(S) * ny + k].tocsr()
 
 

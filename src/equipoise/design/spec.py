@@ -26,6 +26,7 @@ from equipoise.errors import InputError, InvalidProblemError
 from equipoise.prediction.spec import PredictionDocument, PredictionSpec, _pydantic_problems, build
 from equipoise.scenario.yamlread import read_text, read_yaml
 from equipoise.design.codesign import check_bounds
+from equipoise.design.pareto import column_index
 from equipoise.design.parameters import resolve
 
 
@@ -105,6 +106,11 @@ def load_design(path: str | Path) -> DesignSpec:
                 problems.append(f"design.front.fraction: must lie in (0, 1), got {f.fraction}")
             if f.points < 2:
                 problems.append(f"design.front.points: must be >= 2, got {f.points}")
+            try:
+                column_index(system.coordinate_names, system.primary.nq,
+                             pred.transcription.torques_are_variables, f.second[5:])
+            except InputError as exc:
+                problems.append(f"design.front.{exc}")
         else:
             try:
                 resolve(system, [f.second], where="design.front.second")
