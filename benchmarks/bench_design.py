@@ -7,7 +7,9 @@ For the thesis lift and a 4-link chain lift (Hermite–Simpson), interleaved ove
 
 * ``predict``: one solve of the prediction from the interpolated guess (no exploration), the peer;
 * ``sensitivities``: dJ*/dp and dz*/dp for every parameter from the optimum (one KKT factorisation);
-* ``co-design``: motion and design solved together from the fixed-design optimum.
+* ``co-design``: motion and design solved together from the fixed-design optimum (the ``codesign`` call);
+* ``co-design cold``: the co-design NLP alone from the interpolated guess at the nominal design, the
+  like-for-like peer of ``predict``'s one solve.
 
 Timings are medians; the load average is printed (the machine may be shared).
 """
@@ -20,7 +22,9 @@ import time
 import numpy as np
 
 from equipoise.design.api import design_sensitivities, sensitivities_at
-from equipoise.design.codesign import codesign
+from equipoise.design.codesign import check_bounds, codesign
+from equipoise.design.solve import solve_codesign
+from equipoise.prediction.guess import interpolated_guess
 from equipoise.prediction.collocation import HermiteSimpson
 from equipoise.prediction.solve import predict
 from equipoise.prediction.tasks import chain_lift_problem, lift_problem
@@ -42,7 +46,11 @@ def case(label, problem, intervals):
     start = predict(problem, transcription=tr)
     s = design_sensitivities(problem, PARAMS, transcription=tr, start=start)  # builds and caches the NLPs
     cd = codesign(problem, BOUNDS, transcription=tr, start=start)
-    rows = {"predict": [], "sensitivities": [], "co-design": []}
+    rows = {"predict": [], "sensitivities": [], "co-design": [], "co-design cold": []}
+    nlp = cd.nlp
+    w_cold = nlp.form.grid.pack(interpolated_guess(nlp.form))
+    lo, hi = check_bounds(nlp.form.params, BOUNDS)
+    th0 = np.array([p.nominal for p in nlp.form.params])
     for _ in range(REPEATS):
         _, c, w = timed(lambda: predict(problem, transcription=tr, explore=None))
         rows["predict"].append((c, w))
@@ -50,6 +58,8 @@ def case(label, problem, intervals):
         rows["sensitivities"].append((c, w))
         _, c, w = timed(lambda: codesign(problem, BOUNDS, transcription=tr, start=start, nlp=cd.nlp))
         rows["co-design"].append((c, w))
+        _, c, w = timed(lambda: solve_codesign(nlp, th0, w_cold, lo, hi))
+        rows["co-design cold"].append((c, w))
     base_c = statistics.median(c for c, _ in rows["predict"])
     base_w = statistics.median(w for _, w in rows["predict"])
     print(f"\n{label}: {intervals} intervals, {s.nlp.nw} variables, {len(PARAMS)} sensitivity parameters, "

@@ -115,3 +115,21 @@ def test_an_unknown_parameter_is_one_input_error_naming_it():
         resolve(problem.system, ["pack.mass"])
     with pytest.raises(InputError, match="named twice"):
         resolve(problem.system, ["smd.k", "smd.k"])
+
+
+def test_sensitivities_on_a_three_link_chain_match_central_differences():
+    from equipoise.prediction.tasks import chain_lift_problem
+
+    tr = HermiteSimpson(12)
+    problem = chain_lift_problem(3)
+    start = predict(problem, transcription=tr)
+    names = ["smd.mass", "smd.k", "smd.site_x"]
+    s = design_sensitivities(problem, names, transcription=tr, start=start)
+    for i, name in enumerate(names):
+        value = s.params[i].nominal
+        h = 1e-4 * max(1.0, abs(value))
+        r = [predict(replace(problem, system=_moved(problem.system, name, value + sg * h)), transcription=tr,
+                     guess=start) for sg in (1, -1)]
+        assert s.dJ[name] == pytest.approx((r[0].objective - r[1].objective) / (2 * h), rel=1e-5)
+        dw_fd = (r[0].w - r[1].w) / (2 * h)
+        assert np.max(np.abs(s.raw.dw[:, i] - dw_fd)) <= 1e-5 * np.max(np.abs(dw_fd))
