@@ -133,3 +133,31 @@ def test_sensitivities_on_a_three_link_chain_match_central_differences():
         assert s.dJ[name] == pytest.approx((r[0].objective - r[1].objective) / (2 * h), rel=1e-5)
         dw_fd = (r[0].w - r[1].w) / (2 * h)
         assert np.max(np.abs(s.raw.dw[:, i] - dw_fd)) <= 1e-5 * np.max(np.abs(dw_fd))
+
+
+def test_a_weakly_active_joint_limit_gives_a_one_sided_derivative_valid_on_its_side():
+    # a lower joint limit placed exactly at the unconstrained optimum's lowest theta1: at its bound, multiplier ~0
+    base, names = lift_problem(), ["smd.mass", "smd.k"]
+    start = predict(base, transcription=TR)
+    s0 = design_sensitivities(base, ["smd.mass"], transcription=TR, start=start)
+    lowest = float(np.min(s0.nlp.form.samples(s0.solve.w)[0]))
+    problem = replace(base, joint_limits={"theta1": (lowest, np.pi)})
+    start = predict(problem, transcription=TR, guess=start)
+    s = design_sensitivities(problem, names, transcription=TR, start=start)
+    assert s.raw.active.weak_x.size == 1 and not s.raw.active.strict
+    # a heavier mass swings theta1 lower (into the limit), a stiffer spring lifts it
+    assert s.one_sided == {"smd.mass": "-", "smd.k": "+"}
+    for i, name in enumerate(names):
+        value = s.params[i].nominal
+        sign = 1 if s.one_sided[name] == "+" else -1
+        h = sign * 1e-3 * max(1.0, value)
+        # re-solves at h, 2h, 3h on the side where the limit is left, extrapolated to 0 (second order): at the
+        # degenerate point itself the interior point's solution is off by about the root of its barrier parameter
+        r = [predict(replace(problem, system=_moved(problem.system, name, value + k * h)), transcription=TR,
+                     guess=start) for k in (1, 2, 3)]
+        dJ = (-2.5 * r[0].objective + 4 * r[1].objective - 1.5 * r[2].objective) / h
+        dw = (-2.5 * r[0].w + 4 * r[1].w - 1.5 * r[2].w) / h
+        assert s.dJ[name] == pytest.approx(dJ, rel=1e-5)
+        if name == "smd.mass":  # (k moves theta1 by 1e-6 rad per N/m: the re-solves stay too near the limit)
+            assert np.max(np.abs(s.raw.dw[:, i] - dw)) <= 1e-4 * np.max(np.abs(dw))
+

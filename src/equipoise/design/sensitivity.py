@@ -37,7 +37,10 @@ from equipoise.design.formulation import DesignNLP
 from equipoise.errors import SensitivityError
 
 ACTIVE_TOL = 1e-7    # slack (relative to 1 + |bound|) below which a constraint is at its bound
-LAM_TOL = 1e-6       # multiplier (relative to 1 + max |λ|) above which a constraint at its bound is active
+# multiplier (relative to 1 + the largest multiplier of the solution) above which a constraint at its bound is
+# active: at a degenerate bound the interior point leaves slack and multiplier both small (their product is
+# its final barrier parameter), and such a multiplier is orders of magnitude below the binding ones
+LAM_TOL = 1e-4
 
 
 def to_scipy(M) -> sps.csc_matrix:
@@ -61,10 +64,16 @@ class ActiveSet:
         return not (self.weak_g.size or self.weak_x.size)
 
 
-def classify(val, lo, hi, lam, *, active_tol: float = ACTIVE_TOL, lam_tol: float = LAM_TOL):
-    """``(side, weak)`` of each row: ``side`` as in :class:`ActiveSet`; equalities are ``+1``."""
+def classify(val, lo, hi, lam, *, active_tol: float = ACTIVE_TOL, lam_tol: float = LAM_TOL,
+             lam_scale: float | None = None):
+    """``(side, weak)`` of each row: ``side`` as in :class:`ActiveSet`; equalities are ``+1``.
+
+    ``lam_scale`` is the solution's largest multiplier (default: the largest of ``lam``).
+    """
     val, lo, hi, lam = (np.asarray(a, float).ravel() for a in (val, lo, hi, lam))
-    scale = lam_tol * (1.0 + (np.max(np.abs(lam)) if lam.size else 0.0))
+    if lam_scale is None:
+        lam_scale = float(np.max(np.abs(lam))) if lam.size else 0.0
+    scale = lam_tol * (1.0 + lam_scale)
     eq = lo == hi
     at_lo = np.isfinite(lo) & (val - lo <= active_tol * (1 + np.abs(lo)))
     at_hi = np.isfinite(hi) & (hi - val <= active_tol * (1 + np.abs(hi)))
@@ -111,8 +120,9 @@ def sensitivities(dnlp: DesignNLP, w, theta, lam_g, lam_x, *, names=None, active
     Hu = to_scipy(fn["hess_lag"](z, ca.DM(0, 1), 1.0, lam_g))
     gf, g, J = np.asarray(gf, float).ravel(), np.asarray(g, float).ravel(), to_scipy(J)
     H = (Hu + sps.triu(Hu, 1).T).tocsc()
-    side_g, weak_g = classify(g, dnlp.lbg, dnlp.ubg, lam_g, active_tol=active_tol, lam_tol=lam_tol)
-    side_x, weak_x = classify(w, dnlp.lbx, dnlp.ubx, lam_x, active_tol=active_tol, lam_tol=lam_tol)
+    big = float(max(np.max(np.abs(lam_g), initial=0.0), np.max(np.abs(lam_x), initial=0.0)))
+    side_g, weak_g = classify(g, dnlp.lbg, dnlp.ubg, lam_g, active_tol=active_tol, lam_tol=lam_tol, lam_scale=big)
+    side_x, weak_x = classify(w, dnlp.lbx, dnlp.ubx, lam_x, active_tol=active_tol, lam_tol=lam_tol, lam_scale=big)
     active = ActiveSet(side_g, side_x, weak_g, weak_x)
     dJ = gf[nw:] + J[:, nw:].T @ lam_g
     free = np.flatnonzero(side_x == 0)
