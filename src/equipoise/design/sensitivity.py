@@ -43,13 +43,6 @@ ACTIVE_TOL = 1e-7    # slack (relative to 1 + |bound|) below which a constraint 
 LAM_TOL = 1e-4
 
 
-def to_scipy(M) -> sps.csc_matrix:
-    """A CasADi ``DM`` as a SciPy CSC matrix with the same sparsity."""
-    sp = M.sparsity()
-    return sps.csc_matrix((np.asarray(M.nonzeros(), float), np.asarray(sp.row(), np.int64),
-                           np.asarray(sp.colind(), np.int64)), shape=M.shape)
-
-
 @dataclass(frozen=True)
 class ActiveSet:
     """Which inequalities and bounds are active (``+1`` upper, ``-1`` lower, ``0`` not), and which only weakly."""
@@ -107,6 +100,17 @@ class Sensitivities:
     residual: float = field(default=0.0)
 
 
+def _patterns(dnlp: DesignNLP):
+    """The triplet rows and columns of the co-design NLP's ``triu(∇²L)`` and ``∂g/∂z`` (built once per NLP)."""
+    cached = getattr(dnlp, "_kkt_patterns", None)
+    if cached is None:
+        fn = dnlp.codesign_functions()
+        H_sp, J_sp = fn["hess_lag"].sparsity_out(0), fn["jac_g"].sparsity_out(1)
+        cached = tuple(np.asarray(a, np.int64) for a in (*H_sp.get_triplet(), *J_sp.get_triplet()))
+        dnlp._kkt_patterns = cached
+    return cached
+
+
 def sensitivities(dnlp: DesignNLP, w, theta, lam_g, lam_x, *, names=None, active_tol: float = ACTIVE_TOL,
                   lam_tol: float = LAM_TOL) -> Sensitivities:
     """The sensitivities of the solution ``(w, λ_g, λ_x)`` of ``dnlp``'s fixed-design NLP at ``theta``."""
@@ -115,40 +119,59 @@ def sensitivities(dnlp: DesignNLP, w, theta, lam_g, lam_x, *, names=None, active
     z = np.r_[np.asarray(w, float).ravel(), np.asarray(theta, float).ravel()]
     lam_g, lam_x = np.asarray(lam_g, float).ravel(), np.asarray(lam_x, float).ravel()
     fn = dnlp.codesign_functions()
+    Hr, Hc, Jr, Jc = _patterns(dnlp)
     _, gf = fn["grad_f"](z, ca.DM(0, 1))
     g, J = fn["jac_g"](z, ca.DM(0, 1))
-    Hu = to_scipy(fn["hess_lag"](z, ca.DM(0, 1), 1.0, lam_g))
-    gf, g, J = np.asarray(gf, float).ravel(), np.asarray(g, float).ravel(), to_scipy(J)
-    H = (Hu + sps.triu(Hu, 1).T).tocsc()
+    Hv = np.array(fn["hess_lag"](z, ca.DM(0, 1), 1.0, lam_g).nonzeros())
+    Jv = np.array(J.nonzeros())
+    gf, g = np.asarray(gf, float).ravel(), np.asarray(g, float).ravel()
     big = float(max(np.max(np.abs(lam_g), initial=0.0), np.max(np.abs(lam_x), initial=0.0)))
     side_g, weak_g = classify(g, dnlp.lbg, dnlp.ubg, lam_g, active_tol=active_tol, lam_tol=lam_tol, lam_scale=big)
     side_x, weak_x = classify(w, dnlp.lbx, dnlp.ubx, lam_x, active_tol=active_tol, lam_tol=lam_tol, lam_scale=big)
     active = ActiveSet(side_g, side_x, weak_g, weak_x)
-    dJ = gf[nw:] + J[:, nw:].T @ lam_g
-    free = np.flatnonzero(side_x == 0)
-    rows = np.flatnonzero(side_g != 0)
-    Jw, Jth = J[:, :nw].tocsr(), J[:, nw:].tocsr()
-    JA = Jw[rows][:, free]
-    Hww, Hwt = H[:nw, :nw][free][:, free], H[:nw, nw:][free]
-    K = sps.bmat([[Hww, JA.T], [JA, None]], format="csc")
-    rhs = -np.vstack([Hwt.toarray(), Jth[rows].toarray()])
+    on_th = Jc >= nw
+    dJ = gf[nw:] + np.bincount(Jc[on_th] - nw, Jv[on_th] * lam_g[Jr[on_th]], minlength=nth)
+    # the KKT system on the active set: free variables first, then the active rows
+    free = side_x == 0
+    nf = int(free.sum())
+    col = np.full(nw + nth, -1, np.int64)
+    col[:nw][free] = np.arange(nf)
+    act = side_g != 0
+    row = np.full(g.size, -1, np.int64)
+    row[act] = nf + np.arange(int(act.sum()))
+    n = nf + int(act.sum())
+    rhs = np.zeros((n, nth))
+    hw = (Hc < nw) & (col[Hr] >= 0) & (col[np.minimum(Hc, nw - 1)] >= 0)
+    off = hw & (Hr != Hc)
+    cross = (Hc >= nw) & (Hr < nw) & (col[Hr] >= 0)
+    np.add.at(rhs, (col[Hr[cross]], Hc[cross] - nw), -Hv[cross])
+    jw = (Jc < nw) & (row[Jr] >= 0) & (col[np.minimum(Jc, nw - 1)] >= 0)
+    jt = on_th & (row[Jr] >= 0)
+    np.add.at(rhs, (row[Jr[jt]], Jc[jt] - nw), -Jv[jt])
+    K = sps.coo_matrix((np.r_[Hv[hw], Hv[off], Jv[jw], Jv[jw]],
+                        (np.r_[col[Hr[hw]], col[Hc[off]], row[Jr[jw]], col[Jc[jw]]],
+                         np.r_[col[Hc[hw]], col[Hr[off]], col[Jc[jw]], row[Jr[jw]]])), shape=(n, n)).tocsc()
     try:
-        sol = spla.splu(K).solve(rhs) if nth else np.zeros((K.shape[0], 0))
+        sol = spla.splu(K).solve(rhs) if nth else np.zeros((n, 0))
     except RuntimeError as exc:  # SuperLU: "Factor is exactly singular"
-        raise SensitivityError(f"the KKT matrix on the active set ({rows.size} active rows, {nw - free.size} "
+        raise SensitivityError(f"the KKT matrix on the active set ({n - nf} active rows, {nw - nf} "
                                f"variables at a bound) is singular: {exc}") from None
     residual = float(np.max(np.abs(K @ sol - rhs))) if nth else 0.0
     dw = np.zeros((nw, nth))
-    dw[free] = sol[:free.size]
+    dw[free] = sol[:nf]
     dJ_direct = gf[:nw] @ dw + gf[nw:]
-    one_sided = _sides(weak_g, weak_x, side_g, dnlp, g, w, Jw, Jth, dw)
+    one_sided = _sides(weak_g, weak_x, dnlp, g, w, (Jr, Jc, Jv), dw) if (weak_g.size or weak_x.size) \
+        else ("",) * nth
     names = tuple(names) if names is not None else tuple(p.name for p in dnlp.form.params)
-    return Sensitivities(names, dJ, dJ_direct, dw, active, one_sided, K.shape[0], time.process_time() - c0,
+    return Sensitivities(names, dJ, dJ_direct, dw, active, one_sided, n, time.process_time() - c0,
                          time.perf_counter() - t0, residual)
 
 
-def _sides(weak_g, weak_x, side_g, dnlp, g, w, Jw, Jth, dw) -> tuple[str, ...]:
+def _sides(weak_g, weak_x, dnlp, g, w, J_triplets, dw) -> tuple[str, ...]:
     """For each parameter, the side on which the derivative (weak constraints left inactive) stays feasible."""
+    Jr, Jc, Jv = J_triplets
+    J = sps.csr_matrix((Jv, (Jr, Jc)), shape=(g.size, dnlp.nw + dnlp.nth))
+    Jw, Jth = J[:, :dnlp.nw], J[:, dnlp.nw:]
     out = []
     for i in range(dw.shape[1]):
         rates = []  # d(slack)/dθ_i of each weak constraint: the step keeps it feasible where the slack grows
