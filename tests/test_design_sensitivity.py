@@ -29,6 +29,16 @@ def _moved(system, name, value):
         sites = tuple(replace(s, p_BS=np.where(np.arange(3) == ax, value, s.p_BS)) if s.name == site else s
                       for s in prim.sites)
         return assemble(replace(prim, sites=sites), system.equipment)
+    if q[:2] in ("k_", "c_") and q[2:] in "xyz":  # one axis of a per-axis spring-damper
+        items = []
+        for e in system.equipment:
+            if e.name == item:
+                kw = e.parameters()
+                arr = list(kw[q[0]])
+                arr["xyz".index(q[2])] = value
+                e = type(e)(e.name, e.site, **{**kw, q[0]: arr})
+            items.append(e)
+        return assemble(system.primary, items)
     return with_parameters(system, {name: value})
 
 
@@ -161,3 +171,28 @@ def test_a_weakly_active_joint_limit_gives_a_one_sided_derivative_valid_on_its_s
         if name == "smd.mass":  # (k moves theta1 by 1e-6 rad per N/m: the re-solves stay too near the limit)
             assert np.max(np.abs(s.raw.dw[:, i] - dw)) <= 1e-4 * np.max(np.abs(dw))
 
+
+
+@pytest.mark.slow
+def test_sensitivities_of_a_sagittal_human_leaning_with_a_backpack_match_central_differences():
+    from equipoise.cases.human_stand import human_stand
+    from equipoise.prediction.objectives import Effort
+    from equipoise.prediction.problem import PredictionProblem, StateTarget
+
+    system, _, _ = human_stand(backpack=True)  # 8 joints, the backpack on a 2D spring-damper
+    rest = {c: 0.0 for c in system.primary.coordinate_names}
+    problem = PredictionProblem(system, 1.0, (Effort(),), initial=StateTarget(0.0, rest, rest),
+                                waypoints=(StateTarget(0.5, {"hip": 0.5}),), final=StateTarget(1.0, rest, rest),
+                                equipment_initial="equilibrium", name="lean forward and back")
+    tr = HermiteSimpson(10)
+    start = predict(problem, transcription=tr)
+    names = ["backpack.mass", "backpack.k_x", "backpack.c_y", "backpack.site_x"]
+    s = design_sensitivities(problem, names, transcription=tr, start=start)
+    for i, name in enumerate(names):
+        value = s.params[i].nominal
+        h = 1e-4 * max(1.0, abs(value))
+        r = [predict(replace(problem, system=_moved(system, name, value + sg * h)), transcription=tr, guess=start)
+             for sg in (1, -1)]
+        assert s.dJ[name] == pytest.approx((r[0].objective - r[1].objective) / (2 * h), rel=1e-5)
+        dw_fd = (r[0].w - r[1].w) / (2 * h)
+        assert np.max(np.abs(s.raw.dw[:, i] - dw_fd)) <= 1e-5 * np.max(np.abs(dw_fd))
