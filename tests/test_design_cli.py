@@ -56,6 +56,7 @@ def _write(tmp_path, design_block: str) -> Path:
     ("design:\n  front: {second: 'peak:smd.q_ddot'}\n", "design.front.second: 'peak:smd.q_ddot' names no coordinate"),
     ("design:\n  front: {second: smd.mass}\n", "design.front.values"),
     ("design: {}\n", "design: asks for nothing"),
+    ("coupling: {kind: staggered}\ndesign:\n  parameters: [smd.k]\n", "coupling: a design study needs simultaneous"),
 ])
 def test_a_bad_design_section_is_one_message_naming_the_file_and_key(tmp_path, block, key):
     path = _write(tmp_path, block)

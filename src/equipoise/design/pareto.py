@@ -127,7 +127,6 @@ def pareto_front(problem: PredictionProblem, second: str, *, points: int = 7, fr
     lo[idx], hi[idx] = lo_f, hi_f
     theta0 = np.clip(theta0, lo, hi)
     rows = measure_rows(nlp, second[5:]) if peak else None
-    nth = len(params)
 
     def solve(eps, z0, warm):
         lw, hw = lo.copy(), hi.copy()
@@ -164,5 +163,4 @@ def pareto_front(problem: PredictionProblem, second: str, *, points: int = 7, fr
                                sol.return_status, sol.iterations, sol.cpu_time_s))
         sols.append(sol)
         warm = sol
-        assert nth == sol.theta.size
     return ParetoFront(second, tuple(out), nlp, tuple(sols), tuple(failed))

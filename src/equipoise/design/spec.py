@@ -23,6 +23,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from equipoise.errors import InputError, InvalidProblemError
+from equipoise.prediction.coupling import Simultaneous
 from equipoise.prediction.spec import PredictionDocument, PredictionSpec, _pydantic_problems, build
 from equipoise.scenario.yamlread import read_text, read_yaml
 from equipoise.design.codesign import check_bounds
@@ -87,6 +88,9 @@ def load_design(path: str | Path) -> DesignSpec:
         raise InvalidProblemError(problems, source=src)
     pred = build(parsed, base=path.parent, source=src)
     system = pred.problem.system
+    if not isinstance(pred.coupling, Simultaneous):
+        problems.append("coupling: a design study needs simultaneous coupling (the design enters the equipment's "
+                        "dynamics inside the NLP)")
     if not (design.parameters or design.codesign or design.front):
         problems.append("design: asks for nothing (give parameters, codesign or front)")
     for what, fn in (("parameters", lambda: resolve(system, design.parameters, where="design.parameters")),
