@@ -196,3 +196,19 @@ def test_sensitivities_of_a_sagittal_human_leaning_with_a_backpack_match_central
         assert s.dJ[name] == pytest.approx((r[0].objective - r[1].objective) / (2 * h), rel=1e-5)
         dw_fd = (r[0].w - r[1].w) / (2 * h)
         assert np.max(np.abs(s.raw.dw[:, i] - dw_fd)) <= 1e-5 * np.max(np.abs(dw_fd))
+
+
+def test_a_carried_box_mass_and_grip_point_are_design_parameters_too():
+    from equipoise.equipment.types import RigidPayload
+
+    base = lift_problem()
+    system = assemble(base.system.primary, [RigidPayload("box", "tip2", mass=1.5, com=(0.05, 0.0, 0.0))])
+    problem = replace(base, system=system, equipment_initial="default")
+    start = predict(problem, transcription=TR)
+    names = ["box.mass", "box.site_x"]
+    s = design_sensitivities(problem, names, transcription=TR, start=start)
+    for i, name in enumerate(names):
+        value = s.params[i].nominal
+        dJ_fd, dw_fd = _central(problem, name, value, 1e-4 * max(1.0, value), start)
+        assert s.dJ[name] == pytest.approx(dJ_fd, rel=1e-5)
+        assert np.max(np.abs(s.raw.dw[:, i] - dw_fd)) <= 1e-5 * np.max(np.abs(dw_fd))
