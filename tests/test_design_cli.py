@@ -74,3 +74,16 @@ def test_a_prediction_file_without_a_design_section_is_refused(tmp_path):
     p.write_text(_write(tmp_path, "").read_text())
     r = runner.invoke(app, ["design", str(p), "--out", str(tmp_path / "out")])
     assert r.exit_code == 2 and "design: missing" in " ".join(r.output.split())
+
+
+@pytest.mark.slow
+def test_the_human_example_mounts_the_pack_close_and_at_a_stationary_height(tmp_path):
+    out = tmp_path / "human"
+    r = runner.invoke(app, ["design", str(ROOT / "examples" / "design" / "human_lean_design.yaml"), "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "success"
+    cd = summary["codesign"]
+    assert cd["at_bound"] == {"backpack.site_x": "upper", "backpack.site_y": ""}
+    assert cd["gradient"]["backpack.site_x"] < 0 and abs(cd["gradient"]["backpack.site_y"]) < 1e-6
+    assert cd["objective"] < summary["nominal_objective"]
