@@ -32,7 +32,8 @@ def test_the_example_writes_a_complete_design_folder(tmp_path):
     assert stages[0] == "prediction" and "co-design" in stages and sum("front" in s for s in stages) == 6
     assert all(s["status"] == "success" for s in summary["solves"])
     sens = {r["parameter"]: r for r in _rows(out / "sensitivities.csv")}
-    assert set(sens) == {"smd.mass", "smd.k", "smd.c", "smd.site_x"}
+    assert set(sens) == {"smd.mass", "smd.k", "smd.c", "smd.site_x", "duration"}
+    assert float(sens["duration"]["dJ_dp"]) < 0 and sens["duration"]["unit"] == "s"  # more time, less effort
     assert float(sens["smd.mass"]["dJ_dp"]) > 0 and float(sens["smd.mass"]["max_abs_dtheta1_dp"]) > 0
     design = _rows(out / "design.csv")
     assert [d["design"] for d in design] == ["nominal", "co-design"]

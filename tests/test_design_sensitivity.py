@@ -212,3 +212,19 @@ def test_a_carried_box_mass_and_grip_point_are_design_parameters_too():
         dJ_fd, dw_fd = _central(problem, name, value, 1e-4 * max(1.0, value), start)
         assert s.dJ[name] == pytest.approx(dJ_fd, rel=1e-5)
         assert np.max(np.abs(s.raw.dw[:, i] - dw_fd)) <= 1e-5 * np.max(np.abs(dw_fd))
+
+
+def test_the_duration_sensitivity_matches_central_differences_of_re_solves_over_the_horizon(lift):
+    from equipoise.design.duration import _with_horizon
+
+    problem, start, _ = lift
+    s = design_sensitivities(problem, ["smd.mass", "duration"], transcription=TR, start=start)
+    T, h = problem.horizon, 1e-4
+    r = [predict(_with_horizon(problem, T + sg * h), transcription=TR, guess=start) for sg in (1, -1)]
+    assert s.dJ["duration"] == pytest.approx((r[0].objective - r[1].objective) / (2 * h), rel=1e-5)
+    dw_fd = (r[0].w - r[1].w) / (2 * h)
+    assert np.max(np.abs(s.raw.dw[:, 1] - dw_fd)) <= 1e-5 * np.max(np.abs(dw_fd))
+    assert s.dJ["duration"] < 0 and s.params[1].unit == "s"
+    # the angles at t/T fixed: the ends are prescribed, so they do not move
+    assert abs(s.dq["duration"]["theta1"][0]) < 1e-9 and abs(s.dq["duration"]["theta1"][-1]) < 1e-9
+    assert s.dJ["smd.mass"] == pytest.approx(lift[2].dJ["smd.mass"], rel=1e-12)

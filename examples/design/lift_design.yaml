@@ -12,6 +12,6 @@ constraints:
   equipment_initial: equilibrium                  # the mass hangs at r = m g / k
 transcription: {kind: hermite-simpson, intervals: 30}
 design:
-  parameters: [smd.mass, smd.k, smd.c, smd.site_x]   # dJ*/dp and the trajectory's derivatives
+  parameters: [smd.mass, smd.k, smd.c, smd.site_x, duration]   # dJ*/dp and the trajectory's derivatives
   codesign: {smd.k: [100, 5000], smd.c: [1, 200], smd.site_x: [0.2, 0.9]}   # N/m, N s/m, m along link 2
   front: {second: "peak:smd.r_ddot", points: 6, fraction: 0.3}   # effort against the payload's peak acceleration

@@ -23,6 +23,7 @@ from equipoise.prediction.collocation import HermiteSimpson
 from equipoise.prediction.problem import PredictionProblem
 from equipoise.prediction.solve import SolverOptions, predict
 from equipoise.prediction.transcription import Transcription
+from equipoise.design.duration import DURATION, duration_extra, duration_parameter
 from equipoise.design.formulation import DesignNLP
 from equipoise.design.parameters import DesignParameter, nominal, resolve
 from equipoise.design.sensitivity import Sensitivities, sensitivities
@@ -66,8 +67,9 @@ class DesignSensitivity:
         return out
 
 
-def _torque_rates(dnlp: DesignNLP, w, theta, dw) -> np.ndarray:
-    """``dτ/dθ`` at every sample: ``nθ × m × S`` (the torques are variables, or inverse dynamics of ``y, θ``)."""
+def _torque_rates(dnlp: DesignNLP, w, theta, dYs) -> np.ndarray:
+    """``dτ/dp`` at every sample, ``len(dYs) × m × S``, from each parameter's ``dY`` (``S × ny``); the first
+    ``nθ`` are the design parameters, whose explicit effect on inverse-dynamics torques is added."""
     f = dnlp.form
     ny, nth, S, m = f.grid.ny, dnlp.nth, f.grid.times.size, f.sizes.n_primary
     y, th, po = ca.SX.sym("y", ny), ca.SX.sym("th", nth), ca.SX.sym("po", f.n_param - nth)
@@ -77,42 +79,52 @@ def _torque_rates(dnlp: DesignNLP, w, theta, dw) -> np.ndarray:
     Y = f.samples(w)
     Jm = np.asarray(J.map(S)(Y, np.repeat(np.asarray(theta, float)[:, None], S, axis=1)), float)
     Jm = Jm.reshape(m, S, ny + nth)  # map stacks the samples' Jacobians side by side
-    out = np.empty((nth, m, S))
-    for i in range(nth):
-        dY = (f.grid.Phi @ dw[:, i]).reshape(S, ny)
-        out[i] = np.einsum("msk,sk->ms", Jm[:, :, :ny], dY) + Jm[:, :, ny + i]
+    out = np.empty((len(dYs), m, S))
+    for i, dY in enumerate(dYs):
+        out[i] = np.einsum("msk,sk->ms", Jm[:, :, :ny], dY) + (Jm[:, :, ny + i] if i < nth else 0.0)
     return out
 
 
 def design_sensitivities(problem: PredictionProblem, parameters: Sequence[str], *,
                          transcription: Transcription | None = None, solver: SolverOptions | None = None,
                          guess=None, start=None) -> DesignSensitivity:
-    """Sensitivities of ``problem``'s optimum to ``parameters`` (names ``<item>.<quantity>``, :mod:`.parameters`).
+    """Sensitivities of ``problem``'s optimum to ``parameters``: names ``<item>.<quantity>``
+    (:mod:`.parameters`) and ``"duration"``, the task's horizon (:mod:`.duration`).
 
     ``start`` is a :class:`~equipoise.prediction.result.PredictionResult` on ``transcription``'s grid to
     polish (by default :func:`predict` finds it, from ``guess``).
     """
     transcription = transcription or HermiteSimpson()
-    params = resolve(problem.system, parameters)
+    params = resolve(problem.system, parameters, skip=(DURATION,))
+    duration = DURATION in [str(n) for n in parameters]
     dnlp = DesignNLP(problem, params, transcription)
     if start is None:
         start = predict(problem, transcription=transcription, solver=solver, guess=guess)
     theta = nominal(params)
     sol = solve_fixed(dnlp, theta, start.w, options=solver)
-    return sensitivities_at(dnlp, sol)
+    return sensitivities_at(dnlp, sol, duration=duration)
 
 
-def sensitivities_at(dnlp: DesignNLP, sol: DesignSolution) -> DesignSensitivity:
-    """The :class:`DesignSensitivity` of a fixed-design solution ``sol``."""
+def sensitivities_at(dnlp: DesignNLP, sol: DesignSolution, *, duration: bool = False) -> DesignSensitivity:
+    """The :class:`DesignSensitivity` of a fixed-design solution ``sol`` (and of the duration, if asked)."""
     params, f = dnlp.form.params, dnlp.form
-    s = sensitivities(dnlp, sol.w, sol.theta, sol.lam_g, sol.lam_x)
-    S, ny, nc, m = f.grid.times.size, f.grid.ny, f.sizes.nc, f.sizes.n_primary
+    extra, dPhi = (), None
+    if duration:
+        e, dPhi = duration_extra(dnlp, sol.w, sol.theta, sol.lam_g)
+        extra, params = (e,), (*params, duration_parameter(f.problem))
+    s = sensitivities(dnlp, sol.w, sol.theta, sol.lam_g, sol.lam_x, extra=extra)
+    S, ny = f.grid.times.size, f.grid.ny
     coords = f.problem.coordinates
-    dtau = _torque_rates(dnlp, sol.w, sol.theta, s.dw)
+    dYs = []
+    for i in range(len(params)):
+        d = f.grid.Phi @ s.dw[:, i]
+        if i >= dnlp.nth:  # the samples move with the duration: at fixed t/T
+            d = d + dPhi @ sol.w
+        dYs.append(d.reshape(S, ny))
+    dtau = _torque_rates(dnlp, sol.w, sol.theta, dYs)
     dq, dt = {}, {}
     for i, p in enumerate(params):
-        dY = (f.grid.Phi @ s.dw[:, i]).reshape(S, ny).T
-        dq[p.name] = {c: dY[k] for k, c in enumerate(coords)}
+        dq[p.name] = {c: dYs[i][:, k] for k, c in enumerate(coords)}
         dt[p.name] = {c: dtau[i, k] for k, c in enumerate(coords)}
-    return DesignSensitivity(params, sol.objective, f.grid.times.copy(), dict(zip(s.names, map(float, s.dJ))), dq, dt,
-                             dict(zip(s.names, s.one_sided)), sol, s, dnlp)
+    return DesignSensitivity(tuple(params), sol.objective, f.grid.times.copy(), dict(zip(s.names, map(float, s.dJ))),
+                             dq, dt, dict(zip(s.names, s.one_sided)), sol, s, dnlp)

@@ -55,8 +55,13 @@ def _quantities(item) -> list[str]:
     return names + list(_SITE_AXES)
 
 
-def resolve(system: System, names: Sequence[str], *, where: str = "parameters") -> tuple[DesignParameter, ...]:
-    """The :class:`DesignParameter` of each name; an unknown or repeated name raises one :class:`InputError`."""
+def resolve(system: System, names: Sequence[str], *, where: str = "parameters",
+            skip: Sequence[str] = ()) -> tuple[DesignParameter, ...]:
+    """The :class:`DesignParameter` of each name; an unknown or repeated name raises one :class:`InputError`.
+
+    Names in ``skip`` (parameters handled elsewhere, such as the duration) are passed over; the error
+    messages keep every name's position in ``names``.
+    """
     items = {e.name: e for e in system.equipment}
     model = system.model
     out, seen = [], set()
@@ -66,6 +71,8 @@ def resolve(system: System, names: Sequence[str], *, where: str = "parameters") 
         if full in seen:
             raise InputError(f"{key}: parameter '{full}' is named twice")
         seen.add(full)
+        if full in skip:
+            continue
         item_name, _, q = full.partition(".")
         if item_name not in items:
             raise InputError(f"{key}: '{full}' names no equipment '{item_name}' "

@@ -111,9 +111,23 @@ def _patterns(dnlp: DesignNLP):
     return cached
 
 
+@dataclass(frozen=True)
+class ExtraParameter:
+    """A parameter outside ``θ`` (one that changes the NLP's structure, e.g. the duration), given by the
+    derivatives of the NLP's functions at the optimum: ``∂f/∂p``, ``∂g/∂p`` and ``∂(∇_w L)/∂p``."""
+
+    name: str
+    df: float
+    dg: np.ndarray
+    dgrad_L: np.ndarray
+
+
 def sensitivities(dnlp: DesignNLP, w, theta, lam_g, lam_x, *, names=None, active_tol: float = ACTIVE_TOL,
-                  lam_tol: float = LAM_TOL) -> Sensitivities:
-    """The sensitivities of the solution ``(w, λ_g, λ_x)`` of ``dnlp``'s fixed-design NLP at ``theta``."""
+                  lam_tol: float = LAM_TOL, extra: tuple[ExtraParameter, ...] = ()) -> Sensitivities:
+    """The sensitivities of the solution ``(w, λ_g, λ_x)`` of ``dnlp``'s fixed-design NLP at ``theta``.
+
+    ``extra`` parameters follow ``θ``'s in every output (``dJ``, ``dw``, ``one_sided``, ``names``).
+    """
     t0, c0 = time.perf_counter(), time.process_time()
     nw, nth = dnlp.nw, dnlp.nth
     z = np.r_[np.asarray(w, float).ravel(), np.asarray(theta, float).ravel()]
@@ -140,7 +154,11 @@ def sensitivities(dnlp: DesignNLP, w, theta, lam_g, lam_x, *, names=None, active
     row = np.full(g.size, -1, np.int64)
     row[act] = nf + np.arange(int(act.sum()))
     n = nf + int(act.sum())
-    rhs = np.zeros((n, nth))
+    rhs = np.zeros((n, nth + len(extra)))
+    for k, e in enumerate(extra):
+        rhs[:nf, nth + k] = -np.asarray(e.dgrad_L, float)[free]
+        rhs[nf:, nth + k] = -np.asarray(e.dg, float)[act]
+    dJ = np.r_[dJ, [e.df + float(np.asarray(e.dg, float) @ lam_g) for e in extra]]
     hw = (Hc < nw) & (col[Hr] >= 0) & (col[np.minimum(Hc, nw - 1)] >= 0)
     off = hw & (Hr != Hc)
     cross = (Hc >= nw) & (Hr < nw) & (col[Hr] >= 0)
@@ -152,26 +170,28 @@ def sensitivities(dnlp: DesignNLP, w, theta, lam_g, lam_x, *, names=None, active
                         (np.r_[col[Hr[hw]], col[Hc[off]], row[Jr[jw]], col[Jc[jw]]],
                          np.r_[col[Hc[hw]], col[Hr[off]], col[Jc[jw]], row[Jr[jw]]])), shape=(n, n)).tocsc()
     try:
-        sol = spla.splu(K).solve(rhs) if nth else np.zeros((n, 0))
+        sol = spla.splu(K).solve(rhs) if rhs.shape[1] else np.zeros((n, 0))
     except RuntimeError as exc:  # SuperLU: "Factor is exactly singular"
         raise SensitivityError(f"the KKT matrix on the active set ({n - nf} active rows, {nw - nf} "
                                f"variables at a bound) is singular: {exc}") from None
-    residual = float(np.max(np.abs(K @ sol - rhs))) if nth else 0.0
-    dw = np.zeros((nw, nth))
+    residual = float(np.max(np.abs(K @ sol - rhs))) if rhs.shape[1] else 0.0
+    dw = np.zeros((nw, rhs.shape[1]))
     dw[free] = sol[:nf]
-    dJ_direct = gf[:nw] @ dw + gf[nw:]
-    one_sided = _sides(weak_g, weak_x, dnlp, g, w, (Jr, Jc, Jv), dw) if (weak_g.size or weak_x.size) \
-        else ("",) * nth
+    dJ_direct = gf[:nw] @ dw + np.r_[gf[nw:], [e.df for e in extra]]
+    dg_extra = np.column_stack([np.asarray(e.dg, float) for e in extra]) if extra else np.zeros((g.size, 0))
+    one_sided = _sides(weak_g, weak_x, dnlp, g, w, (Jr, Jc, Jv), dw, dg_extra) if (weak_g.size or weak_x.size) \
+        else ("",) * dw.shape[1]
     names = tuple(names) if names is not None else tuple(p.name for p in dnlp.form.params)
+    names = names + tuple(e.name for e in extra)
     return Sensitivities(names, dJ, dJ_direct, dw, active, one_sided, n, time.process_time() - c0,
                          time.perf_counter() - t0, residual)
 
 
-def _sides(weak_g, weak_x, dnlp, g, w, J_triplets, dw) -> tuple[str, ...]:
+def _sides(weak_g, weak_x, dnlp, g, w, J_triplets, dw, dg_extra) -> tuple[str, ...]:
     """For each parameter, the side on which the derivative (weak constraints left inactive) stays feasible."""
     Jr, Jc, Jv = J_triplets
     J = sps.csr_matrix((Jv, (Jr, Jc)), shape=(g.size, dnlp.nw + dnlp.nth))
-    Jw, Jth = J[:, :dnlp.nw], J[:, dnlp.nw:]
+    Jw, Jth = J[:, :dnlp.nw], sps.hstack([J[:, dnlp.nw:], sps.csr_matrix(dg_extra)]).tocsr()
     out = []
     for i in range(dw.shape[1]):
         rates = []  # d(slack)/dθ_i of each weak constraint: the step keeps it feasible where the slack grows

@@ -6,7 +6,7 @@
     system: {scenario: ../scenarios/two_link_smd.yaml}
     ...                                   # the prediction problem, as for `equipoise predict`
     design:
-      parameters: [smd.mass, smd.k, smd.c, smd.site_x]    # sensitivities of the optimum to these
+      parameters: [smd.mass, smd.k, smd.c, smd.site_x, duration]   # sensitivities of the optimum to these
       codesign: {smd.k: [100, 5000], smd.c: [1, 200]}      # optimise these with the motion (optional)
       front: {second: "peak:smd.r_ddot", points: 7, fraction: 0.3}   # or {second: smd.mass, values: [...]}
 
@@ -27,6 +27,7 @@ from equipoise.prediction.coupling import Simultaneous
 from equipoise.prediction.spec import PredictionDocument, PredictionSpec, _pydantic_problems, build
 from equipoise.scenario.yamlread import read_text, read_yaml
 from equipoise.design.codesign import check_bounds
+from equipoise.design.duration import DURATION
 from equipoise.design.pareto import column_index
 from equipoise.design.parameters import resolve
 
@@ -93,7 +94,8 @@ def load_design(path: str | Path) -> DesignSpec:
                         "dynamics inside the NLP)")
     if not (design.parameters or design.codesign or design.front):
         problems.append("design: asks for nothing (give parameters, codesign or front)")
-    for what, fn in (("parameters", lambda: resolve(system, design.parameters, where="design.parameters")),
+    for what, fn in (("parameters", lambda: resolve(system, design.parameters, where="design.parameters",
+                                                    skip=(DURATION,))),
                      ("codesign", lambda: check_bounds(resolve(system, list(design.codesign), where="design.codesign"),
                                                        design.codesign, where="design.codesign"))):
         try:
