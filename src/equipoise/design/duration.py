@@ -20,6 +20,7 @@ import casadi as ca
 import numpy as np
 
 from equipoise.design.formulation import DesignNLP
+from equipoise.errors import SensitivityError
 from equipoise.design.parameters import DesignParameter
 from equipoise.design.sensitivity import ExtraParameter
 
@@ -46,7 +47,7 @@ def duration_extra(dnlp: DesignNLP, w, theta, lam_g) -> tuple[ExtraParameter, ob
     for Tp in (T + d, T - d):
         other = DesignNLP(_with_horizon(form.problem, Tp), form.params, form.transcription)
         if other.ng != dnlp.ng or other.nw != dnlp.nw:
-            raise RuntimeError("the NLP's structure changed with the duration")  # a waypoint crossed a sample
+            raise SensitivityError(f"the NLP's structure changes with the duration near T = {T} s")
         fn = other.codesign_functions()
         f, gf = fn["grad_f"](z, ca.DM(0, 1))
         g, J = fn["jac_g"](z, ca.DM(0, 1))
