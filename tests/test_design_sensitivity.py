@@ -228,3 +228,26 @@ def test_the_duration_sensitivity_matches_central_differences_of_re_solves_over_
     # the angles at t/T fixed: the ends are prescribed, so they do not move
     assert abs(s.dq["duration"]["theta1"][0]) < 1e-9 and abs(s.dq["duration"]["theta1"][-1]) < 1e-9
     assert s.dJ["smd.mass"] == pytest.approx(lift[2].dJ["smd.mass"], rel=1e-12)
+
+
+def test_the_kkt_solve_equals_casadis_own_parametric_sensitivity_of_the_solver():
+    # the peer: CasADi differentiates the IPOPT solver Function itself; min_lam drops the tiny multipliers
+    # of inactive bounds (without it CasADi's sensitivity of this torque-limited lift fails: see the test above)
+    import casadi as ca
+
+    base = lift_problem()
+    problem = replace(base, torque_limits={c: 400.0 for c in base.coordinates})
+    s = design_sensitivities(problem, ["smd.mass"], transcription=TR, start=predict(problem, transcription=TR))
+    d = s.nlp
+    w, th = ca.MX.sym("w", d.nw), ca.MX.sym("theta", 1)
+    w0, p0, f0, g0 = d.fixed.expressions
+    f, g = ca.Function("fg", [w0, p0], [f0, g0])(w, d.p_struct(th))
+    solver = ca.nlpsol("peer", "ipopt", {"x": w, "p": th, "f": f, "g": ca.vertcat(g, d._h(w, th))},
+                       {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False, "ipopt.tol": 1e-10,
+                        "min_lam": 1e-6})
+    p = ca.MX.sym("p", 1)
+    out = solver(x0=s.solve.w, p=p, lbx=d.lbx, ubx=d.ubx, lbg=d.lbg, ubg=d.ubg)
+    dx, df = ca.Function("d", [p], [ca.jacobian(out["x"], p), ca.jacobian(out["f"], p)])(0.2)
+    assert float(df) == pytest.approx(s.dJ["smd.mass"], rel=1e-9)
+    dx = np.asarray(dx, float).ravel()
+    assert np.max(np.abs(dx - s.raw.dw[:, 0])) <= 1e-8 * np.max(np.abs(dx))

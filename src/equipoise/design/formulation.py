@@ -50,6 +50,9 @@ class DesignFormulation(Formulation):
     params: tuple[DesignParameter, ...] = ()
 
     def __post_init__(self):
+        parent = getattr(super(), "__post_init__", None)
+        if parent is not None:
+            parent()
         if not isinstance(self.coupling, Simultaneous):
             raise InputError("design: sensitivities and co-design need simultaneous coupling")
 
