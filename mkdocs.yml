@@ -48,6 +48,7 @@ nav:
       - "FMI: FMUs both ways": fmi.md
       - Driven solves: driven-solves.md
       - Prediction: prediction.md
+      - "Design: sensitivities, co-design, fronts": design.md
       - Motion capture: mocap.md
       - Performance: performance.md
       - Thesis equations: thesis-equations.md

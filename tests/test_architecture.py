@@ -29,6 +29,7 @@ LAYERS = [
     ["scenario"],
     ["driven", "coupling"],
     ["prediction"],
+    ["design"],
     ["report"],
     ["studies"],
     ["sweeps"],
