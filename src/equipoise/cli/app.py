@@ -16,6 +16,7 @@ from rich.table import Table
 
 from equipoise.cli.common import UserError, resolve, run_guarded
 from equipoise.cli.cosim_cmd import study_cosim_cmd, study_stability_cmd
+from equipoise.cli.export_cmd import register as register_export
 from equipoise.cli.human_cmd import register as register_humans
 from equipoise.cli.ik_cmd import register as register_ik
 from equipoise.cli.predict_cmd import register as register_predict
@@ -145,6 +146,7 @@ register_predict(app, console)
 register_humans(app, console)
 register_ik(app, console)
 register_sweep(app, console)
+register_export(app, console)
 
 
 def main() -> None:  # console-script entry point

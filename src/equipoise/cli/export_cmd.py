@@ -1,0 +1,38 @@
+"""``equipoise export-osim``: a model, or a body with its equipment, as an OpenSim ``.osim`` file."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+from rich.console import Console
+
+from equipoise.cli.common import run_guarded
+
+
+def _export(target: str, out: Path, console: Console) -> None:
+    from equipoise.cli.human_cmd import _load
+    from equipoise.export.osim import osim_coordinates, write_osim
+
+    obj, _ = _load(target, None, [])
+    model = getattr(obj, "model", obj)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    write_osim(obj, out)
+    paths = osim_coordinates(model)
+    console.print(f"{model.name}: {model.nbodies} bodies, {model.nv} coordinates, {len(model.sites)} markers; "
+                  f"wrote {out}", soft_wrap=True)
+    console.print("coordinates: " + ", ".join(f"{c} → {p}" for c, p in paths.items()), soft_wrap=True)
+
+
+def register(app: typer.Typer, console: Console) -> None:
+    """Add ``export-osim`` to the root app."""
+
+    @app.command("export-osim")
+    def export_osim_cmd(
+        target: str = typer.Argument(..., metavar="MODEL", help="a built-in case or human, a scenario YAML, or a "
+                                     "URDF/MJCF/.osim file"),
+        out: Path = typer.Option(Path("out/model.osim"), "--out", help="the .osim file to write"),
+    ) -> None:
+        """Write the model with its equipment as an OpenSim 4 .osim: bodies, joints, coordinates, spring-dampers,
+        sites as markers (docs/opensim.md)."""
+        run_guarded(lambda: _export(target, out, console))

@@ -1,0 +1,90 @@
+"""Run by the tests in tests/opensim/ in a subprocess (OpenSim and CasADi cannot share a process).
+
+    python osim_check.py REQUEST.json
+
+REQUEST: {"model": path.osim, "coordinates": [OpenSim coordinate path, ...] (the order of q and u below),
+          "forward": {"q0": [...], "u0": [...], "t_end": T, "dt": DT, "accuracy": A}            (optional)
+          "inverse": {"q": [[...]], "u": [[...]], "udot": [[...]]}                             (optional)
+          "dynamics": {"q": [[...]], "u": [[...]]}                                              (optional)}
+Prints one JSON line: forward -> {"time", "q", "u"}; inverse -> {"tau"}; dynamics -> {"M", "bias"}, where
+bias is the generalized force OpenSim's inverse dynamics needs at zero acceleration (Coriolis, gravity,
+springs: M udot + bias = tau), all in the order of "coordinates".
+"""
+import json
+import sys
+
+import numpy as np
+import opensim as osim
+
+req = json.load(open(sys.argv[1]))
+model = osim.Model(req["model"])
+state = model.initSystem()
+cs = model.getCoordinateSet()
+by_path = {cs.get(i).getAbsolutePathString(): cs.get(i) for i in range(cs.getSize())}
+coords = [by_path[p] for p in req["coordinates"]]
+matter = model.getMatterSubsystem()
+# mobility index of each coordinate, so that OpenSim's u order maps to ours
+nu = state.getNU()
+order = []
+for c in coords:
+    state.updU().setToZero()
+    c.setSpeedValue(state, 1.0)
+    u = state.getU().to_numpy()
+    order.append(int(np.argmax(np.abs(u))))
+state.updU().setToZero()
+out = {"n_u": nu}
+
+
+def set_state(q, u):
+    for c, qi, ui in zip(coords, q, u):
+        c.setValue(state, float(qi), False)
+        c.setSpeedValue(state, float(ui))
+    model.realizeDynamics(state)
+
+
+if "forward" in req:
+    f = req["forward"]
+    set_state(f["q0"], f["u0"])
+    manager = osim.Manager(model)
+    manager.setIntegratorMethod(osim.Manager.IntegratorMethod_RungeKuttaMerson)
+    manager.setIntegratorAccuracy(f.get("accuracy", 1e-12))
+    manager.setIntegratorMaximumStepSize(f.get("max_step", 1e-3))
+    state.setTime(0.0)
+    manager.initialize(state)
+    times = np.arange(0.0, f["t_end"] + 0.5 * f["dt"], f["dt"])
+    qs, us = [], []
+    for t in times:
+        s = manager.integrate(float(t)) if t > 0 else state
+        qs.append([c.getValue(s) for c in coords])
+        us.append([c.getSpeedValue(s) for c in coords])
+    out.update(time=times.tolist(), q=qs, u=us)
+
+solver = osim.InverseDynamicsSolver(model)
+
+
+def tau_of(q, u, udot):
+    set_state(q, u)
+    a = np.zeros(nu)
+    for k, val in zip(order, udot):
+        a[k] = val
+    tau = solver.solve(state, osim.Vector.createFromMat(a)).to_numpy()
+    return [float(tau[k]) for k in order]
+
+
+if "inverse" in req:
+    r = req["inverse"]
+    out["tau"] = [tau_of(q, u, a) for q, u, a in zip(r["q"], r["u"], r["udot"])]
+
+if "dynamics" in req:
+    r = req["dynamics"]
+    Ms, bias = [], []
+    for q, u in zip(r["q"], r["u"]):
+        set_state(q, u)
+        M = osim.Matrix()
+        matter.calcM(state, M)
+        M = M.to_numpy()
+        Ms.append(M[np.ix_(order, order)].tolist())
+        bias.append(tau_of(q, u, np.zeros(len(coords))))
+    out.update(M=Ms, bias=bias)
+
+print(json.dumps(out))
