@@ -3,6 +3,9 @@
     python osim_check.py REQUEST.json
 
 REQUEST: {"model": path.osim, "coordinates": [OpenSim coordinate path, ...] (the order of q and u below),
+          "freeze_splines": true: each SimmSpline transform axis frozen at its value (OpenSim's)
+                            at its coordinate's default value                                    (optional)
+          "inertias": {body: [Ixx, Iyy, Izz, Ixy, Ixz, Iyz]}: replaced before loading            (optional)
           "forward": {"q0": [...], "u0": [...], "t_end": T, "dt": DT, "accuracy": A}            (optional)
           "inverse": {"q": [[...]], "u": [[...]], "udot": [[...]]}                             (optional)
           "dynamics": {"q": [[...]], "u": [[...]]}                                              (optional)}
@@ -18,6 +21,37 @@ import opensim as osim
 
 req = json.load(open(sys.argv[1]))
 model = osim.Model(req["model"])
+if req.get("freeze_splines") or req.get("inertias"):
+    # each spline transform axis becomes a Constant at its value at the coordinate's default, by OpenSim's own
+    # spline, written into a copy of the file (editing the loaded model in place crashes OpenSim 4.6)
+    import xml.etree.ElementTree as ET
+
+    model.initSystem()
+    values = {}
+    for j in range(model.getJointSet().getSize()):
+        cj = osim.CustomJoint.safeDownCast(model.getJointSet().get(j))
+        if cj is None:
+            continue
+        for k in range(6):
+            ta = cj.get_SpatialTransform().getTransformAxis(k)
+            f = ta.get_function()
+            if f.getConcreteClassName() == "SimmSpline":
+                c = model.getCoordinateSet().get(ta.get_coordinates(0))
+                values[(cj.getName(), ta.getName())] = f.calcValue(osim.Vector(1, c.getDefaultValue()))
+    tree = ET.parse(req["model"])
+    for jel in tree.getroot().find("Model/JointSet/objects"):
+        for ta in jel.findall("SpatialTransform/TransformAxis"):
+            key = (jel.get("name"), ta.get("name"))
+            if key in values:
+                fn = [c for c in ta if c.tag == "SimmSpline"][0]
+                ta.remove(fn)
+                const = ET.SubElement(ta, "Constant", name="function")
+                ET.SubElement(const, "value").text = repr(values[key])
+    for bel in tree.getroot().find("Model/BodySet/objects"):
+        if bel.get("name") in req.get("inertias", {}):  # a body's inertia replaced: [Ixx Iyy Izz Ixy Ixz Iyz]
+            bel.find("inertia").text = " ".join(repr(x) for x in req["inertias"][bel.get("name")])
+    tree.write("frozen.osim")
+    model = osim.Model("frozen.osim")
 state = model.initSystem()
 cs = model.getCoordinateSet()
 by_path = {cs.get(i).getAbsolutePathString(): cs.get(i) for i in range(cs.getSize())}

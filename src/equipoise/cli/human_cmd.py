@@ -11,7 +11,7 @@ from rich.table import Table
 
 from equipoise.cli.common import UserError, run_guarded
 
-MODEL_FILES = (".urdf", ".xml", ".mjcf")
+MODEL_FILES = (".urdf", ".xml", ".mjcf", ".osim")
 
 
 def _humans(console: Console) -> None:
@@ -28,25 +28,32 @@ def _humans(console: Console) -> None:
                   "base='feet'|'pelvis'|'floating')")
 
 
-def _load(target: str, base: Optional[str], drop: List[str]):
-    """``(model or system, notes)`` for a built-in human or case, a scenario YAML, or a URDF/MJCF file."""
+def _load(target: str, base: Optional[str], drop: List[str], clip_inertias: bool = False):
+    """``(model or system, notes)`` for a built-in human or case, a scenario YAML, or a URDF/MJCF/.osim file."""
     from equipoise.cases import CASES
     from equipoise.model.human import BUILTIN_HUMANS, builtin_human
 
     path = Path(target)
     if path.suffix.lower() in MODEL_FILES:
-        from equipoise.errors import ModelImportError, PeerUnavailableError
+        from equipoise.errors import InvalidModelError, ModelImportError, PeerUnavailableError
         from equipoise.scenario.importer import density_notes, load_model
 
         try:
+            if path.suffix.lower() == ".osim":
+                return load_model(path, base=base, drop=drop, clip_inertias=clip_inertias), []
+            if clip_inertias:
+                raise UserError("--clip-inertias applies to .osim files only")
             return load_model(path, base=base, drop=drop), density_notes(path)
         except PeerUnavailableError as exc:
             raise UserError(str(exc)) from None
         except ModelImportError as exc:
             hint = " (on the command line: --drop NAME)" if "drop=(" in str(exc) else ""
             raise UserError(f"{exc}{hint}") from None
-    if base is not None or drop:
-        raise UserError("--base and --drop apply to URDF and MJCF files only")
+        except InvalidModelError as exc:
+            hint = " (on the command line: --clip-inertias)" if "clip_inertias=True" in str(exc) else ""
+            raise UserError(f"{exc}{hint}") from None
+    if base is not None or drop or clip_inertias:
+        raise UserError("--base, --drop and --clip-inertias apply to model files (URDF, MJCF, .osim) only")
     if target in BUILTIN_HUMANS:
         return builtin_human(target), []
     if target in CASES or path.suffix.lower() in (".yaml", ".yml") or path.exists():
@@ -54,16 +61,17 @@ def _load(target: str, base: Optional[str], drop: List[str]):
 
         return resolve(target, None).system, []
     raise UserError(f"unknown model '{target}': not a built-in human ({', '.join(BUILTIN_HUMANS)}), "
-                    f"a built-in case ({', '.join(CASES)}), a scenario YAML or a URDF/MJCF file")
+                    f"a built-in case ({', '.join(CASES)}), a scenario YAML or a URDF/MJCF/.osim file")
 
 
-def _inspect(target: str, base: Optional[str], drop: List[str], console: Console, out: Optional[Path] = None) -> None:
+def _inspect(target: str, base: Optional[str], drop: List[str], console: Console, out: Optional[Path] = None,
+             clip_inertias: bool = False) -> None:
     import numpy as np
 
     from equipoise.system.assembly import System
     from equipoise.system.mass_report import mass_report
 
-    obj, notes = _load(target, base, drop)
+    obj, notes = _load(target, base, drop, clip_inertias)
     model = obj.model if isinstance(obj, System) else obj
     tree = Table(title=f"{model.name}: {model.nbodies} bodies, {model.nv} coordinates")
     for col in ("body", "parent", "joint", "kind", "axis", "mass kg"):
@@ -112,13 +120,17 @@ def register(app: typer.Typer, console: Console) -> None:
     @app.command("inspect")
     def inspect_cmd(
         target: str = typer.Argument(..., metavar="MODEL",
-                                     help="a built-in human or case, a scenario YAML, or a URDF/MJCF file"),
+                                     help="a built-in human or case, a scenario YAML, or a URDF/MJCF/.osim file"),
         base: Optional[str] = typer.Option(None, "--base", help="URDF/MJCF: 'floating', or a root body to weld "
                                            "(default: the file's own base)"),
         drop: List[str] = typer.Option([], "--drop", help="URDF/MJCF: discard a feature the tree cannot hold "
-                                       "(equalities, armature, frictionloss, gravcomp, fluid, tendons); repeatable"),
+                                       "(equalities, armature, frictionloss, gravcomp, fluid, tendons); .osim: "
+                                       "muscles, forces, constraints, locks, or splines (frozen at the default "
+                                       "pose); repeatable"),
+        clip_inertias: bool = typer.Option(False, "--clip-inertias", help=".osim: lower a principal moment that "
+                                           "breaks the triangle inequality to the sum of the other two"),
         out: Optional[Path] = typer.Option(None, "--out", help="also write DIR/view3d.html, an interactive 3D view "
                                            "of the model at its reference pose"),
     ) -> None:
         """Print a model's tree, masses and sites, and its mass and sanity report."""
-        run_guarded(lambda: _inspect(target, base, drop, console, out))
+        run_guarded(lambda: _inspect(target, base, drop, console, out, clip_inertias))

@@ -213,8 +213,11 @@ def _check_args(path, base, drop) -> tuple[Path, ImportOptions]:
 
 
 def load_model(path, *, base: str | None = None, drop: Iterable[str] = (), name: str | None = None,
-               sites: Mapping[str, tuple] | None = None, gravity=None) -> Model:
-    """The equipoise :class:`Model` of a URDF (``.urdf``) or MJCF (``.xml``, ``.mjcf``) file.
+               sites: Mapping[str, tuple] | None = None, gravity=None, clip_inertias: bool = False) -> Model:
+    """The equipoise :class:`Model` of a URDF (``.urdf``), MJCF (``.xml``, ``.mjcf``) or OpenSim (``.osim``) file.
+
+    An ``.osim`` file is read by :func:`equipoise.model.osim.load_osim` (no MuJoCo involved): its
+    ``drop`` names are that module's, ``base`` does not apply and ``clip_inertias`` only applies there.
 
     ``base``: ``None`` keeps the file's base (a URDF root link is welded to the
     world; an MJCF free joint becomes a six-coordinate floating base);
@@ -228,6 +231,11 @@ def load_model(path, *, base: str | None = None, drop: Iterable[str] = (), name:
     ``(0, 0, -9.81)``, which is wrong for a Y-up (ISB) model such as
     example-robot-data's ``human.urdf`` (pass ``gravity=(0, -9.81, 0)``).
     """
+    if Path(path).suffix.lower() == ".osim":
+        return _load_osim(Path(path), base=base, drop=drop, name=name, sites=sites, gravity=gravity,
+                          clip_inertias=clip_inertias)
+    if clip_inertias:
+        raise ModelImportError(f"{path}: clip_inertias applies to OpenSim .osim files")
     path, opts = _check_args(path, base, drop)
     m1 = _compile(_spec(path, opts, BOUND), path)
     m2 = _compile(_spec(path, opts, 2 * BOUND), path)
@@ -236,6 +244,16 @@ def load_model(path, *, base: str | None = None, drop: Iterable[str] = (), name:
         return model if gravity is None else replace(model, gravity=np.asarray(gravity, float))
     except InvalidModelError as exc:
         raise InvalidModelError(exc.problems, source=str(path)) from None
+
+
+def _load_osim(path: Path, *, base, drop, name, sites, gravity, clip_inertias) -> Model:
+    """An OpenSim ``.osim`` file: :func:`equipoise.model.osim.load_osim`."""
+    from equipoise.model.osim import load_osim
+
+    if base is not None:
+        raise ModelImportError(f"{path}: base applies to URDF and MJCF files; an OpenSim model has its own base "
+                               "(its ground joint)")
+    return load_osim(path, drop=drop, name=name, gravity=gravity, sites=sites, clip_inertias=clip_inertias)
 
 
 def _model_name(m, path: Path) -> str:
