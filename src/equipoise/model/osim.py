@@ -124,7 +124,7 @@ class _Builder:
             out = [(k, c, np.array(a, float), ("linear", 1.0, 0.0)) for (k, a), c in zip(spec, coords)]
             return sorted(out, key=lambda t: t[0] != "translation")
         if jel.tag != "CustomJoint":
-            raise ModelImportError(f"{where}: {jel.tag} is not supported (PinJoint, SliderJoint, WeldJoint, "
+            raise ModelImportError(f"{where}: not supported (PinJoint, SliderJoint, WeldJoint, "
                                    "UniversalJoint and CustomJoint are); express it as a CustomJoint")
         st = jel.find("SpatialTransform")
         out = []
