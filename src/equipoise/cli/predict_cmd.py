@@ -59,15 +59,16 @@ def _coupling(kind: str, relaxation: str | None, exchange: str | None, omega: fl
     return Staggered(**opts)
 
 
-def _task(target: Target, task: str, objective: str, track: Path | None):
+def _task(target: Target, task: str, objective: str, track: Path | None, track_mode: str = "angles"):
     """``(problem, start state for the reference, or None)`` for a case or scenario."""
-    from equipoise.prediction import Tracking
     from equipoise.prediction.tasks import TASKS, free_fall_problem, lift_problem, reference_free_fall
 
     if task not in TASKS:
         raise UserError(f"unknown --task '{task}'; choose one of {', '.join(TASKS)}")
     if objective not in ("effort", "track"):
         raise UserError(f"unknown --objective '{objective}'; choose effort or track")
+    if track is None and track_mode != "angles":
+        raise UserError("--track-mode applies to --track MARKERS")
     if task == "lift":
         if objective != "effort" or track is not None:
             raise UserError("the lift task minimises effort; --objective track and --track apply to free-fall")
@@ -79,10 +80,26 @@ def _task(target: Target, task: str, objective: str, track: Path | None):
             raise UserError("--track FILE needs --objective track")
         from dataclasses import replace
 
-        problem = replace(problem, objectives=(Tracking(_tracked_motion(target, track), problem.coordinates),
+        problem = replace(problem, objectives=(_tracking(target, track, track_mode, problem.coordinates),
                                                *problem.objectives[1:]),
                           name=f"follow-mocap ({track.name})")
     return problem, target.x0
+
+
+def _tracking(target: Target, track: Path, mode: str, coordinates):
+    """The tracking term ``--track`` asks for: the motion's angles, or (``--track-mode markers``) the markers."""
+    from equipoise.prediction import Tracking
+
+    if mode not in ("angles", "markers"):
+        raise UserError(f"unknown --track-mode '{mode}'; choose angles or markers")
+    if mode == "angles":
+        return Tracking(_tracked_motion(target, track), coordinates)
+    if track.suffix.lower() not in (".c3d", ".trc"):
+        raise UserError(f"--track-mode markers needs a marker file (.c3d, .trc), got {track.name}")
+    from equipoise.prediction.markertrack import MarkerTracking
+    from equipoise.results.markers import read_markers
+
+    return MarkerTracking(target.system.primary, read_markers(track))
 
 
 def _tracked_motion(target: Target, track: Path):
@@ -118,7 +135,8 @@ class _Display:
 
 
 def run_predict(target_arg: str, *, case, task, transcription, nodes, control_points, coupling, relaxation,
-                exchange, omega, objective, track, starts, out: Path, console: Console, explore: bool = True) -> dict:
+                exchange, omega, objective, track, starts, out: Path, console: Console, explore: bool = True,
+                track_mode: str = "angles") -> dict:
     from equipoise.prediction import predict
     from equipoise.prediction.spec import is_prediction_file, load_prediction
     from equipoise.prediction.tasks import deviations
@@ -143,7 +161,7 @@ def run_predict(target_arg: str, *, case, task, transcription, nodes, control_po
         if task == "lift" and case is not None:  # the lift starts hanging: --case would be silently ignored
             raise UserError("--case sets the free fall's start; the lift task always starts hanging (θ1 = −π/2)")
         target = resolve(target_arg, case)
-        problem, x0_ref = _task(target, task, objective, track)
+        problem, x0_ref = _task(target, task, objective, track, track_mode)
         tr = _transcription(transcription or "hermite-simpson", nodes, control_points)
         cp = _coupling(coupling or "simultaneous", relaxation, exchange, omega)
         name = (target.case or target.label) if task == "lift" else target.label
@@ -260,6 +278,7 @@ def register(app, console: Console) -> None:
         omega: Optional[float] = typer.Option(None, "--omega", help="staggered: relaxation factor (default 0.5)"),
         objective: str = typer.Option("effort", "--objective", help="free-fall: effort or track (follow-mocap)"),
         track: Optional[Path] = typer.Option(None, "--track", help="motion to track (.csv, .sto, .mot), or markers (.c3d, .trc: the body's angles by inverse kinematics), for --objective track"),
+        track_mode: str = typer.Option("angles", "--track-mode", help="with --track MARKERS: angles (track the inverse kinematics' angles) or markers (track the markers themselves on the body's sites)"),
         starts: Optional[int] = typer.Option(None, "--starts", help="starts on the grid (default 1; more add perturbed starts, the best is kept)"),
         explore: bool = typer.Option(True, "--explore/--no-explore", help="first explore a coarse grid from several starts and refine its best minima (default; simultaneous coupling)"),
         out: Path = typer.Option(Path("out/predict"), "--out", help="output folder"),
@@ -269,7 +288,8 @@ def register(app, console: Console) -> None:
         run_guarded(lambda: run_predict(target, case=case, task=task, transcription=transcription, nodes=nodes,
                                         control_points=control_points, coupling=coupling, relaxation=relaxation,
                                         exchange=exchange, omega=omega, objective=objective, track=track,
-                                        starts=starts, explore=explore, out=out, console=console))
+                                        starts=starts, explore=explore, out=out, console=console,
+                                        track_mode=track_mode))
 
     @app.command("predict-sweep")
     def predict_sweep_cmd(
