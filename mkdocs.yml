@@ -47,6 +47,7 @@ nav:
       - Driven solves: driven-solves.md
       - Prediction: prediction.md
       - Motion capture: mocap.md
+      - OpenSim models: opensim.md
       - Performance: performance.md
       - Thesis equations: thesis-equations.md
       - "Validation: kernel": validation-kernel.md
