@@ -285,3 +285,54 @@ def test_import_then_export_then_import_is_the_same(tmp_path):
     m2 = load_osim(write_osim(m1, tmp_path / "again.osim"))
     assert m2.coordinate_names == m1.coordinate_names and m2.nbodies <= m1.nbodies
     _same_dynamics(m1, m2, list(range(m1.nq)))
+
+
+def test_bad_files_are_one_clear_error(tmp_path):
+    good = model_xml()
+    cases = {
+        "truncated": (good[:300], "not well-formed XML"),
+        "notosim": ("<robot name='r'/>", "not an OpenSim model"),
+        "mass": (good.replace("<mass>7.0</mass>", "<mass>seven</mass>"), "body thigh: <mass> is not numbers"),
+        "frame": (good.replace("<socket_parent_frame>thigh_knee</socket_parent_frame>",
+                               "<socket_parent_frame>nowhere</socket_parent_frame>"), "UniversalJoint knee: no frame 'nowhere'"),
+        "orphan": (good.replace("</objects></BodySet>", _body("spare", 1.0, "0 0 0", "1 1 1 0 0 0") + "</objects></BodySet>"),
+                   "bodies without a joint: spare"),
+        "axis": (good.replace("<axis>0 0 1</axis>", "<axis>0 0</axis>", 1), "<axis> needs 3 numbers, got 2"),
+    }
+    for name, (text_, message) in cases.items():
+        p = tmp_path / f"{name}.osim"
+        p.write_text(text_)
+        with pytest.raises(ModelImportError, match=message.replace("(", "\\(").replace(")", "\\)")):
+            load_osim(p)
+    with pytest.raises(ModelImportError, match="no such file"):
+        load_osim(tmp_path / "absent.osim")
+
+
+def test_cli_inspect_and_ik_take_osim(tmp_path):
+    from typer.testing import CliRunner
+
+    from equipoise.cli import app
+
+    r = CliRunner().invoke(app, ["inspect", str(POSE2SIM)])
+    assert r.exit_code == 2 and "--drop NAME" in r.output and "walker_knee_r" in r.output
+    r = CliRunner().invoke(app, ["inspect", str(POSE2SIM), "--drop", "splines"])
+    assert r.exit_code == 2 and "--clip-inertias" in r.output and "toes_r" in r.output
+    r = CliRunner().invoke(app, ["inspect", str(POSE2SIM), "--drop", "splines", "--clip-inertias"])
+    assert r.exit_code == 0, r.output
+    assert "Pose2Sim_Simple" in r.output and "40 coordinates" in r.output
+    r = CliRunner().invoke(app, ["inspect", "two-link-smd", "--clip-inertias"])
+    assert r.exit_code == 2 and "apply to model files" in r.output
+    # the exported arm comes back with its markers: ik on it gives the angles ik gives on the case
+    from equipoise.cases import get_case
+    from equipoise.prediction.ik import inverse_kinematics
+    from equipoise.results.markers import read_trc
+
+    osim = write_osim(get_case("two-link-smd").system, tmp_path / "arm.osim")
+    swing = Path(__file__).resolve().parents[2] / "examples" / "markers" / "swing.trc"
+    r = CliRunner().invoke(app, ["ik", str(swing), "--model", str(osim), "--out", str(tmp_path / "ik")])
+    assert r.exit_code == 0, r.output
+    got = inverse_kinematics(load_osim(osim), read_trc(swing))
+    want = inverse_kinematics(get_case("two-link-smd").system.primary, read_trc(swing))
+    assert got.undetermined == ("r",)  # the spring-mass-damper's slider moves no marker
+    for c in ("theta1", "theta2"):
+        np.testing.assert_allclose(got.coordinate(c), want.coordinate(c), rtol=0, atol=1e-9)

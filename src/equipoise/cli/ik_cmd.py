@@ -62,7 +62,7 @@ def register(app: typer.Typer, console: Console) -> None:
     def ik_cmd(
         markers: Path = typer.Argument(..., metavar="MARKERS", help="a .c3d or .trc marker file"),
         model: str = typer.Option(..., "--model", help="a built-in human (`equipoise humans`) or case, a scenario "
-                                  "YAML, or a URDF/MJCF file; its sites are the markers"),
+                                  "YAML, or a URDF/MJCF/.osim file; its sites are the markers"),
         out: Path = typer.Option(Path("out/ik"), "--out", help="output folder"),
         site: List[str] = typer.Option([], "--site", help="MARKER=SITE: the site a marker sits on (default: the "
                                        "site of the same name); repeatable"),
