@@ -6,7 +6,8 @@ REQUEST: {"model": path.osim, "coordinates": [OpenSim coordinate path, ...] (the
           "freeze_splines": true: each SimmSpline transform axis frozen at its value (OpenSim's)
                             at its coordinate's default value                                    (optional)
           "inertias": {body: [Ixx, Iyy, Izz, Ixy, Ixz, Iyz]}: replaced before loading            (optional)
-          "forward": {"q0": [...], "u0": [...], "t_end": T, "dt": DT, "accuracy": A}            (optional)
+          "forward": {"q0": [...], "u0": [...] (default: the model's defaults), "t_end": T, "dt": DT,
+                      "accuracy": A}                                                            (optional)
           "inverse": {"q": [[...]], "u": [[...]], "udot": [[...]]}                             (optional)
           "dynamics": {"q": [[...]], "u": [[...]]}                                              (optional)}
 Prints one JSON line: forward -> {"time", "q", "u"}; inverse -> {"tau"}; dynamics -> {"M", "bias"}, where
@@ -78,7 +79,8 @@ def set_state(q, u):
 
 if "forward" in req:
     f = req["forward"]
-    set_state(f["q0"], f["u0"])
+    if "q0" in f:
+        set_state(f["q0"], f["u0"])  # else the model's default state
     manager = osim.Manager(model)
     manager.setIntegratorMethod(osim.Manager.IntegratorMethod_RungeKuttaMerson)
     manager.setIntegratorAccuracy(f.get("accuracy", 1e-12))

@@ -34,6 +34,17 @@ def test_euler_xyz_inverts_body_fixed_rotations():
     np.testing.assert_allclose(_rot_xyz(*euler_xyz(R)), R, atol=1e-15)
 
 
+def test_start_state_becomes_the_defaults():
+    case = get_case("two-link-smd", "horizontal")
+    model = ET.fromstring(to_osim(case.system, x0=case.x0 + 0.25)).find("Model")
+    n = case.system.nq
+    for i, c in enumerate(model.iter("Coordinate")):
+        assert float(c.find("default_value").text) == case.x0[i] + 0.25
+        assert float(c.find("default_speed_value").text) == case.x0[n + i] + 0.25
+    with pytest.raises(ValueError, match="x0 must hold 6 finite numbers"):
+        to_osim(case.system, x0=[0.0, 1.0])
+
+
 def test_structure_and_names_follow_states_sto():
     system = get_case("two-link-smd", "intermediate").system
     root = ET.fromstring(to_osim(system))
@@ -78,12 +89,10 @@ def _columns(traj, coords, suffix=""):
 def test_opensim_forward_simulation_follows_the_reference(tmp_path):
     case = get_case("two-link-smd", "intermediate")
     system, coords = case.system, case.system.coordinate_names
-    path = write_osim(system, tmp_path / "two-link-smd.osim")
+    path = write_osim(system, tmp_path / "two-link-smd.osim", x0=case.x0)  # OpenSim starts from its defaults
     paths = osim_coordinates(system.model)
-    n = system.nq
     got = opensim({"model": str(path), "coordinates": [paths[c] for c in coords],
-                   "forward": {"q0": case.x0[:n].tolist(), "u0": case.x0[n:].tolist(), "t_end": 2.0, "dt": 0.01,
-                               "accuracy": 1e-12}}, tmp_path)
+                   "forward": {"t_end": 2.0, "dt": 0.01, "accuracy": 1e-12}}, tmp_path)
     traj = simulate(system, case.x0, t_end=2.0, dt=0.01, method="reference", rtol=1e-12, atol=1e-14)
     np.testing.assert_allclose(got["time"], traj.time, atol=1e-12)
     q_err = np.abs(np.array(got["q"]) - _columns(traj, coords)).max()
@@ -149,5 +158,12 @@ def test_cli_export_osim(tmp_path):
     assert r.exit_code == 0, r.output
     assert "smd.r → /jointset/smd/r" in r.output
     assert ET.parse(out).getroot().find("Model/JointSet/objects/SliderJoint").get("name") == "smd"
+    r = CliRunner().invoke(app, ["export-osim", "two-link-smd", "--case", "horizontal", "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    case = get_case("two-link-smd", "horizontal")
+    theta1 = ET.parse(out).getroot().find("Model/JointSet/objects/PinJoint[@name='theta1']/coordinates/Coordinate")
+    assert float(theta1.find("default_value").text) == case.x0[0]  # the case's start is OpenSim's default state
+    r = CliRunner().invoke(app, ["export-osim", "human-male-3d", "--case", "horizontal", "--out", str(out)])
+    assert r.exit_code == 2 and "--case applies to a built-in case" in r.output
     r = CliRunner().invoke(app, ["export-osim", "no-such-model", "--out", str(out)])
     assert r.exit_code == 2 and "unknown model 'no-such-model'" in r.output

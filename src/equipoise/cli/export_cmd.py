@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Optional
 
 import typer
 from rich.console import Console
@@ -10,14 +11,23 @@ from rich.console import Console
 from equipoise.cli.common import run_guarded
 
 
-def _export(target: str, out: Path, console: Console) -> None:
+def _export(target: str, case: Optional[str], out: Path, console: Console) -> None:
+    from equipoise.cases import CASES
+    from equipoise.cli.common import UserError, resolve
     from equipoise.cli.human_cmd import _load
     from equipoise.export.osim import osim_coordinates, write_osim
 
-    obj, _ = _load(target, None, [])
+    x0 = None
+    if target in CASES or Path(target).suffix.lower() in (".yaml", ".yml"):
+        found = resolve(target, case)  # a case or scenario: its start state is the model's default state
+        obj, x0 = found.system, found.x0
+    elif case is not None:
+        raise UserError("--case applies to a built-in case or a scenario")
+    else:
+        obj, _ = _load(target, None, [])
     model = getattr(obj, "model", obj)
     out.parent.mkdir(parents=True, exist_ok=True)
-    write_osim(obj, out)
+    write_osim(obj, out, x0=x0)
     paths = osim_coordinates(model)
     console.print(f"{model.name}: {model.nbodies} bodies, {model.nv} coordinates, {len(model.sites)} markers; "
                   f"wrote {out}", soft_wrap=True)
@@ -31,8 +41,10 @@ def register(app: typer.Typer, console: Console) -> None:
     def export_osim_cmd(
         target: str = typer.Argument(..., metavar="MODEL", help="a built-in case or human, a scenario YAML, or a "
                                      "URDF/MJCF/.osim file"),
+        case: Optional[str] = typer.Option(None, "--case", help="a case's initial position (default: its own), "
+                                           "written as the coordinates' default values and speeds"),
         out: Path = typer.Option(Path("out/model.osim"), "--out", help="the .osim file to write"),
     ) -> None:
         """Write the model with its equipment as an OpenSim 4 .osim: bodies, joints, coordinates, spring-dampers,
         sites as markers (docs/opensim.md)."""
-        run_guarded(lambda: _export(target, out, console))
+        run_guarded(lambda: _export(target, case, out, console))

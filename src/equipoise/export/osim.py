@@ -26,7 +26,9 @@ How the tree maps onto OpenSim
   exported model.  A second joint of an item (an elastic pendulum's ``s``) is joint ``pend.s``.  OpenSim
   finds a coordinate's force by the coordinate's *name*, so a short name used twice (two items with an
   ``r``) is written in full (``smd2.r``) for the second one.
-* Sites become markers (``<Marker>`` at the site, on its body); the model's gravity is written.
+* Sites become markers (``<Marker>`` at the site, on its body: a marker is a point, the site's
+  orientation is not kept); the model's gravity is written.
+* ``x0`` (a case's start state) becomes the coordinates' ``default_value`` and ``default_speed_value``.
 * Joint limits are written as the coordinate's ``range``, unclamped (equipoise does not enforce them);
   nothing else (geometry, muscles, contacts) is added.
 """
@@ -89,7 +91,7 @@ def _align(u: np.ndarray, axis: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class _OsimJoint:
-    """One OpenSim joint: the equipoise joints it stands for (several for a merged slider chain)."""
+    """One OpenSim joint: the equipoise joints it stands for (several for a merged chain)."""
 
     name: str
     kind: str  # PinJoint, SliderJoint, WeldJoint or CustomJoint
@@ -107,7 +109,6 @@ def _chain(model: Model, i: int) -> int:
     floating bases and 3-DOF joints of equipoise's humans are such chains.
     """
     joints, n = model.joints, 1
-    kinds = [joints[i].kind]
     while i + n < len(joints) and joints[i].kind != "fixed":
         prev, nxt, inner = joints[i + n - 1], joints[i + n], model.bodies[i + n - 1]
         children = [j for j in joints if j.parent == prev.child]
@@ -120,7 +121,6 @@ def _chain(model: Model, i: int) -> int:
         group = [j.axis for j in joints[i:i + n + 1] if j.kind == nxt.kind]
         if len(group) > 3 or np.linalg.matrix_rank(np.array(group), tol=1e-9) < len(group):
             break
-        kinds.append(nxt.kind)
         n += 1
     return n
 
@@ -183,9 +183,10 @@ def _frame(parent_el, name: str, parent_path: str, p, R) -> None:
     ET.SubElement(f, "orientation").text = _vec(euler_xyz(R))
 
 
-def _coordinate(parent_el, name: str, j: Joint) -> None:
+def _coordinate(parent_el, name: str, j: Joint, q0: float, v0: float) -> None:
     c = ET.SubElement(parent_el, "Coordinate", name=name)
-    ET.SubElement(c, "default_value").text = "0"
+    ET.SubElement(c, "default_value").text = _num(q0)
+    ET.SubElement(c, "default_speed_value").text = _num(v0)
     if np.isfinite(j.lower) and np.isfinite(j.upper):
         ET.SubElement(c, "range").text = f"{_num(j.lower)} {_num(j.upper)}"
     ET.SubElement(c, "clamped").text = "false"
@@ -210,10 +211,19 @@ def osim_coordinates(model: Model) -> dict[str, str]:
     return {c: f"/jointset/{j}/{n}" for c, (j, n) in coords.items()}
 
 
-def to_osim(model) -> str:
-    """The OpenSim 4 ``.osim`` XML of ``model`` (a :class:`Model`, or a System: its assembled tree)."""
+def to_osim(model, *, x0=None) -> str:
+    """The OpenSim 4 ``.osim`` XML of ``model`` (a :class:`Model`, or a System: its assembled tree).
+
+    ``x0`` (``[q; v]`` of the tree, e.g. a case's start state) becomes the coordinates' default values
+    and speeds, the state OpenSim opens and simulates the model from; zeros by default.
+    """
     model = getattr(model, "model", model)
     joints, coords = _plan(model)
+    n = model.nq
+    x = np.zeros(2 * n) if x0 is None else np.asarray(x0, float).reshape(-1)
+    if x.shape != (2 * n,) or not np.all(np.isfinite(x)):
+        raise ValueError(f"x0 must hold {2 * n} finite numbers ([q; v] of {list(model.coordinate_names)})")
+    start = {c: (x[i], x[n + i]) for i, c in enumerate(model.coordinate_names)}
     skipped = {j.child for oj in joints for j in oj.parts[:-1]}  # a merged chain's inner, massless bodies
     doc = ET.Element("OpenSimDocument", Version=OSIM_DOCUMENT_VERSION)
     m = ET.SubElement(doc, "Model", name=osim_name(model.name))
@@ -245,7 +255,7 @@ def to_osim(model) -> str:
         if moving:
             cs = ET.SubElement(el, "coordinates")
             for j in moving:
-                _coordinate(cs, coords[j.name][1], j)
+                _coordinate(cs, coords[j.name][1], j, *start[j.name])
         if oj.kind == "CustomJoint":
             st = ET.SubElement(el, "SpatialTransform")
             for kind, tags in (("revolute", ("rotation1", "rotation2", "rotation3")),
@@ -278,8 +288,8 @@ def to_osim(model) -> str:
     return '<?xml version="1.0" encoding="UTF-8" ?>\n' + ET.tostring(doc, encoding="unicode") + "\n"
 
 
-def write_osim(model, path) -> Path:
+def write_osim(model, path, *, x0=None) -> Path:
     """Write :func:`to_osim` of ``model`` (a :class:`Model` or a System) to ``path``, atomically."""
     path = Path(path)
-    atomic_write_text(path, to_osim(model))
+    atomic_write_text(path, to_osim(model, x0=x0))
     return path
