@@ -336,3 +336,23 @@ def test_cli_inspect_and_ik_take_osim(tmp_path):
     assert got.undetermined == ("r",)  # the spring-mass-damper's slider moves no marker
     for c in ("theta1", "theta2"):
         np.testing.assert_allclose(got.coordinate(c), want.coordinate(c), rtol=0, atol=1e-9)
+
+
+def test_a_scenario_puts_equipment_on_an_osim_body(tmp_path):
+    """The four-link arm written as .osim, read back by a scenario file with the same equipment: the same run."""
+    from equipoise.scenario.loader import load_scenario
+    from equipoise.simulation.run import simulate
+
+    example = Path(__file__).resolve().parents[2] / "examples" / "scenarios" / "four_link_two_items.yaml"
+    original = load_scenario(example)
+    write_osim(original.system.primary, tmp_path / "arm.osim")
+    text_ = example.read_text()
+    start, end = text_.index("model:"), text_.index("equipment:")
+    (tmp_path / "s.yaml").write_text(text_[:start] + "model:\n  file: arm.osim  # gravity: the file's\n\n"
+                                     + text_[end:])
+    again = load_scenario(tmp_path / "s.yaml")
+    assert again.system.coordinate_names == original.system.coordinate_names
+    a = simulate(original.system, original.x0, t_end=0.5, dt=0.01)
+    b = simulate(again.system, again.x0, t_end=0.5, dt=0.01)
+    for c in original.system.coordinate_names:
+        np.testing.assert_allclose(b[c], a[c], rtol=0, atol=1e-9)

@@ -36,6 +36,9 @@ Forces and constraints
 unless ``drop`` includes ``"muscles"``; every other force (actuators, contact forces, other springs) unless
 it includes ``"forces"``; constraints unless ``"constraints"``.  Contact geometry, display geometry, wrap
 objects, controllers and probes do not change the tree's dynamics and are ignored.
+
+Markers become sites, with the axes of the frame they are on (the body's own, in the file), so that
+equipment attached to them has axes an OpenSim user can see.
 """
 
 from __future__ import annotations
@@ -314,8 +317,8 @@ def load_osim(path, *, drop: Iterable[str] = (), name: str | None = None, gravit
                                                 where), where)
         if B is None:
             continue  # a marker on the ground moves with nothing
-        R, p = compose(builder.to_eq[B], X_BF)
-        markers.append(Site(mk.get("name"), B, R @ numbers(mk, "location", 3, where) + p))
+        R, p = compose(builder.to_eq[B], X_BF)  # a marker's axes: those of the frame it is on
+        markers.append(Site(mk.get("name"), B, R @ numbers(mk, "location", 3, where) + p, R))
     for sname, (bname, p_B, *R_B) in (sites or {}).items():
         if bname not in inertials:
             raise ModelImportError(f"sites.{sname}: no body '{bname}' in the model")
