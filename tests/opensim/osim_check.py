@@ -9,10 +9,11 @@ REQUEST: {"model": path.osim, "coordinates": [OpenSim coordinate path, ...] (the
           "forward": {"q0": [...], "u0": [...] (default: the model's defaults), "t_end": T, "dt": DT,
                       "accuracy": A}                                                            (optional)
           "inverse": {"q": [[...]], "u": [[...]], "udot": [[...]]}                             (optional)
-          "dynamics": {"q": [[...]], "u": [[...]]}                                              (optional)}
+          "dynamics": {"q": [[...]], "u": [[...]]}                                              (optional)
+          "probe": {"body": name, "q": [...], "coordinate": index}                              (optional)}
 Prints one JSON line: forward -> {"time", "q", "u"}; inverse -> {"tau"}; dynamics -> {"M", "bias"}, where
 bias is the generalized force OpenSim's inverse dynamics needs at zero acceleration (Coriolis, gravity,
-springs: M udot + bias = tau), all in the order of "coordinates".
+springs: M udot + bias = tau), all in the order of "coordinates"; probe -> {"R", "p", "omega", "omega_fd"}.
 """
 import json
 import sys
@@ -122,5 +123,29 @@ if "dynamics" in req:
         Ms.append(M[np.ix_(order, order)].tolist())
         bias.append(tau_of(q, u, np.zeros(len(coords))))
     out.update(M=Ms, bias=bias)
+
+if "probe" in req:
+    # a body's pose at q, and its angular velocity for a unit speed of coordinate i: OpenSim's own, and the
+    # central difference of OpenSim's orientation
+    r = req["probe"]
+    body = model.getBodySet().get(r["body"])
+
+    def pose(q):
+        set_state(q, np.zeros(len(coords)))
+        T = body.getTransformInGround(state)
+        return (np.array([[T.R().get(i, j) for j in range(3)] for i in range(3)]),
+                np.array([T.p().get(i) for i in range(3)]))
+
+    q, i, h = np.array(r["q"], float), int(r["coordinate"]), r.get("h", 1e-6)
+    dq = np.zeros(len(coords))
+    dq[i] = h
+    W = (pose(q + dq)[0] - pose(q - dq)[0]) @ pose(q)[0].T / (2 * h)
+    R, p = pose(q)
+    u = np.zeros(len(coords))
+    u[i] = 1.0
+    set_state(q, u)
+    w = body.getAngularVelocityInGround(state)
+    out.update(R=R.tolist(), p=p.tolist(), omega=[w.get(k) for k in range(3)],
+               omega_fd=[W[2, 1], W[0, 2], W[1, 0]])
 
 print(json.dumps(out))

@@ -356,3 +356,28 @@ def test_a_scenario_puts_equipment_on_an_osim_body(tmp_path):
     b = simulate(again.system, again.x0, t_end=0.5, dt=0.01)
     for c in original.system.coordinate_names:
         np.testing.assert_allclose(b[c], a[c], rtol=0, atol=1e-9)
+
+
+def test_opensim_leaves_a_fixed_turn_before_a_moving_one_out_of_its_velocities(tmp_path):
+    """Why the hand-written model turns after its moving rotations (docs/opensim.md, "An OpenSim quirk").
+
+    With the constant rotation before the moving one, OpenSim's pose of the body is equipoise's, and
+    equipoise's angular velocity is the derivative of that pose; OpenSim's own angular velocity is not."""
+    xml = model_xml()
+    second = xml.split('<TransformAxis name="rotation2">')[1].split("</TransformAxis>")[0]
+    third = xml.split('<TransformAxis name="rotation3">')[1].split("</TransformAxis>")[0]
+    xml = xml.replace(second, "SECOND").replace(third, second).replace("SECOND", third)  # the fixed turn first
+    path = tmp_path / "before.osim"
+    path.write_text(xml)
+    m = load_osim(path, sites={"pelvis_frame": ("pelvis", [0.0, 0.0, 0.0])})  # the file's pelvis frame
+    i = m.coordinate_names.index("base_ry")
+    q = np.random.default_rng(8).uniform(-0.5, 0.5, m.nq)
+    got = opensim({"model": str(path), "coordinates": [_coordinate_paths(path)[c] for c in m.coordinate_names],
+                   "probe": {"body": "pelvis", "q": q.tolist(), "coordinate": i}}, tmp_path)
+    e = np.zeros(m.nq)
+    e[i] = 1.0
+    k = np.array(model_functions(m)["kin_pelvis_frame"](q, e, 0 * q)).ravel()
+    np.testing.assert_allclose(k[0:3], got["p"], rtol=0, atol=1e-14)
+    np.testing.assert_allclose(k[3:12].reshape(3, 3, order="F"), got["R"], rtol=0, atol=1e-14)
+    np.testing.assert_allclose(k[15:18], got["omega_fd"], rtol=0, atol=1e-8)  # equipoise: the derivative
+    assert np.linalg.norm(np.array(got["omega"]) - np.array(got["omega_fd"])) > 0.1  # OpenSim 4.6: not
