@@ -49,4 +49,4 @@ def test_inspect_errors():
     r = runner.invoke(app, ["inspect", "nobody"])
     assert r.exit_code == 2 and "unknown model 'nobody'" in r.output
     r = runner.invoke(app, ["inspect", "human-male-3d", "--base", "floating"])
-    assert r.exit_code == 2 and "URDF and MJCF files only" in r.output
+    assert r.exit_code == 2 and "apply to model files (URDF, MJCF, .osim) only" in r.output

@@ -22,7 +22,8 @@ An OpenSim joint places a frame ``F`` on its parent body and ``M`` on its child,
   function is not linear (``SimmSpline``: a knee's translation following the knee angle) has no
   equivalent in a tree of one-coordinate joints: it is refused, naming the joint and axis, unless
   ``drop`` includes ``"splines"``, which freezes each such axis at its value at the coordinates'
-  default values (``SimmSpline`` is evaluated as OpenSim does; other non-linear functions are refused).  A slope other
+  default values (``SimmSpline`` is evaluated as OpenSim does; other non-linear functions are refused);
+  a coordinate that then moves no axis is left out.  A slope other
   than ±1, or a coordinate moving two axes, is refused.
 * Other joint types (``BallJoint``, ``FreeJoint``, ``GimbalJoint``, ...) are refused, naming them.
 
