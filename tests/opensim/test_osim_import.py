@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import shutil
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -135,6 +136,8 @@ def _coordinate_paths(path) -> dict[str, str]:
 
 def _against_opensim(model, path, tmp_path, *, scale=1.0, n=4, **request):
     paths = _coordinate_paths(path)
+    if path.parent != tmp_path:  # OpenSim writes opensim.log beside the model it loads: not into the repository
+        path = Path(shutil.copy(path, tmp_path / path.name))
     rng = np.random.default_rng(5)
     Q, V = rng.uniform(-scale, scale, (2, n, model.nq))
     got = opensim({"model": str(path), "coordinates": [paths[c] for c in model.coordinate_names],
