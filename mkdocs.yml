@@ -50,6 +50,7 @@ nav:
       - Prediction: prediction.md
       - "Design: sensitivities, co-design, fronts": design.md
       - Motion capture: mocap.md
+      - OpenSim models: opensim.md
       - Performance: performance.md
       - Thesis equations: thesis-equations.md
       - "Validation: kernel": validation-kernel.md

@@ -18,6 +18,7 @@ from equipoise.cli.common import UserError, resolve, run_guarded
 from equipoise.cli.cosim_cmd import study_cosim_cmd, study_stability_cmd
 from equipoise.cli.fmi_cmd import register as register_fmi
 from equipoise.cli.design_cmd import register as register_design
+from equipoise.cli.export_cmd import register as register_export
 from equipoise.cli.human_cmd import register as register_humans
 from equipoise.cli.ik_cmd import register as register_ik
 from equipoise.cli.predict_cmd import register as register_predict
@@ -149,6 +150,7 @@ register_ik(app, console)
 register_sweep(app, console)
 register_fmi(app, console)
 register_design(app, console)
+register_export(app, console)
 
 
 def main() -> None:  # console-script entry point
