@@ -28,6 +28,15 @@ Plant part of the master's packed state ``z`` (history follows, see
 ``w_diss`` is the work dissipated by the subsystem's dampers (J) and
 ``w_in`` the actuator work ``∫ τ·v dt`` (J): they make every run's energy
 balance checkable.
+
+A partition built with ``power=True`` also integrates the power each side
+sees through its couplings (the energy-conserving step control of
+:mod:`.ecco` reads them): the body ``e_p = ∫ Σ W_i(σ)·V_i(x_p) dt`` (its input
+wrench against its own site twist) after ``w_in``, and each item ``e_i = −∫
+W_i(x_e, K_i(σ))·V_i(K_i(σ)) dt`` (its own wrench against its input twist)
+after its ``w_diss``.  With an exact exchange the two cancel; their sum over
+a macro step is its energy residual (J).  Without ``power`` the layout and
+the steps are exactly the above.
 """
 
 from __future__ import annotations
@@ -47,7 +56,8 @@ from equipoise.dynamics.records import KIN_SIZE, WRENCH_SIZE
 from equipoise.system.subsystems import ACC_SLICE, EquipmentSubsystem, PrimarySubsystem
 
 
-TAU_NODES = (0.0, 0.5, 1.0)  # the body's input over a macro step: a quadratic through these values
+TAU_NODES = (0.0, 0.5, 1.0)
+TWIST_SLICE = slice(12, 18)  # [v_WS; w_WS] inside a kinematics record  # the body's input over a macro step: a quadratic through these values
 
 
 def tau_nodes(tau_of_t, T: np.ndarray, H: float) -> np.ndarray:
@@ -73,14 +83,30 @@ def lagrange_weights(nodes, sigma):
 
 @dataclass(frozen=True)
 class SubsystemMethod:
-    """How one subsystem is stepped: a tableau and ``substeps`` internal steps per macro step."""
+    """How one subsystem is stepped: a tableau and ``substeps`` internal steps per macro step, or its own
+    step ``dt`` (s; then ``ceil(H / dt)`` sub-steps of a macro step ``H``, see :meth:`for_step`).
+
+    Multirate: each sub-step's RK stages read the subsystem's input polynomial at their own times, so
+    a stiff item takes small steps inside the body's macro step at no cost in the exchange's order.
+    """
 
     tableau: ButcherTableau = RK4
     substeps: int = 1
+    dt: float | None = None
 
     def __post_init__(self):
         if int(self.substeps) != self.substeps or self.substeps < 1:
             raise ValueError(f"substeps must be an integer >= 1, got {self.substeps}")
+        if self.dt is not None and not (np.isfinite(self.dt) and self.dt > 0):
+            raise ValueError(f"a subsystem's dt must be finite and > 0, got {self.dt}")
+        if self.dt is not None and self.substeps != 1:
+            raise ValueError("give a subsystem either substeps or its own dt, not both")
+
+    def for_step(self, H: float) -> "SubsystemMethod":
+        """This method with its own ``dt`` turned into sub-steps of the macro step ``H`` (none longer than ``dt``)."""
+        if self.dt is None:
+            return self
+        return SubsystemMethod(self.tableau, max(int(np.ceil(H / self.dt * (1 - 1e-12))), 1))
 
 
 def subsystem_method(method) -> SubsystemMethod:
@@ -112,10 +138,15 @@ class Partition:
     """The body and its items as separately stepped subsystems (see the module docstring)."""
 
     def __init__(self, system: System, *, primary: SubsystemMethod = SubsystemMethod(),
-                 equipment: SubsystemMethod = SubsystemMethod()):
+                 equipment: SubsystemMethod = SubsystemMethod(), power: bool = False):
         if not system.equipment:
             raise ValueError("co-simulation needs at least one item of equipment")
+        if primary.dt is not None or equipment.dt is not None:
+            raise ValueError("a partition's methods take substeps; resolve a method's own dt with "
+                             "SubsystemMethod.for_step(H)")
         self.system = system
+        self.power = bool(power)
+        extra = 1 if self.power else 0
         self.primary = PrimarySubsystem.of(system)
         self.items = tuple(EquipmentSubsystem.of(system, e.name) for e in system.equipment)
         self.primary_method = primary
@@ -125,20 +156,23 @@ class Partition:
         # plant layout inside z
         self.xp_slice = slice(0, 2 * self.m)
         self.wp_slice = slice(2 * self.m, 2 * self.m + 2)
-        off, slices = 2 * self.m + 2, []
+        self.primary_block = slice(0, 2 * self.m + 2 + extra)  # x_p, w_diss, w_in (, e_p)
+        off, slices, blocks = 2 * self.m + 2 + extra, [], []
         for it in self.items:
             slices.append((slice(off, off + it.nx), off + it.nx))  # (x_e, index of w_diss)
-            off += it.nx + 1
+            blocks.append(slice(off, off + it.nx + 1 + extra))  # x_e, w_diss (, e_i)
+            off += it.nx + 1 + extra
         self.item_slices = tuple(slices)
+        self.item_blocks = tuple(blocks)
         self.n_plant = off
         self._functions: dict = {}
 
     @classmethod
     def of(cls, system: System, *, primary: SubsystemMethod = SubsystemMethod(),
-           equipment: SubsystemMethod = SubsystemMethod()) -> "Partition":
+           equipment: SubsystemMethod = SubsystemMethod(), power: bool = False) -> "Partition":
         """The partition of ``system`` with these methods, built once for the last few used (systems are
         immutable), so that repeated runs reuse its compiled Functions."""
-        return _partition_of(system, primary, equipment)
+        return _partition_of(system, primary, equipment, bool(power))
 
     # -- sizes -----------------------------------------------------------------
     @property
@@ -172,7 +206,7 @@ class Partition:
 
     def _primary_step(self, nodes):
         m, nn = self.m, len(nodes)
-        xa, Wn = ca.SX.sym("xa_p", 2 * m + 2), ca.SX.sym("W_nodes", self.nW * nn)
+        xa, Wn = ca.SX.sym("xa_p", self.primary_block.stop), ca.SX.sym("W_nodes", self.nW * nn)
         tau, H = ca.SX.sym("tau", 3 * m), ca.SX.sym("H")
         model = self.system.primary
         tau_nodes_ = ca.reshape(tau, m, len(TAU_NODES))
@@ -180,8 +214,14 @@ class Partition:
         def ode(y, W, sigma):
             v = y[m:2 * m]
             tau_s = ca.mtimes(tau_nodes_, ca.DM(lagrange_weights(TAU_NODES, sigma)))
-            return ca.vertcat(self.primary.ode(y[:2 * m], tau_s, W), Kern.dissipated_power(model, v),
-                              ca.dot(tau_s, v) if m else 0)
+            rates = [self.primary.ode(y[:2 * m], tau_s, W), Kern.dissipated_power(model, v),
+                     ca.dot(tau_s, v) if m else 0]
+            if self.power:  # the input wrench against the body's own site twist (kin shares ode's ABA under cse)
+                Kb = self.primary.kin(y[:2 * m], tau_s, W)
+                rates.append(sum(ca.dot(W[WRENCH_SIZE * i:WRENCH_SIZE * (i + 1)],
+                                        Kb[KIN_SIZE * i + TWIST_SLICE.start:KIN_SIZE * i + TWIST_SLICE.stop])
+                                 for i in range(self.E)))
+            return ca.vertcat(*rates)
 
         out = _substepped(ode, self.primary_method, xa, ca.reshape(Wn, self.nW, nn), nodes, H)
         return ca.Function("primary_step", [xa, Wn, tau, H], [out])
@@ -192,11 +232,15 @@ class Partition:
 
     def _item_step(self, i, nodes):
         it, nn = self.items[i], len(nodes)
-        xa, Kn, H = ca.SX.sym("xa_e", it.nx + 1), ca.SX.sym("K_nodes", KIN_SIZE * nn), ca.SX.sym("H")
+        blk = self.item_blocks[i]
+        xa, Kn, H = ca.SX.sym("xa_e", blk.stop - blk.start), ca.SX.sym("K_nodes", KIN_SIZE * nn), ca.SX.sym("H")
 
         def ode(y, Kv, sigma):
             x = y[:it.nx]
-            return ca.vertcat(it.ode(x, Kv), it.equipment.dissipation(x))
+            rates = [it.ode(x, Kv), it.equipment.dissipation(x)]
+            if self.power:  # the item's own wrench (on the body) against its input twist
+                rates.append(-ca.dot(it.wrench(x, Kv), Kv[TWIST_SLICE]))
+            return ca.vertcat(*rates)
 
         out = _substepped(ode, self.equipment_method, xa, ca.reshape(Kn, KIN_SIZE, nn), nodes, H)
         return ca.Function(function_name(it.equipment.name, "step"), [xa, Kn, H], [out])
@@ -205,9 +249,10 @@ class Partition:
     def plant_state(self, x0) -> np.ndarray:
         """Packed plant part of ``z`` from an assembled state ``[q; v]`` (quadratures zero)."""
         q_p, v_p, parts = self.system.split_state(np.asarray(x0, float).reshape(-1))
-        out = [q_p, v_p, [0.0, 0.0]]
+        z = [0.0] * (1 + self.power)
+        out = [q_p, v_p, [0.0] + z]
         for xe in parts:
-            out += [xe, [0.0]]
+            out += [xe, z]
         return np.concatenate([np.asarray(a, float).reshape(-1) for a in out])
 
     def split(self, zp):
@@ -230,7 +275,14 @@ class Partition:
         w_diss = Zp[self.wp_slice.start] + sum(Zp[j] for _, j in self.item_slices)
         return w_diss, Zp[self.wp_slice.start + 1]
 
+    def coupling_energies(self, Zp):
+        """``(e_p, e_e)``: the energy through the couplings as the body and as the items see it (J, summed over
+        items), along the run; a ``power=True`` partition only."""
+        if not self.power:
+            raise ValueError("coupling energies need a partition built with power=True")
+        return Zp[self.primary_block.stop - 1], sum(Zp[b.stop - 1] for b in self.item_blocks)
+
 
 @lru_cache(maxsize=16)  # a System hashes by identity; bounded, so systems are not kept forever
-def _partition_of(system: System, primary: SubsystemMethod, equipment: SubsystemMethod) -> Partition:
-    return Partition(system, primary=primary, equipment=equipment)
+def _partition_of(system: System, primary: SubsystemMethod, equipment: SubsystemMethod, power: bool) -> Partition:
+    return Partition(system, primary=primary, equipment=equipment, power=power)

@@ -41,6 +41,7 @@ from equipoise.dynamics.records import KIN_SIZE
 from equipoise.results.trajectory import Trajectory
 from equipoise.integrate.time_grid import time_grid
 from equipoise.simulation.run import _columns, trajectory_from_states
+from equipoise.coupling.ecco import hermite, output_grid, resolve_step_control, run_controlled
 from equipoise.coupling.errors import CouplingDivergedError, CouplingNotConvergedError, diagnose
 from equipoise.coupling.interface import Partition, SubsystemMethod, subsystem_method, tau_nodes
 from equipoise.coupling.labels import resolve_scheme
@@ -198,7 +199,8 @@ def _cosim_input(tau, system: System, *, t_end: float, dt: float) -> InputLaw:
 def cosimulate(system: System, x0, *, t_end: float, dt: float, scheme: str | CouplingScheme = "implicit",
                tau=None, primary: str | ButcherTableau | SubsystemMethod = "rk4",
                equipment: str | ButcherTableau | SubsystemMethod = "rk4", partition: Partition | None = None,
-               functions: SystemFunctions | None = None, compile: bool | None = None) -> CosimResult:
+               functions: SystemFunctions | None = None, compile: bool | None = None,
+               step_control=None) -> CosimResult:
     """Co-simulate ``system`` from ``x0`` over ``[0, t_end]`` with macro step ``dt``, in two calls.
 
     ``scheme`` is a scheme label (``"zoh"``, ``"extrapolate1"``, ``"implicit2-c1"``, ...; see
@@ -216,12 +218,28 @@ def cosimulate(system: System, x0, *, t_end: float, dt: float, scheme: str | Cou
     controller.  Over each macro step the body sees the quadratic through the input at
     the step's start, middle and end (:data:`~.interface.TAU_NODES`), passed per step
     into the compiled loop: continuous across steps, third order in ``dt``.
+
+    ``step_control="ecco"`` (or an :class:`~.ecco.ECCO` with its options) sizes the macro
+    step by the energy residual of the couplings, ``dt`` being the first step (a constant
+    ``tau`` only; see :mod:`.ecco`); ``steps`` then also holds ``energy_residual`` (J),
+    ``energy_residual_ratio`` and ``macro_step`` (s).  A method with its own ``dt``
+    (``SubsystemMethod(dt=...)``) takes ``ceil(H / dt)`` sub-steps of the macro step ``H``
+    (with ECCO, of its largest step).  A partition built with ``power=True`` reports the
+    energy residual of fixed steps too.
     """
     scheme = resolve_scheme(scheme)
-    part = partition or Partition.of(system, primary=subsystem_method(primary),
-                                     equipment=subsystem_method(equipment))
+    control = resolve_step_control(step_control)
+    if not (np.isfinite(dt) and dt > 0):
+        raise InputError(f"dt must be finite and > 0, got {dt}")
+    H_sub = control.bounds(dt)[1] if control is not None else dt  # the largest macro step a sub-step divides
+    part = partition or Partition.of(system, primary=subsystem_method(primary).for_step(H_sub),
+                                     equipment=subsystem_method(equipment).for_step(H_sub),
+                                     power=control is not None)
     if part.system is not system:
         raise InputError("partition was built for another system")
+    if control is not None:
+        return _cosimulate_controlled(system, x0, part, scheme, control, t_end=t_end, dt=dt, tau=tau,
+                                      functions=functions, compile=compile)
     fns = functions or SystemFunctions.of(system)
     t = time_grid(t_end, dt)
     N = t.size - 1
@@ -254,6 +272,19 @@ def cosimulate(system: System, x0, *, t_end: float, dt: float, scheme: str | Cou
         diags.append(Dr)
     wall = _time.perf_counter() - wall
     Z, diag = np.hstack(cols), np.hstack(diags)
+    extra = {}
+    if part.power:
+        ep, ee = part.coupling_energies(Z[:part.n_plant])
+        extra = {"energy_residual": np.r_[0.0, np.diff(ep + ee)], "bond_energy_primary": np.r_[0.0, np.diff(ep)]}
+    return _result(system, part, scheme, fns, law, t, Z, diag, dt=dt, t_end=t_end, wall=wall,
+                   compiled=bool(run.compiled) if run is not None else False, extra_steps=extra)
+
+
+def _result(system, part, scheme, fns, law, t, Z, diag, *, dt, t_end, wall, compiled, extra_steps,
+            extra_solver=None, resample=None) -> CosimResult:
+    """The checked :class:`CosimResult` of packed states ``Z`` at communication points ``t``."""
+    N, t_steps = t.size - 1, t
+    tau_c = law.u_at(t[:1])[:, 0]
     X, res, energy = check_run(part, scheme, fns, t, Z, diag, tau_c, dt)
     tau_t = law.u_at(t)  # the torques at the communication points
     A, Wn = _outputs(part, scheme, Z, tau_c if law.kind == "constant" else tau_t)
@@ -262,8 +293,8 @@ def cosimulate(system: System, x0, *, t_end: float, dt: float, scheme: str | Cou
               "primary": {"tableau": part.primary_method.tableau.name, "substeps": part.primary_method.substeps},
               "equipment": {"tableau": part.equipment_method.tableau.name,
                             "substeps": part.equipment_method.substeps},
-              "compiled": bool(run.compiled) if run is not None else False,
-              "wall_time_s": wall, "wall_per_macro_step_us": 1e6 * wall / max(N, 1)}
+              "compiled": compiled, "wall_time_s": wall, "wall_per_macro_step_us": 1e6 * wall / max(N, 1),
+              **(extra_solver or {})}
     inc = np.r_[0.0, np.diff(res)]
     r = np.r_[0.0, diag[0]]
     coupling = {"interface_residual": {"max": float(r.max()), "mean": float(r[1:].mean()) if N else 0.0,
@@ -278,13 +309,55 @@ def cosimulate(system: System, x0, *, t_end: float, dt: float, scheme: str | Cou
                         "tau": law.constant.tolist() if law.kind == "constant" else law.kind},
             "input": law.record,
             "solver": solver, "energy": energy, "coupling": coupling}
+    if "energy_residual" in extra_steps:
+        er = np.asarray(extra_steps["energy_residual"], float)
+        coupling["energy_residual"] = {"max_abs_J": float(np.max(np.abs(er))), "sum_abs_J": float(np.sum(np.abs(er))),
+                                       "sum_J": float(np.sum(er))}
+    if resample is not None:  # onto a fixed output grid (see ecco.output_dt)
+        t, X, A, Wn, tau_t = resample(t, X, A, Wn)
     traj = trajectory_from_states(system, fns, t, X, tau_t, meta=meta, outputs=(A, Wn))
     if law.kind != "constant":
         add_torque_columns(traj, system, tau_t)
-    per_step = Trajectory(t, {"interface_residual": r, "energy_balance_error": res, "energy_error_increment": inc},
-                          {"interface_residual": "N", "energy_balance_error": "J", "energy_error_increment": "J"},
-                          {"scheme": scheme.label})
+    units = {"interface_residual": "N", "energy_balance_error": "J", "energy_error_increment": "J",
+             "energy_residual": "J", "energy_residual_ratio": "1", "bond_energy_primary": "J", "macro_step": "s"}
+    cols = {"interface_residual": r, "energy_balance_error": res, "energy_error_increment": inc, **extra_steps}
+    per_step = Trajectory(t_steps, cols, {k: units[k] for k in cols}, {"scheme": scheme.label})
     return CosimResult(traj, per_step)
+
+
+def _cosimulate_controlled(system, x0, part, scheme, control, *, t_end, dt, tau, functions, compile) -> CosimResult:
+    """:func:`cosimulate` with its macro step sized by :mod:`.ecco`."""
+    if not (np.isfinite(t_end) and t_end > 0):
+        raise InputError(f"t_end must be finite and > 0, got {t_end}")
+    fns = functions or SystemFunctions.of(system)
+    x0 = check_state(x0, system.nx)
+    law = _cosim_input(tau, system, t_end=float(t_end), dt=dt)
+    if law.kind != "constant":
+        raise InputError("energy step control (ECCO) takes a constant tau; a time-varying input needs fixed steps")
+    tau_c = law.constant.astype(float).reshape(-1)
+    W0, K0 = initial_exchange(part, x0, tau_c, scheme=scheme.label)
+    z = scheme.initial_state(part, x0, W0, K0)
+    n_b = min(scheme.degree, int(np.floor(t_end / dt + 1e-9)))
+    block = scheme.startup_block(part, n_b) if n_b else None
+    t, Z, diag, steps, compiled, wall = run_controlled(scheme, part, control, z, np.tile(tau_c, 3), t_end=t_end,
+                                                       dt=dt, block=block, compile=compile)
+    H = steps["macro_step"][1:]
+    extra_solver = {"step_control": {"name": "ecco", **{k: v for k, v in vars(control).items()}},
+                    "macro_step": {"first": dt, "min": float(H.min()) if H.size else dt,
+                                   "max": float(H.max()) if H.size else dt,
+                                   "bounds": list(control.bounds(dt))}}
+    resample = None
+    if control.output_dt is not None:
+        def resample(t, X, A, Wn):
+            to = output_grid(t_end, control.output_dt)
+            nq = system.nq
+            Q = hermite(t, X[:nq], X[nq:], to)
+            V = hermite(t, X[nq:], A, to)
+            Ai = np.vstack([np.interp(to, t, a) for a in A])
+            Wi = np.vstack([np.interp(to, t, w) for w in Wn])
+            return to, np.vstack([Q, V]), Ai, Wi, law.u_at(to)
+    return _result(system, part, scheme, fns, law, t, Z, diag, dt=dt, t_end=t_end, wall=wall, compiled=compiled,
+                   extra_steps=steps, extra_solver=extra_solver, resample=resample)
 
 
 class CosimMaster:
@@ -302,7 +375,8 @@ class CosimMaster:
                  equipment: str | ButcherTableau | SubsystemMethod = "rk4", t_end: float | None = None):
         if not (np.isfinite(dt) and dt > 0):
             raise InputError(f"dt must be finite and > 0, got {dt}")
-        self.part = Partition(system, primary=subsystem_method(primary), equipment=subsystem_method(equipment))
+        self.part = Partition(system, primary=subsystem_method(primary).for_step(dt),
+                              equipment=subsystem_method(equipment).for_step(dt))
         self.scheme, self.H = resolve_scheme(scheme), float(dt)
         if t_end is None and not is_constant(tau):
             raise InputError("CosimMaster needs t_end= with a time-varying tau (the input is sampled and "

@@ -165,7 +165,7 @@ def _views(scheme, part, z):
     d, nW, nK, h0 = scheme.depth, part.nW, part.nK, part.n_plant
     Wh = [z[h0 + j * nW:h0 + (j + 1) * nW] for j in range(d)]
     Kh = [z[h0 + d * nW + j * nK:h0 + d * nW + (j + 1) * nK] for j in range(d)]
-    return z[:part.wp_slice.stop], [z[s.start:j + 1] for s, j in part.item_slices], Wh, Kh
+    return z[part.primary_block], [z[b] for b in part.item_blocks], Wh, Kh
 
 
 def _function_name(scheme, what):
