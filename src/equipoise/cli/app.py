@@ -60,6 +60,20 @@ def simulate_cmd(
     degree: Optional[int] = typer.Option(None, "--degree", help="cosim: degree of the exchanged-signal polynomials"),
     ordering: Optional[str] = typer.Option(None, "--ordering", help="cosim (zoh, extrapolate): jacobi or gauss-seidel"),
     substeps: int = typer.Option(1, "--substeps", min=1, help="cosim: equipment internal steps per macro step"),
+    equipment_dt: Optional[float] = typer.Option(None, "--equipment-dt", help="cosim (multirate): the equipment's "
+                                                 "own step in s, ceil(H / it) RK4 sub-steps per macro step H "
+                                                 "(with ecco: of --dt-max); instead of --substeps"),
+    step_control: str = typer.Option("fixed", "--step-control", help="cosim: fixed (--dt is the macro step) or "
+                                     "ecco (the macro step sized by the couplings' energy residual; --dt is the "
+                                     "first step; constant torques only)"),
+    energy_rtol: Optional[float] = typer.Option(None, "--energy-rtol", help="ecco: energy residual per step "
+                                                "relative to the energy through the couplings (default 1e-3)"),
+    energy_atol: Optional[float] = typer.Option(None, "--energy-atol", help="ecco: absolute energy residual per "
+                                                "step in J (default 1e-9)"),
+    dt_min: Optional[float] = typer.Option(None, "--dt-min", help="ecco: smallest macro step in s (default --dt/100)"),
+    dt_max: Optional[float] = typer.Option(None, "--dt-max", help="ecco: largest macro step in s (default --dt*100)"),
+    output_dt: Optional[float] = typer.Option(None, "--output-dt", help="ecco: write trajectory.csv on this fixed "
+                                              "grid (cubic Hermite in the states; default: at the macro steps)"),
     tau_from: Optional[Path] = typer.Option(None, "--tau-from", metavar="FILE_OR_DIR",
                                             help="joint torques over time: a CSV/.sto with a time column and tau_<joint> "
                                             "(or <joint>) columns, or a run folder such as a prediction's (out/lift); "
@@ -90,13 +104,21 @@ def simulate_cmd(
                 raise UserError("--track, --rtol and --atol are not for --method cosim")
             run_cosim_simulate(resolve(target, case), t_end=t_end, dt=dt, scheme=scheme, degree=degree,
                                ordering=ordering, substeps=substeps, out=out, console=console,
-                               animation=animation, tau=tau())
+                               animation=animation, tau=tau(), equipment_dt=equipment_dt,
+                               step_control=step_control, energy_rtol=energy_rtol, energy_atol=energy_atol,
+                               dt_min=dt_min, dt_max=dt_max, output_dt=output_dt)
 
         return run_guarded(cosim)
     from equipoise.cli.simulate_cmd import run_simulate
+    from equipoise.cli.cosim_cmd import reject_cosim_options
 
-    run_guarded(lambda: run_simulate(resolve(target, case), t_end=t_end, dt=dt, method=method, out=out,
-                                     console=console, animation=animation, tau=tau(), rtol=rtol, atol=atol))
+    def plain():
+        reject_cosim_options(equipment_dt=equipment_dt, step_control=step_control, energy_rtol=energy_rtol,
+                             energy_atol=energy_atol, dt_min=dt_min, dt_max=dt_max, output_dt=output_dt)
+        run_simulate(resolve(target, case), t_end=t_end, dt=dt, method=method, out=out, console=console,
+                     animation=animation, tau=tau(), rtol=rtol, atol=atol)
+
+    run_guarded(plain)
 
 
 @app.command("demo")

@@ -63,31 +63,94 @@ def _schemes(specs, *, degree=None, ordering=None):
         raise UserError(str(exc)) from None
 
 
+ECCO_OPTIONS = {"energy_rtol": "--energy-rtol", "energy_atol": "--energy-atol", "dt_min": "--dt-min",
+                "dt_max": "--dt-max", "output_dt": "--output-dt"}
+
+
+def reject_cosim_options(**given) -> None:
+    """The co-simulation-only options, refused for the other methods."""
+    names = dict(ECCO_OPTIONS, equipment_dt="--equipment-dt")
+    used = [names[k] for k, v in given.items() if k in names and v is not None]
+    if given.get("step_control", "fixed") != "fixed":
+        used.insert(0, "--step-control")
+    if used:
+        raise UserError(f"{', '.join(used)} {'is' if len(used) == 1 else 'are'} for --method cosim only")
+
+
+def _step_control(step_control: str, **options):
+    """``None`` (fixed steps) or the :class:`~equipoise.coupling.ecco.ECCO` the flags ask for."""
+    from equipoise.coupling.ecco import ECCO
+
+    name = str(step_control).strip().lower()
+    if name not in ("fixed", "ecco"):
+        raise UserError(f"--step-control must be fixed or ecco, got '{step_control}'")
+    given = {k: v for k, v in options.items() if v is not None}
+    if name == "fixed":
+        if given:
+            raise UserError(f"{', '.join(ECCO_OPTIONS[k] for k in given)} need --step-control ecco")
+        return None
+    renamed = {"energy_rtol": "rtol", "energy_atol": "atol"}
+    try:
+        return ECCO(**{renamed.get(k, k): float(v) for k, v in given.items()})
+    except ValueError as exc:  # the option's own message, with the flag's name
+        msg = str(exc)
+        for k, flag in ECCO_OPTIONS.items():
+            msg = msg.replace(f"ECCO: {renamed.get(k, k)} ", f"{flag} ")
+        raise UserError(msg) from None
+
+
 def run_cosim_simulate(target: Target, *, t_end, dt, scheme: str, degree, ordering, substeps: int, out: Path,
-                       console: Console, animation: bool = True, tau=None):
-    """One co-simulation run: the monolithic run's files plus ``coupling.csv`` (per-step residual, energy)."""
+                       console: Console, animation: bool = True, tau=None, equipment_dt=None,
+                       step_control: str = "fixed", energy_rtol=None, energy_atol=None, dt_min=None, dt_max=None,
+                       output_dt=None):
+    """One co-simulation run: the monolithic run's files plus ``coupling.csv`` (per-step residual, energy; with
+    ECCO the macro step too) and, when the energy residual is computed, ``energy_residual.png``."""
     from equipoise.coupling import SubsystemMethod, cosimulate
+    from equipoise.report.cosim_plots import plot_energy_residual
+    from equipoise.report.plots import save_figure
     from equipoise.report.rundir import write_run_files
     from equipoise.results.runfolder import run_folder
     from equipoise.cli.simulate_cmd import DEFAULT_DT
 
     sch = _schemes([scheme], degree=degree, ordering=ordering)[0]
     _check_substeps(substeps)
+    if equipment_dt is not None and substeps != 1:
+        raise UserError("give --substeps or --equipment-dt, not both")
+    if equipment_dt is not None and not (math.isfinite(equipment_dt) and equipment_dt > 0):
+        raise UserError(f"--equipment-dt must be finite and > 0, got {equipment_dt}")
+    control = _step_control(step_control, energy_rtol=energy_rtol, energy_atol=energy_atol, dt_min=dt_min,
+                            dt_max=dt_max, output_dt=output_dt)
     preflight(target, out)
     t_end = target.t_end if t_end is None else t_end
     dt = (target.dt or DEFAULT_DT) if dt is None else dt
-    res = cosimulate(target.system, target.x0, t_end=t_end, dt=dt, scheme=sch,
-                     equipment=SubsystemMethod(substeps=substeps), tau=target.tau if tau is None else tau)
+    if equipment_dt is not None:
+        H = control.bounds(dt)[1] if control is not None else dt
+        _check_substeps(math.ceil(H / equipment_dt * (1 - 1e-12)))
+    method = SubsystemMethod(dt=equipment_dt) if equipment_dt is not None else SubsystemMethod(substeps=substeps)
+    res = cosimulate(target.system, target.x0, t_end=t_end, dt=dt, scheme=sch, equipment=method,
+                     tau=target.tau if tau is None else tau, step_control=control)
     traj = res.trajectory
     traj.meta["target"] = target.record()
+
+    def plots(where: Path) -> dict:
+        if "energy_residual" not in res.steps:
+            return {}
+        return {"energy_residual_png": save_figure(plot_energy_residual(res.steps, title=f"{target.label}: "
+                                                                        f"{sch.label}"), where / "energy_residual.png")}
+
     with run_folder(out) as tmp:  # the run and its coupling.csv: one unit
         res.steps.to_csv(tmp / "coupling.csv")
         files = write_run_files(traj, tmp, system=target.system, animation=animation,
-                                extra={"coupling_steps_csv": "coupling.csv"})
+                                extra={"coupling_steps_csv": "coupling.csv"}, plots=plots)
     files = {k: out / p.relative_to(tmp) for k, p in files.items()}
     c, e = traj.meta["coupling"], traj.meta["energy"]
-    console.print(f"[green]{target.label}[/green] ({sch.label}, H = {dt:g} s): {len(traj)} samples, max interface "
-                  f"residual {c['interface_residual']['max']:.2e}, energy balance error "
+    steps = f"H = {dt:g} s" if control is None else \
+        f"ECCO, {len(res.steps) - 1} macro steps of {traj.meta['solver']['macro_step']['min']:.3g} to " \
+        f"{traj.meta['solver']['macro_step']['max']:.3g} s"
+    residual = (f", energy residual max {c['energy_residual']['max_abs_J']:.2e} J per step"
+                if "energy_residual" in c else "")
+    console.print(f"[green]{target.label}[/green] ({sch.label}, {steps}): {len(traj)} samples, max interface "
+                  f"residual {c['interface_residual']['max']:.2e}{residual}, energy balance error "
                   f"{e['max_abs_balance_error_J']:.2e} J; wrote {files['trajectory'].parent}/")
     console.print(f"report: {files['report']}", soft_wrap=True, highlight=False)
     return res

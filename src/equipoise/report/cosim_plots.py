@@ -40,3 +40,35 @@ def plot_stability(rows: Sequence[dict], *, h_min: float, title: str = "") -> "F
     fig.suptitle(title or "stability limits")
     fig.tight_layout()
     return fig
+
+
+def plot_energy_residual(steps, *, title: str = "") -> "Figure":
+    """The energy residual of each macro step (J, |δE|, log scale) and, when it adapts, the macro step against time.
+
+    ``steps`` is a co-simulation's per-step record (``coupling.csv``): ``energy_residual`` and, from an
+    energy-controlled run, ``macro_step`` and ``energy_residual_ratio`` (the residual over its tolerance).
+    """
+    t = np.asarray(steps.time, float)
+    er = np.abs(np.asarray(steps["energy_residual"], float))
+    adaptive = "macro_step" in steps
+    fig = new_figure(figsize=(7.5, 5.6 if adaptive else 3.4))
+    axes = fig.subplots(2 if adaptive else 1, 1, sharex=True, squeeze=False)[:, 0]
+    ax = axes[0]
+    ax.semilogy(t[1:], np.where(er[1:] > 0, er[1:], np.nan), ".", ms=2.5, color=PALETTE[0], label="|δE| per step")
+    ax.set_ylabel("energy residual [J]")
+    ax.grid(alpha=0.3, which="both")
+    if adaptive:
+        ratio = np.asarray(steps["energy_residual_ratio"], float)
+        ax2 = ax.twinx()
+        ax2.semilogy(t[1:], np.where(ratio[1:] > 0, ratio[1:], np.nan), "-", lw=0.6, color=PALETTE[1],
+                     label="|δE| / tolerance")
+        ax2.axhline(1.0, color=PALETTE[1], ls="--", lw=0.8)
+        ax2.set_ylabel("residual / tolerance")
+        H = np.asarray(steps["macro_step"], float)
+        axes[1].semilogy(t[1:], H[1:], "-", color=PALETTE[2])
+        axes[1].set_ylabel("macro step [s]")
+        axes[1].grid(alpha=0.3, which="both")
+    axes[-1].set_xlabel("t [s]")
+    fig.suptitle(title or "energy residual of the couplings")
+    fig.tight_layout()
+    return fig

@@ -219,7 +219,8 @@ def run_sections(traj: Trajectory, files: Mapping[str, Path], *, extra: Mapping 
     sections.append(Section("Key numbers", numbers))
     captions = {"coordinates_png": "coordinates and rates against time",
                 "wrenches_png": "the equipment's wrench on the body (world axes, moment about the site)",
-                "torques_png": "joint torques"}
+                "torques_png": "joint torques",
+                "energy_residual_png": "co-simulation: the energy residual of the couplings per macro step"}
     figs = [Image(files[k], c) for k, c in captions.items() if k in files]
     if figs:
         sections.append(Section("Figures", figs))
