@@ -31,6 +31,31 @@ def test_simulate_cosim_writes_the_monolithic_files(tmp_path):
     assert len(steps) == len(b)
 
 
+def test_simulate_cosim_ecco_writes_the_energy_residual(tmp_path):
+    out = tmp_path / "ecco"
+    r = runner.invoke(app, ["simulate", "two-link-smd", "--case", "horizontal", "--t-end", "0.2", "--no-animation",
+                            "--method", "cosim", "--step-control", "ecco", "--energy-rtol", "1e-5", "--dt", "0.001",
+                            "--equipment-dt", "0.0005", "--dt-max", "0.002", "--output-dt", "0.01", "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    steps = Trajectory.from_csv(out / "coupling.csv")
+    assert {"energy_residual", "energy_residual_ratio", "macro_step"} <= set(steps.names)
+    assert np.isclose(steps.time[-1], 0.2) and len(Trajectory.from_csv(out / "trajectory.csv")) == 21
+    s = json.loads((out / "summary.json").read_text())
+    assert s["solver"]["step_control"]["rtol"] == 1e-5 and s["solver"]["equipment"]["substeps"] == 4
+    assert (out / "energy_residual.png").stat().st_size > 1000
+
+
+def test_simulate_cosim_ecco_options_are_checked(tmp_path):
+    base = ["simulate", "two-link-smd", "--t-end", "0.1", "--no-animation", "--out", str(tmp_path / "z")]
+    for extra, words in ((["--method", "cosim", "--dt-max", "0.01"], "--step-control ecco"),
+                         (["--dt-min", "0.01"], "--method cosim only"),
+                         (["--method", "cosim", "--step-control", "ecco", "--energy-rtol", "-1"], "--energy-rtol"),
+                         (["--method", "cosim", "--substeps", "2", "--equipment-dt", "1e-4"], "not both")):
+        r = runner.invoke(app, base + extra)
+        assert r.exit_code == 2 and words in r.output, (extra, r.output)
+    assert not (tmp_path / "z").exists()
+
+
 def test_simulate_cosim_divergence_exits_1_and_writes_nothing(tmp_path):
     out = tmp_path / "x"
     r = runner.invoke(app, ["simulate", "two-link-smd", "--method", "cosim", "--scheme", "extrapolate1",

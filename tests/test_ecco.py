@@ -154,6 +154,8 @@ def test_ecco_bad_input():
         cosimulate(system, x0, t_end=T, dt=1e-3, step_control="ecco", tau=lambda t: [np.sin(t)])
     with pytest.raises(InputError, match="rtol"):
         ECCO(rtol=-1.0)
+    with pytest.raises(InputError, match="dt_max"):
+        cosimulate(system, x0, t_end=T, dt=1e-3, step_control="ecco", equipment=SubsystemMethod(dt=1e-4))
     with pytest.raises(InputError, match="dt_min"):
         ECCO(dt_min=1.0, dt_max=0.1).bounds(1e-3)
     with pytest.raises(InputError, match="step_control"):

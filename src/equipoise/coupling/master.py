@@ -231,6 +231,10 @@ def cosimulate(system: System, x0, *, t_end: float, dt: float, scheme: str | Cou
     control = resolve_step_control(step_control)
     if not (np.isfinite(dt) and dt > 0):
         raise InputError(f"dt must be finite and > 0, got {dt}")
+    if control is not None and control.dt_max is None and partition is None and any(
+            isinstance(m, SubsystemMethod) and m.dt is not None for m in (primary, equipment)):
+        raise InputError("with a subsystem's own dt, energy step control needs dt_max (the sub-steps, "
+                         "ceil(dt_max / dt), are unrolled in the compiled step)")
     H_sub = control.bounds(dt)[1] if control is not None else dt  # the largest macro step a sub-step divides
     part = partition or Partition.of(system, primary=subsystem_method(primary).for_step(H_sub),
                                      equipment=subsystem_method(equipment).for_step(H_sub),
