@@ -136,11 +136,13 @@ def _energies(part: Partition, z):
     return z[part.primary_block.stop - 1], sum(z[b.stop - 1] for b in part.item_blocks)
 
 
-def _controlled_step(scheme: CouplingScheme, part: Partition, control: ECCO, dt_min: float, dt_max: float):
-    """``(y, tau, t_end) -> y_next``: one controlled macro step (identity once ``t_end`` is reached)."""
+def _controlled_step(scheme: CouplingScheme, part: Partition, control: ECCO):
+    """``(y, u = [tau; rtol; atol; dt_min; dt_max], t_end) -> y_next``: one controlled macro step (identity once
+    ``t_end`` is reached).  The tolerances and bounds are inputs, so one compiled loop serves them all."""
     f = scheme.macro_step(part)
-    nz = f.size1_in(0)
-    y, tau, t_end = ca.SX.sym("y", nz + len(_EXTRA)), ca.SX.sym("tau", f.size1_in(1)), ca.SX.sym("t_end")
+    nz, ntau = f.size1_in(0), f.size1_in(1)
+    y, u, t_end = ca.SX.sym("y", nz + len(_EXTRA)), ca.SX.sym("u", ntau + 4), ca.SX.sym("t_end")
+    tau, rtol, atol, dt_min, dt_max = u[:ntau], u[ntau], u[ntau + 1], u[ntau + 2], u[ntau + 3]
     z = y[:nz]
     t, H_prev, H_next, eps_prev = y[nz + 2], y[nz + 3], y[nz + 4], y[nz + 5]
     rem = t_end - t
@@ -152,20 +154,20 @@ def _controlled_step(scheme: CouplingScheme, part: Partition, control: ECCO, dt_
     (ep0, ee0), (ep1, ee1) = _energies(part, z), _energies(part, z1)
     dEp, dEe = ep1 - ep0, ee1 - ee0
     dE = dEp + dEe
-    eps = ca.fabs(dE) / (control.atol + control.rtol * ca.fmax(ca.fabs(dEp), ca.fabs(dEe)))
+    eps = ca.fabs(dE) / (atol + rtol * ca.fmax(ca.fabs(dEp), ca.fabs(dEe)))
     e, e_prev = ca.fmax(eps, _EPS_FLOOR), ca.fmax(eps_prev, _EPS_FLOOR)
     factor = control.safety * e ** (-control.k_i) * (e_prev / e) ** control.k_p
     factor = ca.fmin(ca.fmax(factor, control.min_factor), control.max_factor)
     H_new = ca.fmin(ca.fmax(H * factor, dt_min), dt_max)
     y1 = ca.vertcat(z1, diag, t + H, H, H_new, eps, dE, dEp)
     y_next = ca.if_else(done, y, y1)
-    return ca.Function(f"{f.name()}_ecco", [y, tau, t_end], [y_next], {"cse": True})
+    return ca.Function(f"{f.name()}_ecco", [y, u, t_end], [y_next], {"cse": True})
 
 
-def _loop(scheme, part, control, dt_min, dt_max, compile):
-    key = (scheme.cache_key, "ecco", control, dt_min, dt_max, compile)
-    return part.cached(key, lambda: make_run(_controlled_step(scheme, part, control, dt_min, dt_max),
-                                             compile=compile))
+def _loop(scheme, part, control, compile):
+    gains = (control.safety, control.k_i, control.k_p, control.min_factor, control.max_factor)
+    return part.cached((scheme.cache_key, "ecco", gains, compile),
+                       lambda: make_run(_controlled_step(scheme, part, control), compile=compile))
 
 
 def run_controlled(scheme: CouplingScheme, part: Partition, control: ECCO, z0, tau3, *, t_end: float, dt: float,
@@ -188,7 +190,8 @@ def run_controlled(scheme: CouplingScheme, part: Partition, control: ECCO, z0, t
         eps = np.abs(dE) / (control.atol + control.rtol * np.maximum(np.abs(dEp), np.abs(dEe)))
         tb = dt * np.arange(1, n_b + 1)
         cols.append(np.vstack([Zb, Db, tb, np.full(n_b, dt), np.full(n_b, dt), eps, dE, dEp]))
-    run = _loop(scheme, part, control, dt_min, dt_max, compile)
+    run = _loop(scheme, part, control, compile)
+    u = np.r_[tau3, control.rtol, control.atol, dt_min, dt_max]
     y, taken = cols[-1][:, -1], 0
     while y[nz + 2] < t_end * (1 - 1e-13):
         if taken >= control.max_steps:
@@ -196,9 +199,9 @@ def run_controlled(scheme: CouplingScheme, part: Partition, control: ECCO, z0, t
                            f"(at t = {y[nz + 2]:.6g} s, step {y[nz + 3]:.3g} s); loosen rtol/atol or raise dt_min")
         n = int(min(max(1.25 * (t_end - y[nz + 2]) / max(y[nz + 4], dt_min) + 8, 16), control.max_steps - taken + 1))
         try:
-            Y = run(y, tau3, t_end, n, where=f"{scheme.label} (ECCO)")
+            Y = run(y, u, t_end, n, where=f"{scheme.label} (ECCO)")
         except NonFiniteStateError:  # rerun this chunk in the VM to keep the non-finite column for the diagnosis
-            Y = np.asarray(run.step.mapaccum(n)(y, tau3, t_end), float)
+            Y = np.asarray(run.step.mapaccum(n)(y, u, t_end), float)
             bad = int(np.argmax(~np.all(np.isfinite(Y), axis=0)))
             cols.append(Y[:, :bad + 1])
             break
