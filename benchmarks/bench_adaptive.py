@@ -1,10 +1,11 @@
 """Fixed-step implicit, ECCO and multirate co-simulation at equal accuracy (1e-6 over 3 s), side by side.
 
-For each case, each stepping is set to the cheapest setting on its ladder that keeps the max error
+Cases: the thesis's three (two-link-smd), the thesis's arm with a 1e5 N/m item, and the two-mass
+oscillator.  For each case, each stepping is set to the cheapest setting on its ladder that keeps the max error
 (rad and m, every coordinate) within the target against the reference (CVODES, rtol 1e-12, sampled
 every 0.1 ms, so its interpolation onto a run's macro steps is far below the target):
 
-* fixed: ``implicit`` (implicit3-c1), the largest macro step H on a 2^(1/4) ladder;
+* fixed: ``implicit`` (implicit3-c1), the largest macro step H = 3 s / n on a 2^(1/4) ladder of n;
 * ECCO: ``implicit`` with the energy step control, the loosest rtol on a 10^(1/2) ladder (atol 1e-12 J,
   first step 1 ms, reported at its macro steps);
 * multirate: ``implicit`` with the item's RK4 sub-stepped k = 2, 4, 8 times, the largest H.
@@ -28,6 +29,7 @@ from equipoise.cases.oscillator import two_mass_oscillator
 from equipoise.coupling import CouplingError, Partition, SubsystemMethod, cosimulate
 from equipoise.coupling.ecco import ECCO
 from equipoise.results.compare import compare
+from equipoise.studies.cosim import smd_variant
 
 TARGET, T_END = 1e-6, 3.0
 
@@ -37,6 +39,9 @@ def cases(quick: bool):
     for v in (("horizontal",) if quick else ("vertical", "intermediate", "horizontal")):
         c = get_case("two-link-smd", v)
         out.append((f"two-link-smd {v}", c.system, c.x0, ["theta1", "theta2", "smd.r"]))
+    stiff = smd_variant(mass=0.2, k=1e5)  # the thesis's SMD on a 1e5 N/m spring, same damping ratio
+    out.append(("two-link-smd intermediate, k = 1e5 N/m", stiff, stiff.initial_state([-np.pi / 4, 0.0]),
+                ["theta1", "theta2", "smd.r"]))
     s, x0 = two_mass_oscillator()
     out.append(("two-mass oscillator", s, x0, ["x1", "m2.r"]))
     return out
@@ -47,15 +52,16 @@ def error(run, ref, names) -> float:
 
 
 def ladder_fixed(system, x0, ref, names, part, H_top):
-    """The largest H (from H_top down a 2^(1/4) ladder) meeting the target; None if none does."""
-    H = H_top
+    """The largest H = T/n (n from T/H_top up a 2^(1/4) ladder) meeting the target; None if none does."""
+    n = T_END / H_top
     for _ in range(32):
+        H = T_END / round(n)
         try:
             if error(cosimulate(system, x0, t_end=T_END, dt=H, partition=part), ref, names) <= TARGET:
                 return H
         except CouplingError:
             pass
-        H /= 2 ** 0.25
+        n *= 2 ** 0.25
     return None
 
 
@@ -83,7 +89,8 @@ def timed(fn, repeats):
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--quick", action="store_true", help="the horizontal thesis case and the oscillator only")
+    ap.add_argument("--quick", action="store_true", help="the horizontal thesis case, the stiff item and the "
+                                                         "oscillator only")
     ap.add_argument("--repeats", type=int, default=5)
     a = ap.parse_args()
     print(f"target {TARGET:g} over {T_END:g} s; load average {os.getloadavg()}")

@@ -197,7 +197,9 @@ def run_controlled(scheme: CouplingScheme, part: Partition, control: ECCO, z0, t
         if taken >= control.max_steps:
             raise RunError(f"ECCO: more than {control.max_steps} macro steps before t = {t_end:g} s "
                            f"(at t = {y[nz + 2]:.6g} s, step {y[nz + 3]:.3g} s); loosen rtol/atol or raise dt_min")
-        n = int(min(max(1.25 * (t_end - y[nz + 2]) / max(y[nz + 4], dt_min) + 8, 16), control.max_steps - taken + 1))
+        # undershoot: steps past t_end are identities that still cost a step
+        n = int(min(max(0.8 * (t_end - y[nz + 2]) / max(y[nz + 4], dt_min) + 4, 8), 4096,
+                    control.max_steps - taken + 1))
         try:
             Y = run(y, u, t_end, n, where=f"{scheme.label} (ECCO)")
         except NonFiniteStateError:  # rerun this chunk in the VM to keep the non-finite column for the diagnosis
