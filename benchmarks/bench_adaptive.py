@@ -7,7 +7,7 @@ every 0.1 ms, so its interpolation onto a run's macro steps is far below the tar
 
 * fixed: ``implicit`` (implicit3-c1), the largest macro step H = 3 s / n on a 2^(1/4) ladder of n;
 * ECCO: ``implicit`` with the energy step control, the loosest rtol on a 10^(1/2) ladder (atol 1e-12 J,
-  first step 1 ms, reported at its macro steps);
+  first step 0.1 ms (its first p steps are the startup block's, at that step), reported at its macro steps);
 * multirate: ``implicit`` with the item's RK4 sub-stepped k = 2, 4, 8 times, the largest H.
 
 Then the chosen runs are timed interleaved (the public ``cosimulate`` call on a built partition, so no
@@ -69,7 +69,7 @@ def ladder_ecco(system, x0, ref, names, part):
     for k in range(4, 22):
         ctl = ECCO(rtol=10 ** (-k / 2), atol=1e-12)
         try:
-            if error(cosimulate(system, x0, t_end=T_END, dt=1e-3, partition=part, step_control=ctl),
+            if error(cosimulate(system, x0, t_end=T_END, dt=1e-4, partition=part, step_control=ctl),
                      ref, names) <= TARGET:
                 return ctl
         except CouplingError:
@@ -107,7 +107,7 @@ def main():
         ctl = ladder_ecco(system, x0, ref, names, ppart)
         if ctl:
             configs.append(("ECCO implicit", f"rtol = {ctl.rtol:.2g}", lambda c=ctl, p=ppart: cosimulate(
-                system, x0, t_end=T_END, dt=1e-3, partition=p, step_control=c)))
+                system, x0, t_end=T_END, dt=1e-4, partition=p, step_control=c)))
         for k in (2, 4, 8):
             mpart = Partition(system, equipment=SubsystemMethod(substeps=k))
             Hk = ladder_fixed(system, x0, ref, names, mpart, 2e-2)
@@ -129,7 +129,7 @@ def main():
         if not configs:
             rows.append((label, "none", "-", 0, float("nan"), 0, 0, 0))
     print(f"load average after {os.getloadavg()}")
-    head = ("case", "stepping", "setting", "macro steps", "max error", "CPU ms", "wall ms", "loop ms")
+    head = ("case", "stepping", "setting", "macro steps", "max error", "CPU ms", "wall ms", "loop ms (last run)")
     print("| " + " | ".join(head) + " |")
     print("|" + "---|" * len(head))
     for r in rows:

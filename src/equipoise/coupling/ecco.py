@@ -192,13 +192,15 @@ def run_controlled(scheme: CouplingScheme, part: Partition, control: ECCO, z0, t
         cols.append(np.vstack([Zb, Db, tb, np.full(n_b, dt), np.full(n_b, dt), eps, dE, dEp]))
     run = _loop(scheme, part, control, compile)
     u = np.r_[tau3, control.rtol, control.atol, dt_min, dt_max]
-    y, taken = cols[-1][:, -1], 0
+    y, taken, n_start = cols[-1][:, -1], 0, cols[-1].shape[1] - 1 if len(cols) > 1 else 0
     while y[nz + 2] < t_end * (1 - 1e-13):
         if taken >= control.max_steps:
             raise RunError(f"ECCO: more than {control.max_steps} macro steps before t = {t_end:g} s "
                            f"(at t = {y[nz + 2]:.6g} s, step {y[nz + 3]:.3g} s); loosen rtol/atol or raise dt_min")
-        # undershoot: steps past t_end are identities that still cost a step
-        n = int(min(max(0.8 * (t_end - y[nz + 2]) / max(y[nz + 4], dt_min) + 4, 8), 4096,
+        # undershoot: steps past t_end are identities that still cost a step; the first chunk is short
+        # (the step grows from dt), later ones follow the mean step so far
+        H_est = max(y[nz + 4], y[nz + 2] / max(taken + n_start, 1), dt_min)
+        n = int(min(max(0.8 * (t_end - y[nz + 2]) / H_est + 4, 8), 64 if taken == 0 else 4096,
                     control.max_steps - taken + 1))
         try:
             Y = run(y, u, t_end, n, where=f"{scheme.label} (ECCO)")
