@@ -50,7 +50,8 @@ def test_simulate_cosim_ecco_options_are_checked(tmp_path):
     for extra, words in ((["--method", "cosim", "--dt-max", "0.01"], "--step-control ecco"),
                          (["--dt-min", "0.01"], "--method cosim only"),
                          (["--method", "cosim", "--step-control", "ecco", "--energy-rtol", "-1"], "--energy-rtol"),
-                         (["--method", "cosim", "--substeps", "2", "--equipment-dt", "1e-4"], "not both")):
+                         (["--method", "cosim", "--substeps", "2", "--equipment-dt", "1e-4"], "not both"),
+                         (["--method", "cosim", "--step-control", "ecco", "--equipment-dt", "1e-4"], "--dt-max")):
         r = runner.invoke(app, base + extra)
         assert r.exit_code == 2 and words in r.output, (extra, r.output)
     assert not (tmp_path / "z").exists()

@@ -62,7 +62,8 @@ def simulate_cmd(
     substeps: int = typer.Option(1, "--substeps", min=1, help="cosim: equipment internal steps per macro step"),
     equipment_dt: Optional[float] = typer.Option(None, "--equipment-dt", help="cosim (multirate): the equipment's "
                                                  "own step in s, ceil(H / it) RK4 sub-steps per macro step H "
-                                                 "(with ecco: of --dt-max); instead of --substeps"),
+                                                 "(with ecco: of --dt-max, which it then needs); instead of "
+                                                 "--substeps"),
     step_control: str = typer.Option("fixed", "--step-control", help="cosim: fixed (--dt is the macro step) or "
                                      "ecco (the macro step sized by the couplings' energy residual; --dt is the "
                                      "first step; constant torques only)"),

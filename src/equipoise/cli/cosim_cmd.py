@@ -120,6 +120,9 @@ def run_cosim_simulate(target: Target, *, t_end, dt, scheme: str, degree, orderi
         raise UserError(f"--equipment-dt must be finite and > 0, got {equipment_dt}")
     control = _step_control(step_control, energy_rtol=energy_rtol, energy_atol=energy_atol, dt_min=dt_min,
                             dt_max=dt_max, output_dt=output_dt)
+    if equipment_dt is not None and control is not None and dt_max is None:
+        raise UserError("--equipment-dt with --step-control ecco needs --dt-max (the sub-steps, "
+                        "ceil(dt-max / equipment-dt), are unrolled in the compiled step)")
     preflight(target, out)
     t_end = target.t_end if t_end is None else t_end
     dt = (target.dt or DEFAULT_DT) if dt is None else dt
