@@ -118,7 +118,7 @@ def test_ecco_meets_its_tolerance_and_converges_to_the_reference(arm):
     system, x0 = arm
     ref = _ref(system, x0, 1e-3, t_end=1.0)
     errors, steps = [], []
-    for rtol in (1e-3, 1e-4, 1e-5):
+    for rtol in (1e-5, 1e-6, 1e-7):
         run = cosimulate(system, x0, t_end=1.0, dt=1e-3, step_control=ECCO(rtol=rtol, atol=1e-12))
         ratio = run.steps["energy_residual_ratio"][1:]
         assert np.median(ratio) < 1.0 and np.quantile(ratio, 0.9) < 2.0, rtol  # the controller holds it
@@ -127,8 +127,17 @@ def test_ecco_meets_its_tolerance_and_converges_to_the_reference(arm):
         H = run.steps["macro_step"][1:]
         assert H.max() / H.min() > 2  # the step does adapt
     assert steps[0] < steps[1] < steps[2]
-    assert errors[0] > 3 * errors[1] > 9 * errors[2]
-    assert errors[2] < 1e-5
+    assert errors[0] > 5 * errors[1] > 25 * errors[2]
+    assert errors[2] < 1e-7
+
+
+def test_the_papers_step_scale_also_converges(arm):
+    """``scale="step"`` (rtol relative to the energy through the bond over the step, the paper's)."""
+    system, x0 = arm
+    ref = _ref(system, x0, 1e-3)
+    err = [compare(cosimulate(system, x0, t_end=T, dt=1e-4, step_control=ECCO(rtol=r, atol=1e-12, scale="step"))
+                   .trajectory, ref, ["theta1", "theta2"]).max_abs_error() for r in (1e-5, 1e-7)]
+    assert err[1] < err[0] / 10 and err[1] < 1e-7
 
 
 def test_ecco_pinned_to_one_step_is_the_fixed_step_run(arm):
@@ -154,6 +163,8 @@ def test_ecco_bad_input():
         cosimulate(system, x0, t_end=T, dt=1e-3, step_control="ecco", tau=lambda t: [np.sin(t)])
     with pytest.raises(InputError, match="rtol"):
         ECCO(rtol=-1.0)
+    with pytest.raises(InputError, match="scale"):
+        ECCO(scale="energy")
     with pytest.raises(InputError, match="dt_max"):
         cosimulate(system, x0, t_end=T, dt=1e-3, step_control="ecco", equipment=SubsystemMethod(dt=1e-4))
     with pytest.raises(InputError, match="dt_min"):
