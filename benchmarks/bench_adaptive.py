@@ -6,7 +6,7 @@ oscillator.  For each case, each stepping is set to the cheapest setting on its 
 every 0.1 ms, so its interpolation onto a run's macro steps is far below the target):
 
 * fixed: ``implicit`` (implicit3-c1), the largest macro step H = 3 s / n on a 2^(1/4) ladder of n;
-* ECCO: ``implicit`` with the energy step control, the loosest rtol on a 10^(1/2) ladder (atol 1e-12 J,
+* ECCO: ``implicit`` with the energy step control, the loosest rtol on a 10^(1/4) ladder (atol 1e-12 J,
   first step 0.1 ms (its first p steps are the startup block's, at that step), reported at its macro steps);
 * multirate: ``implicit`` with the item's RK4 sub-stepped k = 2, 4, 8 times, the largest H.
 
@@ -66,8 +66,8 @@ def ladder_fixed(system, x0, ref, names, part, H_top):
 
 
 def ladder_ecco(system, x0, ref, names, part):
-    for k in range(4, 22):
-        ctl = ECCO(rtol=10 ** (-k / 2), atol=1e-12)
+    for k in range(8, 44):
+        ctl = ECCO(rtol=10 ** (-k / 4), atol=1e-12)
         try:
             if error(cosimulate(system, x0, t_end=T_END, dt=1e-4, partition=part, step_control=ctl),
                      ref, names) <= TARGET:

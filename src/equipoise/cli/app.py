@@ -68,7 +68,7 @@ def simulate_cmd(
                                      "ecco (the macro step sized by the couplings' energy residual; --dt is the "
                                      "first step; constant torques only)"),
     energy_rtol: Optional[float] = typer.Option(None, "--energy-rtol", help="ecco: energy residual per step "
-                                                "relative to the energy through the couplings (default 1e-3)"),
+                                                "relative to the couplings' peak power × the step (default 1e-3)"),
     energy_atol: Optional[float] = typer.Option(None, "--energy-atol", help="ecco: absolute energy residual per "
                                                 "step in J (default 1e-9)"),
     dt_min: Optional[float] = typer.Option(None, "--dt-min", help="ecco: smallest macro step in s (default --dt/100)"),
