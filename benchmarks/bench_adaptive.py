@@ -6,7 +6,7 @@ oscillator.  For each case, each stepping is set to the cheapest setting on its 
 every 0.1 ms, so its interpolation onto a run's macro steps is far below the target):
 
 * fixed: ``implicit`` (implicit3-c1), the largest macro step H = 3 s / n on a 2^(1/4) ladder of n;
-* ECCO: ``implicit`` with the energy step control, the loosest rtol on a 10^(1/4) ladder (atol 1e-12 J,
+* ECCO: ``implicit`` with the energy step control (both scales, ``peak`` and the paper's ``step``), the loosest rtol on a 10^(1/4) ladder (atol 1e-12 J,
   first step 0.1 ms (its first p steps are the startup block's, at that step), reported at its macro steps);
 * multirate: ``implicit`` with the item's RK4 sub-stepped k = 2, 4, 8 times, the largest H.
 
@@ -65,9 +65,9 @@ def ladder_fixed(system, x0, ref, names, part, H_top):
     return None
 
 
-def ladder_ecco(system, x0, ref, names, part):
+def ladder_ecco(system, x0, ref, names, part, scale):
     for k in range(8, 44):
-        ctl = ECCO(rtol=10 ** (-k / 4), atol=1e-12)
+        ctl = ECCO(rtol=10 ** (-k / 4), atol=1e-12, scale=scale)
         try:
             if error(cosimulate(system, x0, t_end=T_END, dt=1e-4, partition=part, step_control=ctl),
                      ref, names) <= TARGET:
@@ -104,10 +104,11 @@ def main():
             configs.append(("fixed implicit", f"H = {H:.3g} s", lambda H=H, p=part: cosimulate(
                 system, x0, t_end=T_END, dt=H, partition=p)))
         ppart = Partition(system, power=True)
-        ctl = ladder_ecco(system, x0, ref, names, ppart)
-        if ctl:
-            configs.append(("ECCO implicit", f"rtol = {ctl.rtol:.2g}", lambda c=ctl, p=ppart: cosimulate(
-                system, x0, t_end=T_END, dt=1e-4, partition=p, step_control=c)))
+        for scale in ("peak", "step"):
+            ctl = ladder_ecco(system, x0, ref, names, ppart, scale)
+            if ctl:
+                configs.append((f"ECCO implicit ({scale})", f"rtol = {ctl.rtol:.2g}", lambda c=ctl, p=ppart:
+                                cosimulate(system, x0, t_end=T_END, dt=1e-4, partition=p, step_control=c)))
         for k in (2, 4, 8):
             mpart = Partition(system, equipment=SubsystemMethod(substeps=k))
             Hk = ladder_fixed(system, x0, ref, names, mpart, 2e-2)
