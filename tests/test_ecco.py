@@ -210,3 +210,11 @@ def test_multirate_resolves_a_stiff_item_inside_the_macro_step():
     err = {k: compare(cosimulate(s, x0, t_end=T, dt=2e-3, equipment=SubsystemMethod(substeps=k)).trajectory, ref,
                       ["theta1", "theta2", "smd.r"]).max_abs_error() for k in (1, 4)}
     assert err[1] > 1e-6 > 1e-7 > err[4]
+
+
+def test_ecco_divergence_raises_the_typed_error(arm):
+    from equipoise.coupling import CouplingDivergedError
+
+    system, x0 = arm  # extrapolation's lagged loop cannot hold the thesis's added mass (0.83 > 1/3)
+    with pytest.raises(CouplingDivergedError, match="added-mass ratio"):
+        cosimulate(system, x0, t_end=T, dt=1e-3, scheme="extrapolate1", step_control="ecco")
