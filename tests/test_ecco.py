@@ -155,6 +155,7 @@ def test_ecco_on_a_fixed_output_grid(arm):
     np.testing.assert_allclose(run.trajectory.time, np.linspace(0, T, 51), atol=1e-14)
     assert compare(run.trajectory, ref, ["theta1", "theta2", "smd.r"]).max_abs_error() < 1e-5
     assert len(run.steps) != len(run.trajectory)  # coupling.csv stays at the macro steps
+    assert "Hermite" in run.trajectory.meta["solver"]["output"]
 
 
 def test_ecco_bad_input():

@@ -352,7 +352,10 @@ def _cosimulate_controlled(system, x0, part, scheme, control, *, t_end, dt, tau,
     extra_solver = {"step_control": {"name": "ecco", **{k: v for k, v in vars(control).items()}},
                     "macro_step": {"first": dt, "min": float(H.min()) if H.size else dt,
                                    "max": float(H.max()) if H.size else dt,
-                                   "bounds": list(control.bounds(dt))}}
+                                   "bounds": list(control.bounds(dt))},
+                    "output": ("the macro steps" if control.output_dt is None else
+                               f"every {control.output_dt:g} s: cubic Hermite in the states, linear in the "
+                               "accelerations and wrenches")}
     resample = None
     if control.output_dt is not None:
         def resample(t, X, A, Wn):
