@@ -6,5 +6,6 @@
 * :mod:`.codesign`: equipment and motion optimised together (``codesign``);
 * :mod:`.pareto`: ε-constraint trade-off fronts (``pareto_front``);
 * :mod:`.simulation`: forward sensitivities of a monolithic simulation (``simulation_sensitivities``);
+* :mod:`.cosimulation`: forward sensitivities of a co-simulated run (``cosimulation_sensitivities``);
 * :mod:`.spec` and :mod:`.study`: design files and the ``equipoise design`` study.
 """
