@@ -157,6 +157,10 @@ class SolverFailedError(PredictionError):
         super().__init__(f"{where}: IPOPT ended with '{self.return_status}' after {it} iterations")
 
 
+class UnsupportedSolverError(InputError):
+    """The chosen NLP solver cannot take this problem (FATROP needs a stage form: Hermite–Simpson)."""
+
+
 class CompilationError(RunError):
     """The C compiler failed on generated code (or cannot be run)."""
 

@@ -30,6 +30,11 @@ CasADi's automatic ones on the same NLP.
 Constraint vector: ``g = [A w; vec(R)]`` with ``R = [r(y_0, p_0), ..., r(y_{S-1}, p_{S-1})]``
 (sample-major: the ``nr`` rows of sample 0, then sample 1, ...).
 Parameter vector: ``p = vec(P)``, ``P`` is ``n_param × S`` (sample-major).
+
+``row_order`` (optional, default: the order above) permutes the constraints:
+``g = [A w; vec(R)][row_order]``, for a solver that reads them in another
+order (FATROP reads them stage by stage, :mod:`.stages`); the multipliers
+``lam_g`` then follow the same order.
 """
 
 from __future__ import annotations
@@ -115,6 +120,16 @@ class StructuredNLP:
     Phi: sps.csr_matrix
     c: np.ndarray
     A: sps.csr_matrix
+    row_order: np.ndarray | None = None
+
+    @cached_property
+    def _row_position(self) -> np.ndarray:
+        """Where each row of ``[A w; vec(R)]`` lands in ``g``."""
+        if self.row_order is None:
+            return np.arange(self.ng)
+        pos = np.empty(self.ng, np.int64)
+        pos[np.asarray(self.row_order, np.int64)] = np.arange(self.ng)
+        return pos
 
     @property
     def ny(self) -> int:
@@ -171,9 +186,10 @@ class StructuredNLP:
             V.append(P.data)
             SRC.append(P.row * nnz + e)
         A = self.A.tocoo()
-        cat = (lambda xs: np.concatenate(xs) if xs else np.zeros(0))
-        return _assemble(self.ng, self.nw, cat(R), cat(C), cat(V), cat(SRC).astype(np.int64), nnz * S,
-                         const=(A.row, A.col, A.data))
+        cat = (lambda xs: np.concatenate(xs) if xs else np.zeros(0, np.int64))
+        pos = self._row_position
+        return _assemble(self.ng, self.nw, pos[cat(R).astype(np.int64)], cat(C), cat(V), cat(SRC).astype(np.int64),
+                         nnz * S, const=(pos[A.row], A.col, A.data))
 
     @cached_property
     def _hess_assembly(self) -> _Assembly:
@@ -209,6 +225,8 @@ class StructuredNLP:
         Rm, Lm = self.point.map(self.S)(self._Y(w), self._P(p))
         f = ca.densify(ca.mtimes(Lm, ca.DM(self.c)))
         g = ca.densify(ca.vertcat(ca.mtimes(to_dm(self.A), w), ca.vec(Rm)))
+        if self.row_order is not None:
+            g = g[[int(i) for i in self.row_order]]
         return w, p, f, g
 
     @cached_property
@@ -239,7 +257,9 @@ class StructuredNLP:
             nz = nz + ja.const
         jac_g = ca.Function("nlp_jac_g", [w, p], [g, ca.MX(ja.sparsity, nz)], ["x", "p"], ["g", "jac_g_x"])
         lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", self.ng)
-        lam_pt = ca.reshape(lam_g[self.A.shape[0]:], self.nr, self.S)
+        pt_rows = self._row_position[self.A.shape[0]:]
+        lam_pt = ca.reshape(lam_g[[int(i) for i in pt_rows]] if self.row_order is not None
+                            else lam_g[self.A.shape[0]:], self.nr, self.S)
         ha = self._hess_assembly
         hnz = ca.mtimes(ha.T, ca.vec(hess.map(self.S)(Y, P, lam_f * c_row, lam_pt)))
         hess_lag = ca.Function("nlp_hess_l", [w, p, lam_f, lam_g], [ca.MX(ha.sparsity, hnz)],

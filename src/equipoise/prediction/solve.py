@@ -74,6 +74,15 @@ class SolverOptions:
     about 7× faster per evaluation on an 8-link chain, but the first build of a
     new problem structure costs gcc seconds to tens of seconds (then cached), so
     it is off by default.
+
+    ``solver="fatrop"`` solves simultaneous Hermite–Simpson problems with
+    FATROP (shipped with CasADi) on the NLP's stage form (:mod:`.stages`): a
+    Riccati recursion over the intervals instead of a MUMPS factorisation of
+    the whole KKT matrix.  It reaches the same optimum as IPOPT where both
+    converge (2- and 4-link chains: 1.3–1.5× less CPU) but is less robust on
+    hard nonconvex problems (the 8-link chain lift: no convergence in 3000
+    iterations), so IPOPT stays the default.  ``ipopt`` options are then
+    FATROP's own (``tol`` and ``max_iter`` are passed to both).
     """
 
     tol: float = 1e-10
@@ -83,6 +92,14 @@ class SolverOptions:
     structured: bool = True
     compiled: bool = False
     ipopt: Mapping[str, object] = field(default_factory=dict)
+    solver: str = "ipopt"
+
+    def __post_init__(self):
+        if self.solver not in ("ipopt", "fatrop"):
+            raise ValueError(f"solver must be 'ipopt' or 'fatrop', got '{self.solver}'")
+
+    def fatrop_options(self) -> dict:
+        return {"tol": self.tol, "max_iter": self.max_iter, "print_level": self.print_level, **dict(self.ipopt)}
 
     def options(self, *, warm: bool) -> dict:
         ip = {"tol": self.tol, "max_iter": self.max_iter, "print_level": self.print_level,
@@ -157,8 +174,32 @@ class NLPSolver:
         t0 = time.perf_counter()
         self.lbx, self.ubx = form.bounds_x
         self.lbg, self.ubg = form.bounds_g
+        self._staged = None
+        if options.solver == "fatrop":
+            from equipoise.prediction.stages import fatrop_solver, staged
+
+            self._staged = staged(form)
+            self._solvers[False] = fatrop_solver(self._staged, options.fatrop_options())
         self._get(False)
         self.build_time_s = time.perf_counter() - t0
+
+    def _solve_fatrop(self, w0, p) -> RawSolution:
+        from equipoise.prediction.stages import grid_multipliers
+
+        st, solver = self._staged, self._solvers[False]
+        t0 = time.perf_counter()
+        out = solver(x0=st.from_grid @ np.asarray(w0, float), p=p, lbx=st.lbx, ubx=st.ubx, lbg=st.lbg, ubg=st.ubg)
+        wall = time.perf_counter() - t0
+        stats = solver.stats()
+        if not stats.get("success"):
+            raise SolverFailedError(f"fatrop_failed (return flag {stats.get('return_status')})", _plain(stats))
+        w = st.to_grid @ np.asarray(out["x"], float).ravel()
+        lam_x = st.to_grid @ np.asarray(out["lam_x"], float).ravel()
+        lam_g = grid_multipliers(self.form, st, w, lam_x, np.asarray(out["lam_g"], float).ravel(), p)
+        gs = np.asarray(out["g"], float).ravel()
+        viol = float(np.max(np.r_[0.0, st.lbg - gs, gs - st.ubg, self.lbx - w, w - self.ubx]))
+        return RawSolution(w, lam_x, lam_g, float(out["f"]), viol, int(stats.get("iter_count", 0)),
+                           "Solve_Succeeded", wall, _plain(stats))
 
     def _get(self, warm: bool) -> ca.Function:
         if warm not in self._solvers:
@@ -173,6 +214,8 @@ class NLPSolver:
         return self._solvers[warm]
 
     def solve(self, w0, p, *, warm: RawSolution | None = None) -> RawSolution:
+        if self._staged is not None:  # FATROP starts from the primal guess alone
+            return self._solve_fatrop(w0, p)
         solver = self._get(warm is not None)
         args = dict(x0=w0, p=p, lbx=self.lbx, ubx=self.ubx, lbg=self.lbg, ubg=self.ubg)
         if warm is not None:
