@@ -193,6 +193,13 @@ class StructuredNLP:
 
     @cached_property
     def _hess_assembly(self) -> _Assembly:
+        return self._hess_pattern(upper=True)
+
+    @cached_property
+    def _hess_assembly_full(self) -> _Assembly:
+        return self._hess_pattern(upper=False)
+
+    def _hess_pattern(self, *, upper: bool) -> _Assembly:
         sp_h = self._pointwise[1]
         rr, cc = sp_h.get_triplet()
         nnz = len(rr)
@@ -202,7 +209,7 @@ class StructuredNLP:
             Pa = blocks.setdefault(a, self._block_rows(a).tocsr())
             Pb = blocks.setdefault(b, self._block_rows(b).tocsr())
             j, c1, c2, v = _row_pairs(Pa, Pb)
-            keep = c1 <= c2  # upper triangle of the (symmetric) global Hessian
+            keep = c1 <= c2 if upper else np.ones(c1.size, bool)  # IPOPT reads the upper triangle
             R.append(c1[keep]), C.append(c2[keep]), V.append(v[keep]), SRC.append(j[keep] * nnz + e)
         cat = (lambda xs: np.concatenate(xs) if xs else np.zeros(0))
         return _assemble(self.nw, self.nw, cat(R), cat(C), cat(V), cat(SRC).astype(np.int64), nnz * self.S)
@@ -235,11 +242,16 @@ class StructuredNLP:
         return self._derivatives(False)
 
     @cached_property
+    def full_hessian(self) -> ca.Function:
+        """``(x, p, lam_f, lam_g) -> ∇²L``, both triangles (for solvers other than IPOPT)."""
+        return self._derivatives(False, full=True)["hess_lag"]
+
+    @cached_property
     def compiled_derivatives(self) -> dict[str, ca.Function]:
         """:attr:`derivatives` with the pointwise Jacobian and Hessian in generated C (the codegen cache)."""
         return self._derivatives(True)
 
-    def _derivatives(self, compiled: bool) -> dict[str, ca.Function]:
+    def _derivatives(self, compiled: bool, full: bool = False) -> dict[str, ca.Function]:
         w, p, f, g = self.expressions
         _, _, jac, grad, hess = self._pointwise
         if compiled:  # the two large ones; the gradient of the integrand is a few instructions
@@ -260,10 +272,10 @@ class StructuredNLP:
         pt_rows = self._row_position[self.A.shape[0]:]
         lam_pt = ca.reshape(lam_g[[int(i) for i in pt_rows]] if self.row_order is not None
                             else lam_g[self.A.shape[0]:], self.nr, self.S)
-        ha = self._hess_assembly
+        ha = self._hess_assembly_full if full else self._hess_assembly
         hnz = ca.mtimes(ha.T, ca.vec(hess.map(self.S)(Y, P, lam_f * c_row, lam_pt)))
         hess_lag = ca.Function("nlp_hess_l", [w, p, lam_f, lam_g], [ca.MX(ha.sparsity, hnz)],
-                               ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
+                               ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x" if full else "triu_hess_gamma_x_x"])
         return {"grad_f": grad_f, "jac_g": jac_g, "hess_lag": hess_lag}
 
     def solver(self, options: dict, *, name: str = "predict", structured: bool = True,

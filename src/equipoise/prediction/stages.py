@@ -227,7 +227,7 @@ def fatrop_solver(st: StagedNLP, options: dict, *, name: str = "predict_fatrop")
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", nlp.ng)
     _, grad = d["grad_f"](w, p)
     _, J = d["jac_g"](w, p)
-    H = ca.triu2symm(d["hess_lag"](w, p, lam_f, lam_g))
+    H = nlp.full_hessian(w, p, lam_f, lam_g)
     cache = {
         "nlp_grad_f": ca.Function("nlp_grad_f", [w, p], [grad], ["x", "p"], ["grad_f_x"]),
         "nlp_jac_g": d["jac_g"],
