@@ -11,6 +11,9 @@ then the peer, for each N, so both see the same load):
 
 * ``predict`` with the defaults (coarse exploration, the best minima refined);
 * ``predict(..., explore=None)``: one start from the interpolated guess;
+* the same start with ``SolverOptions(solver="fatrop")`` (FATROP on the NLP's
+  stage form, :mod:`equipoise.prediction.stages`), for ``N ≤ 4`` only: on 8
+  links it creeps and does not converge in 3000 iterations (about 150 s);
 * the peer: what a CasADi user writes by hand, ``casadi.Opti`` with
   explicit dynamics ``ẋ = (v, ABA(q, v, [τ; 0]))`` (the same kernel's
   forward dynamics, springs and gravity included), compressed
@@ -22,7 +25,9 @@ Each row gives CPU time (``time.process_time``) and wall time of the whole
 call (build + solve), IPOPT iterations (summed over every start) and the
 objective; the last column is the best objective any row found for that N.
 One run per row (these are seconds to minutes each), so the figures carry
-the machine's load, which is printed.
+the machine's load, which is printed.  A note per N gives the cost of one
+iteration: CPU time of the first 40 iterations from the interpolated guess,
+IPOPT + MUMPS against FATROP, each built once and run twice, alternating.
 """
 
 from __future__ import annotations
@@ -35,11 +40,18 @@ import numpy as np
 
 from equipoise.bench.common import BenchTable
 from equipoise.dynamics import kernel as K
+from equipoise.errors import SolverFailedError
 from equipoise.prediction import HermiteSimpson, SolverOptions, predict
+from equipoise.prediction.coupling import Simultaneous
+from equipoise.prediction.formulation import Formulation
+from equipoise.prediction.guess import interpolated_guess
+from equipoise.prediction.solve import NLPSolver
 from equipoise.prediction.tasks import chain_lift_problem
 
 INTERVALS = 100
 TOL = 1e-10
+FATROP_MAX_LINKS = 4  # beyond, FATROP does not converge on this task (see the module docstring)
+PER_ITERATION = 40
 
 
 def opti_chain(problem, intervals: int = INTERVALS, tol: float = TOL):
@@ -88,8 +100,27 @@ def _timed(fn):
     return time.process_time() - c, time.perf_counter() - w, out
 
 
-def _ours(problem, **kw):
-    r = predict(problem, transcription=HermiteSimpson(INTERVALS), solver=SolverOptions(max_iter=3000), **kw)
+def per_iteration_ms(problem, iterations: int = PER_ITERATION) -> dict[str, float]:
+    """CPU ms per iteration of IPOPT and FATROP over the first ``iterations`` from the interpolated guess."""
+    form = Formulation(problem, HermiteSimpson(INTERVALS), Simultaneous())
+    w0, p = form.grid.pack(interpolated_guess(form)), form.parameters()
+    solvers = {k: NLPSolver(form, SolverOptions(max_iter=iterations, solver=k)) for k in ("ipopt", "fatrop")}
+    best: dict[str, float] = {}
+    for _ in range(2):
+        for k, s in solvers.items():
+            c = time.process_time()
+            try:
+                its = s.solve(w0, p).iterations
+            except SolverFailedError as exc:  # the iteration limit: what is timed here
+                its = int(exc.stats.get("iter_count") or iterations)
+            ms = 1e3 * (time.process_time() - c) / max(its, 1)
+            best[k] = min(best.get(k, np.inf), ms)
+    return best
+
+
+def _ours(problem, solver: str = "ipopt", **kw):
+    r = predict(problem, transcription=HermiteSimpson(INTERVALS), solver=SolverOptions(max_iter=3000, solver=solver),
+                **kw)
     its = sum(s.iterations for s in r.starts) + sum(s["iterations"] for s in (r.exploration or {}).get("starts", []))
     return r.objective, its, r.return_status
 
@@ -103,14 +134,20 @@ def run(*, quick: bool = False, sizes=None) -> BenchTable:
     for n in sizes:
         problem = chain_lift_problem(n)
         rows = []
-        for label, fn in (("predict (defaults)", lambda: _ours(problem)),
-                          ("predict, explore=None", lambda: _ours(problem, explore=None)),
-                          ("plain CasADi Opti + ABA", lambda: opti_chain(problem))):
+        contenders = [("predict (defaults)", lambda: _ours(problem)),
+                      ("predict, explore=None", lambda: _ours(problem, explore=None))]
+        if n <= FATROP_MAX_LINKS:
+            contenders.append(("predict, explore=None, fatrop", lambda: _ours(problem, "fatrop", explore=None)))
+        contenders.append(("plain CasADi Opti + ABA", lambda: opti_chain(problem)))
+        for label, fn in contenders:
             cpu, wall, (J, its, status) = _timed(fn)
             rows.append([n, label, cpu, wall, its, J, status])
         best = min(r[5] for r in rows if np.isfinite(r[5]))
         for r in rows:
             table.add(*r, best)
+        ms = per_iteration_ms(problem)
+        table.notes.append(f"N = {n}: one iteration costs {ms['ipopt']:.1f} ms CPU with IPOPT + MUMPS, "
+                           f"{ms['fatrop']:.1f} ms with FATROP (min of 2 runs of {PER_ITERATION} iterations)")
     table.notes.append(f"load average (1, 5, 15 min) at start {tuple(round(x, 2) for x in load0)}, at end "
                        f"{tuple(round(x, 2) for x in os.getloadavg())}; one run per row, interleaved per N")
     table.notes.append("iterations: summed over every start (the defaults' coarse exploration included)")
