@@ -7,6 +7,7 @@ are checked against CasADi's automatic ones.
 
 from __future__ import annotations
 
+import casadi as ca
 import numpy as np
 import pytest
 
@@ -42,8 +43,13 @@ def test_stage_form_derivatives_match_automatic_ones():
     st = staged(form)
     rng = np.random.default_rng(3)
     ws = st.from_grid @ form.grid.pack(interpolated_guess(form)) + 0.01 * rng.standard_normal(st.to_grid.shape[1])
-    err = check_derivatives(st.nlp, ws, form.parameters(), 0.7, rng.standard_normal(st.nlp.ng))
+    lam = rng.standard_normal(st.nlp.ng)
+    err = check_derivatives(st.nlp, ws, form.parameters(), 0.7, lam)
     assert max(err.values()) < 1e-9
+    # both triangles (FATROP's Hessian) are the symmetric completion of IPOPT's upper triangle
+    upper = np.asarray(ca.densify(st.nlp.derivatives["hess_lag"](ws, form.parameters(), 0.7, lam)))
+    full = np.asarray(ca.densify(st.nlp.derivatives_full_hessian["hess_lag"](ws, form.parameters(), 0.7, lam)))
+    assert np.allclose(full, np.triu(upper) + np.triu(upper, 1).T, rtol=0, atol=1e-12)
 
 
 def test_stage_form_maps_back_to_the_grid():

@@ -242,9 +242,9 @@ class StructuredNLP:
         return self._derivatives(False)
 
     @cached_property
-    def full_hessian(self) -> ca.Function:
-        """``(x, p, lam_f, lam_g) -> ∇²L``, both triangles (for solvers other than IPOPT)."""
-        return self._derivatives(False, full=True)["hess_lag"]
+    def derivatives_full_hessian(self) -> dict[str, ca.Function]:
+        """:attr:`derivatives` with ``hess_lag`` giving both triangles of ``∇²L`` (for solvers other than IPOPT)."""
+        return self._derivatives(False, full=True)
 
     @cached_property
     def compiled_derivatives(self) -> dict[str, ca.Function]:

@@ -223,11 +223,11 @@ def fatrop_solver(st: StagedNLP, options: dict, *, name: str = "predict_fatrop")
     """
     nlp = st.nlp
     w, p, f, g = nlp.expressions
-    d = nlp.derivatives
+    d = nlp.derivatives_full_hessian
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", nlp.ng)
     _, grad = d["grad_f"](w, p)
     _, J = d["jac_g"](w, p)
-    H = nlp.full_hessian(w, p, lam_f, lam_g)
+    H = d["hess_lag"](w, p, lam_f, lam_g)
     cache = {
         "nlp_grad_f": ca.Function("nlp_grad_f", [w, p], [grad], ["x", "p"], ["grad_f_x"]),
         "nlp_jac_g": d["jac_g"],
