@@ -98,3 +98,12 @@ def test_fatrop_refuses_a_transcription_without_stage_form():
 def test_unknown_solver_is_refused():
     with pytest.raises(ValueError, match="solver must be 'ipopt' or 'fatrop'"):
         SolverOptions(solver="snopt")
+
+
+def test_fatrop_through_the_default_exploration_finds_the_lifts_minima():
+    # the coarse exploration, the equipment-free start and the refinement all run on FATROP
+    lift = lift_problem()
+    a = predict(lift, transcription=HermiteSimpson(100))
+    b = predict(lift, transcription=HermiteSimpson(100), solver=SolverOptions(solver="fatrop"))
+    assert b.objective == pytest.approx(a.objective, rel=1e-9)
+    assert [m.objective for m in b.minima] == pytest.approx([m.objective for m in a.minima], rel=1e-9)
