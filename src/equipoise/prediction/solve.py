@@ -78,11 +78,14 @@ class SolverOptions:
     ``solver="fatrop"`` solves simultaneous Hermite–Simpson problems with
     FATROP (shipped with CasADi) on the NLP's stage form (:mod:`.stages`): a
     Riccati recursion over the intervals instead of a MUMPS factorisation of
-    the whole KKT matrix.  It reaches the same optimum as IPOPT where both
-    converge (2- and 4-link chains: 1.3–1.5× less CPU) but is less robust on
-    hard nonconvex problems (the 8-link chain lift: no convergence in 3000
+    the whole KKT matrix: an iteration costs 1.35–1.55× less CPU on 2- to
+    16-link chains.  From the same start it reaches IPOPT's optimum (2- and
+    4-link chains, the lift), but its build makes those whole calls no
+    faster, and on the 8-link chain lift it creeps (no convergence in 3000
     iterations), so IPOPT stays the default.  ``ipopt`` options are then
-    FATROP's own (``tol`` and ``max_iter`` are passed to both).
+    FATROP's own (``tol``, ``max_iter`` and ``print_level`` are passed to
+    both); FATROP starts from the primal guess alone (no multipliers) and
+    ``on_iteration`` is not called.
     """
 
     tol: float = 1e-10
