@@ -167,6 +167,10 @@ class SensitivityError(PredictionError):
     (the active constraints are not independent, or the optimum is not a strict local minimum)."""
 
 
+class UnsupportedSolverError(InputError):
+    """The chosen NLP solver cannot take this problem (FATROP needs a stage form: Hermite–Simpson)."""
+
+
 class CompilationError(RunError):
     """The C compiler failed on generated code (or cannot be run)."""
 

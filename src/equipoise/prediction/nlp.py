@@ -30,6 +30,11 @@ CasADi's automatic ones on the same NLP.
 Constraint vector: ``g = [A w; vec(R)]`` with ``R = [r(y_0, p_0), ..., r(y_{S-1}, p_{S-1})]``
 (sample-major: the ``nr`` rows of sample 0, then sample 1, ...).
 Parameter vector: ``p = vec(P)``, ``P`` is ``n_param × S`` (sample-major).
+
+``row_order`` (optional, default: the order above) permutes the constraints:
+``g = [A w; vec(R)][row_order]``, for a solver that reads them in another
+order (FATROP reads them stage by stage, :mod:`.stages`); the multipliers
+``lam_g`` then follow the same order.
 """
 
 from __future__ import annotations
@@ -115,6 +120,16 @@ class StructuredNLP:
     Phi: sps.csr_matrix
     c: np.ndarray
     A: sps.csr_matrix
+    row_order: np.ndarray | None = None
+
+    @cached_property
+    def _row_position(self) -> np.ndarray:
+        """Where each row of ``[A w; vec(R)]`` lands in ``g``."""
+        if self.row_order is None:
+            return np.arange(self.ng)
+        pos = np.empty(self.ng, np.int64)
+        pos[np.asarray(self.row_order, np.int64)] = np.arange(self.ng)
+        return pos
 
     @property
     def ny(self) -> int:
@@ -171,12 +186,20 @@ class StructuredNLP:
             V.append(P.data)
             SRC.append(P.row * nnz + e)
         A = self.A.tocoo()
-        cat = (lambda xs: np.concatenate(xs) if xs else np.zeros(0))
-        return _assemble(self.ng, self.nw, cat(R), cat(C), cat(V), cat(SRC).astype(np.int64), nnz * S,
-                         const=(A.row, A.col, A.data))
+        cat = (lambda xs: np.concatenate(xs) if xs else np.zeros(0, np.int64))
+        pos = self._row_position
+        return _assemble(self.ng, self.nw, pos[cat(R).astype(np.int64)], cat(C), cat(V), cat(SRC).astype(np.int64),
+                         nnz * S, const=(pos[A.row], A.col, A.data))
 
     @cached_property
     def _hess_assembly(self) -> _Assembly:
+        return self._hess_pattern(upper=True)
+
+    @cached_property
+    def _hess_assembly_full(self) -> _Assembly:
+        return self._hess_pattern(upper=False)
+
+    def _hess_pattern(self, *, upper: bool) -> _Assembly:
         sp_h = self._pointwise[1]
         rr, cc = sp_h.get_triplet()
         nnz = len(rr)
@@ -186,7 +209,7 @@ class StructuredNLP:
             Pa = blocks.setdefault(a, self._block_rows(a).tocsr())
             Pb = blocks.setdefault(b, self._block_rows(b).tocsr())
             j, c1, c2, v = _row_pairs(Pa, Pb)
-            keep = c1 <= c2  # upper triangle of the (symmetric) global Hessian
+            keep = c1 <= c2 if upper else np.ones(c1.size, bool)  # IPOPT reads the upper triangle
             R.append(c1[keep]), C.append(c2[keep]), V.append(v[keep]), SRC.append(j[keep] * nnz + e)
         cat = (lambda xs: np.concatenate(xs) if xs else np.zeros(0))
         return _assemble(self.nw, self.nw, cat(R), cat(C), cat(V), cat(SRC).astype(np.int64), nnz * self.S)
@@ -209,6 +232,8 @@ class StructuredNLP:
         Rm, Lm = self.point.map(self.S)(self._Y(w), self._P(p))
         f = ca.densify(ca.mtimes(Lm, ca.DM(self.c)))
         g = ca.densify(ca.vertcat(ca.mtimes(to_dm(self.A), w), ca.vec(Rm)))
+        if self.row_order is not None:
+            g = g[[int(i) for i in self.row_order]]
         return w, p, f, g
 
     @cached_property
@@ -217,11 +242,16 @@ class StructuredNLP:
         return self._derivatives(False)
 
     @cached_property
+    def derivatives_full_hessian(self) -> dict[str, ca.Function]:
+        """:attr:`derivatives` with ``hess_lag`` giving both triangles of ``∇²L`` (for solvers other than IPOPT)."""
+        return self._derivatives(False, full=True)
+
+    @cached_property
     def compiled_derivatives(self) -> dict[str, ca.Function]:
         """:attr:`derivatives` with the pointwise Jacobian and Hessian in generated C (the codegen cache)."""
         return self._derivatives(True)
 
-    def _derivatives(self, compiled: bool) -> dict[str, ca.Function]:
+    def _derivatives(self, compiled: bool, full: bool = False) -> dict[str, ca.Function]:
         w, p, f, g = self.expressions
         _, _, jac, grad, hess = self._pointwise
         if compiled:  # the two large ones; the gradient of the integrand is a few instructions
@@ -239,11 +269,13 @@ class StructuredNLP:
             nz = nz + ja.const
         jac_g = ca.Function("nlp_jac_g", [w, p], [g, ca.MX(ja.sparsity, nz)], ["x", "p"], ["g", "jac_g_x"])
         lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", self.ng)
-        lam_pt = ca.reshape(lam_g[self.A.shape[0]:], self.nr, self.S)
-        ha = self._hess_assembly
+        pt_rows = self._row_position[self.A.shape[0]:]
+        lam_pt = ca.reshape(lam_g[[int(i) for i in pt_rows]] if self.row_order is not None
+                            else lam_g[self.A.shape[0]:], self.nr, self.S)
+        ha = self._hess_assembly_full if full else self._hess_assembly
         hnz = ca.mtimes(ha.T, ca.vec(hess.map(self.S)(Y, P, lam_f * c_row, lam_pt)))
         hess_lag = ca.Function("nlp_hess_l", [w, p, lam_f, lam_g], [ca.MX(ha.sparsity, hnz)],
-                               ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
+                               ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x" if full else "triu_hess_gamma_x_x"])
         return {"grad_f": grad_f, "jac_g": jac_g, "hess_lag": hess_lag}
 
     def solver(self, options: dict, *, name: str = "predict", structured: bool = True,
