@@ -16,7 +16,7 @@ $(STAMP): pyproject.toml | $(PY)
 	touch $@
 
 $(TSTAMP): pyproject.toml | $(PY)
-	$(PY) -m pip install -q -e '.[test,docs,humans]'
+	$(PY) -m pip install -q -e '.[test,docs,humans,opensim]'
 	touch $(STAMP) $@
 
 venv: $(STAMP)
