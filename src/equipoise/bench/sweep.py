@@ -110,13 +110,13 @@ def _overhead(executor, n: int) -> float:
 def run(*, quick: bool = False) -> BenchTable:
     from equipoise.sweeps import DaskExecutor, LocalProcesses
 
-    n_sim, n_cos, n_plain = (25, 16, 2) if quick else (500, 1000, 4)
+    n_sim, n_cos, n_plain = (25, 16, 2) if quick else (500, 4000, 4)
     table = BenchTable("6. sweeps: whole run_sweep calls (two-link + SMD, 3 s at 1e-3)",
                        ["sweep", "executor", "variants", "wall [s]", "variants/min", "plain loop [variants/min]",
                         "ratio", "target", "met"])
     load0 = os.getloadavg()[0]
     sim = _spec("simulate", n_sim, batch=max(1, n_sim // 4))
-    cos = _spec("cosimulate", n_cos // 2, batch=max(1, n_cos // 8))
+    cos = _spec("cosimulate", n_cos // 2, batch=max(1, n_cos // 16))
     cpu_ms = {}
     for label, spec in (("simulate", sim), ("cosimulate", cos)):
         wall, cpu, n, desc = _local_sweep(spec, 2)
