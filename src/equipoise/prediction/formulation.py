@@ -30,6 +30,7 @@ import numpy as np
 import scipy.sparse as sps
 
 from equipoise.system.monolithic import SystemFunctions
+from equipoise.prediction.constraints import PathContext, sample_mask
 from equipoise.prediction.coupling import Coupling, PointDynamics, Simultaneous, point_dynamics
 from equipoise.prediction.nlp import StructuredNLP
 from equipoise.prediction.objectives import PointSymbols
@@ -100,6 +101,9 @@ class Formulation:
         else:
             r, tau = ca.vertcat(res, tau_id) if self._tau_limited else res, tau_id
         m = self.sizes.n_primary
+        if self.problem.path_constraints:
+            ctx = PathContext(self.problem.system, self.coupling, q, v, a, tau, p[:nd])
+            r = ca.vertcat(r, *[c.expression(ctx) for c in self.problem.path_constraints])
         sym = PointSymbols(q[:m], v[:m], a[:m], tau, self.problem.coordinates, self.problem.tau_limits(),
                            self.problem.rotational)
         parts, k = [], nd
@@ -125,7 +129,18 @@ class Formulation:
                     if c in d:
                         rows.append(self.grid.value_row(names.index(c), order, tgt.time))
                         vals.append(d[c]), labels.append(f"{'q' if order == 0 else 'v'}.{c}(t={tgt.time:g})")
-        if self.simultaneous:
+        if not self.simultaneous and self.problem.equipment_initial == "rest" and self.problem.system.equipment:
+            raise ValueError("equipment_initial 'rest' leaves the equipment's start to the optimiser, "
+                             "which staggered coupling's re-simulation cannot; use simultaneous coupling")
+        if self.simultaneous and self.problem.equipment_initial == "rest":
+            sysm = self.problem.system
+            for e in sysm.equipment:  # at rest with no acceleration: its equilibrium, in the pose found
+                s = sysm.equipment_slice(e.name)
+                for order in (1, 2):
+                    for i in range(e.nq):
+                        rows.append(self.grid.value_row(s.start + i, order, 0.0))
+                        vals.append(0.0), labels.append(f"{e.name} {'v' if order == 1 else 'a'}0[{i}]")
+        elif self.simultaneous:
             x0 = self.problem.equipment_x0()
             sysm = self.problem.system
             for e in sysm.equipment:
@@ -154,13 +169,24 @@ class Formulation:
     def bounds_g(self) -> tuple[np.ndarray, np.ndarray]:
         nd = self.grid.defects.shape[0]
         vals = self._targets[1]
-        lo_r, hi_r = np.zeros(self.point.size1_out(0)), np.zeros(self.point.size1_out(0))
+        n_path = sum(c.bounds()[0].size for c in self.problem.path_constraints)
+        n_dyn = self.point.size1_out(0) - n_path
+        lo_r, hi_r = np.zeros(n_dyn), np.zeros(n_dyn)
         if not self.transcription.torques_are_variables and self._tau_limited:
             s = self.problem.tau_limits()
             lo_r[-s.size:], hi_r[-s.size:] = -s, s
         S = self.grid.times.size
-        lo = np.r_[np.zeros(nd), vals, np.tile(lo_r, S)]
-        hi = np.r_[np.zeros(nd), vals, np.tile(hi_r, S)]
+        lo_R, hi_R = np.tile(lo_r[:, None], (1, S)), np.tile(hi_r[:, None], (1, S))
+        if n_path:  # each constraint's rows: its bounds where it applies, free elsewhere
+            blocks_lo, blocks_hi = [lo_R], [hi_R]
+            for c in self.problem.path_constraints:
+                b_lo, b_hi = c.bounds()
+                mask = sample_mask(c, self.grid.times)
+                blocks_lo.append(np.where(mask, np.asarray(b_lo, float)[:, None], -np.inf))
+                blocks_hi.append(np.where(mask, np.asarray(b_hi, float)[:, None], np.inf))
+            lo_R, hi_R = np.vstack(blocks_lo), np.vstack(blocks_hi)
+        lo = np.r_[np.zeros(nd), vals, lo_R.T.reshape(-1)]
+        hi = np.r_[np.zeros(nd), vals, hi_R.T.reshape(-1)]
         return lo, hi
 
     # -- parameters ----------------------------------------------------------------------

@@ -25,7 +25,7 @@ def solution_trajectory(form: Formulation, w, W, resim, times) -> Trajectory:
     q, v, a, tau = form.grid.unpack(w).at(times)
     N = times.size
     E = len(system.equipment)
-    if form.sizes.n_equipment or not E:
+    if form.simultaneous or not E:  # (a rigid payload alone has no coordinates, yet is simultaneous)
         Q, V, A = q, v, a
         Wr = np.asarray(form.wrench_function.map(N)(np.vstack([Q, V]), A), float).reshape(6 * E, N)
         p_dyn = np.zeros((form.dynamics.n_param, N))

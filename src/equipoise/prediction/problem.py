@@ -60,7 +60,7 @@ class EquipmentState:
         object.__setattr__(self, "v", tuple(float(x) for x in self.v))
 
 
-EQUIPMENT_START = ("default", "equilibrium")
+EQUIPMENT_START = ("default", "equilibrium", "rest")
 
 
 @dataclass(frozen=True, eq=False)
@@ -70,7 +70,8 @@ class PredictionProblem:
     ``equipment_initial``: ``"default"`` (each item's ``initial_state()``),
     ``"equilibrium"`` (stable static equilibrium in the initial pose, :mod:`.equilibrium`, which must
     then prescribe every body coordinate) or a mapping item name →
-    :class:`EquipmentState`.  ``joint_limits`` (lower, upper) and
+    :class:`EquipmentState`, or ``"rest"`` (simultaneous coupling: the equipment starts at rest, ``v_e = a_e = 0``,
+    in static equilibrium in whatever initial pose the optimiser chooses).  ``joint_limits`` (lower, upper) and
     ``torque_limits`` (symmetric bound) override the model's, by coordinate.
     """
 
@@ -84,11 +85,13 @@ class PredictionProblem:
     torque_limits: Mapping[str, float] = field(default_factory=dict)
     equipment_initial: str | Mapping[str, EquipmentState] = "default"
     name: str = "prediction"
+    path_constraints: tuple = ()  # PathConstraint rows (.constraints): ground contact, site targets
 
     def __post_init__(self):
         object.__setattr__(self, "horizon", float(self.horizon))
         object.__setattr__(self, "objectives", tuple(self.objectives))
         object.__setattr__(self, "waypoints", tuple(self.waypoints))
+        object.__setattr__(self, "path_constraints", tuple(self.path_constraints))
         object.__setattr__(self, "joint_limits", {k: (float(v[0]), float(v[1])) for k, v in dict(self.joint_limits).items()})
         object.__setattr__(self, "torque_limits", {k: float(v) for k, v in dict(self.torque_limits).items()})
         problems = self.problems()
@@ -180,6 +183,8 @@ class PredictionProblem:
                     if not lo[i] <= x <= hi[i]:
                         p.append(f"{where}.q.{k}: {x} lies outside the joint limits [{lo[i]}, {hi[i]}]")
         p += self._equipment_problems()
+        for c in self.path_constraints:
+            p += c.problems(self)
         return p
 
     def _labelled_targets(self):

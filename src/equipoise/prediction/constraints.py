@@ -1,0 +1,202 @@
+"""Pointwise path constraints: rows ``lo ≤ c(q, v, a, tau) ≤ hi`` at every sample or at given times.
+
+A :class:`PathConstraint` adds rows to the pointwise Function of the
+structured NLP (:mod:`.nlp`), so it costs nothing in assembly and gets exact
+derivatives like the dynamics.  It sees one sample through a
+:class:`PathContext`: the represented coordinates, rates and accelerations,
+the body's torques and the coupling's parameters.  ``times=None`` applies the
+rows at every sample; a tuple of times applies them only at the samples at
+those times (each must be a sample time of the grid, such as ``0`` and the
+horizon; elsewhere the rows are free).
+
+* :class:`SitePosition`: a site's world position (chosen axes) at given times:
+  a task-space boundary condition such as "the hands at 0.2 m height at t = 0".
+* :class:`StillAt`: every body acceleration zero at a time (a static start or end).
+* :class:`SiteHeight`: a site stays above a height at every sample (the head
+  above the hips: a trunk that does not fold through the thighs).
+* :class:`~equipoise.prediction.contact.GroundContact` (in :mod:`.contact`):
+  ground reaction, friction and centre of pressure for a body standing on the ground.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from equipoise.dynamics import kernel as K
+from equipoise.system.assembly import System
+
+
+@dataclass(frozen=True, eq=False)
+class PathContext:
+    """What a path constraint sees at one sample.
+
+    ``q, v, a``: the represented coordinates (the assembled system's with
+    simultaneous coupling, the body's alone with staggered); ``tau``: the
+    body's torques; ``p_dyn``: the coupling's parameters (staggered: the
+    exchanged wrenches or equipment states); ``coupling``: the coupling object.
+    """
+
+    system: System
+    coupling: object
+    q: ca.SX
+    v: ca.SX
+    a: ca.SX
+    tau: ca.SX
+    p_dyn: ca.SX
+
+    @property
+    def q_body(self):
+        return self.q[: self.system.primary.nq]
+
+
+class PathConstraint(ABC):
+    """Rows ``lower ≤ expression ≤ upper`` (see the module docstring)."""
+
+    label: str
+    times: tuple[float, ...] | None
+
+    @abstractmethod
+    def expression(self, ctx: PathContext) -> ca.SX:
+        """The constraint values at one sample (a column)."""
+
+    @abstractmethod
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(lower, upper)``, one entry per row."""
+
+    def problems(self, problem) -> list[str]:
+        """Every reason the constraint cannot apply to ``problem`` (empty if fine)."""
+        out = []
+        for t in self.times or ():
+            if not (np.isfinite(t) and 0 <= t <= problem.horizon * (1 + 1e-12)):
+                out.append(f"constraints.{self.label}.time: {t} s lies outside the horizon [0, {problem.horizon}] s")
+        return out
+
+
+def sample_mask(constraint: PathConstraint, times: np.ndarray) -> np.ndarray:
+    """Which samples the constraint applies at (raises ``ValueError`` naming a time that is not a sample)."""
+    times = np.asarray(times, float)
+    if constraint.times is None:
+        return np.ones(times.size, bool)
+    mask = np.zeros(times.size, bool)
+    for t in constraint.times:
+        hit = np.abs(times - t) <= 1e-9 * max(1.0, abs(t))
+        if not hit.any():
+            raise ValueError(f"constraint {constraint.label}: t = {t} s is not a sample time of the grid; "
+                             f"choose a node time (such as 0 or the horizon)")
+        mask |= hit
+    return mask
+
+
+AXES = {"x": 0, "y": 1, "z": 2}
+
+
+@dataclass(frozen=True, eq=False)
+class SitePosition(PathConstraint):
+    """The world position of body site ``site`` along the given axes at ``times``: ``p_W[axis] = value`` (m).
+
+    ``position`` maps axis names (``x``, ``y``, ``z``) to values; ``tolerance``
+    widens each row to ``value ± tolerance``.
+    """
+
+    site: str
+    time: float
+    position: dict = field(default_factory=dict)
+    tolerance: float = 0.0
+    label: str = ""
+
+    def __post_init__(self):
+        object.__setattr__(self, "time", float(self.time))
+        object.__setattr__(self, "position", {str(k): float(v) for k, v in dict(self.position).items()})
+        if not self.label:
+            object.__setattr__(self, "label", f"site.{self.site}(t={self.time:g})")
+
+    @property
+    def times(self):
+        return (self.time,)
+
+    def expression(self, ctx: PathContext) -> ca.SX:
+        body = ctx.system.primary
+        p = K.site_kinematics(body, self.site, ctx.q_body).p_WS
+        return ca.vertcat(*[p[AXES[k]] for k in self.position])
+
+    def bounds(self):
+        v = np.array(list(self.position.values()), float)
+        return v - self.tolerance, v + self.tolerance
+
+    def problems(self, problem) -> list[str]:
+        out = super().problems(problem)
+        body = problem.system.primary
+        if self.site not in {s.name for s in body.sites}:
+            out.append(f"constraints.{self.label}: no body site '{self.site}' "
+                       f"(have {', '.join(s.name for s in body.sites)})")
+        bad = [k for k in self.position if k not in AXES]
+        if bad or not self.position:
+            out.append(f"constraints.{self.label}: axes must be some of x, y, z, got {', '.join(bad) or 'none'}")
+        if not all(np.isfinite(v) for v in self.position.values()):
+            out.append(f"constraints.{self.label}: non-finite position")
+        if not (np.isfinite(self.tolerance) and self.tolerance >= 0):
+            out.append(f"constraints.{self.label}.tolerance: must be >= 0")
+        return out
+
+
+@dataclass(frozen=True, eq=False)
+class SiteHeight(PathConstraint):
+    """Body site ``site`` stays at least ``lower`` (m) above the floor ``y = 0`` at every sample (world ``y``)."""
+
+    site: str
+    lower: float
+    label: str = ""
+    times = None
+
+    def __post_init__(self):
+        object.__setattr__(self, "lower", float(self.lower))
+        if not self.label:
+            object.__setattr__(self, "label", f"site.{self.site} height")
+
+    def expression(self, ctx: PathContext) -> ca.SX:
+        return K.site_kinematics(ctx.system.primary, self.site, ctx.q_body).p_WS[1]
+
+    def bounds(self):
+        return np.array([self.lower]), np.array([np.inf])
+
+    def problems(self, problem) -> list[str]:
+        body = problem.system.primary
+        out = []
+        if self.site not in {s.name for s in body.sites}:
+            out.append(f"constraints.{self.label}: no body site '{self.site}' "
+                       f"(have {', '.join(s.name for s in body.sites)})")
+        if not np.isfinite(self.lower):
+            out.append(f"constraints.{self.label}.lower: must be finite, got {self.lower}")
+        return out
+
+
+@dataclass(frozen=True, eq=False)
+class StillAt(PathConstraint):
+    """Every body coordinate's acceleration is zero at ``time``: with ``v = 0`` there (a
+    :class:`~equipoise.prediction.problem.StateTarget`), the body is in static equilibrium at that instant."""
+
+    time: float
+    label: str = ""
+
+    def __post_init__(self):
+        object.__setattr__(self, "time", float(self.time))
+        if not self.label:
+            object.__setattr__(self, "label", f"still(t={self.time:g})")
+
+    @property
+    def times(self):
+        return (self.time,)
+
+    def expression(self, ctx: PathContext) -> ca.SX:
+        return ctx.a[: ctx.system.primary.nq]
+
+    def bounds(self):
+        return np.zeros(self._n), np.zeros(self._n)
+
+    def problems(self, problem) -> list[str]:
+        object.__setattr__(self, "_n", problem.system.primary.nq)
+        return super().problems(problem)

@@ -1,0 +1,177 @@
+"""Human tasks with equipment: the box lift, standing on the ground.
+
+Box lift (:func:`box_lift_problem`): the sagittal de Leva body
+(:func:`equipoise.model.human.human`, feet on the ground: ``base="feet"``)
+lifts a box held in the hands (a :class:`~equipoise.equipment.types.RigidPayload`
+at the ``hand`` site, its centre at the grip) from ``0.2`` m to ``1.0`` m high in
+``1.5`` s, at rest at both ends (``v = a = 0``: static postures), at minimum effort ``Σ∫ tau² dt`` (or, with
+``normalized=True``, each torque divided by the joint's strength
+:data:`STRENGTH_NM`).  The hands start at :data:`BOX_START` and end at
+:data:`BOX_END` (world ``x, y``: ahead of the ankle, above the floor); how the
+body gets there, and in what posture it starts, the optimiser chooses.  The
+ground holds the feet (:class:`~equipoise.prediction.contact.GroundContact`:
+unilateral, friction ``μ = 0.8``, centre of pressure between heel and toe).
+Joints stay in anatomical ranges (:data:`JOINT_LIMITS`) and the head above
+:data:`HEAD_ABOVE` of stature (a planar chain has no collisions: without it the
+trunk would fold down through the thighs).
+
+Equipment (``equipment=``): ``"none"``, ``"backpack"`` (15 kg on a 2D
+spring-damper at ``back``, 0.10 m behind it, ``k = 4000`` N/m, damping ratio
+0.1, the ``human-stand`` case's pack, starting at rest in static equilibrium
+in the start posture the optimiser finds: ``equipment_initial="rest"``) or a
+list of :class:`~equipoise.equipment.base.Equipment` items.
+
+Two strategies are local minima of this problem: *squat* (knees bent, trunk
+upright) and *stoop* (knees straight, trunk bent).  :func:`strategy_guess`
+gives a start for each; :func:`predict_lift` solves from both and reports both.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import casadi as ca
+import numpy as np
+
+from equipoise.cases.human_stand import BACKPACK, backpack_damping
+from equipoise.equipment.types import PointMassSpring, RigidPayload
+from equipoise.model.human import human
+from equipoise.results.trajectory import Trajectory
+from equipoise.system.assembly import System, assemble
+from equipoise.dynamics import kernel as K
+from equipoise.prediction.constraints import SiteHeight, SitePosition, StillAt
+from equipoise.prediction.contact import GroundContact
+from equipoise.prediction.objectives import Effort
+from equipoise.prediction.problem import PredictionProblem, StateTarget
+
+HEIGHT_M, MASS_KG = 1.78, 75.0
+BOX_KG = 10.0
+LIFT_S = 1.5
+BOX_START = (0.35, 0.20)  # m: hands ahead of the ankle, above the floor
+BOX_END = (0.30, 1.00)
+FRICTION = 0.8
+JOINT_LIMITS = {  # rad: anatomical ranges (flexion positive; the ankle's is dorsiflexion)
+    "ankle": (-0.6, 0.7), "knee": (0.0, 2.4), "hip": (-0.3, 2.0), "lumbar": (-0.3, 0.8),
+    "neck": (-0.5, 0.5), "shoulder": (-0.8, 2.5), "elbow": (0.0, 2.6), "wrist": (-0.7, 0.7)}
+HEAD_ABOVE = 0.45  # fraction of stature: the head stays above it, so the trunk cannot fold through the thighs
+STRENGTH_NM = {  # N·m, both sides together: order-of-magnitude peak strengths, for normalised effort only
+    "ankle": 300.0, "knee": 400.0, "hip": 400.0, "lumbar": 300.0, "neck": 60.0,
+    "shoulder": 200.0, "elbow": 150.0, "wrist": 40.0}
+EQUIPMENT = ("none", "backpack")
+STRATEGIES = {  # start and end postures of the guesses (rad), joints in model order
+    "squat": {"ankle": 0.55, "knee": 1.9, "hip": 1.9, "lumbar": 0.2, "shoulder": 0.35, "elbow": 0.0},
+    "stoop": {"ankle": 0.15, "knee": 0.15, "hip": 1.6, "lumbar": 0.6, "shoulder": 0.9, "elbow": 0.0},
+}
+STAND_WITH_BOX = {"shoulder": 0.6, "elbow": 1.1}
+
+
+def backpack(site: str = "back", *, mass: float = BACKPACK["mass"]) -> PointMassSpring:
+    """The ``human-stand`` case's backpack: a point mass on a 2D spring-damper at ``site``."""
+    k = BACKPACK["k"]
+    return PointMassSpring("backpack", site, mass=mass, k=k, c=backpack_damping(mass, k, BACKPACK["zeta"]),
+                           dims=2, rest=BACKPACK["rest"])
+
+
+def lift_system(*, equipment="none", height: float = HEIGHT_M, mass: float = MASS_KG, sex: str = "male",
+                box_kg: float = BOX_KG) -> System:
+    """The sagittal body on its feet with the box in its hands and ``equipment`` (see the module docstring)."""
+    body = human(height=height, mass=mass, sex=sex, plane="sagittal", base="feet")
+    items = [RigidPayload("box", "hand", mass=box_kg)] if box_kg > 0 else []
+    if isinstance(equipment, str):
+        if equipment not in EQUIPMENT:
+            raise ValueError(f"equipment must be one of {', '.join(EQUIPMENT)} or a list of items, got '{equipment}'")
+        items += [backpack()] if equipment == "backpack" else []
+    else:
+        items += list(equipment)
+    return assemble(body, items)
+
+
+def box_lift_problem(system: System | None = None, *, horizon: float = LIFT_S, start=BOX_START, end=BOX_END,
+                     normalized: bool = False, friction: float = FRICTION, name: str = "box lift") -> PredictionProblem:
+    """The box lift of the module docstring on ``system`` (default :func:`lift_system`)."""
+    system = system or lift_system()
+    names = system.primary.coordinate_names
+    rest = {c: 0.0 for c in names}
+    limits = {c: JOINT_LIMITS[c] for c in names if c in JOINT_LIMITS}
+    strength = {c: STRENGTH_NM[c] for c in names if c in STRENGTH_NM} if normalized else {}
+    height = float(np.asarray(ca.DM(K.site_kinematics(system.primary, "head_top", ca.DM.zeros(len(names))).p_WS)).ravel()[1])
+    constraints = (GroundContact(friction=friction), SiteHeight("head_top", HEAD_ABOVE * height),
+                   StillAt(0.0), StillAt(horizon),
+                   SitePosition("hand", 0.0, {"x": start[0], "y": start[1]}, label="hands at the start"),
+                   SitePosition("hand", horizon, {"x": end[0], "y": end[1]}, label="hands at the end"))
+    return PredictionProblem(system, horizon, (Effort(normalized=normalized),), initial=StateTarget(0.0, {}, rest),
+                             final=StateTarget(horizon, {}, rest), joint_limits=limits, torque_limits=strength,
+                             equipment_initial="rest",
+                             path_constraints=constraints, name=name)
+
+
+def strategy_guess(problem: PredictionProblem, strategy: str, *, samples: int = 61) -> Trajectory:
+    """A start for ``strategy`` (``squat`` or ``stoop``): from its posture to standing, a smooth blend.
+
+    The equipment is held at its initial state; the torques follow by inverse dynamics in the solver.
+    """
+    if strategy not in STRATEGIES:
+        raise ValueError(f"strategy must be one of {', '.join(STRATEGIES)}, got '{strategy}'")
+    system = problem.system
+    T = problem.horizon
+    t = np.linspace(0.0, T, samples)
+    s = 0.5 - 0.5 * np.cos(np.pi * t / T)  # at rest at both ends
+    ds = 0.5 * np.pi / T * np.sin(np.pi * t / T)
+    dds = 0.5 * (np.pi / T) ** 2 * np.cos(np.pi * t / T)
+    cols = {}
+    x0 = problem.equipment_x0()
+    for c in system.primary.coordinate_names:
+        a, b = STRATEGIES[strategy].get(c, 0.0), STAND_WITH_BOX.get(c, 0.0)
+        cols[c], cols[c + "_dot"], cols[c + "_ddot"] = a + (b - a) * s, (b - a) * ds, (b - a) * dds
+    for e in system.equipment:
+        sl = system.equipment_slice(e.name)
+        for i, c in enumerate(system.coordinate_names[sl]):
+            cols[c] = np.full(samples, x0[e.name][i])
+            cols[c + "_dot"] = np.full(samples, x0[e.name][e.nq + i])
+            cols[c + "_ddot"] = np.zeros(samples)
+    return Trajectory(t, cols, {}, {"guess": strategy})
+
+
+@dataclass(frozen=True, eq=False)
+class LiftSolutions:
+    """Each strategy's solution (or the error it ended in), and the best."""
+
+    results: dict  # strategy -> PredictionResult or Exception
+    best: str
+
+    @property
+    def result(self):
+        return self.results[self.best]
+
+    def summary(self) -> dict:
+        out = {}
+        for k, r in self.results.items():
+            out[k] = ({"status": "failed", "error": str(r)} if isinstance(r, Exception) else
+                      {"status": r.status, "objective": r.objective, "iterations": r.iterations,
+                       "wall_time_s": r.wall_time_s})
+        return {"best": self.best, "strategies": out}
+
+
+def predict_lift(problem: PredictionProblem, *, strategies: Sequence[str] = ("squat", "stoop"),
+                 transcription=None, solver=None, on_iteration=None) -> LiftSolutions:
+    """Solve ``problem`` from each strategy's start (:func:`strategy_guess`); the lowest objective is best."""
+    from equipoise.errors import SolverFailedError
+    from equipoise.prediction.collocation import HermiteSimpson
+    from equipoise.prediction.solve import predict
+
+    tr = transcription or HermiteSimpson(intervals=LIFT_INTERVALS)
+    results = {}
+    for s in strategies:
+        try:
+            results[s] = predict(problem, transcription=tr, guess=strategy_guess(problem, s), solver=solver,
+                                 on_iteration=on_iteration)
+        except SolverFailedError as exc:
+            results[s] = exc
+    ok = {k: r for k, r in results.items() if not isinstance(r, Exception)}
+    if not ok:
+        raise next(iter(results.values()))
+    return LiftSolutions(results, min(ok, key=lambda k: ok[k].objective))
+
+
+LIFT_INTERVALS = 40
