@@ -118,13 +118,21 @@ class _Display:
 
 
 def run_predict(target_arg: str, *, case, task, transcription, nodes, control_points, coupling, relaxation,
-                exchange, omega, objective, track, starts, out: Path, console: Console, explore: bool = True) -> dict:
+                exchange, omega, objective, track, starts, out: Path, console: Console, explore: bool = True,
+                equipment: str | None = None, mass: float | None = None, height: float | None = None) -> dict:
+    from equipoise.cli.human_task_cmd import HUMAN_TASKS, run_human_lift
+
     from equipoise.prediction import predict
     from equipoise.prediction.spec import is_prediction_file, load_prediction
     from equipoise.prediction.tasks import deviations
     from equipoise.report.prediction import problem_file_record, write_prediction
     from equipoise.simulation.run import simulate
 
+    if target_arg in HUMAN_TASKS:
+        return run_human_lift(equipment=equipment or "none", mass=mass, height=height, nodes=nodes, out=out,
+                              console=console)
+    if equipment is not None or mass is not None or height is not None:
+        raise UserError("--equipment, --mass and --height apply to the human tasks (human-lift) only")
     for opt, v in (("--starts", starts), ("--intervals", nodes), ("--control-points", control_points)):
         if v is not None and v < 1:
             raise UserError(f"{opt} must be >= 1, got {v}")
@@ -246,7 +254,7 @@ def register(app, console: Console) -> None:
     @app.command("predict")
     def predict_cmd(
         target: str = typer.Argument(..., metavar="CASE_OR_YAML",
-                                     help="a built-in case, a scenario YAML, or a prediction problem YAML"),
+                                     help="a built-in case, a scenario YAML, a prediction problem YAML, or human-lift"),
         case: Optional[str] = typer.Option(None, "--case", help="free fall's initial position: vertical, intermediate or horizontal (default: the case's own, see `equipoise cases`); not with --task lift, which starts hanging"),
         task: str = typer.Option("free-fall", "--task", help="free-fall (recover the monolithic free fall) or lift"),
         transcription: Optional[str] = typer.Option(None, "--transcription",
@@ -262,6 +270,9 @@ def register(app, console: Console) -> None:
         track: Optional[Path] = typer.Option(None, "--track", help="motion to track (.csv, .sto, .mot), or markers (.c3d, .trc: the body's angles by inverse kinematics), for --objective track"),
         starts: Optional[int] = typer.Option(None, "--starts", help="starts on the grid (default 1; more add perturbed starts, the best is kept)"),
         explore: bool = typer.Option(True, "--explore/--no-explore", help="first explore a coarse grid from several starts and refine its best minima (default; simultaneous coupling)"),
+        equipment: Optional[str] = typer.Option(None, "--equipment", help="human-lift: none (default), backpack, or a scenario YAML whose equipment goes on the body"),
+        mass: Optional[float] = typer.Option(None, "--mass", help="human-lift: body mass in kg (default 75)"),
+        height: Optional[float] = typer.Option(None, "--height", help="human-lift: stature in m (default 1.78)"),
         out: Path = typer.Option(Path("out/predict"), "--out", help="output folder"),
     ) -> None:
         """Predict a motion by optimization; write trajectory.csv/.h5/.sto, states.sto, coordinates.mot, summary.json, plots,
@@ -269,7 +280,8 @@ def register(app, console: Console) -> None:
         run_guarded(lambda: run_predict(target, case=case, task=task, transcription=transcription, nodes=nodes,
                                         control_points=control_points, coupling=coupling, relaxation=relaxation,
                                         exchange=exchange, omega=omega, objective=objective, track=track,
-                                        starts=starts, explore=explore, out=out, console=console))
+                                        starts=starts, explore=explore, out=out, console=console,
+                                        equipment=equipment, mass=mass, height=height))
 
     @app.command("predict-sweep")
     def predict_sweep_cmd(

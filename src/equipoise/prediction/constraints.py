@@ -12,6 +12,7 @@ horizon; elsewhere the rows are free).
 * :class:`SitePosition`: a site's world position (chosen axes) at given times:
   a task-space boundary condition such as "the hands at 0.2 m height at t = 0".
 * :class:`StillAt`: every body acceleration zero at a time (a static start or end).
+* :class:`CoordinateRange`: coordinates within limits at every sample, midpoints included.
 * :class:`SiteHeight`: a site stays above a height at every sample (the head
   above the hips: a trunk that does not fold through the thighs).
 * :class:`~equipoise.prediction.contact.GroundContact` (in :mod:`.contact`):
@@ -200,3 +201,36 @@ class StillAt(PathConstraint):
     def problems(self, problem) -> list[str]:
         object.__setattr__(self, "_n", problem.system.primary.nq)
         return super().problems(problem)
+
+
+@dataclass(frozen=True, eq=False)
+class CoordinateRange(PathConstraint):
+    """Body coordinates within ``limits`` (name -> (lower, upper)) at *every* sample, midpoints included,
+    and, with a finite ``max_rate``, their rates within ``±max_rate`` (rad/s or m/s).
+
+    The problem's joint limits bound the node values only (simple bounds);
+    between nodes the interpolant can swing past them, which a fast,
+    lightly loaded joint exploits.  These rows close that gap.
+    """
+
+    limits: dict
+    max_rate: float = np.inf
+    label: str = "coordinate range"
+    times = None
+
+    def expression(self, ctx: PathContext) -> ca.SX:
+        names = ctx.system.primary.coordinate_names
+        idx = [names.index(c) for c in self.limits]
+        rates = [ctx.v[i] for i in idx] if np.isfinite(self.max_rate) else []
+        return ca.vertcat(*[ctx.q[i] for i in idx], *rates)
+
+    def bounds(self):
+        lo = [float(v[0]) for v in self.limits.values()]
+        hi = [float(v[1]) for v in self.limits.values()]
+        if np.isfinite(self.max_rate):
+            lo, hi = lo + [-self.max_rate] * len(lo), hi + [self.max_rate] * len(hi)
+        return np.array(lo), np.array(hi)
+
+    def problems(self, problem) -> list[str]:
+        names = problem.system.primary.coordinate_names
+        return [f"constraints.{self.label}.{c}: no body coordinate '{c}'" for c in self.limits if c not in names]

@@ -6,7 +6,11 @@ lifts a box held in the hands (a :class:`~equipoise.equipment.types.RigidPayload
 at the ``hand`` site, its centre at the grip) from ``0.2`` m to ``1.0`` m high in
 ``1.5`` s, at rest at both ends (``v = a = 0``: static postures), at minimum effort ``Σ∫ tau² dt`` (or, with
 ``normalized=True``, each torque divided by the joint's strength
-:data:`STRENGTH_NM`).  The hands start at :data:`BOX_START` and end at
+:data:`STRENGTH_NM`), plus :data:`ACCELERATION_WEIGHT` ``Σ∫ a²``: without it the
+light arms, wrist and neck, which cost almost no torque to move, chatter
+between samples (tens of rad/s, even at 60 intervals).  For the same reason
+the joints stay within their ranges at every sample (midpoints too) and
+below :data:`MAX_RATE`.  The hands start at :data:`BOX_START` and end at
 :data:`BOX_END` (world ``x, y``: ahead of the ankle, above the floor); how the
 body gets there, and in what posture it starts, the optimiser chooses.  The
 ground holds the feet (:class:`~equipoise.prediction.contact.GroundContact`:
@@ -40,9 +44,9 @@ from equipoise.model.human import human
 from equipoise.results.trajectory import Trajectory
 from equipoise.system.assembly import System, assemble
 from equipoise.dynamics import kernel as K
-from equipoise.prediction.constraints import SiteHeight, SitePosition, StillAt
+from equipoise.prediction.constraints import CoordinateRange, SiteHeight, SitePosition, StillAt
 from equipoise.prediction.contact import GroundContact
-from equipoise.prediction.objectives import Effort
+from equipoise.prediction.objectives import Acceleration, Effort
 from equipoise.prediction.problem import PredictionProblem, StateTarget
 
 HEIGHT_M, MASS_KG = 1.78, 75.0
@@ -54,11 +58,13 @@ FRICTION = 0.8
 JOINT_LIMITS = {  # rad: anatomical ranges (flexion positive; the ankle's is dorsiflexion)
     "ankle": (-0.6, 0.7), "knee": (0.0, 2.4), "hip": (-0.3, 2.0), "lumbar": (-0.3, 0.8),
     "neck": (-0.5, 0.5), "shoulder": (-0.8, 2.5), "elbow": (0.0, 2.6), "wrist": (-0.7, 0.7)}
+MAX_RATE = 8.0  # rad/s at every sample: a brisk lift's joint speeds stay below ~5 rad/s
 HEAD_ABOVE = 0.45  # fraction of stature: the head stays above it, so the trunk cannot fold through the thighs
 STRENGTH_NM = {  # N·m, both sides together: order-of-magnitude peak strengths, for normalised effort only
     "ankle": 300.0, "knee": 400.0, "hip": 400.0, "lumbar": 300.0, "neck": 60.0,
     "shoulder": 200.0, "elbow": 150.0, "wrist": 40.0}
 EQUIPMENT = ("none", "backpack")
+ACCELERATION_WEIGHT = 1.0  # (N·m)² per (rad/s²)²: a regulariser, a few % of the lift's objective
 STRATEGIES = {  # start and end postures of the guesses (rad), joints in model order
     "squat": {"ankle": 0.55, "knee": 1.9, "hip": 1.9, "lumbar": 0.2, "shoulder": 0.35, "elbow": 0.0},
     "stoop": {"ankle": 0.15, "knee": 0.15, "hip": 1.6, "lumbar": 0.6, "shoulder": 0.9, "elbow": 0.0},
@@ -96,11 +102,13 @@ def box_lift_problem(system: System | None = None, *, horizon: float = LIFT_S, s
     limits = {c: JOINT_LIMITS[c] for c in names if c in JOINT_LIMITS}
     strength = {c: STRENGTH_NM[c] for c in names if c in STRENGTH_NM} if normalized else {}
     height = float(np.asarray(ca.DM(K.site_kinematics(system.primary, "head_top", ca.DM.zeros(len(names))).p_WS)).ravel()[1])
-    constraints = (GroundContact(friction=friction), SiteHeight("head_top", HEAD_ABOVE * height),
+    constraints = (GroundContact(friction=friction), CoordinateRange(limits, max_rate=MAX_RATE), SiteHeight("head_top", HEAD_ABOVE * height),
                    StillAt(0.0), StillAt(horizon),
                    SitePosition("hand", 0.0, {"x": start[0], "y": start[1]}, label="hands at the start"),
                    SitePosition("hand", horizon, {"x": end[0], "y": end[1]}, label="hands at the end"))
-    return PredictionProblem(system, horizon, (Effort(normalized=normalized),), initial=StateTarget(0.0, {}, rest),
+    objectives = (Effort(normalized=normalized), Acceleration(ACCELERATION_WEIGHT / (STRENGTH_NM["hip"] ** 2
+                                                                                     if normalized else 1.0)))
+    return PredictionProblem(system, horizon, objectives, initial=StateTarget(0.0, {}, rest),
                              final=StateTarget(horizon, {}, rest), joint_limits=limits, torque_limits=strength,
                              equipment_initial="rest",
                              path_constraints=constraints, name=name)
@@ -174,4 +182,21 @@ def predict_lift(problem: PredictionProblem, *, strategies: Sequence[str] = ("sq
     return LiftSolutions(results, min(ok, key=lambda k: ok[k].objective))
 
 
-LIFT_INTERVALS = 40
+LIFT_INTERVALS = 20
+
+
+def strategy_of(traj: Trajectory) -> str:
+    """``squat`` where the knees start bent more than 0.8 rad, else ``stoop`` (the start posture's name)."""
+    return "squat" if float(traj["knee"][0]) > 0.8 else "stoop"
+
+
+def with_ground_reaction(system: System, traj: Trajectory) -> Trajectory:
+    """``traj`` with ``ground.Fx``, ``ground.Fy`` (N), ``ground.Mz`` (N·m, about the world origin) and
+    ``ground.cop_x`` (m) from :func:`~equipoise.prediction.contact.ground_reaction`."""
+    from equipoise.prediction.contact import ground_reaction
+
+    g = ground_reaction(system, traj)
+    cols, units = dict(traj.columns), dict(traj.units)
+    for k, u in (("Fx", "N"), ("Fy", "N"), ("Mz", "N·m"), ("cop_x", "m")):
+        cols[f"ground.{k}"], units[f"ground.{k}"] = g[k], u
+    return Trajectory(traj.time, cols, units, dict(traj.meta), status=traj.status)

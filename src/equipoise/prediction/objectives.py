@@ -7,6 +7,9 @@ other data does not rebuild the NLP.
 
 * :class:`Effort`: ``Σ_i (tau_i / s_i)²``, with ``s_i = 1`` or, normalised,
   the torque limit of coordinate ``i`` (N·m or N);
+* :class:`Acceleration`: ``Σ_i a_i²`` over the body's coordinates, a small
+  regulariser that keeps lightly loaded joints (a wrist, a neck) from chattering
+  between samples, which effort alone hardly notices;
 * :class:`Tracking` (follow-mocap): ``Σ_i (θ_d,i(t) − θ_i)²`` over named
   coordinates, ``θ_d`` from a :class:`~equipoise.prediction.mocap.MotionData`.
 """
@@ -86,6 +89,17 @@ class Effort(Objective):
                 out.append(f"objectives.{self.label}.normalized: needs a torque limit for every joint; "
                            f"none for {', '.join(missing)}")
         return out
+
+
+@dataclass(frozen=True)
+class Acceleration(Objective):
+    """``Σ∫ a_i² dt`` over the body's coordinates (rad²/s³ or m²/s³): a regulariser."""
+
+    weight: float = 1e-3
+    label: str = field(default="acceleration")
+
+    def integrand(self, s: PointSymbols, p: ca.SX) -> ca.SX:
+        return ca.sumsqr(s.a)
 
 
 @dataclass(frozen=True, eq=False)

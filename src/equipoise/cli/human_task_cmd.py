@@ -1,0 +1,108 @@
+"""``equipoise predict human-lift`` and ``equipoise compare DIR_A DIR_B``.
+
+``predict human-lift`` builds the box lift (:mod:`equipoise.prediction.human_tasks`)
+on a sagittal de Leva body of ``--mass``/``--height`` with ``--equipment``
+(``none``, ``backpack`` or a scenario YAML whose equipment items are put on
+the body), solves it from a squat and a stoop start, keeps the better and
+writes the prediction's run folder with the ground reaction columns
+(``ground.Fx``, ``ground.Fy``, ``ground.Mz``, ``ground.cop_x``) and both
+strategies in ``summary.json`` (``strategies``).  ``compare`` writes the
+side-by-side report of two run folders (:mod:`equipoise.report.compare_runs`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from rich.console import Console
+
+from equipoise.cli.common import UserError, preflight
+
+HUMAN_TASKS = ("human-lift",)
+
+
+def _equipment(arg: str):
+    if arg in ("none", "backpack"):
+        return arg
+    path = Path(arg)
+    if path.suffix.lower() not in (".yaml", ".yml") or not path.exists():
+        raise UserError(f"--equipment: '{arg}' is not none, backpack or an existing scenario YAML")
+    from equipoise.scenario.loader import load_scenario
+
+    return list(load_scenario(path).system.equipment)
+
+
+def run_human_lift(*, equipment: str, mass: float | None, height: float | None, nodes: int | None,
+                   out: Path, console: Console) -> dict:
+    from equipoise.prediction.collocation import HermiteSimpson
+    from equipoise.prediction import human_tasks as H
+    from equipoise.report.prediction import write_prediction
+
+    kw = {k: v for k, v in (("mass", mass), ("height", height)) if v is not None}
+    try:
+        system = H.lift_system(equipment=_equipment(equipment), **kw)
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+    problem = H.box_lift_problem(system)
+    if nodes is not None and nodes < 1:
+        raise UserError(f"--intervals must be >= 1, got {nodes}")
+    preflight(None, out, system=system)
+    label = f"human-lift ({'equipment from ' + Path(equipment).name if equipment not in ('none', 'backpack') else equipment})"
+    console.print(f"[bold]{label}[/bold]: {H.BOX_KG:g} kg box from {H.BOX_START[1]} m to {H.BOX_END[1]} m "
+                  f"in {H.LIFT_S} s, squat and stoop starts")
+    with console.status("solving"):
+        sols = H.predict_lift(problem, transcription=HermiteSimpson(intervals=nodes or H.LIFT_INTERVALS))
+    result = sols.result
+    traj = H.with_ground_reaction(system, result.trajectory)
+    import dataclasses
+
+    result = dataclasses.replace(result, trajectory=traj)
+    strategies = {k: {**v, **({"posture": H.strategy_of(sols.results[k].trajectory)}
+                              if v["status"] != "failed" else {})} for k, v in sols.summary()["strategies"].items()}
+    summary = {"problem": problem.name, **result.summary(), "equipment": equipment, "strategies": strategies,
+               "kept_start": sols.best, "posture": H.strategy_of(traj)}
+    record = {"label": label, "case": None, "variant": None, "human_task": "human-lift", "equipment": equipment,
+              **kw}
+    files = write_prediction(out, problem, result, target=record, title=label, summary=summary, animation=False)
+    for k, v in strategies.items():
+        console.print(f"  start {k}: {v['status']}" + (f", objective {v['objective']:.6g}, posture {v['posture']}, "
+                                                      f"{v['wall_time_s']:.2f} s" if v["status"] != "failed" else ""))
+    console.print(f"kept: {sols.best} start ({summary['posture']}), objective {result.objective:.6g}; "
+                  f"peak low-back moment {abs(traj['tau_lumbar']).max():.1f} N·m")
+    console.print(f"report: {files['report']}", soft_wrap=True, highlight=False)
+    return summary
+
+
+def register(app, console: Console) -> None:
+    """Add ``compare`` to the typer ``app``."""
+    import typer
+
+    from equipoise.cli.common import run_guarded
+
+    @app.command("compare")
+    def compare_cmd(
+        dir_a: Path = typer.Argument(..., metavar="DIR_A", help="the baseline run folder (e.g. without equipment)"),
+        dir_b: Path = typer.Argument(..., metavar="DIR_B", help="the run folder to compare (e.g. with equipment)"),
+        out: Path = typer.Option(Path("out/compare"), "--out", help="output folder"),
+    ) -> None:
+        """Side by side: torques, peak/RMS/effort per joint, ground reaction, low back, the equipment, and what
+        B costs over A (costs.csv, comparison.json, report/*.png, report.html in --out)."""
+        def run():
+            from equipoise.report.compare_runs import compare_runs, write_comparison
+
+            for d in (dir_a, dir_b):
+                if not d.is_dir():
+                    raise UserError(f"{d}: no such run folder")
+            c = compare_runs(dir_a, dir_b)
+            if not c.joints:
+                raise UserError(f"{dir_a} and {dir_b} share no tau_<joint> columns: nothing to compare")
+            write_comparison(c, out)
+            tot = c.costs()[-1]
+            console.print(f"total effort {tot['effort_a']:.6g} ({c.label_a}) -> {tot['effort_b']:.6g} ({c.label_b}): "
+                          f"{tot['effort_change_pct']:+.1f} %")
+            for r in c.costs()[:-1]:
+                console.print(f"  {r['joint']:10s} effort {r['effort_change_pct']:+7.1f} %   peak "
+                              f"{r['peak_a']:8.1f} -> {r['peak_b']:8.1f} N·m")
+            console.print(f"report: {out / 'report.html'}", soft_wrap=True, highlight=False)
+
+        run_guarded(run)
