@@ -1,0 +1,155 @@
+"""Ground contact in prediction and the human box lift: physics checked against Pinocchio and closed forms."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from equipoise.errors import InvalidProblemError
+from equipoise.model.human import human
+from equipoise.prediction.collocation import HermiteSimpson
+from equipoise.prediction.constraints import SitePosition
+from equipoise.prediction.contact import GroundContact, foot_support, ground_reaction
+from equipoise.prediction.human_tasks import (BOX_END, BOX_START, box_lift_problem, lift_system, predict_lift,
+                                              strategy_guess, with_ground_reaction)
+from equipoise.prediction.objectives import Effort
+from equipoise.prediction.problem import PredictionProblem, StateTarget
+from equipoise.prediction.solve import predict
+from equipoise.system.assembly import assemble
+
+G = 9.81
+POSE = {"ankle": 0.1, "knee": 0.5, "hip": 0.7, "lumbar": 0.2, "shoulder": 0.4, "elbow": 0.6}
+
+
+def _held(system):
+    """A quasi-static hold at POSE: every body coordinate still, the equipment at its static equilibrium."""
+    from equipoise.prediction.equilibrium import static_equilibrium
+    from equipoise.results.trajectory import Trajectory
+
+    names = system.primary.coordinate_names
+    q = [POSE.get(c, 0.0) for c in names]
+    eq = static_equilibrium(system, q)
+    t = np.linspace(0.0, 0.4, 5)
+    cols = {}
+    for c, x in zip(names, q):
+        cols[c], cols[c + "_dot"], cols[c + "_ddot"] = np.full(5, x), np.zeros(5), np.zeros(5)
+    for e in system.equipment:
+        sl = system.equipment_slice(e.name)
+        for i, c in enumerate(system.coordinate_names[sl]):
+            cols[c], cols[c + "_dot"], cols[c + "_ddot"] = np.full(5, eq[e.name][i]), np.zeros(5), np.zeros(5)
+    return Trajectory(t, cols, {})
+
+
+def _total_mass(system) -> float:
+    return sum(b.inertial.mass for b in system.model.bodies)
+
+
+def test_quasi_static_hold_ground_reaction_is_the_weight():
+    """Body, box and a sprung backpack held still: the vertical reaction integrates to the weight (1e-6)."""
+    system = lift_system(equipment="backpack")
+    traj = with_ground_reaction(system, _held(system))
+    t, Fy = traj.time, traj["ground.Fy"]
+    mean = np.sum(0.5 * (Fy[1:] + Fy[:-1]) * np.diff(t)) / (t[-1] - t[0])
+    W = _total_mass(system) * G
+    assert abs(mean - W) <= 1e-6 * W and np.max(np.abs(traj["ground.Fx"])) <= 1e-9 * W
+    x_h, x_t, _ = foot_support(system.primary)
+    assert np.all((traj["ground.cop_x"] > x_h) & (traj["ground.cop_x"] < x_t))
+
+
+def test_zero_speed_no_box_gives_pinocchio_gravity_torques():
+    """The lift's body alone, still: inverse dynamics (what the NLP's torque rows impose) are Pinocchio's
+    static gravity torques, and the base force carries the whole weight."""
+    pin = pytest.importorskip("pinocchio")
+    from equipoise.dynamics import kernel as K
+    from equipoise.export.pinocchio import to_pinocchio
+
+    system = lift_system(equipment="none", box_kg=0.0)
+    ex = to_pinocchio(system.model)
+    q = np.array([POSE.get(c, 0.0) for c in system.coordinate_names])
+    g = ex.v_from_pin(pin.computeGeneralizedGravity(ex.model, ex.model.createData(), ex.q_to_pin(q)))
+    z = ca.DM.zeros(q.size)
+    tau, f = K.rnea(system.model, ca.DM(q), z, z, return_base_force=True)
+    assert np.max(np.abs(np.asarray(tau).ravel() - g)) <= 1e-9 * np.max(np.abs(g))
+    assert abs(float(f[4]) - _total_mass(system) * G) <= 1e-9 * _total_mass(system) * G
+
+
+@pytest.fixture(scope="module")
+def lift():
+    """The box lift with the backpack on a coarse grid, from the squat start."""
+    pr = box_lift_problem(lift_system(equipment="backpack"))
+    return pr, predict(pr, transcription=HermiteSimpson(10), guess=strategy_guess(pr, "squat"))
+
+
+def test_lift_meets_its_task_and_its_contact(lift):
+    pr, r = lift
+    traj = with_ground_reaction(pr.system, r.trajectory)
+    from equipoise.dynamics import kernel as K
+
+    names = pr.system.primary.coordinate_names
+    for i, (x, y) in ((0, BOX_START), (-1, BOX_END)):
+        q = ca.DM([traj[c][i] for c in names])
+        p = np.asarray(ca.DM(K.site_kinematics(pr.system.primary, "hand", q).p_WS)).ravel()
+        assert np.allclose(p[:2], [x, y], atol=1e-7)
+    Fx, Fy = traj["ground.Fx"], traj["ground.Fy"]
+    assert np.all(Fy > 0) and np.all(np.abs(Fx) <= 0.8 * Fy + 1e-6)
+    # the rows hold at the samples; between them the interpolated motion may step out by a little
+    x_h, x_t, _ = foot_support(pr.system.primary)
+    cop = traj["ground.cop_x"]
+    assert np.all((cop >= x_h - 5e-3) & (cop <= x_t + 5e-3))
+
+
+def test_lift_torques_and_ground_reaction_match_pinocchio(lift):
+    """Pinocchio's RNEA on the predicted motion of body, box and pack gives the predicted torques (1e-6
+    relative), and its centre-of-mass acceleration gives the ground reaction force (Newton: F = m (a_c - g))."""
+    pin = pytest.importorskip("pinocchio")
+    from equipoise.export.pinocchio import to_pinocchio
+
+    pr, r = lift
+    system = pr.system
+    ex = to_pinocchio(system.model)
+    data = ex.model.createData()
+    traj = r.trajectory
+    grf = ground_reaction(system, traj)
+    names = system.coordinate_names
+    m = _total_mass(system)
+    worst_tau, worst_f, scale = 0.0, 0.0, 0.0
+    for k in range(0, traj.time.size, 3):
+        q, v, a = (np.array([traj[c + s][k] for c in names]) for s in ("", "_dot", "_ddot"))
+        tau_pin = ex.v_from_pin(pin.rnea(ex.model, data, ex.q_to_pin(q), ex.v_to_pin(v), ex.v_to_pin(a)))
+        # the pack's spring and damper are passive joint forces: its rows are zero in the prediction
+        e = system.equipment[-1]
+        sl = system.equipment_slice(e.name)
+        passive = -(e.k * q[sl]) - (e.c * v[sl])
+        tau_pred = np.r_[[traj[f"tau_{c}"][k] for c in pr.coordinates], passive]
+        worst_tau = max(worst_tau, float(np.max(np.abs(tau_pin - tau_pred))))
+        scale = max(scale, float(np.max(np.abs(tau_pin))))
+        pin.centerOfMass(ex.model, data, ex.q_to_pin(q), ex.v_to_pin(v), ex.v_to_pin(a))
+        # Pinocchio's centre of mass leaves out the welded foot (the universe's), which does not accelerate
+        F = data.mass[0] * np.asarray(data.acom[0]) - m * np.array(system.model.gravity)
+        worst_f = max(worst_f, float(np.max(np.abs(F[:2] - [grf["Fx"][k], grf["Fy"][k]]))))
+    assert worst_tau <= 1e-6 * scale
+    assert worst_f <= 1e-6 * m * G
+
+
+def test_both_strategies_are_reported():
+    pr = box_lift_problem(lift_system(equipment="none"))
+    sols = predict_lift(pr, transcription=HermiteSimpson(8))
+    assert set(sols.results) == {"squat", "stoop"}
+    assert sols.best in sols.results and sols.summary()["best"] == sols.best
+
+
+def test_ground_contact_refuses_a_body_not_on_its_feet():
+    system = assemble(human(height=1.78, mass=75.0, sex="male", plane="sagittal", base="floating"), [])
+    with pytest.raises(InvalidProblemError, match="constraints.ground"):
+        PredictionProblem(system, 1.0, (Effort(),), path_constraints=(GroundContact(),))
+
+
+def test_site_position_names_a_missing_site_and_a_time_off_the_grid():
+    system = lift_system(equipment="none")
+    with pytest.raises(InvalidProblemError, match="no body site 'nose'"):
+        PredictionProblem(system, 1.0, (Effort(),), path_constraints=(SitePosition("nose", 0.0, {"y": 1.0}),))
+    pr = PredictionProblem(system, 1.0, (Effort(),), initial=StateTarget(0.0, {"knee": 0.0}),
+                           path_constraints=(SitePosition("hand", 0.123, {"y": 0.5}),))
+    with pytest.raises(ValueError, match="not a sample time"):
+        predict(pr, transcription=HermiteSimpson(4), explore=None)
