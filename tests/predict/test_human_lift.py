@@ -153,3 +153,56 @@ def test_site_position_names_a_missing_site_and_a_time_off_the_grid():
                            path_constraints=(SitePosition("hand", 0.123, {"y": 0.5}),))
     with pytest.raises(ValueError, match="not a sample time"):
         predict(pr, transcription=HermiteSimpson(4), explore=None)
+
+
+def _local_replay_error(pr, r, N):
+    """Largest one-interval error: the predicted torques simulated (CVODES) from each node to the next."""
+    from equipoise.prediction.coupling import Simultaneous
+    from equipoise.prediction.formulation import Formulation
+    from equipoise.simulation.run import simulate
+    from equipoise.system.signals import InputSignal
+
+    form = Formulation(pr, HermiteSimpson(N), Simultaneous())
+    ts, h = form.grid.times, form.grid.h
+    q, v, _, tau = form.grid.unpack(r.w).at(ts)
+    worst = 0.0
+    for k in range(N):  # quadratic through node, midpoint, node: exactly the transcription's torques
+        sig = InputSignal(ts[2 * k:2 * k + 3] - ts[2 * k], tau[:, 2 * k:2 * k + 3], interpolation="quadratic")
+        sim = simulate(pr.system, np.r_[q[:, 2 * k], v[:, 2 * k]], t_end=h, dt=h / 2, tau=sig)
+        end = np.array([sim[c][-1] for c in pr.system.coordinate_names])
+        worst = max(worst, float(np.max(np.abs(end - q[:, 2 * k + 2]))))
+    return worst
+
+
+def test_replay_reproduces_the_motion_within_the_transcription_error(lift):
+    """Open loop, a standing body is unstable, so the replay runs interval by interval: from each node, the
+    predicted torques simulated forward reach the next node to Hermite–Simpson's local error, which falls at
+    about h^5 (measured: 0.18 rad at 10 intervals, 3.4e-3 at 20, 1.3e-4 at 40)."""
+    pr, r10 = lift
+    r20 = predict(pr, transcription=HermiteSimpson(20), guess=r10.trajectory)
+    e10, e20 = _local_replay_error(pr, r10, 10), _local_replay_error(pr, r20, 20)
+    assert e20 < 1e-2 and e10 / e20 > 16
+
+
+def test_prediction_with_only_a_rigid_payload_writes_its_load():
+    """A rigid payload has no coordinates, yet it is coupled simultaneously: its wrench comes from the motion."""
+    from equipoise.equipment.types import RigidPayload
+    from equipoise.model.builders import planar_chain
+
+    system = assemble(planar_chain([0.5, 0.5], [1.0, 1.0]), [RigidPayload("box", "tip2", mass=2.0)])
+    names = system.primary.coordinate_names
+    rest = {c: 0.0 for c in names}
+    pr = PredictionProblem(system, 0.5, (Effort(),), initial=StateTarget(0.0, {c: 0.0 for c in names}, rest),
+                           final=StateTarget(0.5, {c: 0.0 for c in names}, rest))
+    traj = predict(pr, transcription=HermiteSimpson(4), explore=None).trajectory
+    g = float(system.model.gravity[np.nonzero(system.model.gravity)[0][0]])
+    assert np.allclose(traj["box.Fx"] if abs(system.model.gravity[0]) else traj["box.Fy"], 2.0 * g, rtol=1e-9)
+
+
+def test_rest_start_is_refused_for_staggered_coupling():
+    from equipoise.prediction.coupling import Staggered
+    from equipoise.prediction.formulation import Formulation
+
+    pr = box_lift_problem(lift_system(equipment="backpack"))
+    with pytest.raises(ValueError, match="simultaneous"):
+        Formulation(pr, HermiteSimpson(4), Staggered()).nlp

@@ -1,0 +1,51 @@
+"""``equipoise compare``: statistics by closed form, the cost table, the folder; ``predict human-lift`` refusals."""
+
+import json
+
+import numpy as np
+from typer.testing import CliRunner
+
+from equipoise.cli import app
+from equipoise.report.compare_runs import Comparison, joint_stats, write_comparison
+from equipoise.results.trajectory import Trajectory
+
+runner = CliRunner()
+
+
+def _run(scale: float) -> Trajectory:
+    t = np.linspace(0.0, 2.0, 2001)
+    return Trajectory(t, {"tau_hip": scale * 3.0 * np.ones_like(t), "tau_lumbar": scale * np.sin(np.pi * t),
+                          "pack.Fy": -scale * 100.0 * np.ones_like(t)}, {})
+
+
+def test_joint_stats_by_closed_form():
+    s = joint_stats(_run(1.0))
+    assert np.isclose(s["hip"]["effort"], 18.0) and np.isclose(s["hip"]["rms"], 3.0) and s["hip"]["peak"] == 3.0
+    # ∫_0^2 sin²(πt) dt = 1 (trapezoidal rule on 2001 samples: exact to 1e-6)
+    assert abs(s["lumbar"]["effort"] - 1.0) < 1e-6 and abs(s["lumbar"]["rms"] - np.sqrt(0.5)) < 1e-6
+
+
+def test_costs_are_b_minus_a_and_the_folder_is_complete(tmp_path):
+    a, b = _run(1.0), _run(2.0)
+    c = Comparison("bare", "pack", a, b, joint_stats(a), joint_stats(b))
+    rows = {r["joint"]: r for r in c.costs()}
+    assert np.isclose(rows["hip"]["effort_change"], 3 * 18.0) and np.isclose(rows["hip"]["effort_change_pct"], 300)
+    assert np.isclose(rows["total"]["effort_a"], 19.0, atol=1e-6) and rows["total"]["peak_b"] == 6.0
+    out = write_comparison(c, tmp_path / "cmp")
+    for f in ("comparison.json", "costs.csv", "report.html", "manifest.json", "report/costs.png",
+              "report/torques.png", "report/low_back.png", "report/equipment.png"):
+        assert (out / f).is_file(), f
+    doc = json.loads((out / "comparison.json").read_text())
+    assert doc["b"]["low_back_peak_Nm"] == 2.0
+
+
+def test_compare_refuses_a_missing_folder(tmp_path):
+    r = runner.invoke(app, ["compare", str(tmp_path / "nope"), str(tmp_path / "nope2"), "--out", str(tmp_path / "c")])
+    assert r.exit_code == 2 and "no such run folder" in r.output
+
+
+def test_predict_human_lift_refuses_unknown_equipment_and_stray_options(tmp_path):
+    r = runner.invoke(app, ["predict", "human-lift", "--equipment", "jetpack", "--out", str(tmp_path / "o")])
+    assert r.exit_code == 2 and "--equipment" in r.output
+    r = runner.invoke(app, ["predict", "two-link-smd", "--mass", "80", "--out", str(tmp_path / "o")])
+    assert r.exit_code == 2 and "human tasks" in r.output
