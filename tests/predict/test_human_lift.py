@@ -206,3 +206,19 @@ def test_rest_start_is_refused_for_staggered_coupling():
     pr = box_lift_problem(lift_system(equipment="backpack"))
     with pytest.raises(ValueError, match="simultaneous"):
         Formulation(pr, HermiteSimpson(4), Staggered()).nlp
+
+
+def test_problem_file_is_the_builtin_lift():
+    """examples/predictions/human_lift.yaml builds the same NLP as box_lift_problem: same minimum."""
+    from pathlib import Path
+
+    from equipoise.prediction.spec import load_prediction
+
+    root = Path(__file__).resolve().parents[2]
+    spec = load_prediction(root / "examples" / "predictions" / "human_lift.yaml")
+    built = box_lift_problem(lift_system(equipment="backpack"))
+    tr = HermiteSimpson(8)
+    a = predict(spec.problem, transcription=tr, guess=strategy_guess(spec.problem, "squat"))
+    b = predict(built, transcription=tr, guess=strategy_guess(built, "squat"))
+    assert abs(a.objective - b.objective) <= 1e-8 * b.objective
+    assert len(spec.problem.path_constraints) == len(built.path_constraints)

@@ -206,7 +206,7 @@ class StillAt(PathConstraint):
 @dataclass(frozen=True, eq=False)
 class CoordinateRange(PathConstraint):
     """Body coordinates within ``limits`` (name -> (lower, upper)) at *every* sample, midpoints included,
-    and, with a finite ``max_rate``, their rates within ``±max_rate`` (rad/s or m/s).
+    and the rates of ``rate_coordinates`` within ``±max_rate`` (rad/s or m/s).
 
     The problem's joint limits bound the node values only (simple bounds);
     between nodes the interpolant can swing past them, which a fast,
@@ -215,22 +215,27 @@ class CoordinateRange(PathConstraint):
 
     limits: dict
     max_rate: float = np.inf
+    rate_coordinates: tuple = ()
     label: str = "coordinate range"
     times = None
 
     def expression(self, ctx: PathContext) -> ca.SX:
         names = ctx.system.primary.coordinate_names
-        idx = [names.index(c) for c in self.limits]
-        rates = [ctx.v[i] for i in idx] if np.isfinite(self.max_rate) else []
-        return ca.vertcat(*[ctx.q[i] for i in idx], *rates)
+        return ca.vertcat(*[ctx.q[names.index(c)] for c in self.limits],
+                          *[ctx.v[names.index(c)] for c in self.rate_coordinates])
 
     def bounds(self):
-        lo = [float(v[0]) for v in self.limits.values()]
-        hi = [float(v[1]) for v in self.limits.values()]
-        if np.isfinite(self.max_rate):
-            lo, hi = lo + [-self.max_rate] * len(lo), hi + [self.max_rate] * len(hi)
+        n = len(self.rate_coordinates)
+        lo = [float(v[0]) for v in self.limits.values()] + [-self.max_rate] * n
+        hi = [float(v[1]) for v in self.limits.values()] + [self.max_rate] * n
         return np.array(lo), np.array(hi)
 
     def problems(self, problem) -> list[str]:
         names = problem.system.primary.coordinate_names
-        return [f"constraints.{self.label}.{c}: no body coordinate '{c}'" for c in self.limits if c not in names]
+        out = [f"constraints.{self.label}.{c}: no body coordinate '{c}'"
+               for c in [*self.limits, *self.rate_coordinates] if c not in names]
+        if self.rate_coordinates and not self.max_rate > 0:
+            out.append(f"constraints.{self.label}.max_rate: must be > 0, got {self.max_rate}")
+        if not self.limits and not self.rate_coordinates:
+            out.append(f"constraints.{self.label}: bounds nothing (no limits, no rates)")
+        return out

@@ -101,8 +101,11 @@ def box_lift_problem(system: System | None = None, *, horizon: float = LIFT_S, s
     rest = {c: 0.0 for c in names}
     limits = {c: JOINT_LIMITS[c] for c in names if c in JOINT_LIMITS}
     strength = {c: STRENGTH_NM[c] for c in names if c in STRENGTH_NM} if normalized else {}
-    height = float(np.asarray(ca.DM(K.site_kinematics(system.primary, "head_top", ca.DM.zeros(len(names))).p_WS)).ravel()[1])
-    constraints = (GroundContact(friction=friction), CoordinateRange(limits, max_rate=MAX_RATE), SiteHeight("head_top", HEAD_ABOVE * height),
+    standing = ca.DM.zeros(len(names))
+    stature = float(np.asarray(ca.DM(K.site_kinematics(system.primary, "head_top", standing).p_WS)).ravel()[1])
+    constraints = (GroundContact(friction=friction),
+                   CoordinateRange(limits, max_rate=MAX_RATE, rate_coordinates=names),
+                   SiteHeight("head_top", HEAD_ABOVE * stature),
                    StillAt(0.0), StillAt(horizon),
                    SitePosition("hand", 0.0, {"x": start[0], "y": start[1]}, label="hands at the start"),
                    SitePosition("hand", horizon, {"x": end[0], "y": end[1]}, label="hands at the end"))

@@ -18,7 +18,12 @@ problem of a stage is reported at once in one
       waypoints: [{time: 0.45, q: {theta2: 1.0}}]
       joint_limits: {theta2: [-3.1415927, 3.1415927]}
       torque_limits: {theta1: 60.0}
-      equipment_initial: equilibrium                  # default | equilibrium | {smd: {q: [0.0], v: [0.0]}}
+      equipment_initial: equilibrium                  # default | equilibrium | rest | {smd: {q: [0.0], v: [0.0]}}
+      ground: {friction: 0.8}                         # a foot-fixed body stands on the floor (.contact)
+      sites: [{site: hand, time: 0.0, position: {x: 0.35, y: 0.2}}]   # task-space targets at node times
+      site_heights: [{site: head_top, above: 0.8}]    # at every sample
+      still: [0.0]                                    # every body acceleration zero at these times
+      limits_at_every_sample: true                    # joint_limits at midpoints too; max_rate: 8.0 bounds |v|
     transcription: {kind: hermite-simpson, intervals: 100}   # trapezoidal; bspline (control_points)
     coupling: {kind: simultaneous}                    # staggered: relaxation, omega, exchange, tol, ...
     starts: 1
@@ -43,7 +48,9 @@ from equipoise.prediction.bspline import BSpline
 from equipoise.prediction.collocation import HermiteSimpson, Trapezoidal
 from equipoise.prediction.coupling import Coupling, Simultaneous, Staggered
 from equipoise.prediction.mocap import MotionFileError, read_motion
-from equipoise.prediction.objectives import Effort, Objective, Tracking
+from equipoise.prediction.constraints import CoordinateRange, SiteHeight, SitePosition, StillAt
+from equipoise.prediction.contact import GroundContact
+from equipoise.prediction.objectives import Acceleration, Effort, Objective, Tracking
 from equipoise.prediction.problem import EquipmentState, InvalidProblemError, PredictionProblem, StateTarget, equipment_state_from
 from equipoise.errors import EquilibriumError
 from equipoise.prediction.solve import SolverOptions
@@ -65,6 +72,31 @@ class EffortSpec(_Strict):
     kind: Literal["effort"]
     weight: float = 1.0
     normalized: bool = False
+
+
+class AccelerationSpec(_Strict):
+    kind: Literal["acceleration"]
+    weight: float = 1e-3
+
+
+class GroundSpec(_Strict):
+    friction: float = 0.8
+    min_normal: float = 0.0
+    cop_margin: float = 0.0
+    heel: str = "heel"
+    toe: str = "toe"
+
+
+class SiteTargetSpec(_Strict):
+    site: str
+    time: float
+    position: dict[str, float]
+    tolerance: float = 0.0
+
+
+class SiteHeightSpec(_Strict):
+    site: str
+    above: float
 
 
 class TrackSpec(_Strict):
@@ -91,7 +123,13 @@ class ConstraintSpec(_Strict):
     waypoints: list[TargetSpec] = Field(default_factory=list)
     joint_limits: dict[str, tuple[float, float]] = Field(default_factory=dict)
     torque_limits: dict[str, float] = Field(default_factory=dict)
-    equipment_initial: Union[Literal["default", "equilibrium"], dict[str, EquipmentStateSpec]] = "default"
+    equipment_initial: Union[Literal["default", "equilibrium", "rest"], dict[str, EquipmentStateSpec]] = "default"
+    ground: GroundSpec | None = None
+    sites: list[SiteTargetSpec] = Field(default_factory=list)
+    site_heights: list[SiteHeightSpec] = Field(default_factory=list)
+    still: list[float] = Field(default_factory=list)
+    limits_at_every_sample: bool = False
+    max_rate: float | None = None
 
 
 class TranscriptionSpec(_Strict):
@@ -121,7 +159,7 @@ class PredictionDocument(_Strict):
     name: str = "prediction"
     system: SystemRef
     horizon: float
-    objectives: list[Union[EffortSpec, TrackSpec]] = Field(min_length=1)
+    objectives: list[Union[EffortSpec, AccelerationSpec, TrackSpec]] = Field(min_length=1)
     constraints: ConstraintSpec = Field(default_factory=ConstraintSpec)
     transcription: TranscriptionSpec = Field(default_factory=TranscriptionSpec)
     coupling: CouplingSpec = Field(default_factory=CouplingSpec)
@@ -199,6 +237,9 @@ def build(doc: PredictionDocument, *, base: Path = Path("."), source: str = "pre
         if isinstance(o, EffortSpec):
             objectives.append(Effort(o.weight, o.normalized))
             continue
+        if isinstance(o, AccelerationSpec):
+            objectives.append(Acceleration(o.weight))
+            continue
         try:
             data = read_motion(base / o.file)
         except (FileNotFoundError, MotionFileError) as exc:
@@ -232,7 +273,7 @@ def build(doc: PredictionDocument, *, base: Path = Path("."), source: str = "pre
         equipment_initial = {k: v if isinstance(v, EquipmentState) else EquipmentState(v.q, v.v)
                              for k, v in equipment_initial.items()}
     problem = PredictionProblem(
-        system, doc.horizon, tuple(objectives), initial=initial,
+        system, doc.horizon, tuple(objectives), initial=initial, path_constraints=_path_constraints(c, system),
         final=None if c.final is None else _target(c.final, doc.horizon),
         waypoints=tuple(_target(w, np.nan) for w in c.waypoints), joint_limits=c.joint_limits,
         torque_limits=c.torque_limits, equipment_initial=equipment_initial, name=doc.name)
@@ -243,6 +284,22 @@ def build(doc: PredictionDocument, *, base: Path = Path("."), source: str = "pre
             raise InvalidProblemError([f"constraints.equipment_initial: {exc}"], source=source) from None
     return PredictionSpec(problem, transcription, coupling, doc.starts, doc.seed, solver, doc.system.case,
                           doc.system.variant, x0)
+
+
+def _path_constraints(c: ConstraintSpec, system) -> tuple:
+    """The path constraints of ``constraints`` (ground contact, site targets and heights, stillness, limits)."""
+    out = []
+    if c.ground is not None:
+        out.append(GroundContact(**c.ground.model_dump()))
+    out += [SitePosition(s.site, s.time, s.position, s.tolerance, label=f"sites[{i}]") for i, s in enumerate(c.sites)]
+    out += [SiteHeight(s.site, s.above, label=f"site_heights[{i}]") for i, s in enumerate(c.site_heights)]
+    out += [StillAt(t, label=f"still[{i}]") for i, t in enumerate(c.still)]
+    if c.limits_at_every_sample or c.max_rate is not None:
+        limits = {k: tuple(v) for k, v in c.joint_limits.items()} if c.limits_at_every_sample else {}
+        rates = () if c.max_rate is None else tuple(system.primary.coordinate_names)
+        out.append(CoordinateRange(limits, max_rate=np.inf if c.max_rate is None else c.max_rate,
+                                   rate_coordinates=rates, label="limits_at_every_sample"))
+    return tuple(out)
 
 
 def _transcription(t: TranscriptionSpec) -> Transcription:
