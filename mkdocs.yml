@@ -46,6 +46,7 @@ nav:
       - Co-simulation: cosimulation.md
       - Driven solves: driven-solves.md
       - Prediction: prediction.md
+      - Human tasks with equipment: human-tasks.md
       - Motion capture: mocap.md
       - Performance: performance.md
       - Thesis equations: thesis-equations.md
