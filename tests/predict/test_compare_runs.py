@@ -49,3 +49,17 @@ def test_predict_human_lift_refuses_unknown_equipment_and_stray_options(tmp_path
     assert r.exit_code == 2 and "--equipment" in r.output
     r = runner.invoke(app, ["predict", "two-link-smd", "--mass", "80", "--out", str(tmp_path / "o")])
     assert r.exit_code == 2 and "human tasks" in r.output
+
+
+def test_predict_human_helmet_writes_neck_torques_and_compares(tmp_path):
+    for eq in ("none", "helmet"):
+        r = runner.invoke(app, ["predict", "human-helmet", "--equipment", eq, "--intervals", "4",
+                                "--out", str(tmp_path / eq)])
+        assert r.exit_code == 0, r.output
+    summary = json.loads((tmp_path / "helmet" / "summary.json").read_text())
+    assert summary["neck_peak_Nm"]["neck_flexion"] > 0.5
+    r = runner.invoke(app, ["compare", str(tmp_path / "none"), str(tmp_path / "helmet"), "--out", str(tmp_path / "c")])
+    assert r.exit_code == 0, r.output
+    costs = json.loads((tmp_path / "c" / "comparison.json").read_text())["costs"]
+    neck = next(row for row in costs if row["joint"] == "neck_flexion")
+    assert neck["effort_a"] < 1e-12 < neck["effort_b"]  # no flexion torque without the helmet

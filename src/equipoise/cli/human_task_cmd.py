@@ -1,4 +1,4 @@
-"""``equipoise predict human-lift`` and ``equipoise compare DIR_A DIR_B``.
+"""``equipoise predict human-lift|human-helmet`` and ``equipoise compare DIR_A DIR_B``.
 
 ``predict human-lift`` builds the box lift (:mod:`equipoise.prediction.human_tasks`)
 on a sagittal de Leva body of ``--mass``/``--height`` with ``--equipment``
@@ -6,7 +6,10 @@ on a sagittal de Leva body of ``--mass``/``--height`` with ``--equipment``
 the body), solves it from a squat and a stoop start, keeps the better and
 writes the prediction's run folder with the ground reaction columns
 (``ground.Fx``, ``ground.Fy``, ``ground.Mz``, ``ground.cop_x``) and both
-strategies in ``summary.json`` (``strategies``).  ``compare`` writes the
+strategies in ``summary.json`` (``strategies``).  ``predict human-helmet``
+(``--equipment none|helmet|helmet-device``, default ``helmet``) predicts the
+90° head turn on the 3D body and reports the peak neck torques (``neck_peak_Nm``).
+``compare`` writes the
 side-by-side report of two run folders (:mod:`equipoise.report.compare_runs`).
 """
 
@@ -18,18 +21,60 @@ from rich.console import Console
 
 from equipoise.cli.common import UserError, preflight
 
-HUMAN_TASKS = ("human-lift",)
+HUMAN_TASKS = ("human-lift", "human-helmet")
+EQUIPMENT = {"human-lift": ("none", "backpack"), "human-helmet": ("none", "helmet", "helmet-device")}
 
 
-def _equipment(arg: str):
-    if arg in ("none", "backpack"):
+def _equipment(task: str, arg: str):
+    if arg in EQUIPMENT[task]:
         return arg
     path = Path(arg)
     if path.suffix.lower() not in (".yaml", ".yml") or not path.exists():
-        raise UserError(f"--equipment: '{arg}' is not none, backpack or an existing scenario YAML")
+        raise UserError(f"--equipment: '{arg}' is not {', '.join(EQUIPMENT[task])} or an existing scenario YAML")
     from equipoise.scenario.loader import load_scenario
 
     return list(load_scenario(path).system.equipment)
+
+
+def run_human_task(task: str, *, equipment: str | None, mass: float | None, height: float | None,
+                   nodes: int | None, out: Path, console: Console) -> dict:
+    if task == "human-helmet":
+        return run_human_helmet(equipment=equipment or "helmet", mass=mass, height=height, nodes=nodes, out=out,
+                                console=console)
+    return run_human_lift(equipment=equipment or "none", mass=mass, height=height, nodes=nodes, out=out,
+                          console=console)
+
+
+def run_human_helmet(*, equipment: str, mass: float | None, height: float | None, nodes: int | None,
+                     out: Path, console: Console) -> dict:
+    from equipoise.prediction.collocation import HermiteSimpson
+    from equipoise.prediction import human_tasks as H
+    from equipoise.prediction.solve import predict
+    from equipoise.report.prediction import write_prediction
+
+    kw = {k: v for k, v in (("mass", mass), ("height", height)) if v is not None}
+    if nodes is not None and nodes < 1:
+        raise UserError(f"--intervals must be >= 1, got {nodes}")
+    try:
+        system = H.helmet_system(equipment=_equipment("human-helmet", equipment), **kw)
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+    problem = H.head_turn_problem(system)
+    preflight(None, out, system=system)
+    label = f"human-helmet ({equipment})"
+    console.print(f"[bold]{label}[/bold]: a 90° head turn in {H.TURN_S} s, 3D body rooted at the pelvis")
+    with console.status("solving"):
+        result = predict(problem, transcription=HermiteSimpson(intervals=nodes or H.HELMET_INTERVALS), explore=None)
+    traj = result.trajectory
+    neck = {c: float(abs(traj[f"tau_{c}"]).max()) for c in ("neck_flexion", "neck_bending", "neck_rotation")}
+    summary = {"problem": problem.name, **result.summary(), "equipment": equipment, "neck_peak_Nm": neck}
+    record = {"label": label, "case": None, "variant": None, "human_task": "human-helmet", "equipment": equipment,
+              **kw}
+    files = write_prediction(out, problem, result, target=record, title=label, summary=summary, animation=False)
+    console.print(f"objective {result.objective:.6g}, {result.iterations} iterations, {result.wall_time_s:.2f} s; "
+                  "peak neck torques " + ", ".join(f"{k} {v:.2f} N·m" for k, v in neck.items()))
+    console.print(f"report: {files['report']}", soft_wrap=True, highlight=False)
+    return summary
 
 
 def run_human_lift(*, equipment: str, mass: float | None, height: float | None, nodes: int | None,
@@ -40,7 +85,7 @@ def run_human_lift(*, equipment: str, mass: float | None, height: float | None, 
 
     kw = {k: v for k, v in (("mass", mass), ("height", height)) if v is not None}
     try:
-        system = H.lift_system(equipment=_equipment(equipment), **kw)
+        system = H.lift_system(equipment=_equipment("human-lift", equipment), **kw)
     except ValueError as exc:
         raise UserError(str(exc)) from None
     problem = H.box_lift_problem(system)
@@ -100,9 +145,12 @@ def register(app, console: Console) -> None:
             tot = c.costs()[-1]
             console.print(f"total effort {tot['effort_a']:.6g} ({c.label_a}) -> {tot['effort_b']:.6g} ({c.label_b}): "
                           f"{tot['effort_change_pct']:+.1f} %")
+            import math
+
             for r in c.costs()[:-1]:
-                console.print(f"  {r['joint']:10s} effort {r['effort_change_pct']:+7.1f} %   peak "
-                              f"{r['peak_a']:8.1f} -> {r['peak_b']:8.1f} N·m")
+                pct = r["effort_change_pct"]
+                console.print(f"  {r['joint']:16s} effort " + (f"{pct:+7.1f} %" if math.isfinite(pct) else "    n/a  ")
+                              + f"   peak {r['peak_a']:8.2f} -> {r['peak_b']:8.2f} N·m")
             console.print(f"report: {out / 'report.html'}", soft_wrap=True, highlight=False)
 
         run_guarded(run)

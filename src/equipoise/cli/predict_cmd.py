@@ -120,7 +120,7 @@ class _Display:
 def run_predict(target_arg: str, *, case, task, transcription, nodes, control_points, coupling, relaxation,
                 exchange, omega, objective, track, starts, out: Path, console: Console, explore: bool = True,
                 equipment: str | None = None, mass: float | None = None, height: float | None = None) -> dict:
-    from equipoise.cli.human_task_cmd import HUMAN_TASKS, run_human_lift
+    from equipoise.cli.human_task_cmd import HUMAN_TASKS, run_human_task
 
     from equipoise.prediction import predict
     from equipoise.prediction.spec import is_prediction_file, load_prediction
@@ -129,10 +129,10 @@ def run_predict(target_arg: str, *, case, task, transcription, nodes, control_po
     from equipoise.simulation.run import simulate
 
     if target_arg in HUMAN_TASKS:
-        return run_human_lift(equipment=equipment or "none", mass=mass, height=height, nodes=nodes, out=out,
+        return run_human_task(target_arg, equipment=equipment, mass=mass, height=height, nodes=nodes, out=out,
                               console=console)
     if equipment is not None or mass is not None or height is not None:
-        raise UserError("--equipment, --mass and --height apply to the human tasks (human-lift) only")
+        raise UserError("--equipment, --mass and --height apply to the human tasks (human-lift, human-helmet) only")
     for opt, v in (("--starts", starts), ("--intervals", nodes), ("--control-points", control_points)):
         if v is not None and v < 1:
             raise UserError(f"{opt} must be >= 1, got {v}")
@@ -254,7 +254,7 @@ def register(app, console: Console) -> None:
     @app.command("predict")
     def predict_cmd(
         target: str = typer.Argument(..., metavar="CASE_OR_YAML",
-                                     help="a built-in case, a scenario YAML, a prediction problem YAML, or human-lift"),
+                                     help="a built-in case, a scenario YAML, a prediction problem YAML, or a human task: human-lift, human-helmet"),
         case: Optional[str] = typer.Option(None, "--case", help="free fall's initial position: vertical, intermediate or horizontal (default: the case's own, see `equipoise cases`); not with --task lift, which starts hanging"),
         task: str = typer.Option("free-fall", "--task", help="free-fall (recover the monolithic free fall) or lift"),
         transcription: Optional[str] = typer.Option(None, "--transcription",
@@ -270,9 +270,9 @@ def register(app, console: Console) -> None:
         track: Optional[Path] = typer.Option(None, "--track", help="motion to track (.csv, .sto, .mot), or markers (.c3d, .trc: the body's angles by inverse kinematics), for --objective track"),
         starts: Optional[int] = typer.Option(None, "--starts", help="starts on the grid (default 1; more add perturbed starts, the best is kept)"),
         explore: bool = typer.Option(True, "--explore/--no-explore", help="first explore a coarse grid from several starts and refine its best minima (default; simultaneous coupling)"),
-        equipment: Optional[str] = typer.Option(None, "--equipment", help="human-lift: none (default), backpack, or a scenario YAML whose equipment goes on the body"),
-        mass: Optional[float] = typer.Option(None, "--mass", help="human-lift: body mass in kg (default 75)"),
-        height: Optional[float] = typer.Option(None, "--height", help="human-lift: stature in m (default 1.78)"),
+        equipment: Optional[str] = typer.Option(None, "--equipment", help="human-lift: none (default) or backpack; human-helmet: none, helmet (default) or helmet-device; or a scenario YAML whose equipment goes on the body"),
+        mass: Optional[float] = typer.Option(None, "--mass", help="human tasks: body mass in kg (default 75)"),
+        height: Optional[float] = typer.Option(None, "--height", help="human tasks: stature in m (default 1.78)"),
         out: Path = typer.Option(Path("out/predict"), "--out", help="output folder"),
     ) -> None:
         """Predict a motion by optimization; write trajectory.csv/.h5/.sto, states.sto, coordinates.mot, summary.json, plots,

@@ -25,7 +25,13 @@ spring-damper at ``back``, 0.10 m behind it, ``k = 4000`` N/m, damping ratio
 in the start posture the optimiser finds: ``equipment_initial="rest"``) or a
 list of :class:`~equipoise.equipment.base.Equipment` items.
 
-Two strategies are local minima of this problem: *squat* (knees bent, trunk
+Helmet head turn (:func:`head_turn_problem`): the 3D body rooted at the
+pelvis (:func:`helmet_system`) turns its head by 90° (``neck_rotation``) in
+0.6 s, from standing at rest to rest, with no helmet, a 1.5 kg helmet whose
+centre of mass sits 5 cm in front of the head's (a rigid payload at
+``head_top``), or that helmet with a 0.3 kg device on a 3D spring mount.
+
+Two strategies are local minima of the lift: *squat* (knees bent, trunk
 upright) and *stoop* (knees straight, trunk bent).  :func:`strategy_guess`
 gives a start for each; :func:`predict_lift` solves from both and reports both.
 """
@@ -203,3 +209,54 @@ def with_ground_reaction(system: System, traj: Trajectory) -> Trajectory:
     for k, u in (("Fx", "N"), ("Fy", "N"), ("Mz", "N·m"), ("cop_x", "m")):
         cols[f"ground.{k}"], units[f"ground.{k}"] = g[k], u
     return Trajectory(traj.time, cols, units, dict(traj.meta), status=traj.status)
+
+
+# -- the helmet head turn -----------------------------------------------------------------------------
+TURN_S = 0.6
+TURN_RAD = np.pi / 2
+HELMET_KG = 1.5
+HELMET_AHEAD = 0.05  # m: the helmet's centre of mass ahead of the head's
+DEVICE = {"mass": 0.3, "k": 2000.0, "zeta": 0.1, "ahead": 0.12}  # a helmet-mounted lamp on a sprung mount
+HELMET_EQUIPMENT = ("none", "helmet", "helmet-device")
+HELMET_INTERVALS = 15
+TURN_ACCELERATION_WEIGHT = 1e-3  # (N·m)² per (rad/s²)²: the turn's torques are a few N·m, so a lighter touch
+
+
+def helmet_system(*, equipment="helmet", height: float = HEIGHT_M, mass: float = MASS_KG,
+                  sex: str = "male") -> System:
+    """The 3D de Leva body rooted at the pelvis with ``equipment``: ``none``, ``helmet`` (a
+    :class:`~equipoise.equipment.types.RigidPayload` of :data:`HELMET_KG` at ``head_top``, its centre
+    :data:`HELMET_AHEAD` in front of the head's centre of mass) or ``helmet-device`` (also a point mass on
+    a 3D spring-damper, :data:`DEVICE`, in front of the helmet), or a list of items."""
+    body = human(height=height, mass=mass, sex=sex, plane="3d", base="pelvis")
+    if not isinstance(equipment, str):
+        return assemble(body, list(equipment))
+    if equipment not in HELMET_EQUIPMENT:
+        raise ValueError(f"equipment must be one of {', '.join(HELMET_EQUIPMENT)} or a list of items, "
+                         f"got '{equipment}'")
+    site = body.site("head_top")
+    head = body.bodies[body.body_index("head")].inertial
+    com_S = np.asarray(head.com, float) - np.asarray(site.p_BS, float) + [HELMET_AHEAD, 0.0, 0.0]
+    items = []
+    if equipment != "none":
+        items.append(RigidPayload("helmet", "head_top", mass=HELMET_KG, com=com_S))
+    if equipment == "helmet-device":
+        d = DEVICE
+        items.append(PointMassSpring("device", "head_top", mass=d["mass"], k=d["k"],
+                                     c=backpack_damping(d["mass"], d["k"], d["zeta"]), dims=3,
+                                     rest=com_S + [d["ahead"] - HELMET_AHEAD, 0.0, 0.0]))
+    return assemble(body, items)
+
+
+def head_turn_problem(system: System | None = None, *, horizon: float = TURN_S, angle: float = TURN_RAD,
+                      name: str = "head turn") -> PredictionProblem:
+    """Standing posture (every coordinate 0) to the head turned by ``angle`` about the neck's axis
+    (``neck_rotation``), in ``horizon`` s, at rest at both ends, at minimum effort with the
+    acceleration regulariser of the lift; the equipment starts at rest (``equipment_initial="rest"``)."""
+    system = system or helmet_system()
+    names = system.primary.coordinate_names
+    rest = {c: 0.0 for c in names}
+    final = {c: (angle if c == "neck_rotation" else 0.0) for c in names}
+    objectives = (Effort(), Acceleration(TURN_ACCELERATION_WEIGHT))
+    return PredictionProblem(system, horizon, objectives, initial=StateTarget(0.0, dict(rest), rest),
+                             final=StateTarget(horizon, final, rest), equipment_initial="rest", name=name)
