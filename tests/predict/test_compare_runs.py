@@ -51,15 +51,20 @@ def test_predict_human_lift_refuses_unknown_equipment_and_stray_options(tmp_path
     assert r.exit_code == 2 and "human tasks" in r.output
 
 
-def test_predict_human_helmet_writes_neck_torques_and_compares(tmp_path):
-    for eq in ("none", "helmet"):
-        r = runner.invoke(app, ["predict", "human-helmet", "--equipment", eq, "--intervals", "4",
-                                "--out", str(tmp_path / eq)])
+def test_predict_human_helmet_refuses_the_lift_s_equipment(tmp_path):
+    r = runner.invoke(app, ["predict", "human-helmet", "--equipment", "backpack", "--out", str(tmp_path / "o")])
+    assert r.exit_code == 2 and "helmet-device" in r.output
+
+
+def test_compare_two_predict_folders_end_to_end(tmp_path):
+    """Two small predictions of the thesis arm's lift (two grids); compare writes its folder and prints the total.
+    (The human tasks' own folders take long to plot, so they are compared through the API above.)"""
+    for name, n in (("a", "10"), ("b", "12")):
+        r = runner.invoke(app, ["predict", "two-link-smd", "--task", "lift", "--intervals", n, "--no-explore",
+                                "--out", str(tmp_path / name)])
         assert r.exit_code == 0, r.output
-    summary = json.loads((tmp_path / "helmet" / "summary.json").read_text())
-    assert summary["neck_peak_Nm"]["neck_flexion"] > 0.5
-    r = runner.invoke(app, ["compare", str(tmp_path / "none"), str(tmp_path / "helmet"), "--out", str(tmp_path / "c")])
+    r = runner.invoke(app, ["compare", str(tmp_path / "a"), str(tmp_path / "b"), "--out", str(tmp_path / "c")])
     assert r.exit_code == 0, r.output
+    assert "total effort" in r.output and (tmp_path / "c" / "report" / "costs.png").is_file()
     costs = json.loads((tmp_path / "c" / "comparison.json").read_text())["costs"]
-    neck = next(row for row in costs if row["joint"] == "neck_flexion")
-    assert neck["effort_a"] < 1e-12 < neck["effort_b"]  # no flexion torque without the helmet
+    assert [row["joint"] for row in costs] == ["theta1", "theta2", "total"]
