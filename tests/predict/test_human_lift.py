@@ -222,3 +222,21 @@ def test_problem_file_is_the_builtin_lift():
     b = predict(built, transcription=tr, guess=strategy_guess(built, "squat"))
     assert abs(a.objective - b.objective) <= 1e-8 * b.objective
     assert len(spec.problem.path_constraints) == len(built.path_constraints)
+
+
+def test_equipment_from_a_scenario_file_is_the_builtin_backpack():
+    """--equipment FILE: the scenario's items (its box replacing the built-in one) give the built-in system."""
+    from pathlib import Path
+
+    from equipoise.cli.human_task_cmd import _equipment
+
+    root = Path(__file__).resolve().parents[2]
+    items = _equipment("human-lift", str(root / "examples" / "scenarios" / "human_lift_backpack.yaml"))
+    a, b = lift_system(equipment=items), lift_system(equipment="backpack")
+    assert [e.name for e in a.equipment] == [e.name for e in b.equipment] == ["box", "backpack"]
+    z = ca.DM.zeros(a.nq)
+    from equipoise.dynamics import kernel as K
+
+    q = ca.DM(np.linspace(-0.3, 0.4, a.nq))
+    assert np.allclose(np.asarray(K.inverse_dynamics(a.model, q, z, z)), np.asarray(K.inverse_dynamics(b.model, q, z, z)),
+                       rtol=1e-12, atol=1e-12)

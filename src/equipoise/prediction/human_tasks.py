@@ -19,7 +19,8 @@ Joints stay in anatomical ranges (:data:`JOINT_LIMITS`) and the head above
 :data:`HEAD_ABOVE` of stature (a planar chain has no collisions: without it the
 trunk would fold down through the thighs).
 
-Equipment (``equipment=``): ``"none"``, ``"backpack"`` (15 kg on a 2D
+Equipment (``equipment=``, besides the box; a given item named ``box`` replaces it):
+``"none"``, ``"backpack"`` (15 kg on a 2D
 spring-damper at ``back``, 0.10 m behind it, ``k = 4000`` N/m, damping ratio
 0.1, the ``human-stand`` case's pack, starting at rest in static equilibrium
 in the start posture the optimiser finds: ``equipment_initial="rest"``) or a
@@ -89,14 +90,15 @@ def lift_system(*, equipment="none", height: float = HEIGHT_M, mass: float = MAS
                 box_kg: float = BOX_KG) -> System:
     """The sagittal body on its feet with the box in its hands and ``equipment`` (see the module docstring)."""
     body = human(height=height, mass=mass, sex=sex, plane="sagittal", base="feet")
-    items = [RigidPayload("box", "hand", mass=box_kg)] if box_kg > 0 else []
     if isinstance(equipment, str):
         if equipment not in EQUIPMENT:
             raise ValueError(f"equipment must be one of {', '.join(EQUIPMENT)} or a list of items, got '{equipment}'")
-        items += [backpack()] if equipment == "backpack" else []
+        extra = [backpack()] if equipment == "backpack" else []
     else:
-        items += list(equipment)
-    return assemble(body, items)
+        extra = list(equipment)
+    # an item named "box" among the given ones is the box (a scenario file of the whole system)
+    box = [] if box_kg <= 0 or any(e.name == "box" for e in extra) else [RigidPayload("box", "hand", mass=box_kg)]
+    return assemble(body, box + extra)
 
 
 def box_lift_problem(system: System | None = None, *, horizon: float = LIFT_S, start=BOX_START, end=BOX_END,
