@@ -48,6 +48,7 @@ class PathContext:
     a: ca.SX
     tau: ca.SX
     p_dyn: ca.SX
+    forces: ca.SX | None = None  # contact forces (decision variables, .point_contact), when the problem has them
 
     @property
     def q_body(self):

@@ -59,6 +59,11 @@ class Formulation:
     def sizes(self) -> Sizes:
         d = self.dynamics
         nt = d.n_primary if self.transcription.torques_are_variables else 0
+        if self.problem.contacts is not None:  # contact forces ride in each sample's torque block
+            if not (nt and self.simultaneous):
+                raise ValueError("contact forces as decision variables need direct collocation "
+                                 "(torques as variables) and simultaneous coupling")
+            nt += self.problem.contacts.n_forces
         return Sizes(d.n_primary, d.nc - d.n_primary, nt)
 
     @cached_property
@@ -96,14 +101,20 @@ class Formulation:
         q, v, a, tau_var = self._split(y)
         nd = self.dynamics.n_param
         tau_id, res = self.dynamics.fn(q, v, a, p[:nd])
+        forces, contacts = None, self.problem.contacts
+        if contacts is not None:  # ID(q, v, a) − Jᵀ F on every coordinate
+            m0 = self.sizes.n_primary
+            forces, tau_var = tau_var[m0:], tau_var[:m0]
+            Q = contacts.generalized_forces(self.problem.system.model, q, forces)
+            tau_id, res = tau_id + Q[:m0], res + Q[m0:]
         if tau_var is not None:
             r, tau = ca.vertcat(tau_id - tau_var, res), tau_var
         else:
             r, tau = ca.vertcat(res, tau_id) if self._tau_limited else res, tau_id
         m = self.sizes.n_primary
-        if self.problem.path_constraints:
-            ctx = PathContext(self.problem.system, self.coupling, q, v, a, tau, p[:nd])
-            r = ca.vertcat(r, *[c.expression(ctx) for c in self.problem.path_constraints])
+        if self.problem.all_path_constraints:
+            ctx = PathContext(self.problem.system, self.coupling, q, v, a, tau, p[:nd], forces)
+            r = ca.vertcat(r, *[c.expression(ctx) for c in self.problem.all_path_constraints])
         sym = PointSymbols(q[:m], v[:m], a[:m], tau, self.problem.coordinates, self.problem.tau_limits(),
                            self.problem.rotational)
         parts, k = [], nd
@@ -163,13 +174,20 @@ class Formulation:
         ne = self.sizes.n_equipment
         q_lo, q_hi = np.r_[lo, np.full(ne, -np.inf)], np.r_[hi, np.full(ne, np.inf)]
         s = self.problem.tau_limits()
-        return self.grid.bounds(q_lo, q_hi, -s, s)
+        t_lo, t_hi = -s, s
+        c = self.problem.contacts
+        if c is not None:  # no actuator on the floating base; the ground only pushes
+            free = np.array([n in c.unactuated for n in self.problem.coordinates])
+            t_lo, t_hi = np.where(free, 0.0, t_lo), np.where(free, 0.0, t_hi)
+            f_lo, f_hi = c.force_bounds()
+            t_lo, t_hi = np.r_[t_lo, f_lo], np.r_[t_hi, f_hi]
+        return self.grid.bounds(q_lo, q_hi, t_lo, t_hi)
 
     @cached_property
     def bounds_g(self) -> tuple[np.ndarray, np.ndarray]:
         nd = self.grid.defects.shape[0]
         vals = self._targets[1]
-        n_path = sum(c.bounds()[0].size for c in self.problem.path_constraints)
+        n_path = sum(c.bounds()[0].size for c in self.problem.all_path_constraints)
         n_dyn = self.point.size1_out(0) - n_path
         lo_r, hi_r = np.zeros(n_dyn), np.zeros(n_dyn)
         if not self.transcription.torques_are_variables and self._tau_limited:
@@ -179,7 +197,7 @@ class Formulation:
         lo_R, hi_R = np.tile(lo_r[:, None], (1, S)), np.tile(hi_r[:, None], (1, S))
         if n_path:  # each constraint's rows: its bounds where it applies, free elsewhere
             blocks_lo, blocks_hi = [lo_R], [hi_R]
-            for c in self.problem.path_constraints:
+            for c in self.problem.all_path_constraints:
                 b_lo, b_hi = c.bounds()
                 mask = sample_mask(c, self.grid.times)
                 blocks_lo.append(np.where(mask, np.asarray(b_lo, float)[:, None], -np.inf))
@@ -227,4 +245,7 @@ class Formulation:
         """``(q, v, a, p_dyn) -> tau`` of the body by inverse dynamics, for sampled output."""
         nc, nd = self.sizes.nc, self.dynamics.n_param
         q, v, a, p = (ca.SX.sym(s, n) for s, n in (("q", nc), ("v", nc), ("a", nc), ("p", nd)))
-        return ca.Function("tau", [q, v, a, p], [self.dynamics.fn(q, v, a, p)[0]])
+        tau = self.dynamics.fn(q, v, a, p)[0]
+        if self.problem.contacts is not None:  # guesses: no contact force yet
+            tau = ca.vertcat(tau, ca.SX.zeros(self.problem.contacts.n_forces))
+        return ca.Function("tau", [q, v, a, p], [tau])

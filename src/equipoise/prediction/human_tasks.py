@@ -54,6 +54,7 @@ from equipoise.dynamics import kernel as K
 from equipoise.prediction.constraints import CoordinateRange, SiteHeight, SitePosition, StillAt
 from equipoise.prediction.contact import GroundContact
 from equipoise.prediction.objectives import Acceleration, Effort
+from equipoise.prediction.point_contact import PointContacts
 from equipoise.prediction.problem import PredictionProblem, StateTarget
 
 HEIGHT_M, MASS_KG = 1.78, 75.0
@@ -87,9 +88,12 @@ def backpack(site: str = "back", *, mass: float = BACKPACK["mass"]) -> PointMass
 
 
 def lift_system(*, equipment="none", height: float = HEIGHT_M, mass: float = MASS_KG, sex: str = "male",
-                box_kg: float = BOX_KG) -> System:
-    """The sagittal body on its feet with the box in its hands and ``equipment`` (see the module docstring)."""
-    body = human(height=height, mass=mass, sex=sex, plane="sagittal", base="feet")
+                box_kg: float = BOX_KG, base: str = "feet") -> System:
+    """The sagittal body on its feet with the box in its hands and ``equipment`` (see the module docstring).
+
+    ``base="floating"``: the pelvis floats and the feet stand on contact points
+    (:class:`~equipoise.prediction.point_contact.PointContacts`, in :func:`box_lift_problem`)."""
+    body = human(height=height, mass=mass, sex=sex, plane="sagittal", base=base)
     if isinstance(equipment, str):
         if equipment not in EQUIPMENT:
             raise ValueError(f"equipment must be one of {', '.join(EQUIPMENT)} or a list of items, got '{equipment}'")
@@ -111,7 +115,9 @@ def box_lift_problem(system: System | None = None, *, horizon: float = LIFT_S, s
     strength = {c: STRENGTH_NM[c] for c in names if c in STRENGTH_NM} if normalized else {}
     standing = ca.DM.zeros(len(names))
     stature = float(np.asarray(ca.DM(K.site_kinematics(system.primary, "head_top", standing).p_WS)).ravel()[1])
-    constraints = (GroundContact(friction=friction),
+    floating = system.primary.joints[0].kind != "fixed"
+    ground = () if floating else (GroundContact(friction=friction),)
+    constraints = (*ground,
                    CoordinateRange(limits, max_rate=MAX_RATE, rate_coordinates=names),
                    SiteHeight("head_top", HEAD_ABOVE * stature),
                    StillAt(0.0), StillAt(horizon),
@@ -121,8 +127,8 @@ def box_lift_problem(system: System | None = None, *, horizon: float = LIFT_S, s
                                                                                      if normalized else 1.0)))
     return PredictionProblem(system, horizon, objectives, initial=StateTarget(0.0, {}, rest),
                              final=StateTarget(horizon, {}, rest), joint_limits=limits, torque_limits=strength,
-                             equipment_initial="rest",
-                             path_constraints=constraints, name=name)
+                             equipment_initial="rest", path_constraints=constraints, name=name,
+                             contacts=PointContacts(("heel", "toe"), friction=friction) if floating else None)
 
 
 def strategy_guess(problem: PredictionProblem, strategy: str, *, samples: int = 61) -> Trajectory:

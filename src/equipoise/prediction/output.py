@@ -40,4 +40,8 @@ def solution_trajectory(form: Formulation, w, W, resim, times) -> Trajectory:
                                   [e.name for e in system.equipment], Wr)
     for i, j in enumerate(system.primary.coordinate_joints):
         cols[f"tau_{j.name}"], unit[f"tau_{j.name}"] = tau[i], "N·m" if j.kind == "revolute" else "N"
+    if form.problem.contacts is not None:  # the contact forces, after the torques in each sample's block
+        m = system.primary.nq
+        for k, name in enumerate(form.problem.contacts.force_names()):
+            cols[name], unit[name] = tau[m + k], "N"
     return Trajectory(times, cols, unit, {"coordinates": list(system.coordinate_names)})

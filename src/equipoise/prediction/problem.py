@@ -86,6 +86,7 @@ class PredictionProblem:
     equipment_initial: str | Mapping[str, EquipmentState] = "default"
     name: str = "prediction"
     path_constraints: tuple = ()  # PathConstraint rows (.constraints): ground contact, site targets
+    contacts: object = None  # PointContacts (.point_contact): contact forces as decision variables
 
     def __post_init__(self):
         object.__setattr__(self, "horizon", float(self.horizon))
@@ -112,6 +113,11 @@ class PredictionProblem:
         out = [] if self.initial is None else [self.initial]
         out += list(self.waypoints)
         return out + ([] if self.final is None else [self.final])
+
+    @property
+    def all_path_constraints(self) -> tuple:
+        """``path_constraints`` and, last, the contact points' own rows."""
+        return self.path_constraints + (() if self.contacts is None else (self.contacts,))
 
     # -- resolved limits -----------------------------------------------------
     def q_limits(self) -> tuple[np.ndarray, np.ndarray]:
@@ -183,7 +189,7 @@ class PredictionProblem:
                     if not lo[i] <= x <= hi[i]:
                         p.append(f"{where}.q.{k}: {x} lies outside the joint limits [{lo[i]}, {hi[i]}]")
         p += self._equipment_problems()
-        for c in self.path_constraints:
+        for c in self.all_path_constraints:
             p += c.problems(self)
         return p
 
