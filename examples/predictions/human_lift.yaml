@@ -21,13 +21,14 @@ constraints:
     - {site: hand, time: 0.0, position: {x: 0.35, y: 0.20}}   # m: the box on the floor, ahead of the feet
     - {site: hand, time: 1.5, position: {x: 0.30, y: 1.00}}
   site_heights: [{site: head_top, above: 0.801}]  # 0.45 of stature: the trunk cannot fold through the thighs
+  site_ahead: [{site: hand, of: pelvis_belt, by: 0.15}]   # the box stays before the belly
   joint_limits:                                   # rad, anatomical ranges
     ankle: [-0.6, 0.7]
     knee: [0.0, 2.4]
     hip: [-0.3, 2.0]
     lumbar: [-0.3, 0.8]
     neck: [-0.5, 0.5]
-    shoulder: [-0.8, 2.5]
+    shoulder: [0.0, 2.5]
     elbow: [0.0, 2.6]
     wrist: [-0.7, 0.7]
   limits_at_every_sample: true

@@ -177,7 +177,7 @@ def _local_replay_error(pr, r, N):
 def test_replay_reproduces_the_motion_within_the_transcription_error(lift):
     """Open loop, a standing body is unstable, so the replay runs interval by interval: from each node, the
     predicted torques simulated forward reach the next node to Hermite–Simpson's local error, which falls at
-    about h^5 (measured: 0.18 rad at 10 intervals, 3.4e-3 at 20, 1.3e-4 at 40)."""
+    about h^5 (measured: 0.22 rad at 10 intervals, 4.4e-3 at 20, 1.8e-4 at 40)."""
     pr, r10 = lift
     r20 = predict(pr, transcription=HermiteSimpson(20), guess=r10.trajectory)
     e10, e20 = _local_replay_error(pr, r10, 10), _local_replay_error(pr, r20, 20)

@@ -11,6 +11,7 @@ horizon; elsewhere the rows are free).
 
 * :class:`SitePosition`: a site's world position (chosen axes) at given times:
   a task-space boundary condition such as "the hands at 0.2 m height at t = 0".
+* :class:`SiteAhead`: a site stays ahead (+x) of another at every sample (the box before the belly).
 * :class:`StillAt`: every body acceleration zero at a time (a static start or end).
 * :class:`CoordinateRange`: coordinates within limits at every sample, midpoints included.
 * :class:`SiteHeight`: a site stays above a height at every sample (the head
@@ -239,4 +240,36 @@ class CoordinateRange(PathConstraint):
             out.append(f"constraints.{self.label}.max_rate: must be > 0, got {self.max_rate}")
         if not self.limits and not self.rate_coordinates:
             out.append(f"constraints.{self.label}: bounds nothing (no limits, no rates)")
+        return out
+
+
+@dataclass(frozen=True, eq=False)
+class SiteAhead(PathConstraint):
+    """Body site ``site`` stays at least ``distance`` (m) ahead (world ``+x``) of site ``of`` at every sample:
+    a box held in the hands stays in front of the belly instead of passing through the trunk."""
+
+    site: str
+    of: str
+    distance: float = 0.0
+    label: str = ""
+    times = None
+
+    def __post_init__(self):
+        object.__setattr__(self, "distance", float(self.distance))
+        if not self.label:
+            object.__setattr__(self, "label", f"site.{self.site} ahead of {self.of}")
+
+    def expression(self, ctx: PathContext) -> ca.SX:
+        body = ctx.system.primary
+        kin = K.sites_kinematics(body, K.forward_kinematics(body, ctx.q_body), (self.site, self.of))
+        return kin[0].p_WS[0] - kin[1].p_WS[0]
+
+    def bounds(self):
+        return np.array([self.distance]), np.array([np.inf])
+
+    def problems(self, problem) -> list[str]:
+        sites = {s.name for s in problem.system.primary.sites}
+        out = [f"constraints.{self.label}: no body site '{s}'" for s in (self.site, self.of) if s not in sites]
+        if not np.isfinite(self.distance):
+            out.append(f"constraints.{self.label}.distance: must be finite, got {self.distance}")
         return out

@@ -15,9 +15,10 @@ below :data:`MAX_RATE`.  The hands start at :data:`BOX_START` and end at
 body gets there, and in what posture it starts, the optimiser chooses.  The
 ground holds the feet (:class:`~equipoise.prediction.contact.GroundContact`:
 unilateral, friction ``μ = 0.8``, centre of pressure between heel and toe).
-Joints stay in anatomical ranges (:data:`JOINT_LIMITS`) and the head above
+Joints stay in anatomical ranges (:data:`JOINT_LIMITS`), the hands
+:data:`BOX_AHEAD` ahead of the belly (``pelvis_belt``) and the head above
 :data:`HEAD_ABOVE` of stature (a planar chain has no collisions: without it the
-trunk would fold down through the thighs).
+trunk would fold down through the thighs, and the box would swing through the trunk).
 
 Equipment (``equipment=``, besides the box; a given item named ``box`` replaces it):
 ``"none"``, ``"backpack"`` (15 kg on a 2D
@@ -51,7 +52,7 @@ from equipoise.model.human import human
 from equipoise.results.trajectory import Trajectory
 from equipoise.system.assembly import System, assemble
 from equipoise.dynamics import kernel as K
-from equipoise.prediction.constraints import CoordinateRange, SiteHeight, SitePosition, StillAt
+from equipoise.prediction.constraints import CoordinateRange, SiteAhead, SiteHeight, SitePosition, StillAt
 from equipoise.prediction.contact import GroundContact
 from equipoise.prediction.objectives import Acceleration, Effort
 from equipoise.prediction.point_contact import PointContacts
@@ -65,8 +66,9 @@ BOX_END = (0.30, 1.00)
 FRICTION = 0.8
 JOINT_LIMITS = {  # rad: anatomical ranges (flexion positive; the ankle's is dorsiflexion)
     "ankle": (-0.6, 0.7), "knee": (0.0, 2.4), "hip": (-0.3, 2.0), "lumbar": (-0.3, 0.8),
-    "neck": (-0.5, 0.5), "shoulder": (-0.8, 2.5), "elbow": (0.0, 2.6), "wrist": (-0.7, 0.7)}
+    "neck": (-0.5, 0.5), "shoulder": (0.0, 2.5), "elbow": (0.0, 2.6), "wrist": (-0.7, 0.7)}
 MAX_RATE = 8.0  # rad/s at every sample: a brisk lift's joint speeds stay below ~5 rad/s
+BOX_AHEAD = 0.15  # m: the hands (the box's centre) stay this far ahead of the belly: half a 0.3 m box
 HEAD_ABOVE = 0.45  # fraction of stature: the head stays above it, so the trunk cannot fold through the thighs
 STRENGTH_NM = {  # N·m, both sides together: order-of-magnitude peak strengths, for normalised effort only
     "ankle": 300.0, "knee": 400.0, "hip": 400.0, "lumbar": 300.0, "neck": 60.0,
@@ -120,6 +122,7 @@ def box_lift_problem(system: System | None = None, *, horizon: float = LIFT_S, s
     constraints = (*ground,
                    CoordinateRange(limits, max_rate=MAX_RATE, rate_coordinates=names),
                    SiteHeight("head_top", HEAD_ABOVE * stature),
+                   SiteAhead("hand", "pelvis_belt", BOX_AHEAD),
                    StillAt(0.0), StillAt(horizon),
                    SitePosition("hand", 0.0, {"x": start[0], "y": start[1]}, label="hands at the start"),
                    SitePosition("hand", horizon, {"x": end[0], "y": end[1]}, label="hands at the end"))

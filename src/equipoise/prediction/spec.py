@@ -22,6 +22,7 @@ problem of a stage is reported at once in one
       ground: {friction: 0.8}                         # a foot-fixed body stands on the floor (.contact)
       sites: [{site: hand, time: 0.0, position: {x: 0.35, y: 0.2}}]   # task-space targets at node times
       site_heights: [{site: head_top, above: 0.8}]    # at every sample
+      site_ahead: [{site: hand, of: pelvis_belt, by: 0.15}]   # x_hand - x_belt >= 0.15 m at every sample
       still: [0.0]                                    # every body acceleration zero at these times
       limits_at_every_sample: true                    # joint_limits at midpoints too; max_rate: 8.0 bounds |v|
     transcription: {kind: hermite-simpson, intervals: 100}   # trapezoidal; bspline (control_points)
@@ -48,7 +49,7 @@ from equipoise.prediction.bspline import BSpline
 from equipoise.prediction.collocation import HermiteSimpson, Trapezoidal
 from equipoise.prediction.coupling import Coupling, Simultaneous, Staggered
 from equipoise.prediction.mocap import MotionFileError, read_motion
-from equipoise.prediction.constraints import CoordinateRange, SiteHeight, SitePosition, StillAt
+from equipoise.prediction.constraints import CoordinateRange, SiteAhead, SiteHeight, SitePosition, StillAt
 from equipoise.prediction.contact import GroundContact
 from equipoise.prediction.objectives import Acceleration, Effort, Objective, Tracking
 from equipoise.prediction.problem import EquipmentState, InvalidProblemError, PredictionProblem, StateTarget, equipment_state_from
@@ -99,6 +100,12 @@ class SiteHeightSpec(_Strict):
     above: float
 
 
+class SiteAheadSpec(_Strict):
+    site: str
+    of: str
+    by: float = 0.0
+
+
 class TrackSpec(_Strict):
     kind: Literal["track"]
     file: str
@@ -127,6 +134,7 @@ class ConstraintSpec(_Strict):
     ground: GroundSpec | None = None
     sites: list[SiteTargetSpec] = Field(default_factory=list)
     site_heights: list[SiteHeightSpec] = Field(default_factory=list)
+    site_ahead: list[SiteAheadSpec] = Field(default_factory=list)
     still: list[float] = Field(default_factory=list)
     limits_at_every_sample: bool = False
     max_rate: float | None = None
@@ -293,6 +301,7 @@ def _path_constraints(c: ConstraintSpec, system) -> tuple:
         out.append(GroundContact(**c.ground.model_dump()))
     out += [SitePosition(s.site, s.time, s.position, s.tolerance, label=f"sites[{i}]") for i, s in enumerate(c.sites)]
     out += [SiteHeight(s.site, s.above, label=f"site_heights[{i}]") for i, s in enumerate(c.site_heights)]
+    out += [SiteAhead(s.site, s.of, s.by, label=f"site_ahead[{i}]") for i, s in enumerate(c.site_ahead)]
     out += [StillAt(t, label=f"still[{i}]") for i, t in enumerate(c.still)]
     if c.limits_at_every_sample or c.max_rate is not None:
         limits = {k: tuple(v) for k, v in c.joint_limits.items()} if c.limits_at_every_sample else {}
