@@ -33,10 +33,11 @@ nav:
       - Overview: api/index.md
       - simulate: api/simulate.md
       - cosimulate: api/cosimulate.md
+      - FMI (export_fmu, FmuEquipment): api/fmi.md
       - drive (driven solves): api/drive.md
       - predict: api/predict.md
       - Prediction problem files: api/problem-files.md
-      - simulate_batch: api/batch.md
+      - simulate_batch, cosimulate_batch: api/batch.md
       - load_run and run folders: api/load_run.md
       - Errors: api/errors.md
   - Guides:
@@ -44,10 +45,13 @@ nav:
       - Scenario files: scenario-files.md
       - Results and file formats: results.md
       - Co-simulation: cosimulation.md
+      - "FMI: FMUs both ways": fmi.md
       - Driven solves: driven-solves.md
       - Prediction: prediction.md
       - Human tasks with equipment: human-tasks.md
+      - "Design: sensitivities, co-design, fronts": design.md
       - Motion capture: mocap.md
+      - OpenSim models: opensim.md
       - Performance: performance.md
       - Thesis equations: thesis-equations.md
       - "Validation: kernel": validation-kernel.md

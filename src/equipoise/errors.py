@@ -69,6 +69,11 @@ class UnsupportedEquipmentError(InputError):
     """The requested solver does not support this item of equipment."""
 
 
+class FmuError(InputError):
+    """An FMU cannot serve as equipment as asked: its file, its modelDescription, its variable mapping, or a
+    capability the chosen co-simulation scheme needs (saving and restoring its state); the message says which."""
+
+
 class ResultFileError(InputError):
     """A result or motion file cannot be read; the message says where (``file:line``) and why."""
 
@@ -155,6 +160,11 @@ class SolverFailedError(PredictionError):
         self.stats = dict(stats)
         it = stats.get("iter_count", "?")
         super().__init__(f"{where}: IPOPT ended with '{self.return_status}' after {it} iterations")
+
+
+class SensitivityError(PredictionError):
+    """The sensitivities of an optimum cannot be computed: its KKT matrix on the active set is singular
+    (the active constraints are not independent, or the optimum is not a strict local minimum)."""
 
 
 class CompilationError(RunError):
