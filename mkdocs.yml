@@ -48,6 +48,7 @@ nav:
       - "FMI: FMUs both ways": fmi.md
       - Driven solves: driven-solves.md
       - Prediction: prediction.md
+      - Human tasks with equipment: human-tasks.md
       - "Design: sensitivities, co-design, fronts": design.md
       - Motion capture: mocap.md
       - OpenSim models: opensim.md

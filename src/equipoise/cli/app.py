@@ -22,6 +22,7 @@ from equipoise.cli.export_cmd import register as register_export
 from equipoise.cli.human_cmd import register as register_humans
 from equipoise.cli.ik_cmd import register as register_ik
 from equipoise.cli.predict_cmd import register as register_predict
+from equipoise.cli.human_task_cmd import register as register_compare
 from equipoise.cli.study_cmd import MultiValueGroup, study_app
 from equipoise.cli.sweep_cmd import register as register_sweep
 
@@ -168,6 +169,7 @@ study_app.command("cosim")(study_cosim_cmd)
 study_app.command("stability")(study_stability_cmd)
 app.add_typer(study_app, name="study")
 register_predict(app, console)
+register_compare(app, console)
 register_humans(app, console)
 register_ik(app, console)
 register_sweep(app, console)
