@@ -69,3 +69,10 @@ def test_unknown_parameters_are_one_input_error(names, message):
     c = eq.get_case("two-link-smd")
     with pytest.raises(InputError, match=message):
         CosimVariants.of(c.system, names)
+
+
+def test_a_value_the_item_would_refuse_is_refused_before_the_run():
+    c = eq.get_case("two-link-smd")
+    runner = CosimVariants.of(c.system, ["smd.mass"])
+    with pytest.raises(InputError, match="must be > 0"):
+        runner.run(c.x0, [-0.1], t_end=0.1, dt=1e-3)

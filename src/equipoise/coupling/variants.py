@@ -77,13 +77,15 @@ class CosimVariants:
     def run(self, x0, values, *, t_end: float, dt: float, tau=None, where: str = "variant") -> np.ndarray:
         """Assembled states ``[q; v]`` (nx × len(time_grid(t_end, dt))) of one variant.
 
-        ``values`` holds one number per name, in :attr:`names` order; ``tau`` is
+        ``values`` holds one number per name, in :attr:`names` order, checked as the
+        items' own constructors check them (a mass > 0, k and c >= 0); ``tau`` is
         constant (a time-varying input needs :func:`~equipoise.coupling.master.cosimulate`).
-        Raises the run's :class:`~equipoise.coupling.errors.CouplingError` with ``where`` in
-        its message when the variant fails.
+        A failed variant raises the run's :class:`~equipoise.coupling.errors.CouplingError`,
+        with a note naming ``where`` and the values.
         """
         part, scheme, system = self.partition, self.scheme, self.system
         p = np.asarray(values, float).reshape(len(self.names))
+        _variant_table(system, {n: [v] for n, v in zip(self.names, p)})
         x0 = check_state(x0, system.nx)
         tau_c = check_tau(tau, system.primary.nq)
         t = time_grid(t_end, dt)

@@ -22,6 +22,7 @@ from typing import Mapping, Sequence
 import casadi as ca
 import numpy as np
 
+from equipoise.errors import InputError
 from equipoise.system.assembly import System
 from equipoise.dynamics import kernel as K
 from equipoise.codegen.fastmap import make_map
@@ -56,16 +57,16 @@ def _variant_table(system: System, variants: Mapping[str, Sequence[float]]) -> n
         return np.zeros((1, 0))
     columns = [np.asarray(variants[k], float).reshape(-1) for k in names]
     if len({c.size for c in columns}) != 1 or columns[0].size == 0:
-        raise ValueError("batch variants: every parameter needs the same number of values (at least one), got "
+        raise InputError("batch variants: every parameter needs the same number of values (at least one), got "
                          + ", ".join(f"{k}: {c.size}" for k, c in zip(names, columns)))
     _, over = parameter_overrides(system, names)  # unknown names raise here
     kinds = [kind for kind, _ in over]
     for name, kind, col in zip(names, kinds, columns):
         for b, x in enumerate(col):
             if kind == "mass" and not (np.isfinite(x) and x > 0):
-                raise ValueError(f"batch variant {name}[{b}] = {x}: must be > 0 (and finite)")
+                raise InputError(f"batch variant {name}[{b}] = {x}: must be > 0 (and finite)")
             if kind in ("k", "c") and not (np.isfinite(x) and x >= 0):
-                raise ValueError(f"batch variant {name}[{b}] = {x}: must be finite and >= 0")
+                raise InputError(f"batch variant {name}[{b}] = {x}: must be finite and >= 0")
     return np.column_stack(columns)
 
 
