@@ -44,14 +44,18 @@ JUNK = [None, True, False, [], {}, [[1, 2], [3]], {"a": 1}, "text", [None], {"ty
 
 
 def _paths(node, prefix=()):
-    """Every key path in the document (mappings and lists), the root included."""
-    out = [prefix]
-    if isinstance(node, dict):
-        for k, v in node.items():
-            out += _paths(v, prefix + (k,))
-    elif isinstance(node, list):
-        for i, v in enumerate(node):
-            out += _paths(v, prefix + (i,))
+    """Every key path in the document (mappings and lists), the root included, in document order.
+
+    Iterative: mutations nest values thousands deep, deeper than the harness itself may recurse.
+    """
+    out, stack = [], [(node, prefix)]
+    while stack:
+        cur, path = stack.pop()
+        out.append(path)
+        if isinstance(cur, dict):
+            stack.extend((v, path + (k,)) for k, v in reversed(list(cur.items())))
+        elif isinstance(cur, list):
+            stack.extend((v, path + (i,)) for i, v in reversed(list(enumerate(cur))))
     return out
 
 

@@ -114,10 +114,23 @@ def _fuzz():
     return mod
 
 
+def _mapped_bytes() -> int:
+    """This process's virtual size (Linux /proc; elsewhere a fixed 1 GiB)."""
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("VmSize:"):
+                return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return 2**30
+
+
 def test_fuzzed_examples_load_or_are_refused_never_crash(tmp_path):
     fuzz = _fuzz()
     soft, hard = resource.getrlimit(resource.RLIMIT_AS)
-    limit = 3 * 2**30
+    # 2 GiB above what this process already maps: in a full run it holds every library the suite loaded
+    # (and thread stacks), so a fixed cap would starve the harness itself rather than catch a blow-up
+    limit = _mapped_bytes() + 2 * 2**30
     if soft == resource.RLIM_INFINITY or soft > limit:  # a blow-up becomes MemoryError, counted as a crash
         resource.setrlimit(resource.RLIMIT_AS, (limit, hard))
     try:
