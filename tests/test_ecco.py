@@ -148,6 +148,17 @@ def test_ecco_pinned_to_one_step_is_the_fixed_step_run(arm):
     np.testing.assert_allclose(pinned.trajectory["theta1"], fixed.trajectory["theta1"], rtol=0, atol=1e-12)
 
 
+def test_steps_that_miss_the_tolerance_at_the_floor_are_counted(arm):
+    """No step is redone: a tolerance the floor cannot meet leaves steps over it, and the run says how many."""
+    system, x0 = arm
+    run = cosimulate(system, x0, t_end=T, dt=1e-3, step_control=ECCO(rtol=1e-12, atol=1e-16, dt_min=1e-3))
+    over = run.trajectory.meta["solver"]["over_tolerance"]
+    ratio = np.asarray(run.steps["energy_residual_ratio"])[1:]
+    assert over["steps"] == int(np.sum(ratio > 1)) > 0 and over["max_ratio"] == pytest.approx(ratio.max())
+    loose = cosimulate(system, x0, t_end=T, dt=1e-3, step_control=ECCO(rtol=1e-3, atol=1e-9))
+    assert loose.trajectory.meta["solver"]["over_tolerance"]["steps"] < over["steps"]
+
+
 def test_ecco_on_a_fixed_output_grid(arm):
     system, x0 = arm
     ref = _ref(system, x0, 1e-2)

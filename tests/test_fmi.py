@@ -257,6 +257,11 @@ def test_a_rigid_payload_fmu_beside_a_native_item(tmp_path):
     keys = [k for k in fmu.columns if k in native.columns and not k.endswith("_ddot")]
     assert len(keys) > 20
     assert max(float(np.max(np.abs(native[k] - fmu[k]))) for k in keys) < 1e-12
+    from equipoise.errors import InputError
+    from equipoise.export.osim import to_osim
+
+    with pytest.raises(InputError, match="FMU item has no bodies"):  # never written without it, silently
+        to_osim(mixed)
 
 
 def test_an_fmu_failing_mid_run_raises_its_own_error(smd_fmu, monkeypatch):
@@ -287,3 +292,12 @@ def test_a_diverging_run_without_state_get_set_is_diagnosed(smd_fmu, tmp_path):
     sysf, x0f = _fmu_system(case, flat)
     with pytest.raises(CouplingDivergedError, match="diverged at macro step"):
         cosimulate(sysf, x0f, t_end=1.0, dt=0.1, scheme="zoh")
+
+
+def test_export_refuses_a_folder_as_its_target(tmp_path):
+    from equipoise.cases import get_case
+    from equipoise.errors import InputError
+
+    with pytest.raises(InputError, match="is a folder"):
+        export_fmu(get_case("two-link-smd").system, "smd", tmp_path)
+    assert list(tmp_path.iterdir()) == []

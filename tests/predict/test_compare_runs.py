@@ -49,6 +49,10 @@ def test_predict_human_lift_refuses_unknown_equipment_and_stray_options(tmp_path
     assert r.exit_code == 2 and "--equipment" in r.output
     r = runner.invoke(app, ["predict", "two-link-smd", "--mass", "80", "--out", str(tmp_path / "o")])
     assert r.exit_code == 2 and "human tasks" in r.output
+    for extra in (["--case", "vertical"], ["--coupling", "staggered"], ["--starts", "3"], ["--no-explore"]):
+        r = runner.invoke(app, ["predict", "human-lift", *extra, "--out", str(tmp_path / "o")])
+        assert r.exit_code == 2 and f"not {extra[0]}" in r.output, r.output
+    assert not (tmp_path / "o").exists()
 
 
 def test_predict_human_helmet_refuses_the_lift_s_equipment(tmp_path):
@@ -68,3 +72,8 @@ def test_compare_two_predict_folders_end_to_end(tmp_path):
     assert "total effort" in r.output and (tmp_path / "c" / "report" / "costs.png").is_file()
     costs = json.loads((tmp_path / "c" / "comparison.json").read_text())["costs"]
     assert [row["joint"] for row in costs] == ["theta1", "theta2", "total"]
+    before = sorted(p.name for p in (tmp_path / "a").iterdir())
+    for out in (tmp_path / "a", tmp_path / "a" / "sub"):  # the comparison would replace a run it reads
+        r = runner.invoke(app, ["compare", str(tmp_path / "a"), str(tmp_path / "b"), "--out", str(out)])
+        assert r.exit_code == 2 and "inside the run folder" in r.output
+    assert sorted(p.name for p in (tmp_path / "a").iterdir()) == before

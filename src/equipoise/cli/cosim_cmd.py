@@ -156,6 +156,12 @@ def run_cosim_simulate(target: Target, *, t_end, dt, scheme: str, degree, orderi
                   f"residual {c['interface_residual']['max']:.2e}{residual}, energy balance error "
                   f"{e['max_abs_balance_error_J']:.2e} J; wrote {files['trajectory'].parent}/")
     console.print(f"report: {files['report']}", soft_wrap=True, highlight=False)
+    over = traj.meta["solver"].get("over_tolerance")
+    if over and over["steps"]:
+        console.print(f"[yellow]warning[/yellow]: {over['steps']} macro steps missed the energy tolerance (largest "
+                      f"ratio {over['max_ratio']:.3g}, first at t = {over['first_t']:.4g} s): the step reached "
+                      "--dt-min, or grew before the residual caught up; tighten --dt-min or loosen --energy-rtol",
+                      soft_wrap=True, highlight=False)
     return res
 
 

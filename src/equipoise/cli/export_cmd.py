@@ -22,10 +22,12 @@ def _export(target: str, case: Optional[str], out: Path, console: Console) -> No
         found = resolve(target, case)  # a case or scenario: its start state is the model's default state
         obj, x0 = found.system, found.x0
     elif case is not None:
-        raise UserError("--case applies to a built-in case or a scenario")
+        raise UserError("--case applies to a built-in case only")
     else:
         obj, _ = _load(target, None, [])
     model = getattr(obj, "model", obj)
+    if out.is_dir():
+        raise UserError(f"--out {out}: is a folder; give the .osim file's name")
     out.parent.mkdir(parents=True, exist_ok=True)
     write_osim(obj, out, x0=x0)
     paths = osim_coordinates(model)

@@ -138,6 +138,10 @@ def register(app, console: Console) -> None:
             for d in (dir_a, dir_b):
                 if not d.is_dir():
                     raise UserError(f"{d}: no such run folder")
+                target = out.resolve()
+                if target == d.resolve() or d.resolve() in target.parents:
+                    raise UserError(f"--out {out}: inside the run folder {d}, which the comparison would replace; "
+                                    "choose another folder")
             c = compare_runs(dir_a, dir_b)
             if not c.joints:
                 raise UserError(f"{dir_a} and {dir_b} share no tau_<joint> columns: nothing to compare")

@@ -146,6 +146,15 @@ def run_predict(target_arg: str, *, case, task, transcription, nodes, control_po
     from equipoise.simulation.run import simulate
 
     if target_arg in HUMAN_TASKS:
+        given = [opt for opt, v, default in (
+            ("--case", case, None), ("--task", task, "free-fall"), ("--transcription", transcription, None),
+            ("--control-points", control_points, None), ("--coupling", coupling, None),
+            ("--relaxation", relaxation, None), ("--exchange", exchange, None), ("--omega", omega, None),
+            ("--objective", objective, "effort"), ("--track", track, None), ("--track-mode", track_mode, "angles"),
+            ("--starts", starts, None), ("--no-explore", explore, True)) if v != default]
+        if given:
+            raise UserError(f"{target_arg} takes --equipment, --mass, --height and --intervals only, not "
+                            f"{', '.join(given)}")
         return run_human_task(target_arg, equipment=equipment, mass=mass, height=height, nodes=nodes, out=out,
                               console=console)
     if equipment is not None or mass is not None or height is not None:
@@ -276,7 +285,7 @@ def register(app, console: Console) -> None:
         task: str = typer.Option("free-fall", "--task", help="free-fall (recover the monolithic free fall) or lift"),
         transcription: Optional[str] = typer.Option(None, "--transcription",
                                                     help="hermite-simpson (default), trapezoidal or bspline"),
-        nodes: Optional[int] = typer.Option(None, "--intervals", "--nodes", help="intervals of the grid (default 180; --nodes is an alias)"),
+        nodes: Optional[int] = typer.Option(None, "--intervals", "--nodes", help="intervals of the grid (default 180; human-lift 20, human-helmet 15; --nodes is an alias)"),
         control_points: Optional[int] = typer.Option(None, "--control-points",
                                                      help="B-spline control points per joint (default about intervals/4 + 3; intervals must be a multiple of control points - 3)"),
         coupling: Optional[str] = typer.Option(None, "--coupling", help="simultaneous (default) or staggered"),

@@ -360,7 +360,11 @@ def _cosimulate_controlled(system, x0, part, scheme, control, *, t_end, dt, tau,
     t, Z, diag, steps, compiled, wall = run_controlled(scheme, part, control, z, np.tile(tau_c, 3), t_end=t_end,
                                                        dt=dt, block=block, compile=compile)
     H = steps["macro_step"][1:]
+    ratio = steps["energy_residual_ratio"][1:]
+    over = np.flatnonzero(ratio > 1.0)  # steps taken at dt_min (or before the controller could react) over tolerance
     extra_solver = {"step_control": {"name": "ecco", **{k: v for k, v in vars(control).items()}},
+                    "over_tolerance": {"steps": int(over.size), "max_ratio": float(ratio.max()) if ratio.size else 0.0,
+                                       "first_t": float(t[1:][over[0]]) if over.size else None},
                     "macro_step": {"first": dt, "min": float(H.min()) if H.size else dt,
                                    "max": float(H.max()) if H.size else dt,
                                    "bounds": list(control.bounds(dt))},

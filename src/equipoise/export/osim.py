@@ -42,6 +42,7 @@ from pathlib import Path
 import numpy as np
 
 from equipoise.model.description import Joint, Model
+from equipoise.errors import InputError
 from equipoise.results.atomic import atomic_write_text
 
 OSIM_DOCUMENT_VERSION = "40600"
@@ -217,12 +218,16 @@ def to_osim(model, *, x0=None) -> str:
     ``x0`` (``[q; v]`` of the tree, e.g. a case's start state) becomes the coordinates' default values
     and speeds, the state OpenSim opens and simulates the model from; zeros by default.
     """
+    fmus = [e.name for e in getattr(model, "equipment", ()) if hasattr(e, "cosim_subsystem")]
+    if fmus:
+        raise InputError(f"an FMU item has no bodies to write as OpenSim's ({', '.join(fmus)}): export the system "
+                         "without it")
     model = getattr(model, "model", model)
     joints, coords = _plan(model)
     n = model.nq
     x = np.zeros(2 * n) if x0 is None else np.asarray(x0, float).reshape(-1)
     if x.shape != (2 * n,) or not np.all(np.isfinite(x)):
-        raise ValueError(f"x0 must hold {2 * n} finite numbers ([q; v] of {list(model.coordinate_names)})")
+        raise InputError(f"x0 must hold {2 * n} finite numbers ([q; v] of {list(model.coordinate_names)})")
     start = {c: (x[i], x[n + i]) for i, c in enumerate(model.coordinate_names)}
     skipped = {j.child for oj in joints for j in oj.parts[:-1]}  # a merged chain's inner, massless bodies
     doc = ET.Element("OpenSimDocument", Version=OSIM_DOCUMENT_VERSION)

@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import os
 import platform
-import shutil
 import subprocess
 import tempfile
 import uuid
@@ -33,6 +32,7 @@ import numpy as np
 
 from equipoise.codegen.cache import find_compiler
 from equipoise.dynamics.records import KIN_SIZE, AttachmentKinematics
+from equipoise.results.atomic import atomic_output
 from equipoise.errors import InputError, RunError
 from equipoise.fmi.description import model_description
 from equipoise.fmi.glue import CORE, implemented, stubs
@@ -116,6 +116,8 @@ def export_fmu(system: System, item: str, path, *, method: str | ButcherTableau 
         raise InputError(f"no equipment '{item}'; the items are {', '.join(e.name for e in system.equipment)}")
     if int(substeps) != substeps or substeps < 1:
         raise InputError(f"substeps must be an integer >= 1, got {substeps}")
+    if Path(path).is_dir():
+        raise InputError(f"{path}: is a folder; give the FMU's file name (e.g. {Path(path) / (item + '.fmu')})")
     cc = find_compiler()
     if cc is None:
         raise RunError("exporting an FMU needs a C compiler (gcc or cc, or EQUIPOISE_CC)")
@@ -166,11 +168,9 @@ def export_fmu(system: System, item: str, path, *, method: str | ButcherTableau 
         done = subprocess.run(cmd, capture_output=True, text=True)
         if done.returncode:
             raise RunError(f"building the FMU of '{item}' failed: {done.stderr.strip()[:2000]}")
-        path.parent.mkdir(parents=True, exist_ok=True)
-        partial = path.with_name(path.name + ".partial")
-        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as z:
-            for f in sorted(root.rglob("*")):
-                if f.is_file():
-                    z.write(f, f.relative_to(root).as_posix())
-        shutil.move(partial, path)  # complete or absent
+        with atomic_output(path) as partial:  # complete or absent, and two exports never share a temporary
+            with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as z:
+                for f in sorted(root.rglob("*")):
+                    if f.is_file():
+                        z.write(f, f.relative_to(root).as_posix())
     return path
