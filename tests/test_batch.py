@@ -10,6 +10,7 @@ import pytest
 from equipoise import Pendulum, SpringMassDamper, assemble, planar_chain, simulate
 from equipoise.simulation.batch import evaluate_batch, parametric_ode, simulate_batch
 from equipoise.cases import get_case
+from equipoise.errors import InputError
 
 
 def test_variants_equal_rebuilt_models():
@@ -36,9 +37,9 @@ def test_pendulum_and_initial_states_per_variant():
 
 def test_unknown_parameter_is_a_clear_error():
     c = get_case("two-link-smd")
-    with pytest.raises(KeyError, match="can vary mass, k, c"):
+    with pytest.raises(InputError, match="can vary mass, k, c"):
         parametric_ode(c.system, ["smd.length"])
-    with pytest.raises(KeyError, match="no equipment 'pack'"):
+    with pytest.raises(InputError, match="no equipment 'pack'"):
         parametric_ode(c.system, ["pack.k"])
 
 

@@ -153,13 +153,15 @@ class PredictionError(RunError):
 
 
 class SolverFailedError(PredictionError):
-    """IPOPT did not solve the NLP: ``return_status`` and ``stats`` say how it ended."""
+    """The NLP solver (IPOPT, or FATROP when chosen) did not solve the NLP: ``return_status`` and ``stats`` say
+    how it ended."""
 
-    def __init__(self, return_status: str, stats: dict, *, where: str = "NLP"):
+    def __init__(self, return_status: str, stats: dict, *, where: str = "NLP", solver: str = "IPOPT"):
         self.return_status = str(return_status)
         self.stats = dict(stats)
+        self.solver = str(solver)
         it = stats.get("iter_count", "?")
-        super().__init__(f"{where}: IPOPT ended with '{self.return_status}' after {it} iterations")
+        super().__init__(f"{where}: {self.solver} ended with '{self.return_status}' after {it} iterations")
 
 
 class SensitivityError(PredictionError):

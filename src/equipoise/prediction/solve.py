@@ -25,6 +25,7 @@ from typing import Callable, Mapping
 import casadi as ca
 import numpy as np
 
+from equipoise.errors import InputError
 from equipoise.results.trajectory import Trajectory
 from equipoise.prediction.collocation import HermiteSimpson
 from equipoise.prediction.coupling import Coupling, Simultaneous
@@ -99,7 +100,7 @@ class SolverOptions:
 
     def __post_init__(self):
         if self.solver not in ("ipopt", "fatrop"):
-            raise ValueError(f"solver must be 'ipopt' or 'fatrop', got '{self.solver}'")
+            raise InputError(f"solver must be 'ipopt' or 'fatrop', got '{self.solver}'")
 
     def fatrop_options(self) -> dict:
         return {"tol": self.tol, "max_iter": self.max_iter, "print_level": self.print_level, **dict(self.ipopt)}
@@ -195,7 +196,8 @@ class NLPSolver:
         wall = time.perf_counter() - t0
         stats = solver.stats()
         if not stats.get("success"):
-            raise SolverFailedError(f"fatrop_failed (return flag {stats.get('return_status')})", _plain(stats))
+            raise SolverFailedError(f"fatrop_failed (return flag {stats.get('return_status')})", _plain(stats),
+                                    solver="FATROP")
         w = st.to_grid @ np.asarray(out["x"], float).ravel()
         lam_x = st.to_grid @ np.asarray(out["lam_x"], float).ravel()
         lam_g = grid_multipliers(self.form, st, w, lam_x, np.asarray(out["lam_g"], float).ravel(), p)

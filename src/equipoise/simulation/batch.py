@@ -41,10 +41,10 @@ def parameter_overrides(system: System, names: Sequence[str]) -> tuple[ca.SX, di
     for k, full in enumerate(names):
         item, _, par = full.partition(".")
         if item not in by_name:
-            raise KeyError(f"batch parameter '{full}': no equipment '{item}' (have {', '.join(by_name) or 'none'})")
+            raise InputError(f"batch parameter '{full}': no equipment '{item}' (have {', '.join(by_name) or 'none'})")
         paths = by_name[item].parameter_paths()
         if par not in paths:
-            raise KeyError(f"batch parameter '{full}': '{item}' can vary {', '.join(paths) or 'nothing'}")
+            raise InputError(f"batch parameter '{full}': '{item}' can vary {', '.join(paths) or 'nothing'}")
         kind, element = paths[par]
         over[(kind, f"{item}.{element}")] = p[k]
     return p, over
