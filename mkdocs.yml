@@ -43,6 +43,8 @@ nav:
   - Guides:
       - Architecture: architecture.md
       - Scenario files: scenario-files.md
+      - Human bodies: humans.md
+      - Inputs over time: inputs.md
       - Results and file formats: results.md
       - Co-simulation: cosimulation.md
       - "FMI: FMUs both ways": fmi.md
@@ -52,6 +54,7 @@ nav:
       - "Design: sensitivities, co-design, fronts": design.md
       - Motion capture: mocap.md
       - OpenSim models: opensim.md
+      - Sweeps: sweeps.md
       - Performance: performance.md
       - Thesis equations: thesis-equations.md
       - "Validation: kernel": validation-kernel.md

@@ -88,3 +88,15 @@ def test_the_human_example_mounts_the_pack_close_and_at_a_stationary_height(tmp_
     assert cd["at_bound"] == {"backpack.site_x": "upper", "backpack.site_y": ""}
     assert cd["gradient"]["backpack.site_x"] < 0 and abs(cd["gradient"]["backpack.site_y"]) < 1e-6
     assert cd["objective"] < summary["nominal_objective"]
+
+
+def test_a_missing_or_broken_file_is_one_problem_naming_it(tmp_path):
+    from typer.testing import CliRunner
+
+    from equipoise.cli import app
+
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: x\nhorizon: [1, 2\n")
+    for path, what in ((tmp_path / "nope.yaml", "nope.yaml: no such file"), (bad, "bad.yaml:3:1: YAML syntax error")):
+        r = CliRunner().invoke(app, ["design", str(path), "--out", str(tmp_path / "o")])
+        assert r.exit_code == 2 and what in r.output, r.output

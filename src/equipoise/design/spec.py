@@ -25,7 +25,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from equipoise.errors import InputError, InvalidProblemError
 from equipoise.prediction.coupling import Simultaneous
 from equipoise.prediction.spec import PredictionDocument, PredictionSpec, _pydantic_problems, build
-from equipoise.scenario.yamlread import read_text, read_yaml
+from equipoise.scenario.yamlread import read_text, read_yaml, yaml_problem
 from equipoise.design.codesign import check_bounds
 from equipoise.design.duration import DURATION
 from equipoise.design.pareto import column_index
@@ -67,7 +67,7 @@ def load_design(path: str | Path) -> DesignSpec:
     try:
         doc, _ = read_yaml(read_text(path, error=InvalidProblemError), source=src, error=InvalidProblemError)
     except yaml.YAMLError as exc:
-        raise InvalidProblemError([f"YAML: {exc}"], source=src) from None
+        raise InvalidProblemError([yaml_problem(exc, src)], source=src) from None
     if not isinstance(doc, dict):
         raise InvalidProblemError(["(document): a design file is a mapping"], source=src)
     doc = dict(doc)

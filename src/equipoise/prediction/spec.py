@@ -56,7 +56,7 @@ from equipoise.prediction.problem import EquipmentState, InvalidProblemError, Pr
 from equipoise.errors import EquilibriumError
 from equipoise.prediction.solve import SolverOptions
 from equipoise.prediction.transcription import Transcription
-from equipoise.scenario.yamlread import read_text, read_yaml
+from equipoise.scenario.yamlread import read_text, read_yaml, yaml_problem
 
 
 class _Strict(BaseModel):
@@ -336,7 +336,7 @@ def load_prediction(path: str | Path) -> PredictionSpec:
     try:
         doc, _ = read_yaml(read_text(path, error=InvalidProblemError), source=str(path), error=InvalidProblemError)
     except yaml.YAMLError as exc:
-        raise InvalidProblemError([f"YAML: {exc}"], source=str(path)) from None
+        raise InvalidProblemError([yaml_problem(exc, str(path))], source=str(path)) from None
     if not isinstance(doc, dict):
         raise InvalidProblemError(["(document): a prediction file is a mapping"], source=str(path))
     try:

@@ -38,7 +38,7 @@ from equipoise.errors import FmuError
 from equipoise.model.description import InvalidModelError, Model
 from equipoise.scenario.checks import check_document, equipment_kind
 from equipoise.scenario.schema import EQUIPMENT_TYPES, ScenarioDocument, field_names
-from equipoise.scenario.yamlread import read_text, read_yaml
+from equipoise.scenario.yamlread import read_text, read_yaml, yaml_problem
 from equipoise.results.names import name_rule_problem
 
 _BUILD = {"spring-mass-damper": SpringMassDamper, "point-mass-spring": PointMassSpring,
@@ -85,13 +85,7 @@ def _from_text(text: str, *, source: str, default_name: str) -> Scenario:
     try:
         raw, root = read_yaml(text, source=source)
     except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f"{source}:{mark.line + 1}:{mark.column + 1}" if mark else source
-        what, context = getattr(exc, "problem", None) or str(exc), getattr(exc, "context", None)
-        what += f" ({context})" if context else ""
-        kind = "YAML tag refused (plain YAML only: safe_load)" if isinstance(exc, yaml.constructor.ConstructorError) \
-            else "YAML syntax error"
-        raise InvalidModelError([f"{where}: {kind}: {what}"], source=source) from None
+        raise InvalidModelError([yaml_problem(exc, source)], source=source) from None
     lines: dict[tuple, int] = {}
     early: list[tuple[tuple, str]] = []
     if root is not None:

@@ -44,6 +44,10 @@ def read_text(path, *, error=InvalidModelError) -> str:
             data = fh.read(MAX_BYTES + 1)
     except IsADirectoryError:
         raise error([f"{source}: is a folder, not a file"], source=source) from None
+    except FileNotFoundError:
+        raise error([f"{source}: no such file"], source=source) from None
+    except PermissionError:
+        raise error([f"{source}: not readable (permission denied)"], source=source) from None
     if len(data) > MAX_BYTES:
         raise error([f"{source}: larger than {MAX_BYTES // 2**20} MiB: not a scenario or problem file"],
                     source=source)
@@ -51,6 +55,18 @@ def read_text(path, *, error=InvalidModelError) -> str:
         return data.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise error([f"{source}: cannot read as a UTF-8 text file ({exc})"], source=source) from None
+
+
+def yaml_problem(exc, source: str) -> str:
+    """One line for a ``yaml.YAMLError``: ``FILE:LINE:COL: YAML syntax error: what (context)``."""
+    import yaml
+
+    mark = getattr(exc, "problem_mark", None)
+    what, context = getattr(exc, "problem", None) or str(exc), getattr(exc, "context", None)
+    what += f" ({context})" if context else ""
+    kind = "YAML tag refused (plain YAML only: safe_load)" if isinstance(exc, yaml.constructor.ConstructorError) \
+        else "YAML syntax error"
+    return f"{_where(source, mark)}: {kind}: {what}"
 
 
 def _where(source: str, mark) -> str:
