@@ -77,3 +77,16 @@ def test_compare_two_predict_folders_end_to_end(tmp_path):
         r = runner.invoke(app, ["compare", str(tmp_path / "a"), str(tmp_path / "b"), "--out", str(out)])
         assert r.exit_code == 2 and "inside the run folder" in r.output
     assert sorted(p.name for p in (tmp_path / "a").iterdir()) == before
+
+
+def test_a_human_task_folder_names_what_rebuilds_its_body():
+    """animate rebuilds a human task's system from its run record: the task, its equipment, mass and height."""
+    from equipoise.cli.common import resolve_record
+
+    t = resolve_record({"label": "x", "case": None, "variant": None, "human_task": "human-lift",
+                        "equipment": "backpack", "mass": 80.0})
+    assert [e.name for e in t.system.equipment] == ["box", "backpack"]
+    assert t.system.primary.total_mass() == pytest.approx(80.0)
+    t = resolve_record({"label": "x", "case": None, "variant": None, "human_task": "human-helmet",
+                        "equipment": "helmet"})
+    assert [e.name for e in t.system.equipment] == ["helmet"]

@@ -82,6 +82,10 @@ def resolve_record(record: dict) -> Target:
     """
     if record.get("case"):
         return resolve(record["case"], record.get("variant"))
+    if record.get("human_task"):
+        from equipoise.cli.human_task_cmd import human_task_target
+
+        return human_task_target(record)
     scenario = record.get("scenario")
     if not scenario:
         raise UserError("the run does not say what it ran (no target case or scenario in summary.json)")

@@ -36,6 +36,20 @@ def _equipment(task: str, arg: str):
     return list(load_scenario(path).system.equipment)
 
 
+def human_task_target(record: dict):
+    """The :class:`~equipoise.cli.common.Target` of a human task's run folder record (for ``animate``)."""
+    from equipoise.cli.common import Target
+    from equipoise.prediction import human_tasks as H
+
+    task = record["human_task"]
+    if task not in HUMAN_TASKS:
+        raise UserError(f"the run names an unknown human task '{task}'")
+    kw = {k: record[k] for k in ("mass", "height") if record.get(k) is not None}
+    build = H.helmet_system if task == "human-helmet" else H.lift_system
+    system = build(equipment=_equipment(task, str(record.get("equipment") or EQUIPMENT[task][0])), **kw)
+    return Target(record.get("label", task), system, system.initial_state(), 0.0, None, None, None)
+
+
 def run_human_task(task: str, *, equipment: str | None, mass: float | None, height: float | None,
                    nodes: int | None, out: Path, console: Console) -> dict:
     if task == "human-helmet":

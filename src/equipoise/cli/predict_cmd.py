@@ -303,7 +303,7 @@ def register(app, console: Console) -> None:
         out: Path = typer.Option(Path("out/predict"), "--out", help="output folder"),
     ) -> None:
         """Predict a motion by optimization; write trajectory.csv/.h5/.sto, states.sto, coordinates.mot, summary.json, plots,
-        animation.gif and report.html to --out."""
+        animation.gif (not for the human tasks: `equipoise animate DIR` makes one) and report.html to --out."""
         run_guarded(lambda: run_predict(target, case=case, task=task, transcription=transcription, nodes=nodes,
                                         control_points=control_points, coupling=coupling, relaxation=relaxation,
                                         exchange=exchange, omega=omega, objective=objective, track=track,
