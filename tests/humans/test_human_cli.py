@@ -39,7 +39,7 @@ def test_inspect_files():
     assert r.exit_code == 0, r.output
     assert "shoulder_virtual" in r.output and "total 7.55 kg" in r.output
     r = runner.invoke(app, ["inspect", str(MODELS / "coupled.xml")], terminal_width=200)
-    assert r.exit_code == 2 and "joint j1 - j2" in r.output and "--drop NAME" in r.output
+    assert r.exit_code == 2 and "joint j1 - j2" in r.output and "--drop equalities" in r.output
     r = runner.invoke(app, ["inspect", str(MODELS / "coupled.xml"), "--drop", "equalities"], terminal_width=200)
     assert r.exit_code == 0, r.output
     assert "default density 1000" in r.output and "mass report: warnings" in r.output

@@ -317,7 +317,7 @@ def test_cli_inspect_and_ik_take_osim(tmp_path):
     from equipoise.cli import app
 
     r = CliRunner().invoke(app, ["inspect", str(POSE2SIM)])
-    assert r.exit_code == 2 and "--drop NAME" in r.output and "walker_knee_r" in r.output
+    assert r.exit_code == 2 and "--drop splines" in r.output and "walker_knee_r" in r.output
     r = CliRunner().invoke(app, ["inspect", str(POSE2SIM), "--drop", "splines"])
     assert r.exit_code == 2 and "--clip-inertias" in r.output and "toes_r" in r.output
     r = CliRunner().invoke(app, ["inspect", str(POSE2SIM), "--drop", "splines", "--clip-inertias"])

@@ -87,7 +87,8 @@ def _step_control(step_control: str, **options):
     given = {k: v for k, v in options.items() if v is not None}
     if name == "fixed":
         if given:
-            raise UserError(f"{', '.join(ECCO_OPTIONS[k] for k in given)} need --step-control ecco")
+            opts = [ECCO_OPTIONS[k] for k in given]
+            raise UserError(f"{', '.join(opts)} {'needs' if len(opts) == 1 else 'need'} --step-control ecco")
         return None
     renamed = {"energy_rtol": "rtol", "energy_atol": "atol"}
     try:

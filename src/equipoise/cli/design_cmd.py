@@ -46,6 +46,6 @@ def register(app: typer.Typer, console: Console) -> None:
         out: Path = typer.Option(Path("out/design"), "--out", help="output folder"),
     ) -> None:
         """Sensitivities of the optimal motion to equipment parameters, co-design of equipment and motion, and a
-        trade-off front; write design.csv, sensitivities.csv, pareto.csv, tornado.png, front.png, report.html and
-        summary.json to --out."""
+        trade-off front; write design.csv, sensitivities.csv, pareto.csv, trajectory.csv, tornado.png, front.png,
+        report.html and summary.json to --out."""
         run_guarded(lambda: _design(problem, out, console))

@@ -47,7 +47,10 @@ def _load(target: str, base: Optional[str], drop: List[str], clip_inertias: bool
         except PeerUnavailableError as exc:
             raise UserError(str(exc)) from None
         except ModelImportError as exc:
-            hint = " (on the command line: --drop NAME)" if "drop=(" in str(exc) else ""
+            import re
+
+            named = re.search(r"drop=\(['\"]([\w-]+)['\"]", str(exc))
+            hint = f" (on the command line: --drop {named.group(1)})" if named else ""
             raise UserError(f"{exc}{hint}") from None
         except InvalidModelError as exc:
             hint = " (on the command line: --clip-inertias)" if "clip_inertias=True" in str(exc) else ""
