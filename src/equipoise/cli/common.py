@@ -83,8 +83,6 @@ def resolve_record(record: dict) -> Target:
     if record.get("case"):
         return resolve(record["case"], record.get("variant"))
     if record.get("human_task"):
-        from equipoise.cli.human_task_cmd import human_task_target
-
         return human_task_target(record)
     scenario = record.get("scenario")
     if not scenario:
@@ -138,3 +136,32 @@ def run_guarded(fn) -> None:
     except RecursionError:
         _err.print("[red]run failed:[/red] an input is nested too deeply to process")
         raise typer.Exit(1) from None
+
+
+HUMAN_TASKS = ("human-lift", "human-helmet")
+EQUIPMENT = {"human-lift": ("none", "backpack"), "human-helmet": ("none", "helmet", "helmet-device")}
+
+
+def human_task_equipment(task: str, arg: str):
+    """A human task's equipment: one of its named choices, or the items of a scenario YAML."""
+    if arg in EQUIPMENT[task]:
+        return arg
+    path = Path(arg)
+    if path.suffix.lower() not in (".yaml", ".yml") or not path.exists():
+        raise UserError(f"--equipment: '{arg}' is not {', '.join(EQUIPMENT[task])} or an existing scenario YAML")
+    from equipoise.scenario.loader import load_scenario
+
+    return list(load_scenario(path).system.equipment)
+
+
+def human_task_target(record: dict):
+    """The :class:`~equipoise.cli.common.Target` of a human task's run folder record (for ``animate``)."""
+    from equipoise.prediction import human_tasks as H
+
+    task = record["human_task"]
+    if task not in HUMAN_TASKS:
+        raise UserError(f"the run names an unknown human task '{task}'")
+    kw = {k: record[k] for k in ("mass", "height") if record.get(k) is not None}
+    build = H.helmet_system if task == "human-helmet" else H.lift_system
+    system = build(equipment=human_task_equipment(task, str(record.get("equipment") or EQUIPMENT[task][0])), **kw)
+    return Target(record.get("label", task), system, system.initial_state(), 0.0, None, None, None)

@@ -19,36 +19,7 @@ from pathlib import Path
 
 from rich.console import Console
 
-from equipoise.cli.common import UserError, preflight
-
-HUMAN_TASKS = ("human-lift", "human-helmet")
-EQUIPMENT = {"human-lift": ("none", "backpack"), "human-helmet": ("none", "helmet", "helmet-device")}
-
-
-def _equipment(task: str, arg: str):
-    if arg in EQUIPMENT[task]:
-        return arg
-    path = Path(arg)
-    if path.suffix.lower() not in (".yaml", ".yml") or not path.exists():
-        raise UserError(f"--equipment: '{arg}' is not {', '.join(EQUIPMENT[task])} or an existing scenario YAML")
-    from equipoise.scenario.loader import load_scenario
-
-    return list(load_scenario(path).system.equipment)
-
-
-def human_task_target(record: dict):
-    """The :class:`~equipoise.cli.common.Target` of a human task's run folder record (for ``animate``)."""
-    from equipoise.cli.common import Target
-    from equipoise.prediction import human_tasks as H
-
-    task = record["human_task"]
-    if task not in HUMAN_TASKS:
-        raise UserError(f"the run names an unknown human task '{task}'")
-    kw = {k: record[k] for k in ("mass", "height") if record.get(k) is not None}
-    build = H.helmet_system if task == "human-helmet" else H.lift_system
-    system = build(equipment=_equipment(task, str(record.get("equipment") or EQUIPMENT[task][0])), **kw)
-    return Target(record.get("label", task), system, system.initial_state(), 0.0, None, None, None)
-
+from equipoise.cli.common import EQUIPMENT, HUMAN_TASKS, UserError, human_task_equipment, preflight
 
 def run_human_task(task: str, *, equipment: str | None, mass: float | None, height: float | None,
                    nodes: int | None, out: Path, console: Console) -> dict:
@@ -70,7 +41,7 @@ def run_human_helmet(*, equipment: str, mass: float | None, height: float | None
     if nodes is not None and nodes < 1:
         raise UserError(f"--intervals must be >= 1, got {nodes}")
     try:
-        system = H.helmet_system(equipment=_equipment("human-helmet", equipment), **kw)
+        system = H.helmet_system(equipment=human_task_equipment("human-helmet", equipment), **kw)
     except ValueError as exc:
         raise UserError(str(exc)) from None
     problem = H.head_turn_problem(system)
@@ -99,7 +70,7 @@ def run_human_lift(*, equipment: str, mass: float | None, height: float | None, 
 
     kw = {k: v for k, v in (("mass", mass), ("height", height)) if v is not None}
     try:
-        system = H.lift_system(equipment=_equipment("human-lift", equipment), **kw)
+        system = H.lift_system(equipment=human_task_equipment("human-lift", equipment), **kw)
     except ValueError as exc:
         raise UserError(str(exc)) from None
     problem = H.box_lift_problem(system)
