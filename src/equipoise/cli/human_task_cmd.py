@@ -19,7 +19,7 @@ from pathlib import Path
 
 from rich.console import Console
 
-from equipoise.cli.common import EQUIPMENT, HUMAN_TASKS, UserError, human_task_equipment, preflight
+from equipoise.cli.common import UserError, human_task_equipment, preflight
 
 def run_human_task(task: str, *, equipment: str | None, mass: float | None, height: float | None,
                    nodes: int | None, out: Path, console: Console) -> dict:

@@ -138,7 +138,8 @@ def run_predict(target_arg: str, *, case, task, transcription, nodes, control_po
                 exchange, omega, objective, track, starts, out: Path, console: Console, explore: bool = True,
                 track_mode: str = "angles", equipment: str | None = None, mass: float | None = None,
                 height: float | None = None) -> dict:
-    from equipoise.cli.human_task_cmd import HUMAN_TASKS, run_human_task
+    from equipoise.cli.common import HUMAN_TASKS
+    from equipoise.cli.human_task_cmd import run_human_task
     from equipoise.prediction import predict
     from equipoise.prediction.spec import is_prediction_file, load_prediction
     from equipoise.prediction.tasks import deviations
