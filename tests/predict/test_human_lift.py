@@ -228,10 +228,10 @@ def test_equipment_from_a_scenario_file_is_the_builtin_backpack():
     """--equipment FILE: the scenario's items (its box replacing the built-in one) give the built-in system."""
     from pathlib import Path
 
-    from equipoise.cli.human_task_cmd import _equipment
+    from equipoise.cli.common import human_task_equipment
 
     root = Path(__file__).resolve().parents[2]
-    items = _equipment("human-lift", str(root / "examples" / "scenarios" / "human_lift_backpack.yaml"))
+    items = human_task_equipment("human-lift", str(root / "examples" / "scenarios" / "human_lift_backpack.yaml"))
     a, b = lift_system(equipment=items), lift_system(equipment="backpack")
     assert [e.name for e in a.equipment] == [e.name for e in b.equipment] == ["box", "backpack"]
     z = ca.DM.zeros(a.nq)
