@@ -38,7 +38,9 @@ from the midline; ``back`` and ``chest`` are ``0.06 height`` behind and ahead of
 the trunk line (half a chest depth).
 
 The sagittal model lumps left and right limbs (their masses and inertias
-added, same line of action): a symmetric lifting model.
+added, same line of action): a symmetric lifting model.  With ``legs="both"``
+it keeps the legs apart (each with one leg's masses, both in the plane ``z = 0``)
+and lumps only the arms: a walking model.
 
 Bases
 -----
@@ -148,7 +150,8 @@ def _combine(parts: Sequence[tuple[float, np.ndarray, np.ndarray]]) -> tuple[flo
     return m, c, I
 
 
-def anthropometry(*, height: float, mass: float, sex: str, plane: str = "sagittal") -> Anthropometry:
+def anthropometry(*, height: float, mass: float, sex: str, plane: str = "sagittal",
+                  legs: str = "lumped") -> Anthropometry:
     """The standing human's segments, joints and landmarks (world frame, see the module docstring)."""
     if not (np.isfinite(height) and 0.5 <= height <= 2.5):
         raise ValueError(f"height must be in metres, between 0.5 and 2.5, got {height!r}")
@@ -156,6 +159,8 @@ def anthropometry(*, height: float, mass: float, sex: str, plane: str = "sagitta
         raise ValueError(f"mass must be in kilograms, between 10 and 400, got {mass!r}")
     if plane not in ("sagittal", "3d"):
         raise ValueError(f"plane must be 'sagittal' or '3d', got {plane!r}")
+    if legs not in ("lumped", "both"):
+        raise ValueError(f"legs must be 'lumped' or 'both', got {legs!r}")
     rows = deleva.table(sex)
     frac = deleva.mass_fractions(sex)
     s = height / deleva.REFERENCE_STATURE[sex]
@@ -186,7 +191,10 @@ def anthropometry(*, height: float, mass: float, sex: str, plane: str = "sagitta
         return m, np.array([0.0, y_origin - r.com * L[row], z]), _principal(m, L[row], r)
 
     sides = (("", 0.0),) if plane == "sagittal" else (("_r", 1.0), ("_l", -1.0))
+    # sagittal with legs="both": each leg its own chain in the plane (z = 0), the arms still lumped
+    leg_sides = (("_r", 0.0), ("_l", 0.0)) if plane == "sagittal" and legs == "both" else sides
     lumped = 2.0 if plane == "sagittal" else 1.0
+    lumped_leg = 1.0 if legs == "both" else lumped
     segs: dict[str, Segment] = {}
 
     def add(name, row, m, p, I):
@@ -196,15 +204,18 @@ def anthropometry(*, height: float, mass: float, sex: str, plane: str = "sagitta
     add("torso", "upper_trunk+mid_trunk", *_combine([upright("upper_trunk", y_supr), upright("mid_trunk", y_xyph)]))
     add("head", "head_cerv", *upright("head_cerv", y_vert))
     for sfx, sign in sides:
-        zh = sign * HIP_HALF_WIDTH * H if sfx else 0.0
-        zs = sign * SHOULDER_HALF_WIDTH * H if sfx else 0.0
-        for name, row, y0, z in (("thigh", "thigh", y_hip, zh), ("shank", "shank_ajc", y_knee, zh),
-                                 ("upper_arm", "upper_arm", y_shoulder, zs), ("forearm", "forearm", y_elbow, zs),
-                                 ("hand", "hand", y_wrist, zs)):
-            m, p, I = upright(row, y0, z)
+        zs = sign * SHOULDER_HALF_WIDTH * H
+        for name, row, y0 in (("upper_arm", "upper_arm", y_shoulder), ("forearm", "forearm", y_elbow),
+                              ("hand", "hand", y_wrist)):
+            m, p, I = upright(row, y0, zs)
             add(name + sfx, row, lumped * m, p, lumped * I)
+    for sfx, sign in leg_sides:
+        zh = sign * HIP_HALF_WIDTH * H
+        for name, row, y0 in (("thigh", "thigh", y_hip), ("shank", "shank_ajc", y_knee)):
+            m, p, I = upright(row, y0, zh)
+            add(name + sfx, row, lumped_leg * m, p, lumped_leg * I)
         r = rows["foot"]
-        m = lumped * seg_mass("foot")
+        m = lumped_leg * seg_mass("foot")
         add("foot" + sfx, "foot", m, [x_heel + r.com * L["foot"], 0.0, zh],
             _principal(m, L["foot"], r, horizontal=True))
 
@@ -226,30 +237,38 @@ def anthropometry(*, height: float, mass: float, sex: str, plane: str = "sagitta
                    AnatomicalJoint("neck", "torso", "head", P(0, y_supr),
                                    (("neck_flexion", (0, 0, -1)), ("neck_bending", (1, 0, 0)),
                                     ("neck_rotation", (0, 1, 0))))]
-    for sfx, sign in sides:
-        zh = sign * HIP_HALF_WIDTH * H if sfx else 0.0
-        zs = sign * SHOULDER_HALF_WIDTH * H if sfx else 0.0
+    def leg(sfx, sign):
+        zh = sign * HIP_HALF_WIDTH * H
+        hip = ((("hip_flexion" + sfx, (0, 0, 1)), ("hip_adduction" + sfx, (sign, 0, 0)),
+                ("hip_rotation" + sfx, (0, sign, 0))) if plane == "3d" else (("hip" + sfx, (0, 0, 1)),))
+        return ([AnatomicalJoint("hip" + sfx, "pelvis", "thigh" + sfx, P(0, y_hip, zh), hip),
+                 AnatomicalJoint("knee" + sfx, "thigh" + sfx, "shank" + sfx, P(0, y_knee, zh),
+                                 (("knee" + sfx, (0, 0, -1)),)),
+                 AnatomicalJoint("ankle" + sfx, "shank" + sfx, "foot" + sfx, P(0, y_ankle, zh),
+                                 (("ankle" + sfx, (0, 0, 1)),))],
+                [Landmark("heel" + sfx, "foot" + sfx, P(x_heel, 0.0, zh)),
+                 Landmark("toe" + sfx, "foot" + sfx, P(x_heel + L["foot"], 0.0, zh))])
+
+    def arm(sfx, sign):
+        zs = sign * SHOULDER_HALF_WIDTH * H
         if sfx:
-            hip = (("hip_flexion" + sfx, (0, 0, 1)), ("hip_adduction" + sfx, (sign, 0, 0)),
-                   ("hip_rotation" + sfx, (0, sign, 0)))
             shoulder = (("shoulder_flexion" + sfx, (0, 0, 1)), ("shoulder_adduction" + sfx, (sign, 0, 0)),
                         ("shoulder_rotation" + sfx, (0, sign, 0)))
         else:
-            hip, shoulder = (("hip", (0, 0, 1)),), (("shoulder", (0, 0, 1)),)
-        joints += [
-            AnatomicalJoint("hip" + sfx, "pelvis", "thigh" + sfx, P(0, y_hip, zh), hip),
-            AnatomicalJoint("knee" + sfx, "thigh" + sfx, "shank" + sfx, P(0, y_knee, zh), (("knee" + sfx, (0, 0, -1)),)),
-            AnatomicalJoint("ankle" + sfx, "shank" + sfx, "foot" + sfx, P(0, y_ankle, zh),
-                            (("ankle" + sfx, (0, 0, 1)),)),
-            AnatomicalJoint("shoulder" + sfx, "torso", "upper_arm" + sfx, P(0, y_shoulder, zs), shoulder),
-            AnatomicalJoint("elbow" + sfx, "upper_arm" + sfx, "forearm" + sfx, P(0, y_elbow, zs),
-                            (("elbow" + sfx, (0, 0, 1)),)),
-            AnatomicalJoint("wrist" + sfx, "forearm" + sfx, "hand" + sfx, P(0, y_wrist, zs),
-                            (("wrist" + sfx, (0, 0, 1)),)),
-        ]
-        marks += [Landmark("hand" + sfx, "hand" + sfx, P(0, y_met3, zs)),
-                  Landmark("heel" + sfx, "foot" + sfx, P(x_heel, 0.0, zh)),
-                  Landmark("toe" + sfx, "foot" + sfx, P(x_heel + L["foot"], 0.0, zh))]
+            shoulder = (("shoulder", (0, 0, 1)),)
+        return ([AnatomicalJoint("shoulder" + sfx, "torso", "upper_arm" + sfx, P(0, y_shoulder, zs), shoulder),
+                 AnatomicalJoint("elbow" + sfx, "upper_arm" + sfx, "forearm" + sfx, P(0, y_elbow, zs),
+                                 (("elbow" + sfx, (0, 0, 1)),)),
+                 AnatomicalJoint("wrist" + sfx, "forearm" + sfx, "hand" + sfx, P(0, y_wrist, zs),
+                                 (("wrist" + sfx, (0, 0, 1)),))],
+                [Landmark("hand" + sfx, "hand" + sfx, P(0, y_met3, zs))])
+
+    # side by side (right leg, right arm, left leg, left arm): the order of coordinates and sites
+    for i in range(len(leg_sides)):
+        lj, lm = leg(*leg_sides[i])
+        aj, am = arm(*sides[i]) if i < len(sides) else ([], [])
+        joints += lj + aj
+        marks += am + lm
     return Anthropometry(H, float(mass), sex, plane, segs, tuple(joints), tuple(marks))
 
 
@@ -261,18 +280,29 @@ def _floating_dofs(plane: str):
 
 
 def human(*, height: float, mass: float, sex: str, plane: Plane = "sagittal", base: BaseKind | None = None,
-          name: str | None = None, gravity: Sequence[float] = GRAVITY_Y_DOWN) -> Model:
+          legs: str = "lumped", name: str | None = None, gravity: Sequence[float] = GRAVITY_Y_DOWN) -> Model:
     """A standing human from de Leva (1996): ``height`` (m), ``mass`` (kg), ``sex`` (``"male"``/``"female"``).
 
     ``plane="sagittal"`` lumps the left and right limbs into one planar chain
     (joints about z); ``"3d"`` has both sides and 3-DOF hips, shoulders,
     lumbar spine and neck.  ``base``: ``"feet"`` (the sagittal default: the foot
     welded to the ground), ``"pelvis"`` (the 3D default: the pelvis welded) or
-    ``"floating"`` (the pelvis on 3 (sagittal) or 6 coordinates).  See the
+    ``"floating"`` (the pelvis on 3 (sagittal) or 6 coordinates).  ``legs="both"``
+    (sagittal only) gives each leg its own chain in the plane, with one leg's
+    de Leva masses (coordinates ``hip_r, knee_r, ankle_r``, ``hip_l, ...``; sites
+    ``heel_r, toe_r, heel_l, toe_l``; the arms stay lumped): a walking body,
+    with ``base="pelvis"`` or ``"floating"``.  See the
     module docstring for frames, signs and the Euler-angle singularity, and
     docs/humans.md for every site.
     """
-    anth = anthropometry(height=height, mass=mass, sex=sex, plane=plane)
+    if legs not in ("lumped", "both"):
+        raise ValueError(f"legs must be 'lumped' or 'both', got {legs!r}")
+    if legs == "both" and plane != "sagittal":
+        raise ValueError("legs='both' is the sagittal model's option; the 3D model always has both legs")
+    if legs == "both" and base in (None, "feet"):
+        raise ValueError("legs='both' stands on two feet, which closes a loop a foot-fixed tree cannot hold; "
+                         "use base='floating' (or 'pelvis')")
+    anth = anthropometry(height=height, mass=mass, sex=sex, plane=plane, legs=legs)
     base = base or ("feet" if plane == "sagittal" else "pelvis")
     if base not in ("feet", "pelvis", "floating"):
         raise ValueError(f"base must be 'feet', 'pelvis' or 'floating', got {base!r}")
@@ -280,7 +310,7 @@ def human(*, height: float, mass: float, sex: str, plane: Plane = "sagittal", ba
         raise ValueError("base='feet' welds both feet to the ground, which closes a loop the 3D tree cannot hold; "
                          "use base='pelvis' or base='floating'")
     root = "foot" if base == "feet" else "pelvis"
-    name = name or f"human-{sex}-{plane}"
+    name = name or f"human-{sex}-{plane}" + ("-two-legs" if legs == "both" else "")
     bodies: list[Body] = []
     joints: list[Joint] = []
     origin: dict[str, np.ndarray] = {}

@@ -8,8 +8,9 @@ Constraint vector ``g`` (the order IPOPT sees)::
     g = [ D w                      defects of the transcription, = 0
           T w                      boundary conditions, waypoints (in problem order:
                                    initial, waypoints, final; q before v, coordinates in
-                                   model order), then the equipment's initial state
-                                   (simultaneous coupling only), = prescribed values
+                                   model order), periodicity (q then v), then the
+                                   equipment's initial state (simultaneous coupling
+                                   only), = prescribed values
           r(y_j, p_j), j = 0..S-1  per sample: with torques as variables,
                                    [ID_body − tau (= 0); ID_equipment (= 0)];
                                    with torques from inverse dynamics (B-splines),
@@ -140,10 +141,26 @@ class Formulation:
                     if c in d:
                         rows.append(self.grid.value_row(names.index(c), order, tgt.time))
                         vals.append(d[c]), labels.append(f"{'q' if order == 0 else 'v'}.{c}(t={tgt.time:g})")
-        if not self.simultaneous and self.problem.equipment_initial == "rest" and self.problem.system.equipment:
-            raise ValueError("equipment_initial 'rest' leaves the equipment's start to the optimiser, "
+        per = self.problem.periodic
+        if per is not None:  # q_c(T) − q_swap(c)(0) = shift_c, v_c(T) − v_swap(c)(0) = 0
+            rep = self.problem.system.coordinate_names[: self.sizes.nc]
+            T = self.problem.horizon
+            for order in (0, 1):
+                for i, c in enumerate(rep):
+                    j = rep.index(per.swap.get(c, c)) if per.swap.get(c, c) in rep else None
+                    if j is None:
+                        raise ValueError(f"periodic.swap.{c}: '{per.swap[c]}' is not a coordinate this coupling "
+                                         "represents (staggered coupling: the body's only)")
+                    rows.append(self.grid.value_row(i, order, T) - self.grid.value_row(j, order, 0.0))
+                    vals.append(per.shift.get(c, 0.0) if order == 0 else 0.0)
+                    labels.append(f"periodic {'q' if order == 0 else 'v'}.{c}")
+        start = self.problem.equipment_initial
+        if start in ("rest", "free") and not self.simultaneous and self.problem.system.equipment:
+            raise ValueError(f"equipment_initial '{start}' leaves the equipment's start to the optimiser, "
                              "which staggered coupling's re-simulation cannot; use simultaneous coupling")
-        if self.simultaneous and self.problem.equipment_initial == "rest":
+        if start == "free":
+            pass
+        elif self.simultaneous and self.problem.equipment_initial == "rest":
             sysm = self.problem.system
             for e in sysm.equipment:  # at rest with no acceleration: its equilibrium, in the pose found
                 s = sysm.equipment_slice(e.name)

@@ -14,7 +14,10 @@ subject to
 * boundary conditions and waypoints: prescribed ``q_i`` and/or ``q̇_i`` at
   given times (:class:`StateTarget`);
 * the equipment's initial state (each item's default, its static
-  equilibrium in the initial pose, or given values).
+  equilibrium in the initial pose, or given values);
+* optionally, periodicity (:class:`Periodic`): the state at the horizon
+  repeats the state at 0, with coordinates relabelled (a step's left and
+  right legs swapped) and shifted (the distance walked).
 
 A :class:`PredictionProblem` is immutable and validated on construction:
 :class:`InvalidProblemError` lists every problem at once.
@@ -60,7 +63,31 @@ class EquipmentState:
         object.__setattr__(self, "v", tuple(float(x) for x in self.v))
 
 
-EQUIPMENT_START = ("default", "equilibrium", "rest")
+@dataclass(frozen=True)
+class Periodic:
+    """The state at the horizon repeats the state at 0: for every represented coordinate ``c`` (body and,
+    with simultaneous coupling, equipment) ``q_c(T) = q_s(0) + shift[c]`` and ``v_c(T) = v_s(0)``, with
+    ``s = swap.get(c, c)``.  ``swap`` must be a permutation (a symmetric step lists ``hip_r: hip_l`` and
+    ``hip_l: hip_r``); ``shift`` in m or rad (the step length on the forward translation)."""
+
+    swap: Mapping[str, str] = field(default_factory=dict)
+    shift: Mapping[str, float] = field(default_factory=dict)
+
+    def __post_init__(self):
+        object.__setattr__(self, "swap", {str(k): str(v) for k, v in dict(self.swap).items()})
+        object.__setattr__(self, "shift", {str(k): float(v) for k, v in dict(self.shift).items()})
+
+    def problems(self, names) -> list[str]:
+        out = [f"periodic.{kind}.{k}: no coordinate '{k}'" for kind, d in (("swap", self.swap), ("shift", self.shift))
+               for k in d if k not in names]
+        out += [f"periodic.swap.{k}: no coordinate '{v}'" for k, v in self.swap.items() if v not in names]
+        if sorted(self.swap) != sorted(self.swap.values()):
+            out.append("periodic.swap: must be a permutation (every coordinate it moves must also be moved to)")
+        out += [f"periodic.shift.{k}: non-finite value {v}" for k, v in self.shift.items() if not np.isfinite(v)]
+        return out
+
+
+EQUIPMENT_START = ("default", "equilibrium", "rest", "free")
 
 
 @dataclass(frozen=True, eq=False)
@@ -71,7 +98,9 @@ class PredictionProblem:
     ``"equilibrium"`` (stable static equilibrium in the initial pose, :mod:`.equilibrium`, which must
     then prescribe every body coordinate) or a mapping item name →
     :class:`EquipmentState`, or ``"rest"`` (simultaneous coupling: the equipment starts at rest, ``v_e = a_e = 0``,
-    in static equilibrium in whatever initial pose the optimiser chooses).  ``joint_limits`` (lower, upper) and
+    in static equilibrium in whatever initial pose the optimiser chooses), or ``"free"`` (simultaneous
+    coupling: the optimiser chooses the equipment's initial state too, as a periodic motion needs).
+    ``periodic``: a :class:`Periodic` that ties the final state to the initial one.  ``joint_limits`` (lower, upper) and
     ``torque_limits`` (symmetric bound) override the model's, by coordinate.
     """
 
@@ -87,6 +116,7 @@ class PredictionProblem:
     name: str = "prediction"
     path_constraints: tuple = ()  # PathConstraint rows (.constraints): ground contact, site targets
     contacts: object = None  # PointContacts (.point_contact): contact forces as decision variables
+    periodic: Periodic | None = None
 
     def __post_init__(self):
         object.__setattr__(self, "horizon", float(self.horizon))
@@ -189,6 +219,8 @@ class PredictionProblem:
                     if not lo[i] <= x <= hi[i]:
                         p.append(f"{where}.q.{k}: {x} lies outside the joint limits [{lo[i]}, {hi[i]}]")
         p += self._equipment_problems()
+        if self.periodic is not None:
+            p += self.periodic.problems(set(self.system.coordinate_names))
         for c in self.all_path_constraints:
             p += c.problems(self)
         return p
