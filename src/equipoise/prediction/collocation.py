@@ -159,6 +159,17 @@ class HermiteSimpsonGrid(_NodeGrid):
     def im(self, k: int, j: int) -> int:
         return self.nz * (self.N + 1) + k * self.nm + j
 
+    def midpoint_interpolation(self, torques) -> sps.csr_matrix:
+        """Rows ``tau_k+½ − (tau_k + tau_k+1)/2`` (``= 0``) for the torque variables ``torques`` (indices into
+        the torque block), every interval."""
+        R, nc, r = Triplets(), self.sizes.nc, 0
+        for k in range(self.N):
+            for j in torques:
+                R.add(r, self.im(k, nc + j), 1.0)
+                R.add(r, self.iz(k, 3 * nc + j), -0.5), R.add(r, self.iz(k + 1, 3 * nc + j), -0.5)
+                r += 1
+        return R.matrix((r, self.nw))
+
     def _interior_row(self, R: Triplets, k: int, s: float, value: int, slope: int) -> None:
         c0, c1, c2, c3 = hermite_coefficients(s, self.h, 0)
         R.add(0, self.iz(k, value), c0), R.add(0, self.iz(k, slope), c1)
@@ -265,8 +276,15 @@ class _UniformCollocation(Transcription):
 
 @dataclass(frozen=True)
 class HermiteSimpson(_UniformCollocation):
-    """Hermite–Simpson direct collocation on ``intervals`` uniform intervals (4th order)."""
+    """Hermite–Simpson direct collocation on ``intervals`` uniform intervals (4th order).
 
+    ``interpolate_controls=True`` adds the rows ``tau_k+½ = (tau_k + tau_k+1)/2`` for every torque and
+    contact-force variable that is not fixed (as OpenSim Moco does by default): the midpoint accelerations
+    then follow from the interpolated controls.  Without them, accelerations (and with them torques and
+    contact forces) may alternate between nodes and midpoints, a pattern the Simpson defects cannot see:
+    ``a_k = A``, ``a_k+½ = −A/2`` changes no state."""
+
+    interpolate_controls: bool = False
     name = "hermite-simpson"
     grid_type = HermiteSimpsonGrid
 

@@ -5,7 +5,8 @@ Decision vector: the grid's ``w`` (see :mod:`.collocation` and
 
 Constraint vector ``g`` (the order IPOPT sees)::
 
-    g = [ D w                      defects of the transcription, = 0
+    g = [ D w                      defects of the transcription (and its midpoint-control
+                                   rows, ``HermiteSimpson(interpolate_controls=True)``), = 0
           T w                      boundary conditions, waypoints (in problem order:
                                    initial, waypoints, final; q before v, coordinates in
                                    model order), periodicity (q then v), then the
@@ -181,8 +182,23 @@ class Formulation:
         return A, np.array(vals, float), labels
 
     @cached_property
+    def _interpolation(self) -> sps.csr_matrix:
+        """The transcription's midpoint-control rows (``= 0``), for the torques not fixed by bounds."""
+        if not getattr(self.transcription, "interpolate_controls", False) or not self.sizes.n_torques:
+            return sps.csr_matrix((0, self.grid.nw))
+        lo, hi = self.bounds_x
+        base = self.grid.iz(0, 3 * self.sizes.nc)
+        free = [j for j in range(self.sizes.n_torques) if lo[base + j] < hi[base + j]]
+        return self.grid.midpoint_interpolation(free)
+
+    @cached_property
+    def defects(self) -> sps.csr_matrix:
+        """The transcription's defect rows and its midpoint-control rows, all ``= 0``."""
+        return sps.vstack([self.grid.defects, self._interpolation], format="csr")
+
+    @cached_property
     def nlp(self) -> StructuredNLP:
-        A = sps.vstack([self.grid.defects, self._targets[0]], format="csr")
+        A = sps.vstack([self.defects, self._targets[0]], format="csr")
         return StructuredNLP(self.point, self.grid.Phi, self.grid.weights, A)
 
     @cached_property
@@ -202,7 +218,7 @@ class Formulation:
 
     @cached_property
     def bounds_g(self) -> tuple[np.ndarray, np.ndarray]:
-        nd = self.grid.defects.shape[0]
+        nd = self.defects.shape[0]
         vals = self._targets[1]
         n_path = sum(c.bounds()[0].size for c in self.problem.all_path_constraints)
         n_dyn = self.point.size1_out(0) - n_path

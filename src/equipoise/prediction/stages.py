@@ -180,6 +180,9 @@ def staged(form) -> StagedNLP:
     grid = form.grid
     if not isinstance(grid, HermiteSimpsonGrid):
         raise UnsupportedSolverError(f"solver 'fatrop' needs a Hermite–Simpson transcription, not {form.transcription.name}")
+    if form.defects.shape[0] != grid.defects.shape[0]:
+        raise UnsupportedSolverError("solver 'fatrop' does not take the midpoint-control rows "
+                                     "(interpolate_controls=True); use IPOPT")
     ix = _Index(grid)
     nc, nt, N = ix.nc, ix.nt, ix.N
     T_old = form._targets[0]

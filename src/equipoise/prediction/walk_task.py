@@ -23,7 +23,12 @@ swinging from just behind to one step length ahead.
   simplification of real gait's ~10 % of the cycle on both feet.
 * Minimum effort ``Σ∫ tau² dt`` over the driven joints, plus
   :data:`ACCELERATION_WEIGHT` ``Σ∫ a²`` to damp the light arms and head (as
-  in the box lift); joints within anatomical ranges (:data:`JOINT_LIMITS`).
+  in the box lift) and :data:`BASE_ACCELERATION_WEIGHT` ``Σ∫ a²`` over the
+  pelvis's three coordinates: the contact forces cost nothing, and without it
+  they (and the pelvis's accelerations, by Newton) alternate between
+  Hermite-Simpson's nodes and midpoints, thousands of newtons apart, a
+  pattern the collocation's quadrature cannot see; joints within anatomical
+  ranges (:data:`JOINT_LIMITS`).
 
 Backpack (``equipment="backpack"``): :data:`BACKPACK_KG` on the ``human-stand``
 case's 2D spring-damper at ``back`` (``k``, damping ratio and rest offset as
@@ -47,7 +52,9 @@ from equipoise.model.human import human
 from equipoise.results.trajectory import Trajectory
 from equipoise.system.assembly import System, assemble
 from equipoise.prediction.constraints import CoordinateRange, PathConstraint, PathContext
-from equipoise.prediction.objectives import Acceleration, Effort
+from dataclasses import dataclass, field
+
+from equipoise.prediction.objectives import Acceleration, Effort, PointSymbols
 from equipoise.prediction.point_contact import PointContacts
 from equipoise.prediction.problem import Periodic, PredictionProblem
 
@@ -59,6 +66,7 @@ FRICTION = 0.8
 CLEARANCE = 0.02  # m: the swinging heel and toe at mid-step
 STEP_INTERVALS = 16
 ACCELERATION_WEIGHT = 1e-4  # (N·m)² per (rad/s²)²: a regulariser, a few % of the effort
+BASE_ACCELERATION_WEIGHT = 1.0  # (N·m)² per (m/s²)² or (rad/s²)²: see the module docstring; ~5 % of the objective
 BASE = ("pelvis_tx", "pelvis_ty", "pelvis_tilt")
 LEG_JOINTS = ("hip", "knee", "ankle")
 JOINT_LIMITS = {  # rad: anatomical ranges (flexion positive; the ankle's is dorsiflexion)
@@ -67,6 +75,22 @@ JOINT_LIMITS = {  # rad: anatomical ranges (flexion positive; the ankle's is dor
     **{f"{j}_{s}": lim for s in "rl" for j, lim in (("hip", (-0.6, 1.2)), ("knee", (0.0, 1.6)),
                                                      ("ankle", (-0.6, 0.6)))}}
 EQUIPMENT = ("none", "backpack")
+
+
+@dataclass(frozen=True)
+class CoordinateAcceleration(Acceleration):
+    """``Σ∫ a_i² dt`` over the named body ``coordinates`` only."""
+
+    coordinates: tuple = ()
+    label: str = field(default="base acceleration")
+
+    def integrand(self, s: PointSymbols, p) -> ca.SX:
+        return ca.sumsqr(ca.vertcat(*[s.a[s.names.index(c)] for c in self.coordinates]))
+
+    def problems(self, names, torque_limits, horizon) -> list[str]:
+        out = super().problems(names, torque_limits, horizon)
+        return out + [f"objectives.{self.label}.coordinates: no body coordinate '{c}'"
+                      for c in self.coordinates if c not in names]
 
 
 def step_system(*, equipment="none", height: float = HEIGHT_M, mass: float = MASS_KG, sex: str = "male",
@@ -132,7 +156,8 @@ def step_problem(system: System | None = None, *, speed: float = SPEED_M_S, dura
                    SwingClearance(swing, 0.0),
                    SwingClearance(swing, CLEARANCE, times=(0.5 * duration,), label="mid-step clearance"))
     return PredictionProblem(
-        system, duration, (Effort(), Acceleration(ACCELERATION_WEIGHT)), joint_limits=limits,
+        system, duration,
+        (Effort(), Acceleration(ACCELERATION_WEIGHT), CoordinateAcceleration(BASE_ACCELERATION_WEIGHT, coordinates=BASE)), joint_limits=limits,
         equipment_initial="free", path_constraints=constraints, name=name,
         contacts=PointContacts(("heel_r", "toe_r"), unactuated=BASE, friction=friction),
         periodic=Periodic(mirror_map(), {"pelvis_tx": speed * duration}))
@@ -194,12 +219,14 @@ def step_guess(problem: PredictionProblem, *, samples: int = 41, swing_knee: flo
     return Trajectory(t, cols, {}, {"guess": "mirrored stance"})
 
 
-def predict_step(problem: PredictionProblem, *, intervals: int = STEP_INTERVALS, solver=None, on_iteration=None):
-    """Solve ``problem`` by Hermite-Simpson collocation on ``intervals`` from :func:`step_guess`."""
+def predict_step(problem: PredictionProblem, *, intervals: int = STEP_INTERVALS, solver=None, on_iteration=None,
+                 output_times=None):
+    """Solve ``problem`` by Hermite-Simpson collocation on ``intervals`` from :func:`step_guess`
+    (``output_times``: as :func:`~equipoise.prediction.solve.predict`'s)."""
     from equipoise.prediction.collocation import HermiteSimpson
     from equipoise.prediction.solve import predict
 
     if intervals % 2:
         raise ValueError(f"intervals must be even (mid-step is a node), got {intervals}")
-    return predict(problem, transcription=HermiteSimpson(intervals=intervals), guess=step_guess(problem),
-                   solver=solver, on_iteration=on_iteration, explore=None)
+    return predict(problem, transcription=HermiteSimpson(intervals=intervals, interpolate_controls=True), guess=step_guess(problem),
+                   solver=solver, on_iteration=on_iteration, explore=None, output_times=output_times)

@@ -1,0 +1,139 @@
+"""One walking step, with and without a backpack: the schedule, periodicity, Pinocchio's RNEA, body weight."""
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from equipoise.dynamics import kernel as K
+from equipoise.model.human import human
+from equipoise.prediction import walk_task as W
+
+N = 10  # intervals: small and fast; the samples are the nodes and the Hermite-Simpson midpoints
+G = 9.81
+
+
+def _solve(equipment):
+    pr = W.step_problem(W.step_system(equipment=equipment))
+    times = np.linspace(0.0, pr.horizon, 2 * N + 1)
+    return pr, W.predict_step(pr, intervals=N, output_times=times)
+
+
+@pytest.fixture(scope="module")
+def pack():
+    return _solve("backpack")
+
+
+@pytest.fixture(scope="module")
+def bare():
+    return _solve("none")
+
+
+def _total_mass(system):
+    return sum(b.inertial.mass for b in system.model.bodies)
+
+
+def _site(body, name, q):
+    return np.asarray(ca.DM(K.site_kinematics(body, name, ca.DM(q)).p_WS)).ravel()
+
+
+def test_two_legged_body_has_one_leg_masses_per_side():
+    """Each leg carries one leg's de Leva masses: the two-legged body's legs sum to the lumped leg's."""
+    kw = dict(height=1.78, mass=75.0, sex="male", plane="sagittal", base="floating")
+    two, one = human(legs="both", **kw), human(**kw)
+    mass = {b.name: b.inertial.mass for b in two.bodies}
+    lumped = {b.name: b.inertial.mass for b in one.bodies}
+    for seg in ("thigh", "shank", "foot"):
+        assert mass[seg + "_r"] == mass[seg + "_l"]
+        assert abs(mass[seg + "_r"] + mass[seg + "_l"] - lumped[seg]) <= 1e-12 * lumped[seg]
+    assert abs(sum(mass.values()) - 75.0) <= 1e-12 * 75.0
+    with pytest.raises(ValueError, match="legs='both'"):
+        human(legs="both", height=1.78, mass=75.0, sex="male")  # the foot-fixed base cannot stand on two feet
+
+
+@pytest.mark.parametrize("which", ["pack", "bare"])
+def test_step_keeps_the_schedule_and_repeats(which, request):
+    """Stance heel and toe do not move (1e-8 m) and the ground only pushes, within friction; the swinging
+    foot stays above the floor; the final state is the initial one mirrored, one step ahead (1e-8)."""
+    pr, r = request.getfixturevalue(which)
+    assert r.status == "success"
+    tr, body = r.trajectory, pr.system.primary
+    names = body.coordinate_names
+    P = pr.contacts.points_W(body)
+    for k in range(tr.time.size):
+        q = np.array([tr[c][k] for c in names])
+        assert np.max(np.abs(_site(body, "heel_r", q)[:2] - P[0, :2])) <= 1e-8
+        assert abs(_site(body, "toe_r", q)[1] - P[1, 1]) <= 1e-8
+        assert min(_site(body, "heel_l", q)[1], _site(body, "toe_l", q)[1]) >= -1e-8
+    for s in ("heel_r", "toe_r"):
+        fx, fy = tr[f"contact.{s}.Fx"], tr[f"contact.{s}.Fy"]
+        assert np.all(fy >= -1e-8) and np.all(np.abs(fx) <= W.FRICTION * fy + 1e-6)
+    per = pr.periodic
+    L = W.step_length(pr)
+    assert abs(L - W.SPEED_M_S * W.STEP_S) <= 1e-12
+    for c in pr.system.coordinate_names:
+        s = per.swap.get(c, c)
+        assert abs(tr[c][-1] - tr[s][0] - per.shift.get(c, 0.0)) <= 1e-8
+        assert abs(tr[c + "_dot"][-1] - tr[s + "_dot"][0]) <= 1e-8
+    q_mid = np.array([tr[c][N] for c in names])  # mid-step
+    assert min(_site(body, "heel_l", q_mid)[1], _site(body, "toe_l", q_mid)[1]) >= W.CLEARANCE - 1e-8
+
+
+def test_step_torques_match_pinocchio_with_the_contact_forces(pack):
+    """Pinocchio's RNEA on the predicted motion of body and pack, with the predicted heel and toe forces
+    applied, gives the predicted joint torques, zero on the floating base, and the pack's passive spring
+    and damper forces (1e-6 relative)."""
+    pin = pytest.importorskip("pinocchio")
+    from equipoise.export.pinocchio import to_pinocchio
+
+    pr, r = pack
+    system, tr = pr.system, r.trajectory
+    ex = to_pinocchio(system.model)
+    data = ex.model.createData()
+    names = system.coordinate_names
+    e = system.equipment[0]
+    sl = system.equipment_slice(e.name)
+    worst, scale = 0.0, 0.0
+    for k in range(tr.time.size):
+        q, v, a = (np.array([tr[c + s][k] for c in names]) for s in ("", "_dot", "_ddot"))
+        qp = ex.q_to_pin(q)
+        pin.framesForwardKinematics(ex.model, data, qp)
+        fext = [pin.Force.Zero() for _ in range(ex.model.njoints)]
+        for s in pr.contacts.sites:
+            fid = ex.site_frames[s]
+            jid = ex.model.frames[fid].parentJoint
+            F = np.array([tr[f"contact.{s}.Fx"][k], tr[f"contact.{s}.Fy"][k], 0.0])
+            p = data.oMf[fid].translation
+            fext[jid] += data.oMi[jid].actInv(pin.Force(F, np.cross(p, F)))  # world force at p, in joint axes
+        tau_pin = ex.v_from_pin(pin.rnea(ex.model, data, qp, ex.v_to_pin(v), ex.v_to_pin(a), fext))
+        passive = -(e.k * q[sl]) - (e.c * v[sl])
+        tau_pred = np.r_[[tr[f"tau_{c}"][k] for c in pr.coordinates], passive]
+        worst = max(worst, float(np.max(np.abs(tau_pin - tau_pred))))
+        scale = max(scale, float(np.max(np.abs(tau_pin))))
+    assert worst <= 1e-6 * scale
+
+
+@pytest.mark.parametrize("which", ["pack", "bare"])
+def test_mean_vertical_ground_reaction_is_the_weight(which, request):
+    """Over a periodic step the centre of mass ends as fast as it starts, so the ground's mean vertical push
+    is the weight of body and pack.  At each sample the base rows make the forces Newton's exactly; their
+    mean by Simpson's rule misses the weight by the transcription's error in the centre of mass's momentum,
+    0.7 % on this coarse grid (0.04 % at 24 intervals): 1.5e-2 relative."""
+    pr, r = request.getfixturevalue(which)
+    tr = r.trajectory
+    h = pr.horizon / N
+    w = np.zeros(2 * N + 1)
+    w[0::2], w[1::2] = h / 3, 4 * h / 6  # Simpson per interval: h/6 (1, 4, 1), shared nodes
+    w[2:-1:2] = h / 3
+    w[0] = w[-1] = h / 6
+    Fy = tr["contact.heel_r.Fy"] + tr["contact.toe_r.Fy"]
+    weight = _total_mass(pr.system) * G
+    assert abs(w @ Fy / pr.horizon - weight) <= 1.5e-2 * weight
+
+
+def test_step_input_errors():
+    with pytest.raises(ValueError, match="equipment"):
+        W.step_system(equipment="sledge")
+    with pytest.raises(ValueError, match="speed"):
+        W.step_problem(speed=-1.0)
+    with pytest.raises(ValueError, match="even"):
+        W.predict_step(W.step_problem(), intervals=5)
