@@ -74,6 +74,10 @@ def test_step_keeps_the_schedule_and_repeats(which, request):
         s = per.swap.get(c, c)
         assert abs(tr[c][-1] - tr[s][0] - per.shift.get(c, 0.0)) <= 1e-8
         assert abs(tr[c + "_dot"][-1] - tr[s + "_dot"][0]) <= 1e-8
+    # the midpoint controls are the nodes' mean: no alternation between nodes and midpoints
+    for c in [f"tau_{c}" for c in pr.coordinates] + pr.contacts.force_names():
+        x = tr[c]
+        assert np.max(np.abs(x[1::2] - 0.5 * (x[0:-1:2] + x[2::2]))) <= 1e-8 * max(1.0, np.max(np.abs(x)))
     q_mid = np.array([tr[c][N] for c in names])  # mid-step
     assert min(_site(body, "heel_l", q_mid)[1], _site(body, "toe_l", q_mid)[1]) >= W.CLEARANCE - 1e-8
 
@@ -137,3 +141,26 @@ def test_step_input_errors():
         W.step_problem(speed=-1.0)
     with pytest.raises(ValueError, match="even"):
         W.predict_step(W.step_problem(), intervals=5)
+
+
+def test_predict_human_step_cli_writes_the_step_and_refuses_bad_options(tmp_path):
+    """``equipoise predict human-step`` writes the run folder with the contact forces and the mean vertical
+    reaction (the weight, within the transcription's error); bad equipment and odd grids exit 2."""
+    import json
+
+    from typer.testing import CliRunner
+
+    from equipoise.cli import app
+
+    runner = CliRunner()
+    r = runner.invoke(app, ["predict", "human-step", "--equipment", "helmet", "--out", str(tmp_path / "x")])
+    assert r.exit_code == 2 and "--equipment" in r.output
+    r = runner.invoke(app, ["predict", "human-step", "--intervals", "7", "--out", str(tmp_path / "x")])
+    assert r.exit_code == 2 and "even" in r.output
+    out = tmp_path / "step"
+    r = runner.invoke(app, ["predict", "human-step", "--intervals", str(N), "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "success" and s["equipment"] == "none"
+    assert abs(s["mean_vertical_reaction_N"] - s["weight_N"]) <= 1.5e-2 * s["weight_N"]
+    assert "contact.heel_r.Fy" in (out / "trajectory.csv").read_text().splitlines()[0]

@@ -1,4 +1,4 @@
-"""``equipoise predict human-lift|human-helmet`` and ``equipoise compare DIR_A DIR_B``.
+"""``equipoise predict human-lift|human-helmet|human-step`` and ``equipoise compare DIR_A DIR_B``.
 
 ``predict human-lift`` builds the box lift (:mod:`equipoise.prediction.human_tasks`)
 on a sagittal de Leva body of ``--mass``/``--height`` with ``--equipment``
@@ -9,6 +9,11 @@ writes the prediction's run folder with the ground reaction columns
 strategies in ``summary.json`` (``strategies``).  ``predict human-helmet``
 (``--equipment none|helmet|helmet-device``, default ``helmet``) predicts the
 90° head turn on the 3D body and reports the peak neck torques (``neck_peak_Nm``).
+``predict human-step`` (``--equipment none|backpack``, default ``none``) predicts one
+periodic walking step at 1.2 m/s on the two-legged sagittal body
+(:mod:`equipoise.prediction.walk_task`), with the stance foot's contact forces
+(``contact.heel_r.Fx`` .. ``contact.toe_r.Fy``) in the trajectory and the mean
+vertical ground reaction against the weight in ``summary.json``.
 ``compare`` writes the
 side-by-side report of two run folders (:mod:`equipoise.report.compare_runs`).
 """
@@ -21,8 +26,9 @@ from rich.console import Console
 
 from equipoise.cli.common import UserError, preflight
 
-HUMAN_TASKS = ("human-lift", "human-helmet")
-EQUIPMENT = {"human-lift": ("none", "backpack"), "human-helmet": ("none", "helmet", "helmet-device")}
+HUMAN_TASKS = ("human-lift", "human-helmet", "human-step")
+EQUIPMENT = {"human-lift": ("none", "backpack"), "human-helmet": ("none", "helmet", "helmet-device"),
+             "human-step": ("none", "backpack")}
 
 
 def _equipment(task: str, arg: str):
@@ -38,6 +44,9 @@ def _equipment(task: str, arg: str):
 
 def run_human_task(task: str, *, equipment: str | None, mass: float | None, height: float | None,
                    nodes: int | None, out: Path, console: Console) -> dict:
+    if task == "human-step":
+        return run_human_step(equipment=equipment or "none", mass=mass, height=height, nodes=nodes, out=out,
+                              console=console)
     if task == "human-helmet":
         return run_human_helmet(equipment=equipment or "helmet", mass=mass, height=height, nodes=nodes, out=out,
                                 console=console)
@@ -73,6 +82,45 @@ def run_human_helmet(*, equipment: str, mass: float | None, height: float | None
     files = write_prediction(out, problem, result, target=record, title=label, summary=summary, animation=False)
     console.print(f"objective {result.objective:.6g}, {result.iterations} iterations, {result.wall_time_s:.2f} s; "
                   "peak neck torques " + ", ".join(f"{k} {v:.2f} N·m" for k, v in neck.items()))
+    console.print(f"report: {files['report']}", soft_wrap=True, highlight=False)
+    return summary
+
+
+def run_human_step(*, equipment: str, mass: float | None, height: float | None, nodes: int | None,
+                   out: Path, console: Console) -> dict:
+    import numpy as np
+
+    from equipoise.prediction import walk_task as W
+    from equipoise.report.prediction import write_prediction
+
+    kw = {k: v for k, v in (("mass", mass), ("height", height)) if v is not None}
+    if nodes is not None and (nodes < 2 or nodes % 2):
+        raise UserError(f"--intervals must be an even number >= 2 (mid-step is a node), got {nodes}")
+    try:
+        system = W.step_system(equipment=_equipment("human-step", equipment), **kw)
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+    problem = W.step_problem(system)
+    preflight(None, out, system=system)
+    label = f"human-step ({'equipment from ' + Path(equipment).name if equipment not in EQUIPMENT['human-step'] else equipment})"
+    console.print(f"[bold]{label}[/bold]: one periodic step at {W.SPEED_M_S} m/s in {W.STEP_S} s "
+                  f"({W.SPEED_M_S * W.STEP_S:.2f} m), right foot in stance, two-legged sagittal body")
+    with console.status("solving"):
+        result = W.predict_step(problem, intervals=nodes or W.STEP_INTERVALS)
+    traj = result.trajectory
+    Fy = traj["contact.heel_r.Fy"] + traj["contact.toe_r.Fy"]
+    weight = float(sum(b.inertial.mass for b in system.model.bodies) * -system.model.gravity[1])
+    mean_Fy = float(np.trapezoid(Fy, traj.time) / problem.horizon)
+    peaks = {c: float(abs(traj[f"tau_{c}"]).max()) for c in problem.coordinates if c not in W.BASE}
+    summary = {"problem": problem.name, **result.summary(), "equipment": equipment, "speed_m_s": W.SPEED_M_S,
+               "step_s": W.STEP_S, "step_length_m": W.step_length(problem), "mean_vertical_reaction_N": mean_Fy,
+               "weight_N": weight, "peak_torque_Nm": peaks}
+    record = {"label": label, "case": None, "variant": None, "human_task": "human-step", "equipment": equipment,
+              **kw}
+    files = write_prediction(out, problem, result, target=record, title=label, summary=summary, animation=False)
+    console.print(f"objective {result.objective:.6g}, {result.iterations} iterations, {result.wall_time_s:.2f} s; "
+                  f"mean vertical reaction {mean_Fy:.1f} N (weight {weight:.1f} N); peak stance knee "
+                  f"{peaks['knee_r']:.1f} N·m")
     console.print(f"report: {files['report']}", soft_wrap=True, highlight=False)
     return summary
 

@@ -149,7 +149,7 @@ def run_predict(target_arg: str, *, case, task, transcription, nodes, control_po
         return run_human_task(target_arg, equipment=equipment, mass=mass, height=height, nodes=nodes, out=out,
                               console=console)
     if equipment is not None or mass is not None or height is not None:
-        raise UserError("--equipment, --mass and --height apply to the human tasks (human-lift, human-helmet) only")
+        raise UserError("--equipment, --mass and --height apply to the human tasks (human-lift, human-helmet, human-step) only")
     for opt, v in (("--starts", starts), ("--intervals", nodes), ("--control-points", control_points)):
         if v is not None and v < 1:
             raise UserError(f"{opt} must be >= 1, got {v}")
@@ -271,7 +271,7 @@ def register(app, console: Console) -> None:
     @app.command("predict")
     def predict_cmd(
         target: str = typer.Argument(..., metavar="CASE_OR_YAML",
-                                     help="a built-in case, a scenario YAML, a prediction problem YAML, or a human task: human-lift, human-helmet"),
+                                     help="a built-in case, a scenario YAML, a prediction problem YAML, or a human task: human-lift, human-helmet, human-step"),
         case: Optional[str] = typer.Option(None, "--case", help="free fall's initial position: vertical, intermediate or horizontal (default: the case's own, see `equipoise cases`); not with --task lift, which starts hanging"),
         task: str = typer.Option("free-fall", "--task", help="free-fall (recover the monolithic free fall) or lift"),
         transcription: Optional[str] = typer.Option(None, "--transcription",
@@ -288,7 +288,7 @@ def register(app, console: Console) -> None:
         track_mode: str = typer.Option("angles", "--track-mode", help="with --track MARKERS: angles (track the inverse kinematics' angles) or markers (track the markers themselves on the body's sites)"),
         starts: Optional[int] = typer.Option(None, "--starts", help="starts on the grid (default 1; more add perturbed starts, the best is kept)"),
         explore: bool = typer.Option(True, "--explore/--no-explore", help="first explore a coarse grid from several starts and refine its best minima (default; simultaneous coupling)"),
-        equipment: Optional[str] = typer.Option(None, "--equipment", help="human-lift: none (default) or backpack; human-helmet: none, helmet (default) or helmet-device; or a scenario YAML whose equipment goes on the body"),
+        equipment: Optional[str] = typer.Option(None, "--equipment", help="human-lift: none (default) or backpack; human-helmet: none, helmet (default) or helmet-device; human-step: none (default) or backpack; or a scenario YAML whose equipment goes on the body"),
         mass: Optional[float] = typer.Option(None, "--mass", help="human tasks: body mass in kg (default 75)"),
         height: Optional[float] = typer.Option(None, "--height", help="human tasks: stature in m (default 1.78)"),
         out: Path = typer.Option(Path("out/predict"), "--out", help="output folder"),
