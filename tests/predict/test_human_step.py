@@ -164,3 +164,18 @@ def test_predict_human_step_cli_writes_the_step_and_refuses_bad_options(tmp_path
     assert s["status"] == "success" and s["equipment"] == "none"
     assert abs(s["mean_vertical_reaction_N"] - s["weight_N"]) <= 1.5e-2 * s["weight_N"]
     assert "contact.heel_r.Fy" in (out / "trajectory.csv").read_text().splitlines()[0]
+
+
+def test_periodic_refuses_unknown_coordinates_and_a_swap_that_is_no_permutation():
+    from dataclasses import replace
+
+    from equipoise.errors import InvalidProblemError
+    from equipoise.prediction.problem import Periodic
+
+    pr = W.step_problem()
+    with pytest.raises(InvalidProblemError) as e:
+        replace(pr, periodic=Periodic({"hip_r": "hip_l"}, {"pelvis_tz": 1.0}))
+    msg = str(e.value)
+    assert "periodic.swap: must be a permutation" in msg and "periodic.shift.pelvis_tz" in msg
+    with pytest.raises(InvalidProblemError, match="periodic.swap.hip_r: no coordinate 'hip_x'"):
+        replace(pr, periodic=Periodic({"hip_r": "hip_x", "hip_x": "hip_r"}))
