@@ -6,7 +6,8 @@ The public call ``predict_step`` on ``step_problem`` (Hermite–Simpson with int
 Hermite–Simpson (midpoint controls free: the contact forces then alternate between nodes and midpoints, the
 pattern the interpolation removes), interleaved, two rounds, best kept; CPU time of this process and wall
 time; the load average is printed (the machine is shared).  (CasADi's automatic derivatives, the other
-peer of the lift and helmet benchmarks, do not converge on this problem within IPOPT's 1000 iterations.)  Run: ``python benchmarks/human_step.py``.
+peer of the lift and helmet benchmarks, do not converge on this problem within IPOPT's 1000 iterations.)
+Run: ``python benchmarks/human_step.py``.
 """
 
 import os
@@ -38,7 +39,9 @@ for equipment in ("none", "backpack"):
         best = [min(best[0], c1), min(best[1], c2)]
     tr = res.trajectory
     peaks = {c: float(np.max(np.abs(tr[f"tau_{c}"]))) for c in ("hip_r", "knee_r", "ankle_r", "lumbar")}
-    print(f"{equipment}: {m} body + {n - m} equipment DOF; predict_step {best[0]:.2f} s CPU (last wall {w1:.2f} s), "
+    print(f"{equipment}: {m} body + {n - m} equipment DOF; predict_step {best[0]:.2f} s CPU "
+          f"(last wall {w1:.2f} s), "
           f"free midpoints {best[1]:.2f} s CPU (objective {peer.objective:.6g}); {res.status}, "
-          f"objective {res.objective:.6g} (effort {res.objective_terms['effort']:.6g}, {res.iterations} iterations); "
+          f"objective {res.objective:.6g} (effort {res.objective_terms['effort']:.6g}, "
+          f"{res.iterations} iterations); "
           "peak stance " + ", ".join(f"{k} {v:.1f}" for k, v in peaks.items()) + " N·m (goal: < 60 s)")

@@ -102,7 +102,8 @@ def run_human_step(*, equipment: str, mass: float | None, height: float | None, 
         raise UserError(str(exc)) from None
     problem = W.step_problem(system)
     preflight(None, out, system=system)
-    label = f"human-step ({'equipment from ' + Path(equipment).name if equipment not in EQUIPMENT['human-step'] else equipment})"
+    named = equipment in EQUIPMENT["human-step"]
+    label = f"human-step ({equipment if named else 'equipment from ' + Path(equipment).name})"
     console.print(f"[bold]{label}[/bold]: one periodic step at {W.SPEED_M_S} m/s in {W.STEP_S} s "
                   f"({W.SPEED_M_S * W.STEP_S:.2f} m), right foot in stance, two-legged sagittal body")
     with console.status("solving"):

@@ -42,6 +42,8 @@ at mid-step.  :func:`predict_step` solves it.
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+
 import casadi as ca
 import numpy as np
 
@@ -52,8 +54,6 @@ from equipoise.model.human import human
 from equipoise.results.trajectory import Trajectory
 from equipoise.system.assembly import System, assemble
 from equipoise.prediction.constraints import CoordinateRange, PathConstraint, PathContext
-from dataclasses import dataclass, field
-
 from equipoise.prediction.objectives import Acceleration, Effort, PointSymbols
 from equipoise.prediction.point_contact import PointContacts
 from equipoise.prediction.problem import Periodic, PredictionProblem
@@ -120,10 +120,8 @@ def mirror_map() -> dict[str, str]:
 
 
 class SwingClearance(PathConstraint):
-    """The swinging foot's ``sites`` at least ``lower`` (m) above the floor; ``at_least`` (m) at ``time``.
-
-    Two row groups: the height at every sample (``≥ lower``), and again at
-    ``time`` only (``≥ at_least``), as two constraints sharing the rows' form."""
+    """The swinging foot's ``sites`` at least ``lower`` (m) above the floor ``y = 0``, at every sample
+    (``times=None``) or only at the samples at ``times``."""
 
     def __init__(self, sites, lower: float, *, times=None, label: str = "swing clearance"):
         self.sites, self.lower, self.times, self.label = tuple(sites), float(lower), times, label
@@ -157,7 +155,8 @@ def step_problem(system: System | None = None, *, speed: float = SPEED_M_S, dura
                    SwingClearance(swing, CLEARANCE, times=(0.5 * duration,), label="mid-step clearance"))
     return PredictionProblem(
         system, duration,
-        (Effort(), Acceleration(ACCELERATION_WEIGHT), CoordinateAcceleration(BASE_ACCELERATION_WEIGHT, coordinates=BASE)), joint_limits=limits,
+        (Effort(), Acceleration(ACCELERATION_WEIGHT),
+         CoordinateAcceleration(BASE_ACCELERATION_WEIGHT, coordinates=BASE)), joint_limits=limits,
         equipment_initial="free", path_constraints=constraints, name=name,
         contacts=PointContacts(("heel_r", "toe_r"), unactuated=BASE, friction=friction),
         periodic=Periodic(mirror_map(), {"pelvis_tx": speed * duration}))
@@ -228,5 +227,6 @@ def predict_step(problem: PredictionProblem, *, intervals: int = STEP_INTERVALS,
 
     if intervals % 2:
         raise ValueError(f"intervals must be even (mid-step is a node), got {intervals}")
-    return predict(problem, transcription=HermiteSimpson(intervals=intervals, interpolate_controls=True), guess=step_guess(problem),
+    return predict(problem, transcription=HermiteSimpson(intervals=intervals, interpolate_controls=True),
+                   guess=step_guess(problem),
                    solver=solver, on_iteration=on_iteration, explore=None, output_times=output_times)
