@@ -218,15 +218,17 @@ def step_guess(problem: PredictionProblem, *, samples: int = 41, swing_knee: flo
     return Trajectory(t, cols, {}, {"guess": "mirrored stance"})
 
 
-def predict_step(problem: PredictionProblem, *, intervals: int = STEP_INTERVALS, solver=None, on_iteration=None,
-                 output_times=None):
-    """Solve ``problem`` by Hermite-Simpson collocation on ``intervals`` from :func:`step_guess`
-    (``output_times``: as :func:`~equipoise.prediction.solve.predict`'s)."""
+def predict_step(problem: PredictionProblem, *, intervals: int = STEP_INTERVALS, guess=None, solver=None,
+                 on_iteration=None, output_times=None):
+    """Solve ``problem`` by Hermite-Simpson collocation on ``intervals`` with interpolated midpoint controls
+    from ``guess`` (default :func:`step_guess`; another step's trajectory, such as the solution without the
+    pack, is a start that helps compare two runs in one basin).  ``output_times``: as
+    :func:`~equipoise.prediction.solve.predict`'s."""
     from equipoise.prediction.collocation import HermiteSimpson
     from equipoise.prediction.solve import predict
 
     if intervals % 2:
         raise ValueError(f"intervals must be even (mid-step is a node), got {intervals}")
     return predict(problem, transcription=HermiteSimpson(intervals=intervals, interpolate_controls=True),
-                   guess=step_guess(problem),
-                   solver=solver, on_iteration=on_iteration, explore=None, output_times=output_times)
+                   guess=step_guess(problem) if guess is None else guess, solver=solver,
+                   on_iteration=on_iteration, explore=None, output_times=output_times)
