@@ -179,3 +179,13 @@ def test_periodic_refuses_unknown_coordinates_and_a_swap_that_is_no_permutation(
     assert "periodic.swap: must be a permutation" in msg and "periodic.shift.pelvis_tz" in msg
     with pytest.raises(InvalidProblemError, match="periodic.swap.hip_r: no coordinate 'hip_x'"):
         replace(pr, periodic=Periodic({"hip_r": "hip_x", "hip_x": "hip_r"}))
+
+
+def test_a_step_folder_rebuilds_the_two_legged_body_with_its_pack():
+    from equipoise.cli.common import resolve_record
+
+    t = resolve_record({"label": "x", "case": None, "variant": None, "human_task": "human-step",
+                        "equipment": "backpack", "mass": 80.0})
+    assert [e.name for e in t.system.equipment] == ["backpack"]
+    assert "hip_l" in t.system.primary.coordinate_names
+    assert t.system.primary.total_mass() == pytest.approx(80.0)

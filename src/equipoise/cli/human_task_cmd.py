@@ -24,22 +24,7 @@ from pathlib import Path
 
 from rich.console import Console
 
-from equipoise.cli.common import UserError, preflight
-
-HUMAN_TASKS = ("human-lift", "human-helmet", "human-step")
-EQUIPMENT = {"human-lift": ("none", "backpack"), "human-helmet": ("none", "helmet", "helmet-device"),
-             "human-step": ("none", "backpack")}
-
-
-def _equipment(task: str, arg: str):
-    if arg in EQUIPMENT[task]:
-        return arg
-    path = Path(arg)
-    if path.suffix.lower() not in (".yaml", ".yml") or not path.exists():
-        raise UserError(f"--equipment: '{arg}' is not {', '.join(EQUIPMENT[task])} or an existing scenario YAML")
-    from equipoise.scenario.loader import load_scenario
-
-    return list(load_scenario(path).system.equipment)
+from equipoise.cli.common import EQUIPMENT, UserError, human_task_equipment, preflight
 
 
 def run_human_task(task: str, *, equipment: str | None, mass: float | None, height: float | None,
@@ -65,7 +50,7 @@ def run_human_helmet(*, equipment: str, mass: float | None, height: float | None
     if nodes is not None and nodes < 1:
         raise UserError(f"--intervals must be >= 1, got {nodes}")
     try:
-        system = H.helmet_system(equipment=_equipment("human-helmet", equipment), **kw)
+        system = H.helmet_system(equipment=human_task_equipment("human-helmet", equipment), **kw)
     except ValueError as exc:
         raise UserError(str(exc)) from None
     problem = H.head_turn_problem(system)
@@ -97,7 +82,7 @@ def run_human_step(*, equipment: str, mass: float | None, height: float | None, 
     if nodes is not None and (nodes < 2 or nodes % 2):
         raise UserError(f"--intervals must be an even number >= 2 (mid-step is a node), got {nodes}")
     try:
-        system = W.step_system(equipment=_equipment("human-step", equipment), **kw)
+        system = W.step_system(equipment=human_task_equipment("human-step", equipment), **kw)
     except ValueError as exc:
         raise UserError(str(exc)) from None
     problem = W.step_problem(system)
@@ -134,7 +119,7 @@ def run_human_lift(*, equipment: str, mass: float | None, height: float | None, 
 
     kw = {k: v for k, v in (("mass", mass), ("height", height)) if v is not None}
     try:
-        system = H.lift_system(equipment=_equipment("human-lift", equipment), **kw)
+        system = H.lift_system(equipment=human_task_equipment("human-lift", equipment), **kw)
     except ValueError as exc:
         raise UserError(str(exc)) from None
     problem = H.box_lift_problem(system)
@@ -187,6 +172,10 @@ def register(app, console: Console) -> None:
             for d in (dir_a, dir_b):
                 if not d.is_dir():
                     raise UserError(f"{d}: no such run folder")
+                target = out.resolve()
+                if target == d.resolve() or d.resolve() in target.parents:
+                    raise UserError(f"--out {out}: inside the run folder {d}, which the comparison would replace; "
+                                    "choose another folder")
             c = compare_runs(dir_a, dir_b)
             if not c.joints:
                 raise UserError(f"{dir_a} and {dir_b} share no tau_<joint> columns: nothing to compare")

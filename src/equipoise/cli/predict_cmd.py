@@ -138,7 +138,8 @@ def run_predict(target_arg: str, *, case, task, transcription, nodes, control_po
                 exchange, omega, objective, track, starts, out: Path, console: Console, explore: bool = True,
                 track_mode: str = "angles", equipment: str | None = None, mass: float | None = None,
                 height: float | None = None) -> dict:
-    from equipoise.cli.human_task_cmd import HUMAN_TASKS, run_human_task
+    from equipoise.cli.common import HUMAN_TASKS
+    from equipoise.cli.human_task_cmd import run_human_task
     from equipoise.prediction import predict
     from equipoise.prediction.spec import is_prediction_file, load_prediction
     from equipoise.prediction.tasks import deviations
@@ -146,6 +147,15 @@ def run_predict(target_arg: str, *, case, task, transcription, nodes, control_po
     from equipoise.simulation.run import simulate
 
     if target_arg in HUMAN_TASKS:
+        given = [opt for opt, v, default in (
+            ("--case", case, None), ("--task", task, "free-fall"), ("--transcription", transcription, None),
+            ("--control-points", control_points, None), ("--coupling", coupling, None),
+            ("--relaxation", relaxation, None), ("--exchange", exchange, None), ("--omega", omega, None),
+            ("--objective", objective, "effort"), ("--track", track, None), ("--track-mode", track_mode, "angles"),
+            ("--starts", starts, None), ("--no-explore", explore, True)) if v != default]
+        if given:
+            raise UserError(f"{target_arg} takes --equipment, --mass, --height and --intervals only, not "
+                            f"{', '.join(given)}")
         return run_human_task(target_arg, equipment=equipment, mass=mass, height=height, nodes=nodes, out=out,
                               console=console)
     if equipment is not None or mass is not None or height is not None:
@@ -276,7 +286,7 @@ def register(app, console: Console) -> None:
         task: str = typer.Option("free-fall", "--task", help="free-fall (recover the monolithic free fall) or lift"),
         transcription: Optional[str] = typer.Option(None, "--transcription",
                                                     help="hermite-simpson (default), trapezoidal or bspline"),
-        nodes: Optional[int] = typer.Option(None, "--intervals", "--nodes", help="intervals of the grid (default 180; --nodes is an alias)"),
+        nodes: Optional[int] = typer.Option(None, "--intervals", "--nodes", help="intervals of the grid (default 180; human-lift 20, human-helmet 15, human-step 16; --nodes is an alias)"),
         control_points: Optional[int] = typer.Option(None, "--control-points",
                                                      help="B-spline control points per joint (default about intervals/4 + 3; intervals must be a multiple of control points - 3)"),
         coupling: Optional[str] = typer.Option(None, "--coupling", help="simultaneous (default) or staggered"),
@@ -294,7 +304,7 @@ def register(app, console: Console) -> None:
         out: Path = typer.Option(Path("out/predict"), "--out", help="output folder"),
     ) -> None:
         """Predict a motion by optimization; write trajectory.csv/.h5/.sto, states.sto, coordinates.mot, summary.json, plots,
-        animation.gif and report.html to --out."""
+        animation.gif (not for the human tasks: `equipoise animate DIR` makes one) and report.html to --out."""
         run_guarded(lambda: run_predict(target, case=case, task=task, transcription=transcription, nodes=nodes,
                                         control_points=control_points, coupling=coupling, relaxation=relaxation,
                                         exchange=exchange, omega=omega, objective=objective, track=track,
