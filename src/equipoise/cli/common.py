@@ -138,8 +138,9 @@ def run_guarded(fn) -> None:
         raise typer.Exit(1) from None
 
 
-HUMAN_TASKS = ("human-lift", "human-helmet")
-EQUIPMENT = {"human-lift": ("none", "backpack"), "human-helmet": ("none", "helmet", "helmet-device")}
+HUMAN_TASKS = ("human-lift", "human-helmet", "human-step")
+EQUIPMENT = {"human-lift": ("none", "backpack"), "human-helmet": ("none", "helmet", "helmet-device"),
+             "human-step": ("none", "backpack")}
 
 
 def human_task_equipment(task: str, arg: str):
@@ -162,6 +163,9 @@ def human_task_target(record: dict):
     if task not in HUMAN_TASKS:
         raise UserError(f"the run names an unknown human task '{task}'")
     kw = {k: record[k] for k in ("mass", "height") if record.get(k) is not None}
-    build = H.helmet_system if task == "human-helmet" else H.lift_system
+    if task == "human-step":
+        from equipoise.prediction.walk_task import step_system as build
+    else:
+        build = H.helmet_system if task == "human-helmet" else H.lift_system
     system = build(equipment=human_task_equipment(task, str(record.get("equipment") or EQUIPMENT[task][0])), **kw)
     return Target(record.get("label", task), system, system.initial_state(), 0.0, None, None, None)
