@@ -27,6 +27,19 @@ from rich.console import Console
 from equipoise.cli.common import EQUIPMENT, UserError, human_task_equipment, preflight
 
 
+def _task_system(task: str, build, *, equipment: str, mass: float | None, height: float | None, out: Path):
+    """The task's body with its equipment, checked before any work: ``(system, record, label)``."""
+    kw = {k: v for k, v in (("mass", mass), ("height", height)) if v is not None}
+    try:
+        system = build(equipment=human_task_equipment(task, equipment), **kw)
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+    preflight(None, out, system=system)
+    label = f"{task} ({equipment if equipment in EQUIPMENT[task] else 'equipment from ' + Path(equipment).name})"
+    record = {"label": label, "case": None, "variant": None, "human_task": task, "equipment": equipment, **kw}
+    return system, record, label
+
+
 def run_human_task(task: str, *, equipment: str | None, mass: float | None, height: float | None,
                    nodes: int | None, out: Path, console: Console) -> dict:
     if task == "human-step":
@@ -46,24 +59,17 @@ def run_human_helmet(*, equipment: str, mass: float | None, height: float | None
     from equipoise.prediction.solve import predict
     from equipoise.report.prediction import write_prediction
 
-    kw = {k: v for k, v in (("mass", mass), ("height", height)) if v is not None}
     if nodes is not None and nodes < 1:
         raise UserError(f"--intervals must be >= 1, got {nodes}")
-    try:
-        system = H.helmet_system(equipment=human_task_equipment("human-helmet", equipment), **kw)
-    except ValueError as exc:
-        raise UserError(str(exc)) from None
+    system, record, label = _task_system("human-helmet", H.helmet_system, equipment=equipment, mass=mass,
+                                         height=height, out=out)
     problem = H.head_turn_problem(system)
-    preflight(None, out, system=system)
-    label = f"human-helmet ({equipment})"
     console.print(f"[bold]{label}[/bold]: a 90° head turn in {H.TURN_S} s, 3D body rooted at the pelvis")
     with console.status("solving"):
         result = predict(problem, transcription=HermiteSimpson(intervals=nodes or H.HELMET_INTERVALS), explore=None)
     traj = result.trajectory
     neck = {c: float(abs(traj[f"tau_{c}"]).max()) for c in ("neck_flexion", "neck_bending", "neck_rotation")}
     summary = {"problem": problem.name, **result.summary(), "equipment": equipment, "neck_peak_Nm": neck}
-    record = {"label": label, "case": None, "variant": None, "human_task": "human-helmet", "equipment": equipment,
-              **kw}
     files = write_prediction(out, problem, result, target=record, title=label, summary=summary, animation=False)
     console.print(f"objective {result.objective:.6g}, {result.iterations} iterations, {result.wall_time_s:.2f} s; "
                   "peak neck torques " + ", ".join(f"{k} {v:.2f} N·m" for k, v in neck.items()))
@@ -78,17 +84,11 @@ def run_human_step(*, equipment: str, mass: float | None, height: float | None, 
     from equipoise.prediction import walk_task as W
     from equipoise.report.prediction import write_prediction
 
-    kw = {k: v for k, v in (("mass", mass), ("height", height)) if v is not None}
     if nodes is not None and (nodes < 2 or nodes % 2):
         raise UserError(f"--intervals must be an even number >= 2 (mid-step is a node), got {nodes}")
-    try:
-        system = W.step_system(equipment=human_task_equipment("human-step", equipment), **kw)
-    except ValueError as exc:
-        raise UserError(str(exc)) from None
+    system, record, label = _task_system("human-step", W.step_system, equipment=equipment, mass=mass,
+                                         height=height, out=out)
     problem = W.step_problem(system)
-    preflight(None, out, system=system)
-    named = equipment in EQUIPMENT["human-step"]
-    label = f"human-step ({equipment if named else 'equipment from ' + Path(equipment).name})"
     console.print(f"[bold]{label}[/bold]: one periodic step at {W.SPEED_M_S} m/s in {W.STEP_S} s "
                   f"({W.SPEED_M_S * W.STEP_S:.2f} m), right foot in stance, two-legged sagittal body")
     with console.status("solving"):
@@ -101,8 +101,6 @@ def run_human_step(*, equipment: str, mass: float | None, height: float | None, 
     summary = {"problem": problem.name, **result.summary(), "equipment": equipment, "speed_m_s": W.SPEED_M_S,
                "step_s": W.STEP_S, "step_length_m": W.step_length(problem), "mean_vertical_reaction_N": mean_Fy,
                "weight_N": weight, "peak_torque_Nm": peaks}
-    record = {"label": label, "case": None, "variant": None, "human_task": "human-step", "equipment": equipment,
-              **kw}
     files = write_prediction(out, problem, result, target=record, title=label, summary=summary, animation=False)
     console.print(f"objective {result.objective:.6g}, {result.iterations} iterations, {result.wall_time_s:.2f} s; "
                   f"mean vertical reaction {mean_Fy:.1f} N (weight {weight:.1f} N); peak stance knee "
@@ -117,16 +115,11 @@ def run_human_lift(*, equipment: str, mass: float | None, height: float | None, 
     from equipoise.prediction import human_tasks as H
     from equipoise.report.prediction import write_prediction
 
-    kw = {k: v for k, v in (("mass", mass), ("height", height)) if v is not None}
-    try:
-        system = H.lift_system(equipment=human_task_equipment("human-lift", equipment), **kw)
-    except ValueError as exc:
-        raise UserError(str(exc)) from None
-    problem = H.box_lift_problem(system)
     if nodes is not None and nodes < 1:
         raise UserError(f"--intervals must be >= 1, got {nodes}")
-    preflight(None, out, system=system)
-    label = f"human-lift ({'equipment from ' + Path(equipment).name if equipment not in ('none', 'backpack') else equipment})"
+    system, record, label = _task_system("human-lift", H.lift_system, equipment=equipment, mass=mass,
+                                         height=height, out=out)
+    problem = H.box_lift_problem(system)
     console.print(f"[bold]{label}[/bold]: {H.BOX_KG:g} kg box from {H.BOX_START[1]} m to {H.BOX_END[1]} m "
                   f"in {H.LIFT_S} s, squat and stoop starts")
     with console.status("solving"):
@@ -140,8 +133,6 @@ def run_human_lift(*, equipment: str, mass: float | None, height: float | None, 
                               if v["status"] != "failed" else {})} for k, v in sols.summary()["strategies"].items()}
     summary = {"problem": problem.name, **result.summary(), "equipment": equipment, "strategies": strategies,
                "kept_start": sols.best, "posture": H.strategy_of(traj)}
-    record = {"label": label, "case": None, "variant": None, "human_task": "human-lift", "equipment": equipment,
-              **kw}
     files = write_prediction(out, problem, result, target=record, title=label, summary=summary, animation=False)
     for k, v in strategies.items():
         console.print(f"  start {k}: {v['status']}" + (f", objective {v['objective']:.6g}, posture {v['posture']}, "

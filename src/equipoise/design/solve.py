@@ -7,8 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from equipoise.prediction.result import SolverFailedError
-from equipoise.prediction.solve import SUCCESS, SolverOptions, _classify, _plain
+from equipoise.prediction.solve import SUCCESS, SolverOptions, checked_solution
 from equipoise.design.formulation import DesignNLP
 
 
@@ -39,14 +38,8 @@ def _run(solver, args: dict, lbg, ubg, lbx, ubx):
     out = solver(**args)
     cpu, wall = time.process_time() - c0, time.perf_counter() - t0
     st = solver.stats()
-    status = st.get("return_status", "unknown")
-    if not _classify(status, st):
-        raise SolverFailedError(status, _plain(st))
-    x = np.asarray(out["x"], float).ravel()
-    g = np.asarray(out["g"], float).ravel()
-    viol = float(np.max(np.r_[0.0, lbg - g, g - ubg, lbx - x, x - ubx]))
-    return (x, np.asarray(out["lam_x"], float).ravel(), np.asarray(out["lam_g"], float).ravel(), float(out["f"]),
-            status, int(st.get("iter_count", 0)), cpu, wall, viol)
+    x, lam_x, lam_g, f, viol, status = checked_solution(out, st, lbx, ubx, lbg, ubg)
+    return x, lam_x, lam_g, f, status, int(st.get("iter_count", 0)), cpu, wall, viol
 
 
 def _ipopt(options: SolverOptions, warm: bool) -> dict:

@@ -231,14 +231,21 @@ class NLPSolver:
         out = solver(**args)
         wall = time.perf_counter() - t0
         st = solver.stats()
-        status = st.get("return_status", "unknown")
-        if not _classify(status, st):
-            raise SolverFailedError(status, _plain(st))
-        w = np.asarray(out["x"], float).ravel()
-        g = np.asarray(out["g"], float).ravel()
-        viol = float(np.max(np.r_[0.0, self.lbg - g, g - self.ubg, self.lbx - w, w - self.ubx]))
-        return RawSolution(w, np.asarray(out["lam_x"], float).ravel(), np.asarray(out["lam_g"], float).ravel(),
-                           float(out["f"]), viol, int(st.get("iter_count", 0)), status, wall, _plain(st))
+        w, lam_x, lam_g, f, viol, status = checked_solution(out, st, self.lbx, self.ubx, self.lbg, self.ubg)
+        return RawSolution(w, lam_x, lam_g, f, viol, int(st.get("iter_count", 0)), status, wall, _plain(st))
+
+
+def checked_solution(out: dict, stats: dict, lbx, ubx, lbg, ubg):
+    """``(x, lam_x, lam_g, f, violation, return_status)`` of an IPOPT call's ``out``; raises
+    :class:`SolverFailedError` unless ``stats`` say it solved."""
+    status = stats.get("return_status", "unknown")
+    if not _classify(status, stats):
+        raise SolverFailedError(status, _plain(stats))
+    x = np.asarray(out["x"], float).ravel()
+    g = np.asarray(out["g"], float).ravel()
+    viol = float(np.max(np.r_[0.0, lbg - g, g - ubg, lbx - x, x - ubx]))
+    return (x, np.asarray(out["lam_x"], float).ravel(), np.asarray(out["lam_g"], float).ravel(), float(out["f"]),
+            viol, status)
 
 
 def _plain(stats: dict) -> dict:
