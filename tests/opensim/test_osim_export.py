@@ -113,20 +113,24 @@ def test_opensim_inverse_dynamics_of_free_fall_leaves_no_residual(tmp_path):
     assert np.abs(np.array(got["tau"])).max() < 1e-9
 
 
-def test_opensim_mass_matrix_and_bias_of_every_equipment_type(tmp_path):
-    system = assemble(spatial_arm(), every_equipment())
-    m = system.model
-    path = write_osim(system, tmp_path / "spatial.osim")
+def _same_dynamics_as_opensim(m, path, Q, V, tmp_path, *, atol_M, atol_bias):
+    """OpenSim's mass matrix and bias forces of the exported ``path`` against ``m``'s at the states ``(Q, V)``."""
     paths = osim_coordinates(m)
-    rng = np.random.default_rng(7)
-    Q, V = rng.uniform(-1, 1, (2, 4, m.nq))
     got = opensim({"model": str(path), "coordinates": [paths[c] for c in m.coordinate_names],
                    "dynamics": {"q": Q.tolist(), "u": V.tolist()}}, tmp_path)
     fns = model_functions(m)
     for k in range(len(Q)):
-        np.testing.assert_allclose(got["M"][k], np.array(fns["M"](Q[k])), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(got["M"][k], np.array(fns["M"](Q[k])), rtol=0, atol=atol_M)
         bias = np.array(fns["id"](Q[k], V[k], np.zeros(m.nq))).ravel()
-        np.testing.assert_allclose(got["bias"][k], bias, rtol=0, atol=1e-10)
+        np.testing.assert_allclose(got["bias"][k], bias, rtol=0, atol=atol_bias)
+
+
+def test_opensim_mass_matrix_and_bias_of_every_equipment_type(tmp_path):
+    system = assemble(spatial_arm(), every_equipment())
+    m = system.model
+    path = write_osim(system, tmp_path / "spatial.osim")
+    Q, V = np.random.default_rng(7).uniform(-1, 1, (2, 4, m.nq))
+    _same_dynamics_as_opensim(m, path, Q, V, tmp_path, atol_M=1e-12, atol_bias=1e-10)
 
 
 def test_opensim_mass_matrix_of_a_floating_3d_human(tmp_path):
@@ -136,16 +140,8 @@ def test_opensim_mass_matrix_of_a_floating_3d_human(tmp_path):
     path = write_osim(m, tmp_path / "human.osim")
     root = ET.parse(path).getroot().find("Model")
     assert root.find("JointSet/objects/CustomJoint") is not None  # the base's three sliders in one joint
-    paths = osim_coordinates(m)
-    rng = np.random.default_rng(11)
-    Q, V = rng.uniform(-0.6, 0.6, (2, 2, m.nq))
-    got = opensim({"model": str(path), "coordinates": [paths[c] for c in m.coordinate_names],
-                   "dynamics": {"q": Q.tolist(), "u": V.tolist()}}, tmp_path)
-    fns = model_functions(m)
-    for k in range(len(Q)):
-        np.testing.assert_allclose(got["M"][k], np.array(fns["M"](Q[k])), rtol=0, atol=1e-11)
-        bias = np.array(fns["id"](Q[k], V[k], np.zeros(m.nq))).ravel()
-        np.testing.assert_allclose(got["bias"][k], bias, rtol=0, atol=1e-9)
+    Q, V = np.random.default_rng(11).uniform(-0.6, 0.6, (2, 2, m.nq))
+    _same_dynamics_as_opensim(m, path, Q, V, tmp_path, atol_M=1e-11, atol_bias=1e-9)
 
 
 def test_cli_export_osim(tmp_path):
