@@ -10,7 +10,8 @@ every 0.1 ms, so its interpolation onto a run's macro steps is far below the tar
   first step 0.1 ms (its first p steps are the startup block's, at that step), reported at its macro steps);
 * multirate: ``implicit`` with the item's RK4 sub-stepped k = 2, 4, 8 times, the largest H.
 
-Then the chosen runs are timed interleaved (the public ``cosimulate`` call on a built partition, so no
+The peer, measured in the same run: the monolithic ``simulate(method="rk4")`` at its largest step meeting the same
+target.  Then the chosen runs are timed interleaved (the public ``cosimulate`` call on a built partition, so no
 compilation is timed; median of --repeats), CPU and wall, with the load printed.
 Run: PYTHONPATH=src python benchmarks/bench_adaptive.py [--quick] [--repeats N]
 """
@@ -28,6 +29,7 @@ from equipoise.cases import get_case
 from equipoise.cases.oscillator import two_mass_oscillator
 from equipoise.coupling import CouplingError, Partition, SubsystemMethod, cosimulate
 from equipoise.coupling.ecco import ECCO
+from equipoise.errors import NonFiniteStateError
 from equipoise.results.compare import compare
 from equipoise.studies.cosim import smd_variant
 
@@ -47,8 +49,26 @@ def cases(quick: bool):
     return out
 
 
+def _trajectory(run):
+    return getattr(run, "trajectory", run)  # a co-simulation's result, or the monolithic peer's Trajectory
+
+
 def error(run, ref, names) -> float:
-    return compare(run.trajectory, ref, names).max_abs_error()
+    return compare(_trajectory(run), ref, names).max_abs_error()
+
+
+def ladder_monolithic(system, x0, ref, names, H_top):
+    """The peer: the largest RK4 step of the monolithic ``simulate`` (T/n up the same ladder) meeting the target."""
+    n = T_END / H_top
+    for _ in range(32):
+        H = T_END / round(n)
+        try:
+            if error(simulate(system, x0, t_end=T_END, dt=H, method="rk4"), ref, names) <= TARGET:
+                return H
+        except NonFiniteStateError:  # a step beyond RK4's stability limit (the stiff item)
+            pass
+        n *= 2 ** 0.25
+    return None
 
 
 def ladder_fixed(system, x0, ref, names, part, H_top):
@@ -98,6 +118,10 @@ def main():
     for label, system, x0, names in cases(a.quick):
         ref = simulate(system, x0, t_end=T_END, dt=1e-4, rtol=1e-12, atol=1e-14)
         configs = []
+        Hm = ladder_monolithic(system, x0, ref, names, 1e-2)
+        if Hm:
+            configs.append(("monolithic simulate(rk4) (peer)", f"dt = {Hm:.3g} s", lambda H=Hm: simulate(
+                system, x0, t_end=T_END, dt=H, method="rk4")))
         part = Partition(system)
         H = ladder_fixed(system, x0, ref, names, part, 1e-2)
         if H:
@@ -125,8 +149,9 @@ def main():
             run = fn()
             cpu = float(np.median([r[0] for r in results[name]]))
             wall = float(np.median([r[1] for r in results[name]]))
-            rows.append((label, name, setting, len(run.steps) - 1, error(run, ref, names), cpu, wall,
-                         run.trajectory.meta["solver"]["wall_time_s"]))
+            steps = len(run.steps) - 1 if hasattr(run, "steps") else len(run) - 1
+            rows.append((label, name, setting, steps, error(run, ref, names), cpu, wall,
+                         _trajectory(run).meta["solver"].get("wall_time_s", float("nan"))))
         if not configs:
             rows.append((label, "none", "-", 0, float("nan"), 0, 0, 0))
     print(f"load average after {os.getloadavg()}")
