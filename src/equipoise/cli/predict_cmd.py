@@ -140,6 +140,8 @@ def run_predict(target_arg: str, *, case, task, transcription, nodes, control_po
                 height: float | None = None) -> dict:
     from equipoise.cli.common import HUMAN_TASKS
     from equipoise.cli.human_task_cmd import run_human_task
+    import dataclasses
+
     from equipoise.prediction import predict
     from equipoise.prediction.spec import is_prediction_file, load_prediction
     from equipoise.prediction.tasks import deviations
@@ -163,15 +165,19 @@ def run_predict(target_arg: str, *, case, task, transcription, nodes, control_po
     for opt, v in (("--starts", starts), ("--intervals", nodes), ("--control-points", control_points)):
         if v is not None and v < 1:
             raise UserError(f"{opt} must be >= 1, got {v}")
-    x0_ref, seed, solver = None, 0, None
+    x0_ref, seed, solver, guess = None, 0, None, None
     if Path(target_arg).suffix.lower() in (".yaml", ".yml") and Path(target_arg).exists() \
             and is_prediction_file(target_arg):
         spec = load_prediction(target_arg)
         problem = spec.problem
-        tr = (_transcription(transcription or spec.transcription.name, nodes, control_points)
-              if (transcription or nodes is not None or control_points is not None) else spec.transcription)
+        if transcription is None and control_points is None and nodes is not None \
+                and spec.transcription.name != "bspline":  # the file's options (interpolate_controls) stay
+            tr = dataclasses.replace(spec.transcription, intervals=nodes)
+        else:
+            tr = (_transcription(transcription or spec.transcription.name, nodes, control_points)
+                  if (transcription or nodes is not None or control_points is not None) else spec.transcription)
         cp = _coupling(coupling, relaxation, exchange, omega) if coupling else spec.coupling
-        starts, seed, solver = starts or spec.starts, spec.seed, spec.solver
+        starts, seed, solver, guess = starts or spec.starts, spec.seed, spec.solver, spec.guess
         label = problem.name
         record = problem_file_record(target_arg, label=label, case=spec.case, variant=spec.variant)
     else:
@@ -190,6 +196,7 @@ def run_predict(target_arg: str, *, case, task, transcription, nodes, control_po
         disp = _Display(console, status)
         extra = {} if explore else {"explore": None}
         result = predict(problem, transcription=tr, coupling=cp, starts=starts or 1, seed=seed, solver=solver, **extra,
+                         guess=guess,
                          on_iteration=disp.ipopt, on_coupling=disp.coupling if cp.name == "staggered" else None)
     traj = result.trajectory
     summary = {"problem": problem.name, **result.summary()}

@@ -148,15 +148,18 @@ class SitePosition(PathConstraint):
 
 @dataclass(frozen=True, eq=False)
 class SiteHeight(PathConstraint):
-    """Body site ``site`` stays at least ``lower`` (m) above the floor ``y = 0`` at every sample (world ``y``)."""
+    """Body site ``site`` stays at least ``lower`` (m) above the floor ``y = 0`` (world ``y``), at every sample
+    (``times=None``) or at the samples at ``times`` only."""
 
     site: str
     lower: float
     label: str = ""
-    times = None
+    times: tuple | None = None
 
     def __post_init__(self):
         object.__setattr__(self, "lower", float(self.lower))
+        if self.times is not None:
+            object.__setattr__(self, "times", tuple(float(t) for t in self.times))
         if not self.label:
             object.__setattr__(self, "label", f"site.{self.site} height")
 
@@ -168,7 +171,7 @@ class SiteHeight(PathConstraint):
 
     def problems(self, problem) -> list[str]:
         body = problem.system.primary
-        out = []
+        out = super().problems(problem)
         if self.site not in {s.name for s in body.sites}:
             out.append(f"constraints.{self.label}: no body site '{self.site}' "
                        f"(have {', '.join(s.name for s in body.sites)})")

@@ -21,18 +21,29 @@ problem of a stage is reported at once in one
       equipment_initial: equilibrium                  # default | equilibrium | rest | {smd: {q: [0.0], v: [0.0]}}
       ground: {friction: 0.8}                         # a foot-fixed body stands on the floor (.contact)
       sites: [{site: hand, time: 0.0, position: {x: 0.35, y: 0.2}}]   # task-space targets at node times
-      site_heights: [{site: head_top, above: 0.8}]    # at every sample
+      site_heights: [{site: head_top, above: 0.8}]    # at every sample, or only at times: [0.3]
       site_ahead: [{site: hand, of: pelvis_belt, by: 0.15}]   # x_hand - x_belt >= 0.15 m at every sample
       still: [0.0]                                    # every body acceleration zero at these times
       limits_at_every_sample: true                    # joint_limits at midpoints too; max_rate: 8.0 bounds |v|
+      contacts: {sites: [heel_r, toe_r], unactuated: [pelvis_tx, pelvis_ty, pelvis_tilt], friction: 0.8}
+      periodic: {swap: [[hip_r, hip_l]], shift: {pelvis_tx: 0.66}}   # x(T) = x(0), legs swapped, moved on
     transcription: {kind: hermite-simpson, intervals: 100}   # trapezoidal; bspline (control_points)
+    guess: {file: states.csv}                         # or {kind: walking-step}; default: interpolated
     coupling: {kind: simultaneous}                    # staggered: relaxation, omega, exchange, tol, ...
     starts: 1
     seed: 0
     solver: {tol: 1.0e-10, max_iter: 1000}
 
 ``initial: system`` takes the start state (body and equipment) from the
-case or scenario.  File paths are relative to the problem file.
+case or scenario.  ``contacts`` are point contacts whose forces are decision
+variables (:class:`~equipoise.prediction.point_contact.PointContacts`, a
+floating base's stance foot), ``periodic`` ties the final state to the initial
+one (:class:`~equipoise.prediction.problem.Periodic`; each ``swap`` pair is
+exchanged both ways).  ``guess`` starts the solver from a result file (a
+previous run's ``states.csv``, ``.h5`` or ``.sto``) or from the walking step's
+mirrored stance (:func:`~equipoise.prediction.walk_task.step_guess`), instead of
+the interpolated guess and its coarse exploration.  File paths are relative
+to the problem file.
 """
 
 from __future__ import annotations
@@ -52,7 +63,10 @@ from equipoise.prediction.mocap import MotionFileError, read_motion
 from equipoise.prediction.constraints import CoordinateRange, SiteAhead, SiteHeight, SitePosition, StillAt
 from equipoise.prediction.contact import GroundContact
 from equipoise.prediction.objectives import Acceleration, Effort, Objective, Tracking
-from equipoise.prediction.problem import EquipmentState, InvalidProblemError, PredictionProblem, StateTarget, equipment_state_from
+from equipoise.prediction.walk_task import CoordinateAcceleration
+from equipoise.prediction.point_contact import PointContacts
+from equipoise.prediction.problem import (EquipmentState, InvalidProblemError, Periodic, PredictionProblem, StateTarget,
+                                          equipment_state_from)
 from equipoise.errors import EquilibriumError
 from equipoise.prediction.solve import SolverOptions
 from equipoise.prediction.transcription import Transcription
@@ -78,6 +92,7 @@ class EffortSpec(_Strict):
 class AccelerationSpec(_Strict):
     kind: Literal["acceleration"]
     weight: float = 1e-3
+    coordinates: list[str] | None = None  # default: every body coordinate
 
 
 class GroundSpec(_Strict):
@@ -98,6 +113,7 @@ class SiteTargetSpec(_Strict):
 class SiteHeightSpec(_Strict):
     site: str
     above: float
+    times: list[float] | None = None
 
 
 class SiteAheadSpec(_Strict):
@@ -124,13 +140,29 @@ class EquipmentStateSpec(_Strict):
     v: list[float]
 
 
+class ContactsSpec(_Strict):
+    sites: list[str] = Field(min_length=1)
+    unactuated: list[str] = Field(default_factory=lambda: ["pelvis_tx", "pelvis_ty", "pelvis_tilt"])
+    friction: float = 0.8
+
+
+class PeriodicSpec(_Strict):
+    swap: list[tuple[str, str]] = Field(default_factory=list)
+    shift: dict[str, float] = Field(default_factory=dict)
+
+
+class GuessSpec(_Strict):
+    kind: Literal["file", "walking-step"] = "file"
+    file: str | None = None
+
+
 class ConstraintSpec(_Strict):
     initial: Union[TargetSpec, Literal["system"], None] = None
     final: TargetSpec | None = None
     waypoints: list[TargetSpec] = Field(default_factory=list)
     joint_limits: dict[str, tuple[float, float]] = Field(default_factory=dict)
     torque_limits: dict[str, float] = Field(default_factory=dict)
-    equipment_initial: Union[Literal["default", "equilibrium", "rest"], dict[str, EquipmentStateSpec]] = "default"
+    equipment_initial: Union[Literal["default", "equilibrium", "rest", "free"], dict[str, EquipmentStateSpec]] = "default"
     ground: GroundSpec | None = None
     sites: list[SiteTargetSpec] = Field(default_factory=list)
     site_heights: list[SiteHeightSpec] = Field(default_factory=list)
@@ -138,12 +170,15 @@ class ConstraintSpec(_Strict):
     still: list[float] = Field(default_factory=list)
     limits_at_every_sample: bool = False
     max_rate: float | None = None
+    contacts: ContactsSpec | None = None
+    periodic: PeriodicSpec | None = None
 
 
 class TranscriptionSpec(_Strict):
     kind: Literal["hermite-simpson", "trapezoidal", "bspline"] = "hermite-simpson"
     intervals: int | None = None
     control_points: int | None = None
+    interpolate_controls: bool = False  # hermite-simpson: midpoint controls the mean of their nodes
 
 
 class CouplingSpec(_Strict):
@@ -171,6 +206,7 @@ class PredictionDocument(_Strict):
     constraints: ConstraintSpec = Field(default_factory=ConstraintSpec)
     transcription: TranscriptionSpec = Field(default_factory=TranscriptionSpec)
     coupling: CouplingSpec = Field(default_factory=CouplingSpec)
+    guess: GuessSpec | None = None
     starts: int = 1
     seed: int = 0
     solver: SolverSpec = Field(default_factory=SolverSpec)
@@ -189,6 +225,7 @@ class PredictionSpec:
     case: str | None
     variant: str | None
     x0: np.ndarray
+    guess: Any = None  # a Trajectory to start from, or None (the interpolated guess, explored)
 
 
 def is_prediction_file(path: str | Path) -> bool:
@@ -246,7 +283,11 @@ def build(doc: PredictionDocument, *, base: Path = Path("."), source: str = "pre
             objectives.append(Effort(o.weight, o.normalized))
             continue
         if isinstance(o, AccelerationSpec):
-            objectives.append(Acceleration(o.weight))
+            if o.coordinates is None:
+                objectives.append(Acceleration(o.weight))
+            else:
+                objectives.append(CoordinateAcceleration(o.weight, coordinates=tuple(o.coordinates),
+                                                         label=f"acceleration[{i}]"))
             continue
         try:
             data = read_motion(base / o.file)
@@ -280,18 +321,61 @@ def build(doc: PredictionDocument, *, base: Path = Path("."), source: str = "pre
     if isinstance(equipment_initial, Mapping):
         equipment_initial = {k: v if isinstance(v, EquipmentState) else EquipmentState(v.q, v.v)
                              for k, v in equipment_initial.items()}
-    problem = PredictionProblem(
-        system, doc.horizon, tuple(objectives), initial=initial, path_constraints=_path_constraints(c, system),
-        final=None if c.final is None else _target(c.final, doc.horizon),
-        waypoints=tuple(_target(w, np.nan) for w in c.waypoints), joint_limits=c.joint_limits,
-        torque_limits=c.torque_limits, equipment_initial=equipment_initial, name=doc.name)
+    contacts = None if c.contacts is None else PointContacts(
+        tuple(c.contacts.sites), unactuated=tuple(c.contacts.unactuated), friction=c.contacts.friction)
+    periodic = None
+    if c.periodic is not None:
+        swap = {}
+        for a, b in c.periodic.swap:
+            swap[a], swap[b] = b, a
+        periodic = Periodic(swap, c.periodic.shift)
+    try:
+        problem = PredictionProblem(
+            system, doc.horizon, tuple(objectives), initial=initial, path_constraints=_path_constraints(c, system),
+            final=None if c.final is None else _target(c.final, doc.horizon),
+            waypoints=tuple(_target(w, np.nan) for w in c.waypoints), joint_limits=c.joint_limits,
+            torque_limits=c.torque_limits, equipment_initial=equipment_initial, name=doc.name,
+            contacts=contacts, periodic=periodic)
+    except InvalidProblemError as exc:  # name the file, not the problem object
+        raise InvalidProblemError(exc.problems, source=source) from None
     if equipment_initial == "equilibrium":  # found now, so that a failure names the file and key
         try:
             problem.equipment_x0()
         except EquilibriumError as exc:
             raise InvalidProblemError([f"constraints.equipment_initial: {exc}"], source=source) from None
+    guess = None if doc.guess is None else _guess(doc.guess, problem, base, source)
     return PredictionSpec(problem, transcription, coupling, doc.starts, doc.seed, solver, doc.system.case,
-                          doc.system.variant, x0)
+                          doc.system.variant, x0, guess)
+
+
+def _guess(g: GuessSpec, problem: PredictionProblem, base: Path, source: str):
+    """The start trajectory ``guess`` names, checked against the problem's coordinates now."""
+    from equipoise.results.trajectory import Trajectory
+
+    if g.kind == "walking-step":
+        if g.file is not None:
+            raise InvalidProblemError(["guess.file: applies to kind: file only"], source=source)
+        needed = ("pelvis_tx", "pelvis_ty", "hip_r", "ankle_r", "hip_l", "ankle_l", "knee_r", "knee_l")
+        names = problem.system.primary.coordinate_names
+        missing = [c for c in needed if c not in names]
+        if missing or problem.contacts is None or problem.periodic is None:
+            why = (f"the body has no {', '.join(missing)}" if missing
+                   else "it needs constraints.contacts and constraints.periodic")
+            raise InvalidProblemError([f"guess.kind: walking-step is for a two-legged floating body's step; {why}"],
+                                      source=source)
+        from equipoise.prediction.walk_task import step_guess
+
+        return step_guess(problem)
+    if g.file is None:
+        raise InvalidProblemError(["guess.file: required for kind: file"], source=source)
+    try:
+        traj = Trajectory.load(base / g.file)
+    except (OSError, ValueError) as exc:
+        raise InvalidProblemError([f"guess.file: {exc}"], source=source) from None
+    missing = [c for c in problem.system.coordinate_names if c not in traj]
+    if missing:
+        raise InvalidProblemError([f"guess.file: {g.file} has no column for {', '.join(missing)}"], source=source)
+    return traj
 
 
 def _path_constraints(c: ConstraintSpec, system) -> tuple:
@@ -300,7 +384,8 @@ def _path_constraints(c: ConstraintSpec, system) -> tuple:
     if c.ground is not None:
         out.append(GroundContact(**c.ground.model_dump()))
     out += [SitePosition(s.site, s.time, s.position, s.tolerance, label=f"sites[{i}]") for i, s in enumerate(c.sites)]
-    out += [SiteHeight(s.site, s.above, label=f"site_heights[{i}]") for i, s in enumerate(c.site_heights)]
+    out += [SiteHeight(s.site, s.above, label=f"site_heights[{i}]", times=None if s.times is None else tuple(s.times))
+            for i, s in enumerate(c.site_heights)]
     out += [SiteAhead(s.site, s.of, s.by, label=f"site_ahead[{i}]") for i, s in enumerate(c.site_ahead)]
     out += [StillAt(t, label=f"still[{i}]") for i, t in enumerate(c.still)]
     if c.limits_at_every_sample or c.max_rate is not None:
@@ -317,8 +402,12 @@ def _transcription(t: TranscriptionSpec) -> Transcription:
         return BSpline(**kw)
     if t.control_points is not None:
         raise ValueError(f"transcription.control_points: applies to bspline only, not {t.kind}")
-    cls = HermiteSimpson if t.kind == "hermite-simpson" else Trapezoidal
-    return cls(**({} if t.intervals is None else {"intervals": t.intervals}))
+    if t.interpolate_controls and t.kind != "hermite-simpson":
+        raise ValueError(f"transcription.interpolate_controls: applies to hermite-simpson only, not {t.kind}")
+    kw = {} if t.intervals is None else {"intervals": t.intervals}
+    if t.kind == "hermite-simpson":
+        return HermiteSimpson(**kw, interpolate_controls=t.interpolate_controls)
+    return Trapezoidal(**kw)
 
 
 def _coupling(c: CouplingSpec) -> Coupling:

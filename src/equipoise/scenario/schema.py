@@ -268,6 +268,7 @@ class HumanSpec(Spec):
     sex: Literal["male", "female"]
     plane: Literal["sagittal", "3d"] = "sagittal"
     base: Literal["feet", "pelvis", "floating"] | None = None
+    legs: Literal["lumped", "both"] = "lumped"
 
 
 class ModelSpec(Spec):
