@@ -14,7 +14,6 @@ objectives:
 constraints:
   initial: {v: {ankle: 0, knee: 0, hip: 0, lumbar: 0, neck: 0, shoulder: 0, elbow: 0, wrist: 0}}
   final: {v: {ankle: 0, knee: 0, hip: 0, lumbar: 0, neck: 0, shoulder: 0, elbow: 0, wrist: 0}}
-  still: [0.0, 1.5]                               # static postures at both ends (a = 0)
   equipment_initial: rest                         # the pack at rest in the start posture found
   ground: {friction: 0.8}                         # unilateral, friction pyramid, CoP heel to toe
   sites:

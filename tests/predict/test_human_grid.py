@@ -23,3 +23,21 @@ def test_head_turn_objective_converges_at_fourth_order():
         J.append(r.objective)
     (p,) = _orders(J)
     assert 3.5 <= p <= 4.5, (J, p)
+
+
+def test_bare_box_lift_objective_converges_at_the_transcriptions_order():
+    """The box lift without equipment on 20, 40, 80 intervals (each started from the coarser solution):
+    order 3.4 observed (3.9 from 40, 80, 160).  Holding the ends static (a = 0 at one instant, a control)
+    gave order 1: this bound fails for it."""
+    from equipoise.prediction.human_tasks import box_lift_problem, lift_system, strategy_guess
+
+    pr = box_lift_problem(lift_system(equipment="none"))
+    guess, J = strategy_guess(pr, "stoop"), []
+    for n in (20, 40, 80):
+        r = predict(pr, transcription=HermiteSimpson(intervals=n), guess=guess, explore=None,
+                    solver=SolverOptions(tol=1e-10))
+        assert r.status == "success"
+        guess = r.trajectory
+        J.append(r.objective)
+    (p,) = _orders(J)
+    assert p >= 3.0, (J, p)

@@ -183,7 +183,11 @@ class SiteHeight(PathConstraint):
 @dataclass(frozen=True, eq=False)
 class StillAt(PathConstraint):
     """Every body coordinate's acceleration is zero at ``time``: with ``v = 0`` there (a
-    :class:`~equipoise.prediction.problem.StateTarget`), the body is in static equilibrium at that instant."""
+    :class:`~equipoise.prediction.problem.StateTarget`), the body is in static equilibrium at that instant.
+
+    The acceleration is a control of the collocation, so this fixes a control at one instant: the
+    continuous problem does not see it, and its effect on the optimum falls only as the grid's first
+    order (the box lift's objective converged at order 1 with it, at 4 without)."""
 
     time: float
     label: str = ""

@@ -4,7 +4,7 @@ Box lift (:func:`box_lift_problem`): the sagittal de Leva body
 (:func:`equipoise.model.human.human`, feet on the ground: ``base="feet"``)
 lifts a box held in the hands (a :class:`~equipoise.equipment.types.RigidPayload`
 at the ``hand`` site, its centre at the grip) from ``0.2`` m to ``1.0`` m high in
-``1.5`` s, at rest at both ends (``v = a = 0``: static postures), at minimum effort ``Σ∫ tau² dt`` (or, with
+``1.5`` s, at rest at both ends (``v = 0``), at minimum effort ``Σ∫ tau² dt`` (or, with
 ``normalized=True``, each torque divided by the joint's strength
 :data:`STRENGTH_NM`), plus :data:`ACCELERATION_WEIGHT` ``Σ∫ a²``: without it the
 light arms, wrist and neck, which cost almost no torque to move, chatter
@@ -19,6 +19,11 @@ Joints stay in anatomical ranges (:data:`JOINT_LIMITS`), the hands
 :data:`BOX_AHEAD` ahead of the belly (``pelvis_belt``) and the head above
 :data:`HEAD_ABOVE` of stature (a planar chain has no collisions: without it the
 trunk would fold down through the thighs, and the box would swing through the trunk).
+The ends are not also held static (``a = 0``, :class:`~equipoise.prediction.constraints.StillAt`): in
+collocation the acceleration is a control, and a control fixed at one instant has no continuous
+counterpart; the optimum then converged at first order under grid refinement (the constraint's effect
+shrinks with the first interval) and the 20-interval effort came out 2.5 % high.  Without it the
+objective converges at the transcription's order.
 
 Equipment (``equipment=``, besides the box; a given item named ``box`` replaces it):
 ``"none"``, ``"backpack"`` (15 kg on a 2D
@@ -52,7 +57,7 @@ from equipoise.model.human import human
 from equipoise.results.trajectory import Trajectory
 from equipoise.system.assembly import System, assemble
 from equipoise.dynamics import kernel as K
-from equipoise.prediction.constraints import CoordinateRange, SiteAhead, SiteHeight, SitePosition, StillAt
+from equipoise.prediction.constraints import CoordinateRange, SiteAhead, SiteHeight, SitePosition
 from equipoise.prediction.contact import GroundContact
 from equipoise.prediction.objectives import Acceleration, Effort
 from equipoise.prediction.point_contact import PointContacts
@@ -123,7 +128,6 @@ def box_lift_problem(system: System | None = None, *, horizon: float = LIFT_S, s
                    CoordinateRange(limits, max_rate=MAX_RATE, rate_coordinates=names),
                    SiteHeight("head_top", HEAD_ABOVE * stature),
                    SiteAhead("hand", "pelvis_belt", BOX_AHEAD),
-                   StillAt(0.0), StillAt(horizon),
                    SitePosition("hand", 0.0, {"x": start[0], "y": start[1]}, label="hands at the start"),
                    SitePosition("hand", horizon, {"x": end[0], "y": end[1]}, label="hands at the end"))
     objectives = (Effort(normalized=normalized), Acceleration(ACCELERATION_WEIGHT / (STRENGTH_NM["hip"] ** 2
