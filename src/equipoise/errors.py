@@ -88,6 +88,10 @@ class MotionFileError(ResultFileError):
 
 # --- a valid run failed ---------------------------------------------------------------------------------
 
+class IncompatibleRunsError(InputError):
+    """Two runs cannot be shown together as asked (their bodies in one 3D view); the message says why."""
+
+
 class RunError(EquipoiseError, RuntimeError):
     """A run with valid inputs could not be completed."""
 

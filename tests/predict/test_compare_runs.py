@@ -73,6 +73,11 @@ def test_compare_two_predict_folders_end_to_end(tmp_path):
     assert "total effort" in r.output and (tmp_path / "c" / "report" / "costs.png").is_file()
     costs = json.loads((tmp_path / "c" / "comparison.json").read_text())["costs"]
     assert [row["joint"] for row in costs] == ["theta1", "theta2", "total"]
+    page = (tmp_path / "c" / "report.html").read_text(encoding="utf-8")  # both models rebuilt: one 3D view
+    assert page.count('id="view3d"') == 1 and '"name":"a: body"' in page and '"name":"b: body"' in page
+    r = runner.invoke(app, ["compare", str(tmp_path / "a"), str(tmp_path / "b"), "--no-view3d",
+                            "--out", str(tmp_path / "plain")])
+    assert r.exit_code == 0 and 'id="view3d"' not in (tmp_path / "plain" / "report.html").read_text()
     before = sorted(p.name for p in (tmp_path / "a").iterdir())
     for out in (tmp_path / "a", tmp_path / "a" / "sub"):  # the comparison would replace a run it reads
         r = runner.invoke(app, ["compare", str(tmp_path / "a"), str(tmp_path / "b"), "--out", str(out)])
@@ -91,3 +96,18 @@ def test_a_human_task_folder_names_what_rebuilds_its_body():
     t = resolve_record({"label": "x", "case": None, "variant": None, "human_task": "human-helmet",
                         "equipment": "helmet"})
     assert [e.name for e in t.system.equipment] == ["helmet"]
+
+
+def test_compare_refuses_the_3d_view_of_a_run_that_does_not_say_its_model(tmp_path):
+    from equipoise.report.rundir import write_run
+
+    t = np.linspace(0.0, 1.0, 11)
+    for name in ("a", "b"):  # no target in summary.json
+        write_run(Trajectory(t, {"hip": t, "tau_hip": 2 * t}, meta={"coordinates": ["hip"]}), tmp_path / name,
+                  animation=False)
+    r = runner.invoke(app, ["compare", str(tmp_path / "a"), str(tmp_path / "b"), "--out", str(tmp_path / "c")])
+    assert r.exit_code == 2 and "cannot rebuild the model" in r.output and "--no-view3d" in r.output, r.output
+    assert not (tmp_path / "c").exists()
+    r = runner.invoke(app, ["compare", str(tmp_path / "a"), str(tmp_path / "b"), "--no-view3d",
+                            "--out", str(tmp_path / "c")])
+    assert r.exit_code == 0 and (tmp_path / "c" / "report.html").is_file(), r.output

@@ -23,8 +23,9 @@ import pytest
 pytest.importorskip("plotly")
 
 from equipoise.equipment.types import PointMassSpring  # noqa: E402
+from equipoise.errors import IncompatibleRunsError  # noqa: E402
 from equipoise.model.human import human  # noqa: E402
-from equipoise.report.view3d import view3d_figure, write_view3d  # noqa: E402
+from equipoise.report.view3d import overlay_figure, view3d_figure, write_view3d  # noqa: E402
 from equipoise.results.trajectory import Trajectory  # noqa: E402
 from equipoise.system.assembly import assemble  # noqa: E402
 
@@ -57,6 +58,8 @@ PROBE = """<pre id="view3d-status">pending</pre><script>
     }
     const before = await colours();
     const x0 = Array.from(gd.data[0].x);
+    const bodies = gd.data.map((d, i) => [d.name, i]).filter(([n]) => n.endsWith("body"));
+    const body0 = bodies.map(([, i]) => JSON.stringify(Array.from(gd.data[i].x)));
     const steps = gd._fullLayout.sliders[0].steps, k = steps.length - 1;
     await Plotly.animate(gd, ...steps[k].args);
     const after = await colours();
@@ -64,7 +67,10 @@ PROBE = """<pre id="view3d-status">pending</pre><script>
       webgl: webgl, colours: before.n, colours_after: after.n, image_changed: before.url !== after.url,
       frames: gd._transitionData._frames.length, steps: steps.length,
       active: gd._fullLayout.sliders[0].active, target: k,
-      moved: JSON.stringify(Array.from(gd.data[0].x)) !== JSON.stringify(x0)});
+      moved: JSON.stringify(Array.from(gd.data[0].x)) !== JSON.stringify(x0),
+      bodies: bodies.map(([n]) => n),
+      bodies_moved: bodies.map(([, i], j) => JSON.stringify(Array.from(gd.data[i].x)) !== body0[j]),
+      legend: gd._fullLayout.showlegend !== false ? gd.data.filter(d => d.showlegend !== false).map(d => d.name) : []});
   } catch (e) { out.textContent = "error: " + e; }
   clearInterval(alive);
 })();
@@ -128,6 +134,7 @@ def test_the_view_draws_with_webgl_and_the_slider_moves_it(tmp_path):
     assert s["webgl"] and s["frames"] == 12 and s["steps"] == 12, s
     assert s["colours"] > 20, s  # a blank scene is one or two colours
     assert s["active"] == s["target"] and s["moved"] and s["image_changed"], s
+    assert s["bodies"] == ["body"] and s["bodies_moved"] == [True], s
 
 
 def test_the_probe_sees_a_blank_page(tmp_path):
@@ -166,3 +173,65 @@ def test_inspect_out_writes_the_model_at_its_reference_pose(tmp_path):
     page = tmp_path / "v" / "view3d.html"
     assert f"3D view: {page}" in res.output.replace("\n", "")
     assert "human-male-3d at its reference pose" in page.read_text()
+
+
+def _lift_runs(T_a=1.5, T_b=1.2):
+    """The box lift's body without and with its sprung backpack, on two time grids of two lengths."""
+    from equipoise.prediction.human_tasks import lift_system
+
+    def run(system, T, n, phase):
+        t = np.linspace(0.0, T, n)
+        cols = {c: 0.4 * np.sin(np.pi * t / T + i + phase) for i, c in enumerate(system.coordinate_names)}
+        cols.update({c: 0.01 * np.sin(6 * t) for c in system.coordinate_names if c.startswith("backpack.")})
+        return Trajectory(t, cols)
+
+    a, b = lift_system(equipment="none"), lift_system(equipment="backpack")
+    return a, run(a, T_a, 41, 0.0), b, run(b, T_b, 26, 0.5)
+
+
+def test_the_overlay_draws_both_runs_on_one_time_base():
+    a, tr_a, b, tr_b = _lift_runs()
+    fig = overlay_figure(a, tr_a, b, tr_b, labels=("bare", "backpack"), fps=10)
+    assert len(fig.frames) == 16 and len(fig.layout.sliders[0].steps) == 16  # 0 to 1.5 s, the longer run
+    assert [d.name for d in fig.data][::4] == ["bare: body", "backpack: body"]
+    assert {d.legendgroup for d in fig.data[:4]} == {"bare: "} and fig.data[4].line.color != fig.data[0].line.color
+    assert list(fig.data[7].text) == ["15 kg", "10 kg"] and list(fig.data[3].text) == ["10 kg"]  # pack, box
+    # A is drawn exactly as its own view draws it, at the same times
+    own = view3d_figure(a, tr_a, fps=10)
+    assert [f.data[0]["x"] for f in fig.frames] == [f.data[0]["x"] for f in own.frames]
+    # B ends at 1.2 s: from then on it holds its last pose, while A still moves
+    late = [f.data[4]["x"] for f in fig.frames if float(f.name) >= 1.2]
+    assert len(late) == 4 and all(x == late[0] for x in late)
+    assert fig.frames[-1].data[0]["x"] != fig.frames[-4].data[0]["x"]
+    assert "backpack runs 0–1.2 s" in fig.layout.title.text
+    # the same run under both labels: both drawn, the legend tells them apart
+    same = overlay_figure(a, tr_a, a, tr_a, labels=("run", "run"), max_frames=3)
+    assert [d.name for d in same.data][::4] == ["A run: body", "B run: body"]
+    assert same.data[0].x == same.data[4].x
+
+
+def test_the_overlay_refuses_bodies_that_cannot_share_a_view():
+    import dataclasses
+
+    a, tr_a, b, tr_b = _lift_runs()
+    sideways = assemble(dataclasses.replace(b.primary, gravity=np.array([0.0, 0.0, -9.81])), list(b.equipment))
+    with pytest.raises(IncompatibleRunsError, match="gravity points along"):
+        overlay_figure(a, tr_a, sideways, tr_b)
+    with pytest.raises(IncompatibleRunsError, match=r"B lacks its model's coordinates \['backpack.x'"):
+        overlay_figure(a, tr_a, b, tr_a)  # A's motion has no backpack coordinates
+
+
+def test_the_compare_report_draws_both_motions_and_the_slider_moves_both(tmp_path):
+    from equipoise.report.compare_runs import Comparison, joint_stats, write_comparison
+
+    a, tr_a, b, tr_b = _lift_runs(0.4, 0.3)  # short: each frame costs the software renderer
+    runs = [Trajectory(tr.time, {**tr.columns, **{f"tau_{c}": 10 * tr[c] for c in system.primary.coordinate_names}})
+            for system, tr in ((a, tr_a), (b, tr_b))]
+    c = Comparison("bare", "backpack", *runs, *map(joint_stats, runs))
+    page = write_comparison(c, tmp_path / "cmp", systems=(a, b)) / "report.html"
+    assert page.read_text(encoding="utf-8").count('id="view3d"') == 1
+    s = _probe(page, tmp_path)
+    assert s["webgl"] and s["frames"] == s["steps"] == 11, s  # 0.4 s at 25 frames per second, both ends
+    assert s["colours"] > 20 and s["image_changed"] and s["active"] == s["target"], s
+    assert s["bodies"] == ["bare: body", "backpack: body"] and s["bodies_moved"] == [True, True], s
+    assert {"bare: body", "backpack: body", "backpack: equipment masses"} <= set(s["legend"]), s

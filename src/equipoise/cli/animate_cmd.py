@@ -28,20 +28,8 @@ def run_animate(run_dir: Path, *, out: Path | None, reference: Path | None, fps:
                 fmt: str, console: Console) -> Path:
     if fmt not in FORMATS:
         raise UserError(f"unknown --format '{fmt}'; choose gif or mp4")
-    summary = read_summary(run_dir)
-    if not summary.get("target"):
-        raise UserError(f"{run_dir}/summary.json does not say what was run (no 'target'): cannot rebuild the model")
-    record = summary["target"]
-    if record.get("prediction") and not record.get("case"):
-        system = _problem_system(record)
-    else:
-        system = resolve_record(record).system
-    label = record.get("label") or run_dir.name
     traj = load_run(run_dir)
-    recorded = traj.meta.get("coordinates")
-    if recorded is not None and list(recorded) != list(system.coordinate_names):
-        raise UserError(f"the rebuilt model's coordinates {list(system.coordinate_names)} are not the "
-                        f"run's {recorded}")
+    system, label = run_system(run_dir, traj)
     ref = load_run(reference) if reference is not None else None
     path = out if out is not None else run_dir / f"animation.{fmt}"
     inside = path.resolve().parent == run_dir.resolve()
@@ -52,6 +40,24 @@ def run_animate(run_dir: Path, *, out: Path | None, reference: Path | None, fps:
             raise UserError(str(exc)) from None
     console.print(f"[green]{label}[/green]: wrote {path}")
     return path
+
+
+def run_system(run_dir: Path, traj):
+    """``(system, label)``: the model that made the run folder ``run_dir`` (whose trajectory is ``traj``), rebuilt
+    from its ``summary.json`` ``target`` and checked against the run's coordinates."""
+    summary = read_summary(run_dir)
+    if not summary.get("target"):
+        raise UserError(f"{run_dir}/summary.json does not say what was run (no 'target'): cannot rebuild the model")
+    record = summary["target"]
+    if record.get("prediction") and not record.get("case"):
+        system = _problem_system(record)
+    else:
+        system = resolve_record(record).system
+    recorded = traj.meta.get("coordinates")
+    if recorded is not None and list(recorded) != list(system.coordinate_names):
+        raise UserError(f"{run_dir}: the rebuilt model's coordinates {list(system.coordinate_names)} are not the "
+                        f"run's {recorded}")
+    return system, record.get("label") or run_dir.name
 
 
 def _problem_system(record: dict):

@@ -15,7 +15,9 @@ periodic walking step at 1.2 m/s on the two-legged sagittal body
 (``contact.heel_r.Fx`` .. ``contact.toe_r.Fy``) in the trajectory and the mean
 vertical ground reaction against the weight in ``summary.json``.
 ``compare`` writes the
-side-by-side report of two run folders (:mod:`equipoise.report.compare_runs`).
+side-by-side report of two run folders (:mod:`equipoise.report.compare_runs`),
+with the two motions in one 3D view (each model rebuilt from its folder's
+``summary.json``, as ``animate`` does; ``--no-view3d`` leaves the view out).
 """
 
 from __future__ import annotations
@@ -154,10 +156,15 @@ def register(app, console: Console) -> None:
         dir_a: Path = typer.Argument(..., metavar="DIR_A", help="the baseline run folder (e.g. without equipment)"),
         dir_b: Path = typer.Argument(..., metavar="DIR_B", help="the run folder to compare (e.g. with equipment)"),
         out: Path = typer.Option(Path("out/compare"), "--out", help="output folder"),
+        view3d: bool = typer.Option(True, "--view3d/--no-view3d",
+                                    help="overlay the two motions in an interactive 3D view in report.html (the "
+                                         "models are rebuilt from each run's summary.json)"),
     ) -> None:
-        """Side by side: torques, peak/RMS/effort per joint, ground reaction, low back, the equipment, and what
-        B costs over A (costs.csv, comparison.json, report/*.png, report.html in --out)."""
+        """Side by side: the two motions in one 3D view, torques, peak/RMS/effort per joint, ground reaction, low
+        back, the equipment, and what B costs over A (costs.csv, comparison.json, report/*.png, report.html in
+        --out)."""
         def run():
+            from equipoise.errors import IncompatibleRunsError
             from equipoise.report.compare_runs import compare_runs, write_comparison
 
             for d in (dir_a, dir_b):
@@ -170,7 +177,18 @@ def register(app, console: Console) -> None:
             c = compare_runs(dir_a, dir_b)
             if not c.joints:
                 raise UserError(f"{dir_a} and {dir_b} share no tau_<joint> columns: nothing to compare")
-            write_comparison(c, out)
+            systems = None
+            if view3d:
+                from equipoise.cli.animate_cmd import run_system
+
+                try:
+                    systems = tuple(run_system(d, tr)[0] for d, tr in ((dir_a, c.a), (dir_b, c.b)))
+                except UserError as exc:
+                    raise UserError(f"{exc}; --no-view3d compares the runs without the 3D view") from None
+            try:
+                write_comparison(c, out, systems=systems)
+            except IncompatibleRunsError as exc:  # the two bodies cannot share one view
+                raise UserError(f"{exc}; --no-view3d compares the runs without the 3D view") from None
             tot = c.costs()[-1]
             console.print(f"total effort {tot['effort_a']:.6g} ({c.label_a}) -> {tot['effort_b']:.6g} ({c.label_b}): "
                           f"{tot['effort_change_pct']:+.1f} %")

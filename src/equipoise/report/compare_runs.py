@@ -14,7 +14,11 @@ change in each joint's effort and peak, and in the total.
 ``costs.csv`` (the cost table), ``report/*.png`` (torque curves overlaid,
 ground reaction and centre of pressure, low-back moment, the equipment, and
 ``costs.png``: the at-a-glance figure, each joint's effort in A and B with
-the change in per cent) and ``report.html``.
+the change in per cent) and ``report.html``.  Given the two runs' systems
+(``systems=``), the report also holds the two motions overlaid in one
+interactive 3D view on one time slider (:func:`~equipoise.report.view3d.overlay_figure`:
+A blue, B orange, the legend naming both; plotly.js embedded, so the one file
+works offline and weighs about 5 MB).
 """
 
 from __future__ import annotations
@@ -27,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from equipoise.report.html import Image, Section, Table, Text, write_report
+from equipoise.report.html import Html, Image, Section, Table, Text, write_report
 from equipoise.report.plots import new_figure, save_figure
 from equipoise.report.rundir import load_run
 from equipoise.results.runfolder import run_folder
@@ -159,9 +163,22 @@ def _costs_csv(rows: list[dict]) -> str:
     return buf.getvalue()
 
 
-def write_comparison(c: Comparison, out, *, title: str | None = None) -> Path:
-    """Write the comparison folder (see the module docstring) and return ``out``."""
+def write_comparison(c: Comparison, out, *, title: str | None = None, systems=None) -> Path:
+    """Write the comparison folder (see the module docstring) and return ``out``.
+
+    ``systems``: the :class:`~equipoise.system.assembly.System` of run A and of
+    run B, for the 3D view of both motions (refused, before anything is written,
+    where the two cannot be drawn together); ``None`` leaves the view out.
+    """
     title = title or f"{c.label_b} vs {c.label_a}"
+    view = None
+    if systems is not None:
+        from equipoise.report.view3d import figure_html, overlay_figure  # plotly loads only here
+
+        system_a, system_b = systems
+        view = figure_html(overlay_figure(system_a, c.a, system_b, c.b, labels=(c.label_a, c.label_b),
+                                          title=f"the two motions: {c.label_a} (blue), {c.label_b} (orange)"),
+                           full_html=False)
     with run_folder(out) as tmp:
         rep = tmp / "report"
         rep.mkdir()
@@ -192,6 +209,9 @@ def write_comparison(c: Comparison, out, *, title: str | None = None) -> Path:
         extra_rows = [[k, _fmt(ex_a.get(k)), _fmt(ex_b.get(k))] for k in dict.fromkeys([*ex_a, *ex_b])]
         sections = [Section("What the equipment costs", [Image(figs["costs"], "effort per joint, A and B"), table]),
                     Section("Torques", [stats, Image(figs["torques"], "joint torques, A solid, B dashed")])]
+        if view is not None:
+            sections.append(Section("The two motions", [Html(
+                view, "rotate, zoom, a time slider and play; a click on a legend entry hides or shows it")]))
         if extra_rows:
             sections.append(Section("Ground and low back", [Table(["quantity", c.label_a, c.label_b], extra_rows)]
                                     + [Image(figs[k]) for k in ("ground", "low_back") if k in figs]))

@@ -3,8 +3,9 @@
 A report is a title and a list of :class:`Section`; a section holds blocks:
 :class:`Text`, :class:`KeyValues` (what was run and with which options),
 :class:`Table` (key numbers), :class:`Image` (a PNG/GIF file or a matplotlib
-figure; an MP4 becomes a ``<video>``) and :class:`Links` (files beside the
-report).  Images are embedded as base64 ``data:`` URIs, so the one file can
+figure; an MP4 becomes a ``<video>``), :class:`Links` (files beside the
+report) and :class:`Html` (a fragment equipoise made, such as an interactive
+3D view).  Images are embedded as base64 ``data:`` URIs, so the one file can
 be mailed or archived; links to the run's data files are relative.
 
 :func:`write_report` is generic: ``simulate``, ``study`` and ``predict`` each
@@ -67,7 +68,15 @@ class Links:
     caption: str = ""
 
 
-Block = Union[Text, KeyValues, Table, Image, Links]
+@dataclass(frozen=True)
+class Html:
+    """A fragment of HTML made by equipoise itself (an interactive view), placed as it is."""
+
+    fragment: str
+    caption: str = ""
+
+
+Block = Union[Text, KeyValues, Table, Image, Links, Html]
 
 
 @dataclass(frozen=True)
@@ -151,6 +160,9 @@ def _block_html(block: Block, out_dir: Path, counter: list[int]) -> str:
             items.append(f'<li><a href="{html.escape(href)}">{html.escape(str(label))}</a></li>')
         cap = f"<p>{html.escape(block.caption)}</p>" if block.caption else ""
         return f"{cap}<ul>{''.join(items)}</ul>"
+    if isinstance(block, Html):
+        cap = f"<figcaption>{html.escape(block.caption)}</figcaption>" if block.caption else ""
+        return f"<figure>{block.fragment}{cap}</figure>"
     raise TypeError(f"not a report block: {type(block).__name__}")
 
 
