@@ -7,9 +7,8 @@ automatic derivatives (``SolverOptions(structured=False)``), from the squat
 start alone (one solve; the public call makes two).  Times are CPU time of
 this process (``time.process_time``) and wall time, three rounds, the best
 kept; the load average is printed (the machine is shared).  The squat and
-stoop minima found are printed with their objectives.  Where the optional
-``opensim`` package is installed one could also solve the lift with Moco in a
-subprocess; it is not installed here, so that comparison is not made.
+stoop minima found are printed with their objectives.  The same lift solved by
+OpenSim Moco (with the ``opensim`` extra) is ``benchmarks/human_lift_moco.py``.
 Run: ``python benchmarks/human_lift.py``.
 """
 

@@ -8,7 +8,11 @@ joint, in a subprocess: OpenSim and CasADi cannot share a process.  Both solvers
 get Hermite–Simpson with 20 intervals, IPOPT, the same squat start (the states of
 :func:`~equipoise.prediction.human_tasks.strategy_guess`; Moco's torques start at
 zero) and the same objective ``Σ∫ tau² dt + w Σ∫ a² dt`` (Moco's ``MocoControlGoal``
-and its implicit-mode acceleration term, ``w = ACCELERATION_WEIGHT``).
+and its implicit-mode acceleration term, ``w = ACCELERATION_WEIGHT``).  Moco's
+Hermite–Simpson interpolates the controls at each interval's midpoint (its default);
+equipoise's box lift leaves them free, so equipoise solves both ways: its own
+transcription, and Moco's (``HermiteSimpson(interpolate_controls=True)``), the
+like-for-like problem whose objective Moco's should match.
 
 What Moco states as equipoise does: the joint ranges and ``|q̇| <= MAX_RATE`` (simple
 bounds, so at every collocation point), at rest at both ends (``q̇ = 0`` as bounds,
@@ -30,7 +34,9 @@ wall time, interleaved, ``ROUNDS`` rounds, the best kept; the load average is
 printed (the machine is shared).  Moco gets ``MOCO_TIME_LIMIT_S`` of wall time and
 ``MOCO_MAX_ITERATIONS`` iterations; a solve that does not converge is reported as such.
 
-Run: ``python benchmarks/human_lift_moco.py`` (needs the ``opensim`` extra).
+Run: ``python benchmarks/human_lift_moco.py`` (needs the ``opensim`` extra); ``--from-equipoise``
+also starts Moco at equipoise's optimum (states and torques), a check that the two
+problem statements agree: a solver started at the other's optimum should stay there.
 """
 
 import json
@@ -132,6 +138,8 @@ def moco_child(request_path: str) -> None:
     for name, path in req["coordinates"].items():
         guess.setState(f"{path}/value", osim.Vector.createFromMat(np.asarray(req["guess"]["q"][name])))
         guess.setState(f"{path}/speed", osim.Vector.createFromMat(np.asarray(req["guess"]["v"][name])))
+        if "tau" in req["guess"]:
+            guess.setControl(f"/forceset/tau_{name}", osim.Vector.createFromMat(np.asarray(req["guess"]["tau"][name])))
     solver.setGuess(guess)
     c0, w0 = time.process_time(), time.perf_counter()
     sol = study.solve()
@@ -207,7 +215,8 @@ def ground_check(system, res: dict) -> dict:
     g = ground_reaction(system, Trajectory(t, cols))
     foot = [float(np.asarray(ca.DM(K.site_kinematics(system.primary, s, ca.DM.zeros(system.primary.nq)).p_WS))[0, 0])
             for s in ("heel", "toe")]  # the feet are welded: where they stand does not move
-    return {"foot_x_m": foot, "Fy_min_N": float(np.min(g["Fy"])), "friction_max": float(np.max(np.abs(g["Fx"]) / g["Fy"])),
+    return {"foot_x_m": foot, "Fy_min_N": float(np.min(g["Fy"])),
+            "friction_max": float(np.max(np.abs(g["Fx"]) / g["Fy"])),
             "cop_x_m": [float(np.min(g["cop_x"])), float(np.max(g["cop_x"]))]}
 
 
@@ -239,42 +248,58 @@ def main() -> None:
     req_path.write_text(json.dumps(request))
     print(f"box lift, no backpack: {len(names)} body DOF, Hermite-Simpson {INTERVALS}, squat start; "
           f"Moco in a subprocess (limit {MOCO_TIME_LIMIT_S} s, {MOCO_MAX_ITERATIONS} iterations)")
-    best = {"equipoise": (np.inf, np.inf), "moco": (np.inf, np.inf)}
-    res = moco = None
+    variants = {"equipoise": HermiteSimpson(INTERVALS),  # the box lift's own transcription
+                "equipoise, Moco's transcription": HermiteSimpson(INTERVALS, interpolate_controls=True)}
+    best = {k: (np.inf, np.inf) for k in [*variants, "Moco"]}
+    results, moco = {}, {}
     for r in range(ROUNDS):
-        res, c1, w1 = timed(lambda: predict(problem, transcription=HermiteSimpson(INTERVALS), guess=guess))
-        best["equipoise"] = min(best["equipoise"], (c1, w1))
-        print(f"  round {r + 1}: equipoise predict {c1:.2f} s CPU {w1:.2f} s wall, {res.iterations} iterations, "
-              f"{res.status}; load {os.getloadavg()[0]:.2f}", flush=True)
+        for k, tr_k in variants.items():
+            results[k], c1, w1 = timed(lambda: predict(problem, transcription=tr_k, guess=guess))
+            best[k] = min(best[k], (c1, w1))
+            print(f"  round {r + 1}: {k}: predict {c1:.2f} s CPU {w1:.2f} s wall, {results[k].iterations} "
+                  f"iterations, {results[k].status}, objective {results[k].objective:.6g}; "
+                  f"load {os.getloadavg()[0]:.2f}", flush=True)
         if r == 0:
             moco = run_moco(req_path, MOCO_TIME_LIMIT_S)
             if "cpu_s" in moco:
-                best["moco"] = (moco["cpu_s"], moco["wall_s"])
-            print("           Moco solve " + (
+                best["Moco"] = (moco["cpu_s"], moco["wall_s"])
+            print("  round 1: Moco solve " + (
                 f"{moco['cpu_s']:.2f} s CPU {moco['wall_s']:.2f} s wall, {moco['iterations']} iterations, "
-                f"{moco['status']} (the whole subprocess: {moco['process_cpu_s']:.2f} s CPU)"
-                if "cpu_s" in moco else moco["status"]) + f"; load {os.getloadavg()[0]:.2f}", flush=True)
-    tr = res.trajectory
-    eq = {"time": tr.time.tolist(), "q": {c: tr[c].tolist() for c in names},
-          "v": {c: tr[c + "_dot"].tolist() for c in names}, "a": {c: tr[c + "_ddot"].tolist() for c in names},
-          "tau": {c: tr["tau_" + c].tolist() for c in names}}
-    rows = [("equipoise", eq, res.objective, res.status)]
+                f"{moco['status']}, objective {moco['objective']:.6g} (the whole subprocess: "
+                f"{moco['process_cpu_s']:.2f} s CPU)" if "cpu_s" in moco else moco["status"])
+                  + f"; load {os.getloadavg()[0]:.2f}", flush=True)
+    if "--from-equipoise" in sys.argv:  # the statements agree if Moco, started at equipoise's optimum, stays there
+        tr = results["equipoise, Moco's transcription"].trajectory
+        request["guess"] = {"time": tr.time.tolist(), "q": {c: tr[c].tolist() for c in names},
+                            "v": {c: tr[c + "_dot"].tolist() for c in names},
+                            "tau": {c: tr["tau_" + c].tolist() for c in names}}
+        req_path.write_text(json.dumps(request))
+        warm = run_moco(req_path, MOCO_TIME_LIMIT_S)
+        print("  Moco from equipoise's optimum (Moco's transcription): " + (
+            f"{warm['status']}, objective {warm['objective']:.6g} after {warm['iterations']} iterations, "
+            f"{warm['cpu_s']:.2f} s CPU" if "cpu_s" in warm else warm["status"]), flush=True)
+    rows = []
+    for k, res in results.items():
+        tr = res.trajectory
+        sol = {"time": tr.time.tolist(), "q": {c: tr[c].tolist() for c in names},
+               "v": {c: tr[c + "_dot"].tolist() for c in names}, "a": {c: tr[c + "_ddot"].tolist() for c in names},
+               "tau": {c: tr["tau_" + c].tolist() for c in names}}
+        rows.append((k, sol, res.objective, res.status))
     if "time" in moco:
         rows.append(("Moco", moco, moco["objective"], moco["status"]))
     for label, sol, J, status in rows:
         e, a = integrals(sol["time"], sol["tau"], sol["a"])
         g = ground_check(system, sol)
-        print(f"  {label:9s}: {status}, objective {J:.6g} (recomputed: Σ∫τ² {e:.6g} + w Σ∫a² {a:.4g}), posture "
+        print(f"  {label}: {status}, objective {J:.6g} (recomputed: Σ∫τ² {e:.6g} + w Σ∫a² {a:.4g}), "
+              f"posture "
               f"{'squat' if sol['q']['knee'][0] > 0.8 else 'stoop'}; ground: Fy >= {g['Fy_min_N']:.0f} N, "
               f"|Fx|/Fy <= {g['friction_max']:.2f} (μ {H.FRICTION}), CoP x in [{g['cop_x_m'][0]:.3f}, "
               f"{g['cop_x_m'][1]:.3f}] m (foot {g['foot_x_m'][0]:.3f} to {g['foot_x_m'][1]:.3f} m)")
-    print(f"  best: equipoise {best['equipoise'][0]:.2f} s CPU {best['equipoise'][1]:.2f} s wall; Moco "
-          + (f"{best['moco'][0]:.2f} s CPU {best['moco'][1]:.2f} s wall" if np.isfinite(best['moco'][0])
-             else "did not finish"))
-
+    print("  best: " + "; ".join(f"{k} {c:.2f} s CPU {w:.2f} s wall" if np.isfinite(c) else f"{k} did not finish"
+                                 for k, (c, w) in best.items()))
 
 if __name__ == "__main__":
-    if len(sys.argv) == 3 and sys.argv[1] == "--moco":
+    if len(sys.argv) == 3 and sys.argv[1] == "--moco":  # the child
         moco_child(sys.argv[2])
     else:
         main()
