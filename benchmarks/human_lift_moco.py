@@ -226,6 +226,7 @@ def main() -> None:
     from equipoise.export.osim import osim_coordinates, write_osim
     from equipoise.prediction import human_tasks as H
     from equipoise.prediction.collocation import HermiteSimpson
+    from equipoise.prediction.constraints import StillAt
     from equipoise.prediction.solve import predict
 
     print(f"load average {os.getloadavg()[0]:.2f} (2 cores, shared)")
@@ -240,7 +241,8 @@ def main() -> None:
                "limits": {c: list(H.JOINT_LIMITS[c]) for c in names}, "max_rate": H.MAX_RATE,
                "horizon": problem.horizon, "intervals": INTERVALS, "start": list(H.BOX_START),
                "end": list(H.BOX_END), "head_above": H.HEAD_ABOVE * stature, "box_ahead": H.BOX_AHEAD,
-               "acceleration_weight": H.ACCELERATION_WEIGHT, "still": True,
+               "acceleration_weight": H.ACCELERATION_WEIGHT,
+               "still": any(isinstance(c, StillAt) for c in problem.path_constraints),
                "max_iterations": MOCO_MAX_ITERATIONS,
                "guess": {"time": guess.time.tolist(), "q": {c: guess[c].tolist() for c in names},
                          "v": {c: guess[c + "_dot"].tolist() for c in names}}}
