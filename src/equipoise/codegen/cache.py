@@ -12,7 +12,9 @@ The cache
   created with mode 0700.  A directory that is not owned by the current user
   or that others can write to is refused (:class:`CacheSecurityError`).
 * A library's key is the SHA-256 of the generated C source, the compiler's
-  identity (path and ``--version``), the flags and the CasADi version.  Its
+  identity (path and ``--version``), the flags and the CasADi version.  The
+  flags are :func:`default_flags` unless the caller names them: ``-O1``, or
+  ``-Og`` for very long sources (same run speed, half the build time).  Its
   file is ``<key>.so``, beside ``<key>.json`` which records the key and the
   SHA-256 of the library's bytes.
 * A library is loaded only when the recorded key equals the requested key,
@@ -62,7 +64,26 @@ from equipoise.errors import CacheSecurityError, CompilationError
 log = logging.getLogger("equipoise.codegen.cache")
 
 # -Bsymbolic: calls inside a library bind to its own symbols (glibc exports a legacy `step`)
-DEFAULT_FLAGS = ("-O2", "-fPIC", "-shared", "-fno-math-errno", "-Wl,-Bsymbolic")
+# -fno-semantic-interposition: the generated helpers (casadi_sq) are inlined, as -Bsymbolic binds them anyway
+# (an N = 8 chain's RK4 run 9% faster, the same bits)
+_COMMON = ("-fPIC", "-shared", "-fno-math-errno", "-fno-semantic-interposition", "-Wl,-Bsymbolic")
+# -O1, not -O2: on the generated straight-line code the two run at the same speed (N = 2..128 chains,
+# RK4 runs and output loops) and -O1 compiles in 0.6-0.8 of the time
+DEFAULT_FLAGS = ("-O1", *_COMMON)
+# Past this many characters of C (a 64-link chain's step), gcc's time goes into register allocation of
+# one long function and grows faster than the code, while the run is bound by the dependent arithmetic:
+# -Og builds a 128-link step in half the time of -O1 and runs it at the same speed (below this size
+# -Og runs 10-20% slower, and -O1 builds in under a second anyway)
+LARGE_SOURCE = 250_000
+LARGE_FLAGS = ("-Og", *_COMMON)
+
+
+def default_flags(source, flags=None) -> tuple[str, ...]:
+    """``flags``, or when the caller names none those ``source`` is compiled with (its longest unit decides,
+    see :data:`LARGE_SOURCE`)."""
+    if flags is not None:
+        return tuple(flags)
+    return LARGE_FLAGS if max(map(len, _units(source))) > LARGE_SOURCE else DEFAULT_FLAGS
 
 
 
@@ -162,9 +183,12 @@ def generate_source(f: ca.Function) -> str:
         return Path(tmp, name).read_text()
 
 
-def cache_key(source: str, compiler: Compiler, flags) -> str:
+def cache_key(source, compiler: Compiler, flags) -> str:
     h = hashlib.sha256()
-    for part in (source, compiler.path, compiler.version, " ".join(flags), ca.__version__):
+    units = _units(source)
+    # one unit hashes as before; several as a count and each unit in turn
+    parts = units if len(units) == 1 else (f"{len(units)} units", *units)
+    for part in (*parts, compiler.path, compiler.version, " ".join(flags), ca.__version__):
         h.update(part.encode())
         h.update(b"\0")
     return h.hexdigest()
@@ -245,16 +269,40 @@ def _loaded(fd: int, digest: str, path: Path, loader):
     return loader(f"/proc/self/fd/./{fd}")
 
 
-def _build(source: str, *, label: str, flags, directory: Path, key: str, compiler: Compiler) -> tuple[int, str]:
+def _units(source) -> tuple[str, ...]:
+    """The translation units of ``source``: one C string, or a tuple of them (see :func:`_compile`)."""
+    return (source,) if isinstance(source, str) else tuple(source)
+
+
+def _compile(units: tuple[str, ...], flags, tmp: str, compiler: Compiler, label: str) -> None:
+    """``kernel.so`` in ``tmp`` from ``units``: one gcc, or one per unit at once (each a process, so they run
+    on separate cores) and a link.  Fixed file names, so that builds are reproducible."""
+    names = ["kernel.c"] + [f"kernel_{i}.c" for i in range(1, len(units))]
+    for name, unit in zip(names, units):
+        Path(tmp, name).write_text(unit)
+    if len(units) == 1:
+        res = subprocess.run([compiler.path, *flags, "kernel.c", "-o", "kernel.so", "-lm"], cwd=tmp,
+                             capture_output=True, text=True)
+        failed = [res.stderr] if res.returncode != 0 else []
+    else:
+        objects = [n[:-2] + ".o" for n in names]
+        procs = [subprocess.Popen([compiler.path, *flags, "-c", n, "-o", o], cwd=tmp, stdout=subprocess.DEVNULL,
+                                  stderr=subprocess.PIPE, text=True) for n, o in zip(names, objects)]
+        failed = [err for p, err in [(p, p.communicate()[1]) for p in procs] if p.returncode != 0]
+        if not failed:
+            res = subprocess.run([compiler.path, *flags, *objects, "-o", "kernel.so", "-lm"], cwd=tmp,
+                                 capture_output=True, text=True)
+            failed = [res.stderr] if res.returncode != 0 else []
+    if failed:
+        raise CompilationError(f"{compiler.path} failed on generated code for '{label}':\n{failed[0][-4000:]}")
+
+
+def _build(source, *, label: str, flags, directory: Path, key: str, compiler: Compiler) -> tuple[int, str]:
     """Compile ``source`` reproducibly, rename the library to ``<key>.so``, record it; return ``(fd, sha256)``."""
     final = directory / f"{key}.so"
     with tempfile.TemporaryDirectory(prefix=".build-", dir=directory) as tmp:
-        # a fixed file name compiled from inside the folder: no temporary name ends up in the library
-        Path(tmp, "kernel.c").write_text(source)
-        res = subprocess.run([compiler.path, *flags, "kernel.c", "-o", "kernel.so", "-lm"], cwd=tmp,
-                             capture_output=True, text=True)
-        if res.returncode != 0:
-            raise CompilationError(f"{compiler.path} failed on generated code for '{label}':\n{res.stderr[-4000:]}")
+        # fixed file names compiled from inside the folder: no temporary name ends up in the library
+        _compile(_units(source), flags, tmp, compiler, label)
         built = Path(tmp, "kernel.so")
         os.chmod(built, 0o700)
         fd = os.open(built, os.O_RDONLY | _O_CLOEXEC)
@@ -276,6 +324,7 @@ def _build(source: str, *, label: str, flags, directory: Path, key: str, compile
 def _library_fd(source: str, *, label: str, flags, directory: Path | None,
                 compiler: Compiler) -> tuple[int, str, Path]:
     d = ensure_private_dir(directory or cache_dir())
+    flags = default_flags(source, flags)
     key = cache_key(source, compiler, flags)
     found = _open_verified(d, key)
     if found is None:
@@ -283,7 +332,7 @@ def _library_fd(source: str, *, label: str, flags, directory: Path | None,
     return (*found, d / f"{key}.so")
 
 
-def load_library(source: str, loader, *, label: str, flags=DEFAULT_FLAGS, directory: Path | None = None,
+def load_library(source: str, loader, *, label: str, flags=None, directory: Path | None = None,
                  compiler: Compiler):
     """Compile C ``source`` (or reuse a verified cached build) and return ``loader(name)``.
 
@@ -295,7 +344,7 @@ def load_library(source: str, loader, *, label: str, flags=DEFAULT_FLAGS, direct
     return _loaded(fd, digest, path, loader)
 
 
-def load_library_or_none(source: str, loader, *, label: str, flags=DEFAULT_FLAGS, directory: Path | None = None,
+def load_library_or_none(source: str, loader, *, label: str, flags=None, directory: Path | None = None,
                          compiler: Compiler):
     """:func:`load_library`, or ``None`` (logged once) when the cache cannot be created or written.
 
@@ -312,14 +361,14 @@ def load_library_or_none(source: str, loader, *, label: str, flags=DEFAULT_FLAGS
         return None
 
 
-def lookup_library(source: str, *, flags=DEFAULT_FLAGS, directory: Path | None = None,
+def lookup_library(source: str, *, flags=None, directory: Path | None = None,
                    compiler: Compiler) -> Path | None:
     """The verified cached library of ``source``, or ``None`` when it is not built (compiles nothing)."""
     d = ensure_private_dir(directory or cache_dir())
-    return _verified_path(d, cache_key(source, compiler, flags))
+    return _verified_path(d, cache_key(source, compiler, default_flags(source, flags)))
 
 
-def build_library(source: str, *, label: str, flags=DEFAULT_FLAGS, directory: Path | None = None,
+def build_library(source: str, *, label: str, flags=None, directory: Path | None = None,
                   compiler: Compiler) -> Path:
     """Compile C ``source`` into the private cache (or reuse a verified build); return the library's path.
 
@@ -331,7 +380,7 @@ def build_library(source: str, *, label: str, flags=DEFAULT_FLAGS, directory: Pa
     return path
 
 
-def prebuild(jobs, *, flags=DEFAULT_FLAGS, directory: Path | None = None, compiler: Compiler | None = None,
+def prebuild(jobs, *, flags=None, directory: Path | None = None, compiler: Compiler | None = None,
              threads: int | None = None) -> None:
     """Compile the C sources ``jobs`` (``(source, label)`` pairs) that the cache lacks, in parallel.
 
@@ -345,7 +394,8 @@ def prebuild(jobs, *, flags=DEFAULT_FLAGS, directory: Path | None = None, compil
     if cc is None:
         return
     d = ensure_private_dir(directory or cache_dir())
-    todo = [(src, label) for src, label in jobs if _verified_path(d, cache_key(src, cc, flags)) is None]
+    todo = [(src, label) for src, label in jobs
+            if _verified_path(d, cache_key(src, cc, default_flags(src, flags))) is None]
     if len(todo) < 2:  # nothing to overlap: the callers build it as usual
         return
     from concurrent.futures import ThreadPoolExecutor
@@ -356,7 +406,7 @@ def prebuild(jobs, *, flags=DEFAULT_FLAGS, directory: Path | None = None, compil
             fut.result()
 
 
-def compiled(f: ca.Function, *, flags=DEFAULT_FLAGS, directory: Path | None = None,
+def compiled(f: ca.Function, *, flags=None, directory: Path | None = None,
              compiler: Compiler | None = None) -> ca.Function:
     """``f`` compiled to C and loaded from the private cache; ``f`` itself without a compiler."""
     cc = compiler or find_compiler()

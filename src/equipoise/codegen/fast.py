@@ -25,7 +25,7 @@ import functools
 import casadi as ca
 import numpy as np
 
-from equipoise.codegen.cache import DEFAULT_FLAGS, find_compiler, generate_source, load_library
+from equipoise.codegen.cache import find_compiler, generate_source, load_library
 from equipoise.codegen.fastmap import _dense
 from equipoise.dynamics import kernel as K
 from equipoise.dynamics.functions import function_name
@@ -53,7 +53,7 @@ class FastFunction:
     for several outputs) and returns it.
     """
 
-    def __init__(self, f: ca.Function, *, compile: bool | None = None, flags=DEFAULT_FLAGS):
+    def __init__(self, f: ca.Function, *, compile: bool | None = None, flags=None):
         if f.n_in() < 1 or f.n_out() < 1:
             raise ValueError(f"FastFunction needs a Function with inputs and outputs; got {f}")
         self.function = f
@@ -187,7 +187,7 @@ class Dynamics:
     Joint springs and dampers, gravity and external loads are the model's.
     """
 
-    def __init__(self, model, *, compile: bool | None = None, flags=DEFAULT_FLAGS):
+    def __init__(self, model, *, compile: bool | None = None, flags=None):
         self.model = getattr(model, "model", model)  # a System's assembled tree, or a Model
         self._compile, self._flags, self._sites = compile, flags, {}
 

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from equipoise.codegen.cache import DEFAULT_FLAGS, find_compiler, generate_source, load_library_or_none, log_fallback
+from equipoise.codegen.cache import find_compiler, generate_source, load_library_or_none, log_fallback
 
 _LOOP = r"""
 /* ---- equipoise: column-wise loop over the generated function ---- */
@@ -121,7 +121,7 @@ def map_source(f: ca.Function) -> tuple[ca.Function, str, str]:
     return hit[1], hit[2], f"{hit[1].name()}_map"
 
 
-def make_map(f: ca.Function, *, compile: bool | None = None, flags=DEFAULT_FLAGS) -> Map:
+def make_map(f: ca.Function, *, compile: bool | None = None, flags=None) -> Map:
     """A :class:`Map` over ``f``: a generated C loop when a compiler is present."""
     if f.n_in() < 1 or f.n_out() < 1:
         raise ValueError(f"make_map needs a Function with inputs and outputs; got {f}")

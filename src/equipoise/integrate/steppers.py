@@ -49,19 +49,32 @@ INLINE_MAX_INSTRUCTIONS = 2000
 
 
 def rk_step_function(ode: ca.Function, tableau: ButcherTableau = RK4, *, name: str = "step",
-                     inline: bool | None = None) -> ca.Function:
+                     inline: bool | None = None, outputs: ca.Function | None = None) -> ca.Function:
     """``step(x, u, h)``: one explicit RK step of ``ode(x, u)`` with ``u`` held.
 
     ``inline=None`` inlines the stages when ``ode`` is small (at most
     :data:`INLINE_MAX_INSTRUCTIONS` operations) and calls it once per stage
     otherwise; both give the same numbers.
+
+    ``outputs(x, u) -> y`` (an SX Function, one column) adds a second output,
+    ``y`` at the step's start: ``step(x, u, h) -> (x_next, y)``.  The first
+    stage and ``y`` are one Function with common subexpressions merged, so the
+    outputs cost only what the stage does not already compute (accelerations
+    and the bodies' motion come with the stage); ``x_next`` is bit for bit the
+    step without outputs.
     """
     if inline is None:
         inline = ode.n_instructions() <= INLINE_MAX_INSTRUCTIONS
     sym = ca.SX.sym if inline else ca.MX.sym
     x, u, h = sym("x", ode.size1_in(0)), sym("u", ode.size1_in(1)), sym("h")
-    xn = explicit_rk(lambda i, xi: ode(xi, u), x, h, tableau)
-    return ca.Function(name, [x, u, h], [xn], ["x", "u", "h"], ["x_next"])
+    if outputs is None:
+        xn = explicit_rk(lambda i, xi: ode(xi, u), x, h, tableau)
+        return ca.Function(name, [x, u, h], [xn], ["x", "u", "h"], ["x_next"])
+    xs, us = ca.SX.sym("x", ode.size1_in(0)), ca.SX.sym("u", ode.size1_in(1))
+    first = ca.Function(f"{name}_first", [xs, us], [ode(xs, us), ca.densify(ca.vec(outputs(xs, us)))], {"cse": True})
+    k0, y = first(x, u)
+    xn = explicit_rk(lambda i, xi: k0 if i == 0 else ode(xi, u), x, h, tableau)
+    return ca.Function(name, [x, u, h], [xn, y], ["x", "u", "h"], ["x_next", "y"], {"cse": True} if inline else {})
 
 
 class FixedStepper:

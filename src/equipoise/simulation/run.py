@@ -26,9 +26,8 @@ import casadi as ca
 import numpy as np
 
 from equipoise.system.assembly import System
-from equipoise.codegen.cache import prebuild
-from equipoise.codegen.fastmap import make_map, map_source
-from equipoise.codegen.fastrun import make_run, run_source
+from equipoise.codegen.fastmap import make_map
+from equipoise.codegen.fastrun import make_run
 from equipoise.system.monolithic import SystemFunctions
 from equipoise.integrate.steppers import NonFiniteStateError, rk_step_function
 from equipoise.integrate.tableau import TABLEAUX, ButcherTableau, resolve_tableau
@@ -70,14 +69,27 @@ def _columns(fns: SystemFunctions, name: str, *args, compile: bool | None = None
     return _compiled(fns, ("map", name, compile), lambda: make_map(getattr(fns, name), compile=compile))(*args)
 
 
+def _sample_outputs(fns: SystemFunctions) -> ca.Function:
+    """``y(xa, tau)``: the accelerations, the equipment's wrenches and ``T``, ``V`` at one sample."""
+    xa, tau = ca.SX.sym("xa", fns.system.nx + 2), ca.SX.sym("tau", fns.system.primary.nq)
+    x = xa[:fns.system.nx]
+    a, wrenches = fns.outputs(x, tau)
+    T, V, _ = fns.energy(x)
+    return ca.Function("sample_outputs", [xa, tau], [ca.vertcat(a, wrenches, T, V)])
+
+
 def _first_run(fns: SystemFunctions, aug: ca.Function, tab: ButcherTableau, compile: bool | None):
-    """The compiled run of ``tab``; the first time, its gcc and that of the two column loops a simulate
-    needs (energy, outputs) run at once, in parallel (a large model's builds take seconds each)."""
-    step = rk_step_function(aug, tab)
-    if compile is not False:
-        maps = [name for name in ("energy", "outputs") if ("map", name, compile) not in _COMPILED.get(fns, {})]
-        prebuild([run_source(step)] + [map_source(getattr(fns, name))[1:] for name in maps])
-    return make_run(step, compile=compile)
+    """The run of ``tab`` with every sample's output columns and energy as the step's second output: one
+    loop and one library, whose first stage and outputs share one forward dynamics pass."""
+    return make_run(rk_step_function(aug, tab, outputs=_sample_outputs(fns)), compile=compile)
+
+
+def _split_outputs(system: System, Y: np.ndarray):
+    """``(A, W, T, V)`` from the rows of :func:`_sample_outputs`."""
+    n, nw = system.nq, 6 * len(system.equipment)
+    return Y[:n], Y[n:n + nw], Y[n + nw], Y[n + nw + 1]
+
+
 def _augmented_law(fns: SystemFunctions, law: InputLaw) -> ca.Function:
     """``ode(xa, u)``: the augmented ODE with ``tau = law(q, v, u)`` (a state feedback for a controller)."""
     aug, f = _augmented(fns), law.function()
@@ -184,6 +196,7 @@ def simulate(system: System, x0, *, t_end: float, dt: float, method: str | Butch
     aug = _compiled(fns, "ode_aug", lambda: _augmented(fns))
     xa0 = np.concatenate([x0, [0.0, 0.0]])
     stats: dict = {"method": label}
+    sampled = None  # (A, W, T, V) when the run computed them with the states
     wall = _time.perf_counter()
     if tab is None and law.kind != "constant":
         try:
@@ -220,7 +233,10 @@ def simulate(system: System, x0, *, t_end: float, dt: float, method: str | Butch
                      compiled=run.compiled)
     else:
         run = _compiled(fns, ("run", tab, compile), lambda: _first_run(fns, aug, tab, compile))
-        XA = np.column_stack([xa0, run(xa0, tau_c, dt, t.size - 1, where=f"{tab.name} simulation")])
+        XA = np.empty((xa0.size, t.size), order="F")
+        XA[:, 0] = xa0
+        _, Y = run(xa0, tau_c, dt, t.size - 1, where=f"{tab.name} simulation", out=XA[:, 1:])
+        sampled = _split_outputs(system, Y)
         stats.update(solver="explicit-rk", tableau=tab.name, order=tab.order, step=dt, steps=t.size - 1,
                      compiled=run.compiled)
     stats["wall_time_s"] = _time.perf_counter() - wall
@@ -228,7 +244,10 @@ def simulate(system: System, x0, *, t_end: float, dt: float, method: str | Butch
         bad = int(np.argmax(~np.all(np.isfinite(XA), axis=0)))
         raise NonFiniteStateError(f"{label} simulation", float(t[bad]))
     X, W = XA[:-2], XA[-2:]
-    T, V, _ = (v.reshape(-1) for v in _columns(fns, "energy", X, compile=compile))
+    if sampled is None:
+        T, V, _ = (v.reshape(-1) for v in _columns(fns, "energy", X, compile=compile))
+    else:
+        T, V = sampled[2], sampled[3]
     E = T + V
     residual = E - E[0] + W[0] - W[1]
     scale = max(abs(E[0]), float(np.max(np.abs(T))), 1e-300)
@@ -248,7 +267,8 @@ def simulate(system: System, x0, *, t_end: float, dt: float, method: str | Butch
         meta["warnings"] = [warning]
     n = system.nq
     Tau = law.values(t, X[:m], X[n:n + m])
-    traj = trajectory_from_states(system, fns, t, X, Tau, meta=meta, compile=compile)
+    traj = trajectory_from_states(system, fns, t, X, Tau, meta=meta, compile=compile,
+                                  outputs=None if sampled is None else sampled[:2])
     if law.kind != "constant":
         add_torque_columns(traj, system, Tau)
     traj.status = status
