@@ -1,0 +1,141 @@
+"""Fixed-step runs with their output columns, build flags, and libraries built from two units.
+
+The references are independent of the new paths: the states-only run and the
+column loops over ``outputs``/``energy`` (the way simulate computed its columns
+before), and CasADi's VM.  Same expression graphs in double precision without
+contraction, so the comparisons are exact.
+"""
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from equipoise.cases import get_case
+from equipoise.codegen import cache as codegen
+from equipoise.codegen import fastrun, split
+from equipoise.codegen.fastmap import make_map
+from equipoise.integrate import rk_step_function
+from equipoise.model.builders import planar_chain
+from equipoise.simulation import run as simrun
+from equipoise.system.assembly import assemble
+from equipoise.system.monolithic import SystemFunctions
+
+needs_cc = pytest.mark.skipif(codegen.find_compiler() is None, reason="no C compiler on this machine")
+
+# the smallest chain whose RK4 step calls its ODE per stage (so that the step splits)
+N_SPLIT = 20
+
+
+@pytest.fixture
+def cache(tmp_path, monkeypatch):
+    d = tmp_path / "kernels"
+    monkeypatch.setenv("EQUIPOISE_CACHE_DIR", str(d))
+    return d
+
+
+def _chain(n):
+    system = assemble(planar_chain([1.0] * n, [1.0] * n, name=f"chain{n}"))
+    x0 = np.zeros(system.nx)
+    x0[0], x0[-1] = 0.3, 0.5
+    return system, x0
+
+
+def _old_columns(system, x0, compile_, n=200, dt=1e-3):
+    """The states-only run, then the column loops over ``outputs`` and ``energy``."""
+    fns = SystemFunctions(system)
+    run = fastrun.make_run(rk_step_function(simrun._augmented(fns)), compile=compile_)
+    xa0 = np.r_[x0, 0.0, 0.0]
+    X = np.column_stack([xa0, run(xa0, np.zeros(system.primary.nq), dt, n)])[:-2]
+    A, W = make_map(fns.outputs, compile=compile_)(X, np.zeros((system.primary.nq, n + 1)))
+    T, V, _ = make_map(fns.energy, compile=compile_)(X)
+    return X, A, W, T.reshape(-1), V.reshape(-1)
+
+
+@pytest.mark.parametrize("compile_", [None, False])
+@pytest.mark.parametrize("which", ["thesis", "split chain"])
+def test_simulate_columns_are_those_of_the_separate_loops(cache, which, compile_):
+    """simulate's columns and energy come from the step's second output: bit for bit what the states-only run
+    and the separate column loops give (the thesis model has equipment wrenches; the chain's step splits)."""
+    if compile_ is None and codegen.find_compiler() is None:
+        pytest.skip("no C compiler")
+    if which == "thesis":
+        c = get_case("two-link-smd", "intermediate")
+        system, x0 = c.system, c.x0
+    else:
+        system, x0 = _chain(N_SPLIT)
+    traj = simrun.simulate(system, x0, t_end=0.2, dt=1e-3, method="rk4", compile=compile_,
+                           functions=SystemFunctions(system))
+    X, A, W, T, V = _old_columns(system, x0, compile_)
+    ref = simrun.trajectory_from_states(system, SystemFunctions(system), traj.time, X,
+                                        np.zeros((system.primary.nq, X.shape[1])), outputs=(A, W))
+    assert set(traj.columns) >= set(ref.columns)
+    for name in ref.columns:
+        np.testing.assert_array_equal(traj.columns[name], ref.columns[name], err_msg=name)
+    E = T + V
+    assert traj.meta["energy"]["E0_J"] == E[0] and traj.meta["energy"]["E_end_J"] == E[-1]
+
+
+@needs_cc
+def test_run_with_outputs_equals_vm_and_ends_at_the_final_state(cache):
+    """``(X, Y)``: Y[:, k] is ``y`` at the k-th state (x0 first), also with per-step inputs and steps."""
+    x, u, h = ca.SX.sym("x", 2), ca.SX.sym("u"), ca.SX.sym("h")
+    ode = ca.Function("osc", [x, u], [ca.vertcat(x[1], -ca.sin(x[0]) + u)])
+    y = ca.Function("y", [x, u], [ca.vertcat(x[0] * x[1], ca.cos(x[0]) + u)])
+    step = rk_step_function(ode, outputs=y)
+    fast, slow = fastrun.make_run(step), fastrun.make_run(step, compile=False)
+    assert fast.compiled and fast.ny == 2
+    rng = np.random.default_rng(1)
+    n = 50
+    for U, H in [(0.3, 1e-2), (rng.normal(size=(1, n)), 1e-2 * (1 + rng.random(n)))]:
+        X, Y = fast([0.4, -0.1], U, H, n)
+        Xs, Ys = slow([0.4, -0.1], U, H, n)
+        np.testing.assert_array_equal(X, Xs)
+        np.testing.assert_array_equal(Y, Ys)
+        states = np.column_stack([[0.4, -0.1], X])
+        inputs = np.broadcast_to(np.asarray(U, float).reshape(1, -1), (1, n))
+        inputs = np.column_stack([inputs, inputs[:, -1]])  # the final sample uses the last step's input
+        expected = np.asarray(y.map(n + 1)(states, inputs), float)
+        np.testing.assert_array_equal(Y, expected)
+
+
+@needs_cc
+def test_split_library_is_the_one_unit_library_bit_for_bit(cache, monkeypatch):
+    """A long step's library from two units runs exactly as the same code compiled as one unit."""
+    system, x0 = _chain(N_SPLIT)
+    fns = SystemFunctions(system)
+    aug, outs = simrun._augmented(fns), simrun._sample_outputs(fns)
+    src, _ = fastrun.run_source(rk_step_function(aug, outputs=outs))
+    assert isinstance(src, tuple) and len(src) == 2, "the step did not split"
+    two = fastrun.make_run(rk_step_function(aug, outputs=outs))
+    monkeypatch.setattr(split, "SPLIT_MIN_INSTRUCTIONS", 10 ** 9)
+    step_one = rk_step_function(aug, outputs=outs)
+    assert isinstance(fastrun.run_source(step_one)[0], str)
+    one = fastrun.make_run(step_one)
+    xa0, tau = np.r_[x0, 0.0, 0.0], np.zeros(system.primary.nq)
+    for a, b in zip(two(xa0, tau, 1e-3, 100), one(xa0, tau, 1e-3, 100)):
+        np.testing.assert_array_equal(a, b)
+    assert len(list(cache.glob("*.so"))) == 2
+
+
+@needs_cc
+def test_two_unit_builds_are_reproducible_and_failures_name_the_kernel(tmp_path):
+    system, _ = _chain(N_SPLIT)
+    fns = SystemFunctions(system)
+    src, _ = fastrun.run_source(rk_step_function(simrun._augmented(fns), outputs=simrun._sample_outputs(fns)))
+    cc = codegen.find_compiler()
+    a = codegen.build_library(src, label="a", directory=tmp_path / "a", compiler=cc).read_bytes()
+    b = codegen.build_library(src, label="b", directory=tmp_path / "b", compiler=cc).read_bytes()
+    assert a == b
+    with pytest.raises(codegen.CompilationError, match="'broken'"):
+        codegen.build_library((src[0], src[1] + "\nthis is not C;\n"), label="broken", directory=tmp_path / "c",
+                              compiler=cc)
+    assert not list((tmp_path / "c").glob("*.so"))  # nothing half-built is left to load
+
+
+def test_default_flags_follow_the_longest_unit():
+    short, long_ = "x" * 100, "x" * (codegen.LARGE_SOURCE + 1)
+    assert codegen.default_flags(short) == codegen.DEFAULT_FLAGS
+    assert codegen.default_flags((short, long_)) == codegen.LARGE_FLAGS
+    assert codegen.default_flags(long_, ["-O3"]) == ("-O3",)  # named flags are used as given
+    cc = codegen.Compiler("/usr/bin/cc", "cc 1")
+    assert codegen.cache_key((short, short), cc, ["-O1"]) != codegen.cache_key(short + short, cc, ["-O1"])
