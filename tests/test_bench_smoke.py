@@ -70,13 +70,18 @@ def test_rollout_quick_table_and_agreement():
     pytest.importorskip("mujoco", reason="benchmark 2 compares with MuJoCo")
     t = rollout.run(quick=True)
     col = _well_formed(t)
-    assert len(t.rows) >= 3  # equipoise states, simulate, mujoco.rollout (+ mj_step C loop when it builds)
+    thesis = [r for r in t.rows if not r[0].startswith("chain")]
+    chains = [r for r in t.rows if r[0].startswith("chain")]
+    assert len(thesis) >= 3  # equipoise states, simulate, mujoco.rollout (+ mj_step C loop when it builds)
+    assert [r[0].split(":")[0] for r in chains] == ["chain N=2"] * 3 + ["chain N=8"] * 3
     for r in t.rows:
-        assert _positive(r[col["time [ms]"]])
+        assert _positive(r[col["time [ms]"]]) and _positive(r[col["wall [ms]"]])
+        # the same RK4 on the same ODE: round-off and MuJoCo's 1e-15 inertia floor (measured ~1e-15 for the
+        # thesis model, 4e-14 for the 8-link chain)
+        assert r[col["final |Δx|∞ vs MuJoCo"]] <= 1e-11
+    for r in thesis:
         # RK4 at dt = 1e-4 over 0.1 s: truncation error ~1e-12 against CVODES at 1e-12 (measured 3e-13)
         assert r[col["final |Δx|∞ vs reference"]] <= 1e-9
-        # the same RK4 on the same ODE: round-off and MuJoCo's 1e-15 inertia floor (measured ~1e-15)
-        assert r[col["final |Δx|∞ vs MuJoCo"]] <= 1e-11
 
 
 def test_bench_cli_writes_json(tmp_path):

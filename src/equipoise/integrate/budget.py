@@ -34,11 +34,18 @@ def _gib(x: float) -> str:
     return f"{x / 2**30:.3g} GiB"
 
 
+SMALL_REQUEST = 64 * 2**20
+
+
 def check_memory(needed_bytes: float, what: str, *, hint: str) -> None:
     """Raise :class:`TooLargeError` if ``needed_bytes`` exceeds the memory available now.
 
-    ``what`` says what would be allocated, ``hint`` how to make it smaller.
+    ``what`` says what would be allocated, ``hint`` how to make it smaller.  A request of at most
+    :data:`SMALL_REQUEST` bytes is not checked: reading ``/proc/meminfo`` would cost a short run more than
+    its steps, and the check exists for horizons that cannot fit at all.
     """
+    if needed_bytes <= SMALL_REQUEST:
+        return
     avail = available_memory()
     if needed_bytes > avail:
         raise TooLargeError(f"{what} needs about {_gib(needed_bytes)} of memory, more than the "
