@@ -164,3 +164,18 @@ def test_fastcall_quick_table():
     _well_formed(t)
     diff = t.columns.index("max rel. diff")
     assert len(t.rows) == 2 and all(r[diff] < 1e-12 for r in t.rows)
+
+
+def test_first_build_quick_table():
+    """The first-build benchmark in quick mode: a fresh process and cache per chain, a library built in each."""
+    pytest.importorskip("mujoco", reason="the first-build benchmark compares with MuJoCo")
+    from equipoise.bench import first_build
+    from equipoise.codegen.cache import find_compiler
+
+    t = first_build.run(quick=True)
+    col = _well_formed(t)
+    assert [r[0] for r in t.rows] == ["N=2", "N=8"]
+    for r in t.rows:
+        assert _positive(r[col["equipoise CPU [s]"]]) and _positive(r[col["MuJoCo wall [s]"]])
+        if find_compiler() is not None:
+            assert _positive(r[col["of it gcc [s]"]]) and _positive(r[col["library [kB]"]])

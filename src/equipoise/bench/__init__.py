@@ -18,6 +18,7 @@ BENCHMARKS = {
     "dynamics": "equipoise.bench.dynamics",
     "fastcall": "equipoise.bench.fastcall",
     "rollout": "equipoise.bench.rollout",
+    "first-build": "equipoise.bench.first_build",
     "cosim": "equipoise.bench.cosim",
     "batch": "equipoise.bench.batch",
     "prediction": "equipoise.bench.prediction",
@@ -30,6 +31,7 @@ BENCHMARKS = {
 PEERS = {
     "dynamics": [("pinocchio", "pin")],
     "rollout": [("mujoco", "mujoco")],
+    "first-build": [("mujoco", "mujoco")],
 }
 
 INSTALL_HINT = "pip install -e '.[bench]'"
