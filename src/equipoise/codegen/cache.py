@@ -70,10 +70,10 @@ _COMMON = ("-fPIC", "-shared", "-fno-math-errno", "-fno-semantic-interposition",
 # -O1, not -O2: on the generated straight-line code the two run at the same speed (N = 2..128 chains,
 # RK4 runs and output loops) and -O1 compiles in 0.6-0.8 of the time
 DEFAULT_FLAGS = ("-O1", *_COMMON)
-# Past this many characters of C (a 64-link chain's step), gcc's time goes into register allocation of
-# one long function and grows faster than the code, while the run is bound by the dependent arithmetic:
-# -Og builds a 128-link step in half the time of -O1 and runs it at the same speed (below this size
-# -Og runs 10-20% slower, and -O1 builds in under a second anyway)
+# Past this many characters of C in a unit (a 128-link chain's step: two units of 360 and 420 kB), gcc's
+# time goes into register allocation of one long function and grows faster than the code, while the run
+# is bound by the dependent arithmetic: -Og builds the 128-link step in half the time of -O1 and runs it
+# at the same speed (on an 8-link chain -Og runs 10-20% slower, and -O1 builds in half a second anyway)
 LARGE_SOURCE = 250_000
 LARGE_FLAGS = ("-Og", *_COMMON)
 
