@@ -23,7 +23,7 @@ from equipoise.system.monolithic import SystemFunctions
 needs_cc = pytest.mark.skipif(codegen.find_compiler() is None, reason="no C compiler on this machine")
 
 # the smallest chain whose RK4 step calls its ODE per stage (so that the step splits)
-N_SPLIT = 20
+N_SPLIT = 28
 
 
 @pytest.fixture
@@ -77,13 +77,15 @@ def test_simulate_columns_are_those_of_the_separate_loops(cache, which, compile_
 
 @needs_cc
 def test_run_with_outputs_equals_vm_and_ends_at_the_final_state(cache):
-    """``(X, Y)``: Y[:, k] is ``y`` at the k-th state (x0 first), also with per-step inputs and steps."""
+    """``(X, Y)``: Y[:, k] is ``y`` at the k-th state (x0 first), given the derivative there, also with
+    per-step inputs and steps."""
     x, u, h = ca.SX.sym("x", 2), ca.SX.sym("u"), ca.SX.sym("h")
     ode = ca.Function("osc", [x, u], [ca.vertcat(x[1], -ca.sin(x[0]) + u)])
-    y = ca.Function("y", [x, u], [ca.vertcat(x[0] * x[1], ca.cos(x[0]) + u)])
+    xdot = ca.SX.sym("xdot", 2)
+    y = ca.Function("y", [x, u, xdot], [ca.vertcat(x[0] * x[1], ca.cos(x[0]) + u, xdot[1])])
     step = rk_step_function(ode, outputs=y)
     fast, slow = fastrun.make_run(step), fastrun.make_run(step, compile=False)
-    assert fast.compiled and fast.ny == 2
+    assert fast.compiled and fast.ny == 3
     rng = np.random.default_rng(1)
     n = 50
     for U, H in [(0.3, 1e-2), (rng.normal(size=(1, n)), 1e-2 * (1 + rng.random(n)))]:
@@ -94,7 +96,7 @@ def test_run_with_outputs_equals_vm_and_ends_at_the_final_state(cache):
         states = np.column_stack([[0.4, -0.1], X])
         inputs = np.broadcast_to(np.asarray(U, float).reshape(1, -1), (1, n))
         inputs = np.column_stack([inputs, inputs[:, -1]])  # the final sample uses the last step's input
-        expected = np.asarray(y.map(n + 1)(states, inputs), float)
+        expected = np.asarray(y.map(n + 1)(states, inputs, ode.map(n + 1)(states, inputs)), float)
         np.testing.assert_array_equal(Y, expected)
 
 
@@ -103,7 +105,7 @@ def test_split_library_is_the_one_unit_library_bit_for_bit(cache, monkeypatch):
     """A long step's library from two units runs exactly as the same code compiled as one unit."""
     system, x0 = _chain(N_SPLIT)
     fns = SystemFunctions(system)
-    aug, outs = simrun._augmented(fns), simrun._sample_outputs(fns)
+    aug, outs = simrun._augmented(fns), simrun._sample_outputs(fns, inline=False)
     src, _ = fastrun.run_source(rk_step_function(aug, outputs=outs))
     assert isinstance(src, tuple) and len(src) == 2, "the step did not split"
     two = fastrun.make_run(rk_step_function(aug, outputs=outs))
@@ -121,7 +123,8 @@ def test_split_library_is_the_one_unit_library_bit_for_bit(cache, monkeypatch):
 def test_two_unit_builds_are_reproducible_and_failures_name_the_kernel(tmp_path):
     system, _ = _chain(N_SPLIT)
     fns = SystemFunctions(system)
-    src, _ = fastrun.run_source(rk_step_function(simrun._augmented(fns), outputs=simrun._sample_outputs(fns)))
+    outs = simrun._sample_outputs(fns, inline=False)
+    src, _ = fastrun.run_source(rk_step_function(simrun._augmented(fns), outputs=outs))
     cc = codegen.find_compiler()
     a = codegen.build_library(src, label="a", directory=tmp_path / "a", compiler=cc).read_bytes()
     b = codegen.build_library(src, label="b", directory=tmp_path / "b", compiler=cc).read_bytes()
@@ -139,3 +142,28 @@ def test_default_flags_follow_the_longest_unit():
     assert codegen.default_flags(long_, ["-O3"]) == ("-O3",)  # named flags are used as given
     cc = codegen.Compiler("/usr/bin/cc", "cc 1")
     assert codegen.cache_key((short, short), cc, ["-O1"]) != codegen.cache_key(short + short, cc, ["-O1"])
+
+
+@pytest.mark.parametrize("compile_", [None, False])
+def test_called_ode_outputs_take_the_stage_accelerations_and_match_the_wrench_loop(cache, compile_):
+    """A step that calls its ODE (forced here on the thesis model, which has equipment) reads the accelerations
+    from the first stage and walks the tree once more for the wrenches: the same columns as the separate
+    ``outputs`` loop, accelerations and energy exactly, wrenches to round-off (another pass order)."""
+    if compile_ is None and codegen.find_compiler() is None:
+        pytest.skip("no C compiler")
+    c = get_case("two-link-smd", "intermediate")
+    system, x0 = c.system, c.x0
+    fns = SystemFunctions(system)
+    aug = simrun._augmented(fns)
+    step = rk_step_function(aug, inline=False, outputs=simrun._sample_outputs(fns, inline=False))
+    xa0, tau = np.r_[x0, 0.0, 0.0], np.zeros(system.primary.nq)
+    XS, Y = fastrun.make_run(step, compile=compile_)(xa0, tau, 1e-3, 200)
+    X = np.column_stack([xa0, XS])[:-2]
+    A, W, T, V = simrun._split_outputs(system, Y)
+    A_ref, W_ref = make_map(fns.outputs, compile=compile_)(X, np.zeros((system.primary.nq, X.shape[1])))
+    T_ref, V_ref, _ = make_map(fns.energy, compile=compile_)(X)
+    np.testing.assert_array_equal(A, A_ref)
+    np.testing.assert_array_equal(T, T_ref.reshape(-1))
+    np.testing.assert_array_equal(V, V_ref.reshape(-1))
+    assert W.shape == W_ref.shape == (6, 201)
+    np.testing.assert_allclose(W, W_ref, rtol=0, atol=1e-12 * np.max(np.abs(W_ref)))

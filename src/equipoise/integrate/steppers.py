@@ -56,12 +56,13 @@ def rk_step_function(ode: ca.Function, tableau: ButcherTableau = RK4, *, name: s
     :data:`INLINE_MAX_INSTRUCTIONS` operations) and calls it once per stage
     otherwise; both give the same numbers.
 
-    ``outputs(x, u) -> y`` (an SX Function, one column) adds a second output,
-    ``y`` at the step's start: ``step(x, u, h) -> (x_next, y)``.  The first
-    stage and ``y`` are one Function with common subexpressions merged, so the
-    outputs cost only what the stage does not already compute (accelerations
-    and the bodies' motion come with the stage); ``x_next`` is bit for bit the
-    step without outputs.
+    ``outputs(x, u, xdot) -> y`` (an SX Function, one column) adds a second
+    output, ``y`` at the step's start, given the first stage's derivative
+    ``xdot = ode(x, u)``: ``step(x, u, h) -> (x_next, y)``.  An inlined step
+    merges the common subexpressions of the first stage and ``y`` (``outputs``
+    may then recompute what the stage computes, at no cost); a step that calls
+    ``ode`` passes it ``xdot`` and calls ``outputs`` once.  ``x_next`` is bit
+    for bit the step without outputs.
     """
     if inline is None:
         inline = ode.n_instructions() <= INLINE_MAX_INSTRUCTIONS
@@ -70,9 +71,8 @@ def rk_step_function(ode: ca.Function, tableau: ButcherTableau = RK4, *, name: s
     if outputs is None:
         xn = explicit_rk(lambda i, xi: ode(xi, u), x, h, tableau)
         return ca.Function(name, [x, u, h], [xn], ["x", "u", "h"], ["x_next"])
-    xs, us = ca.SX.sym("x", ode.size1_in(0)), ca.SX.sym("u", ode.size1_in(1))
-    first = ca.Function(f"{name}_first", [xs, us], [ode(xs, us), ca.densify(ca.vec(outputs(xs, us)))], {"cse": True})
-    k0, y = first(x, u)
+    k0 = ode(x, u)
+    y = ca.densify(ca.vec(outputs(x, u, k0)))
     xn = explicit_rk(lambda i, xi: k0 if i == 0 else ode(xi, u), x, h, tableau)
     return ca.Function(name, [x, u, h], [xn, y], ["x", "u", "h"], ["x_next", "y"], {"cse": True} if inline else {})
 

@@ -29,7 +29,7 @@ from equipoise.system.assembly import System
 from equipoise.codegen.fastmap import make_map
 from equipoise.codegen.fastrun import make_run
 from equipoise.system.monolithic import SystemFunctions
-from equipoise.integrate.steppers import NonFiniteStateError, rk_step_function
+from equipoise.integrate.steppers import INLINE_MAX_INSTRUCTIONS, NonFiniteStateError, rk_step_function
 from equipoise.integrate.tableau import TABLEAUX, ButcherTableau, resolve_tableau
 from equipoise.system.inputs import InputLaw, check_input, check_monolithic, check_state
 from equipoise.integrate.budget import check_memory
@@ -69,19 +69,33 @@ def _columns(fns: SystemFunctions, name: str, *args, compile: bool | None = None
     return _compiled(fns, ("map", name, compile), lambda: make_map(getattr(fns, name), compile=compile))(*args)
 
 
-def _sample_outputs(fns: SystemFunctions) -> ca.Function:
-    """``y(xa, tau)``: the accelerations, the equipment's wrenches and ``T``, ``V`` at one sample."""
-    xa, tau = ca.SX.sym("xa", fns.system.nx + 2), ca.SX.sym("tau", fns.system.primary.nq)
+def _sample_outputs(fns: SystemFunctions, *, inline: bool) -> ca.Function:
+    """``y(xa, tau, xadot)``: the accelerations, the equipment's wrenches and ``T``, ``V`` at one sample.
+
+    For a step that inlines its stages (``inline``), ``y`` recomputes the forward dynamics and the step's
+    common subexpressions merge them with its first stage.  For a step that calls the ODE, ``y`` takes the
+    accelerations from the first stage's ``xadot`` and adds only the kinematics (a small second function,
+    not a second copy of the ABA for gcc to compile).
+    """
+    n = fns.system.nx // 2
+    xa, tau, xadot = (ca.SX.sym("xa", fns.system.nx + 2), ca.SX.sym("tau", fns.system.primary.nq),
+                      ca.SX.sym("xadot", fns.system.nx + 2))
     x = xa[:fns.system.nx]
-    a, wrenches = fns.outputs(x, tau)
+    if inline:
+        a, wrenches = fns.outputs(x, tau)
+    else:
+        a = xadot[n:2 * n]
+        wrenches = fns.wrench_expr(x, a)
     T, V, _ = fns.energy(x)
-    return ca.Function("sample_outputs", [xa, tau], [ca.vertcat(a, wrenches, T, V)])
+    return ca.Function("sample_outputs", [xa, tau, xadot], [ca.vertcat(a, wrenches, T, V)], {"cse": True})
 
 
 def _first_run(fns: SystemFunctions, aug: ca.Function, tab: ButcherTableau, compile: bool | None):
     """The run of ``tab`` with every sample's output columns and energy as the step's second output: one
-    loop and one library, whose first stage and outputs share one forward dynamics pass."""
-    return make_run(rk_step_function(aug, tab, outputs=_sample_outputs(fns)), compile=compile)
+    loop and one library, the forward dynamics at each sample computed once (by the first stage)."""
+    inline = aug.n_instructions() <= INLINE_MAX_INSTRUCTIONS
+    step = rk_step_function(aug, tab, inline=inline, outputs=_sample_outputs(fns, inline=inline))
+    return make_run(step, compile=compile)
 
 
 def _split_outputs(system: System, Y: np.ndarray):
