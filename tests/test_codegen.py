@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from equipoise.codegen import cache as codegen
+from equipoise.codegen import compiler
 from equipoise.cases import get_case
 from equipoise.integrate import rk_step_function
 from equipoise.system.monolithic import SystemFunctions
@@ -46,14 +47,14 @@ def test_compiled_equals_vm_on_random_inputs(cache):
 @needs_cc
 def test_cache_reused_and_invalidated(cache, monkeypatch):
     calls = []
-    real = codegen.subprocess.run
+    real = compiler.subprocess.run
 
     def spy(cmd, *a, **k):
         if "--version" not in cmd:
             calls.append(cmd)
         return real(cmd, *a, **k)
 
-    monkeypatch.setattr(codegen.subprocess, "run", spy)
+    monkeypatch.setattr(compiler.subprocess, "run", spy)
     codegen.compiled(_step())
     assert len(calls) == 1
     codegen.compiled(_step())  # the same model, rebuilt from scratch: nothing compiled

@@ -12,7 +12,7 @@ import pytest
 
 from equipoise.cases import get_case
 from equipoise.codegen import cache as codegen
-from equipoise.codegen import fastrun, split
+from equipoise.codegen import compiler, fastrun, split
 from equipoise.codegen.fastmap import make_map
 from equipoise.integrate import rk_step_function
 from equipoise.model.builders import planar_chain
@@ -136,10 +136,10 @@ def test_two_unit_builds_are_reproducible_and_failures_name_the_kernel(tmp_path)
 
 
 def test_default_flags_follow_the_longest_unit():
-    short, long_ = "x" * 100, "x" * (codegen.LARGE_SOURCE + 1)
-    assert codegen.default_flags(short) == codegen.DEFAULT_FLAGS
-    assert codegen.default_flags((short, long_)) == codegen.LARGE_FLAGS
-    assert codegen.default_flags(long_, ["-O3"]) == ("-O3",)  # named flags are used as given
+    short, long_ = "x" * 100, "x" * (compiler.LARGE_SOURCE + 1)
+    assert compiler.default_flags(short) == compiler.DEFAULT_FLAGS
+    assert compiler.default_flags((short, long_)) == compiler.LARGE_FLAGS
+    assert compiler.default_flags(long_, ["-O3"]) == ("-O3",)  # named flags are used as given
     cc = codegen.Compiler("/usr/bin/cc", "cc 1")
     assert codegen.cache_key((short, short), cc, ["-O1"]) != codegen.cache_key(short + short, cc, ["-O1"])
 
