@@ -167,3 +167,104 @@ def test_called_ode_outputs_take_the_stage_accelerations_and_match_the_wrench_lo
     np.testing.assert_array_equal(V, V_ref.reshape(-1))
     assert W.shape == W_ref.shape == (6, 201)
     np.testing.assert_allclose(W, W_ref, rtol=0, atol=1e-12 * np.max(np.abs(W_ref)))
+
+
+# --- a library built in the background while the run goes on in the VM ----------------------------------
+def _osc_step():
+    x, u, h = ca.SX.sym("x", 2), ca.SX.sym("u"), ca.SX.sym("h")
+    ode = ca.Function("bg_osc", [x, u], [ca.vertcat(x[1], -ca.sin(x[0]) + u)])
+    xdot = ca.SX.sym("xdot", 2)
+    return rk_step_function(ode, outputs=ca.Function("y", [x, u, xdot], [ca.vertcat(ca.cos(x[0]), xdot[1])]))
+
+
+@pytest.fixture
+def held_build(monkeypatch):
+    """Builds finish compiling, then wait for ``release`` before the library is renamed into place."""
+    import threading
+
+    release, compiled = threading.Event(), threading.Event()
+    real = compiler.compile_units
+
+    def held(*a, **k):
+        real(*a, **k)
+        compiled.set()
+        assert release.wait(60)
+
+    monkeypatch.setattr(codegen, "compile_units", held)
+    monkeypatch.setattr(fastrun, "BACKGROUND_MIN_SOURCE", 0)  # the small test steps build in the background too
+    yield release, compiled
+    release.set()
+
+
+@needs_cc
+def test_background_build_runs_in_the_vm_first_and_never_loads_a_partial_library(cache, held_build):
+    release, compiled = held_build
+    step = _osc_step()
+    src, _ = fastrun.run_source(step)
+    run = fastrun.make_run(step, background=True)
+    assert compiled.wait(60)  # the library exists, complete, in the build folder, not yet under its name
+    assert codegen.lookup_library(src, compiler=codegen.find_compiler()) is None
+    assert not list(cache.glob("*.so"))
+    X1, Y1 = run([0.4, -0.1], 0.3, 1e-2, 100)
+    assert run.last_vm_steps == 100
+    release.set()
+    run._lib.wait()
+    X2, Y2 = run([0.4, -0.1], 0.3, 1e-2, 100)
+    assert run.last_vm_steps == 0 and run._loop() is not None
+    np.testing.assert_array_equal(X1, X2)
+    np.testing.assert_array_equal(Y1, Y2)
+    assert codegen.lookup_library(src, compiler=codegen.find_compiler()) is not None
+
+
+@needs_cc
+def test_run_switches_from_the_vm_to_the_library_mid_run_with_the_same_numbers(cache, monkeypatch):
+    from equipoise.codegen.background import BackgroundLibrary
+
+    monkeypatch.setattr(fastrun, "BACKGROUND_MIN_SOURCE", 0)
+    step = _osc_step()
+    reference = fastrun.make_run(step, compile=False)
+    run = fastrun.make_run(step, background=True)
+    assert isinstance(run._lib, BackgroundLibrary)
+    run._lib.wait()
+    real_get, calls = BackgroundLibrary.get, []
+
+    def late(self):  # not there for the first two chunks (16 and 32 steps)
+        calls.append(1)
+        return None if len(calls) <= 2 else real_get(self)
+
+    monkeypatch.setattr(BackgroundLibrary, "get", late)
+    U = np.sin(np.arange(300) * 0.05)[None, :]
+    H = 1e-2 * (1 + 0.1 * np.cos(np.arange(300)))
+    X, Y = run([0.4, -0.1], U, H, 300)
+    assert run.last_vm_steps == 48
+    Xr, Yr = reference([0.4, -0.1], U, H, 300)
+    np.testing.assert_array_equal(X, Xr)
+    np.testing.assert_array_equal(Y, Yr)
+
+
+@needs_cc
+def test_background_compile_failure_is_raised_by_the_run(cache, monkeypatch):
+    def broken(units, flags, tmp, cc, label):
+        raise codegen.CompilationError(f"gcc failed on generated code for '{label}'")
+
+    monkeypatch.setattr(codegen, "compile_units", broken)
+    monkeypatch.setattr(fastrun, "BACKGROUND_MIN_SOURCE", 0)
+    run = fastrun.make_run(_osc_step(), background=True)
+    run._lib._thread.join()
+    with pytest.raises(codegen.CompilationError, match="failed on generated code"):
+        run([0.4, -0.1], 0.3, 1e-2, 10)
+
+
+@needs_cc
+def test_first_simulate_with_an_empty_cache_reports_its_vm_steps(cache, held_build):
+    release, _ = held_build
+    system, x0 = _chain(3)
+    traj = simrun.simulate(system, x0, t_end=0.05, dt=1e-3, method="rk4", functions=SystemFunctions(system))
+    assert traj.meta["solver"]["compiled"] is False and traj.meta["solver"]["vm_steps"] == 50
+    release.set()
+
+
+@needs_cc
+def test_a_short_build_is_not_put_in_the_background(cache):
+    run = fastrun.make_run(_osc_step(), background=True)
+    assert run._loop() is not None  # built at once: a small step is no wait worth hiding

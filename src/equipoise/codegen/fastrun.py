@@ -15,12 +15,14 @@ Without a compiler, :func:`make_run` returns the same run through CasADi's
 from __future__ import annotations
 
 import ctypes
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
 
-from equipoise.codegen.cache import find_compiler, generate_source, load_library_or_none, log_fallback
+from equipoise.codegen.background import BackgroundLibrary
+from equipoise.codegen.cache import (find_compiler, generate_source, load_library_or_none, log_fallback,
+                                     lookup_library)
 from equipoise.codegen.split import split_source
 from equipoise.integrate.steppers import NonFiniteStateError
 
@@ -83,11 +85,17 @@ class Run:
     (ny × (n + 1)) holds ``y`` at ``x0`` and at every state after it, the last
     one with the last step's input.  A run and its output columns are then
     one loop, sharing what the step's first stage computes.
+
+    While its library is still being built (``make_run(..., background=True)``)
+    a run goes on in the VM, in chunks that double, and takes the compiled loop
+    for the rest as soon as it is there: the same numbers either way.
+    ``last_vm_steps`` says how many steps the last call ran in the VM.
     """
 
     step: ca.Function
     compiled: bool
     _lib: object = None
+    _state: dict = field(default_factory=dict)
 
     @property
     def nx(self) -> int:
@@ -101,6 +109,17 @@ class Run:
     def ny(self) -> int:
         """Outputs per sample (0 for a step without them)."""
         return self.step.size1_out(1) if self.step.n_out() == 2 else 0
+
+    @property
+    def last_vm_steps(self) -> int:
+        return self._state.get("vm_steps", 0)
+
+    def _loop(self):
+        """The generated loop's entry point, or ``None`` (VM only, or the library not built yet)."""
+        if not self.compiled:
+            return None
+        lib = self._lib.get() if isinstance(self._lib, BackgroundLibrary) else self._lib
+        return None if lib is None else _entry(lib)
 
     def __call__(self, x0, u, h, n: int, *, where: str = "fixed-step run", t0: float = 0.0,
                  out: np.ndarray | None = None):
@@ -120,40 +139,67 @@ class Run:
         if H.size not in (1, n):
             raise ValueError(f"{where}: h must be one step or {n}, got {H.size}")
         h_steps = H.size == n and n > 1
-
-        def time_after(k: int) -> float:
-            return float(t0 + (np.sum(H[:k + 1]) if h_steps else H[0] * (k + 1)))
-
-        ny = self.ny
-        if not self.compiled:
-            res = self.step.mapaccum(n)(x0, U, H[None, :] if h_steps else H[0])
-            X = np.asarray(res[0] if ny else res, float).reshape(self.nx, n)
-            bad = ~np.all(np.isfinite(X), axis=0)
-            if bad.any():
-                raise NonFiniteStateError(where, time_after(int(np.argmax(bad))))
-            if out is not None:
-                out[...] = X
-                X = out
-            if not ny:
-                return X
-            y_end = self.step(X[:, -1], U[:, -1] if per_step else U, H[-1])[1]
-            return X, np.column_stack([np.asarray(res[1], float).reshape(ny, n), np.asarray(y_end, float)])
         if out is None:
             X = np.empty((self.nx, n), order="F")
         elif out.shape != (self.nx, n) or out.dtype != np.float64 or not out.flags.f_contiguous:
             raise ValueError(f"{where}: out must be a Fortran-ordered float array of shape {(self.nx, n)}")
         else:
             X = out
-        ptr = ctypes.POINTER(ctypes.c_double)
+        ny = self.ny
         Y = np.empty((ny, n + 1), order="F") if ny else None
-        done = self._lib.equipoise_run(x0.ctypes.data_as(ptr), U.ctypes.data_as(ptr), self.nu if per_step else 0,
-                                       H.ctypes.data_as(ptr), 1 if h_steps else 0, n, X.ctypes.data_as(ptr),
-                                       Y.ctypes.data_as(ptr) if ny else None)
-        if done < 0:
-            raise RuntimeError(f"{where}: generated step failed (code {done})")
-        if done < n:
-            raise NonFiniteStateError(where, time_after(int(done)))
+
+        def time_after(k: int) -> float:
+            return float(t0 + (np.sum(H[:k + 1]) if h_steps else H[0] * (k + 1)))
+
+        def seg(k: int, m: int):
+            """Inputs, step lengths, states and outputs of steps ``k .. k + m - 1``."""
+            return (U[:, k:k + m] if per_step else U, H[k:k + m] if h_steps else H, X[:, k:k + m],
+                    Y[:, k:] if ny else None)
+
+        k, x, chunk = 0, x0, 16
+        self._state["vm_steps"] = 0
+        while k < n:
+            loop = self._loop()
+            m = n - k if loop is not None or not isinstance(self._lib, BackgroundLibrary) else min(chunk, n - k)
+            Us, Hs, Xs, Ys = seg(k, m)
+            if loop is not None:
+                done = loop(x, Us, self.nu if per_step else 0, Hs, 1 if h_steps else 0, m, Xs, Ys)
+                if done < 0:
+                    raise RuntimeError(f"{where}: generated step failed (code {done})")
+                if done < m:
+                    raise NonFiniteStateError(where, time_after(k + int(done)))
+                return (X, Y) if ny else X
+            res = self.step.mapaccum(m)(x, Us, Hs[None, :] if h_steps else Hs[0])
+            Xs[...] = np.asarray(res[0] if ny else res, float).reshape(self.nx, m)
+            bad = ~np.all(np.isfinite(Xs), axis=0)
+            if bad.any():
+                raise NonFiniteStateError(where, time_after(k + int(np.argmax(bad))))
+            if ny:
+                Ys[:, :m] = np.asarray(res[1], float).reshape(ny, m)
+            self._state["vm_steps"] += m
+            k, x, chunk = k + m, np.ascontiguousarray(Xs[:, -1]), 2 * chunk
+        if ny:  # the outputs at the final state, with the last step's input
+            Y[:, n] = np.asarray(self.step(x, U[:, -1] if per_step else U, H[-1])[1], float).reshape(ny)
+        self._loop()  # a build that failed meanwhile is reported by this call, as it would have been before it
         return (X, Y) if ny else X
+
+
+_PTR = ctypes.POINTER(ctypes.c_double)
+# Below this much C (an 8-link chain's step: 74 kB, 0.4 s of gcc) a build is no wait worth hiding
+BACKGROUND_MIN_SOURCE = 100_000
+
+
+def _entry(lib):
+    """``loop(x0, U, u_stride, H, h_stride, n, X, Y) -> steps done``: the C loop of ``lib`` on arrays."""
+    fn = lib.equipoise_run
+    if fn.restype is not ctypes.c_longlong:
+        fn.argtypes = [_PTR, _PTR, ctypes.c_longlong, _PTR, ctypes.c_longlong, ctypes.c_longlong, _PTR, _PTR]
+        fn.restype = ctypes.c_longlong
+
+    def loop(x0, U, u_stride, H, h_stride, n, X, Y):
+        return fn(x0.ctypes.data_as(_PTR), U.ctypes.data_as(_PTR), u_stride, H.ctypes.data_as(_PTR), h_stride, n,
+                  X.ctypes.data_as(_PTR), Y.ctypes.data_as(_PTR) if Y is not None else None)
+    return loop
 
 
 # generated sources by step Function (kept with it, bounded): prebuild() and make_run() share one generation
@@ -174,10 +220,17 @@ def run_source(step: ca.Function) -> tuple[str | tuple[str, str], str]:
     return hit[1], f"{step.name()}_loop"
 
 
-def make_run(step: ca.Function, *, compile: bool | None = None, flags=None) -> Run:
-    """A :class:`Run` over ``step(x, u, h)``: a generated C loop when a compiler is present."""
+def make_run(step: ca.Function, *, compile: bool | None = None, flags=None, background: bool = False) -> Run:
+    """A :class:`Run` over ``step(x, u, h)``: a generated C loop when a compiler is present.
+
+    ``background=True``: a library that is not in the cache yet and takes seconds to build (at least
+    :data:`BACKGROUND_MIN_SOURCE` characters of C) is built in a thread, and the run goes on in the VM
+    until it is there (:class:`~equipoise.codegen.background.BackgroundLibrary`); a shorter one is built
+    at once, as without it.
+    """
     if step.n_in() != 3 or step.n_out() not in (1, 2) or step.size1_in(2) != 1 or \
-            step.size_out(0) != (step.size1_in(0), 1) or (step.n_out() == 2 and not (step.size2_out(1) == 1 and step.sparsity_out(1).is_dense())):
+            step.size_out(0) != (step.size1_in(0), 1) or \
+            (step.n_out() == 2 and not (step.size2_out(1) == 1 and step.sparsity_out(1).is_dense())):
         raise ValueError(f"step must be (x, u, h) -> x_next or (x_next, y), y a dense column; got {step}")
     cc = find_compiler() if compile is not False else None
     if cc is None:
@@ -185,11 +238,19 @@ def make_run(step: ca.Function, *, compile: bool | None = None, flags=None) -> R
             log_fallback()
         return Run(step, False)
     src, label = run_source(step)
+    long_build = sum(map(len, (src,) if isinstance(src, str) else src)) >= BACKGROUND_MIN_SOURCE
+    if background and long_build and lookup_library_or_none(src, flags=flags, compiler=cc) is None:
+        return Run(step, True, BackgroundLibrary(src, label=label, flags=flags, compiler=cc, loader=ctypes.CDLL))
     lib = load_library_or_none(src, ctypes.CDLL, label=label, flags=flags, compiler=cc)
     if lib is None:
         return Run(step, False)
-    fn = lib.equipoise_run
-    ptr = ctypes.POINTER(ctypes.c_double)
-    fn.argtypes = [ptr, ptr, ctypes.c_longlong, ptr, ctypes.c_longlong, ctypes.c_longlong, ptr, ptr]
-    fn.restype = ctypes.c_longlong
     return Run(step, True, lib)
+
+
+def lookup_library_or_none(source, *, flags, compiler):
+    """The verified cached library of ``source`` or ``None``, also when the cache cannot be read (then the
+    build says why)."""
+    try:
+        return lookup_library(source, flags=flags, compiler=compiler)
+    except OSError:
+        return None

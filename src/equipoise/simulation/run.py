@@ -95,7 +95,9 @@ def _first_run(fns: SystemFunctions, aug: ca.Function, tab: ButcherTableau, comp
     loop and one library, the forward dynamics at each sample computed once (by the first stage)."""
     inline = aug.n_instructions() <= INLINE_MAX_INSTRUCTIONS
     step = rk_step_function(aug, tab, inline=inline, outputs=_sample_outputs(fns, inline=inline))
-    return make_run(step, compile=compile)
+    # by default a library not in the cache yet is built in the background: the first run starts at once
+    # in the VM (the same numbers) and takes the compiled loop when it is there; compile=True waits for it
+    return make_run(step, compile=compile, background=compile is None)
 
 
 def _split_outputs(system: System, Y: np.ndarray):
@@ -179,7 +181,11 @@ def simulate(system: System, x0, *, t_end: float, dt: float, method: str | Butch
     Fixed-step runs are one generated C loop over the compiled step
     (:mod:`equipoise.codegen.fastrun`) when a C compiler is present (``compile=None``,
     the default), CasADi's ``mapaccum`` in the VM otherwise or with
-    ``compile=False``; both give identical numbers.  The output columns
+    ``compile=False``; both give identical numbers.  With a constant input and
+    the default ``compile=None``, a step not yet in the kernel cache is compiled
+    in the background while the run starts in the VM, which hands over to the
+    compiled loop once it is built (``meta["solver"]["vm_steps"]`` counts the
+    steps run before); ``compile=True`` waits for the compiler instead.  The output columns
     (accelerations, wrenches) and the energy are evaluated over the whole grid
     by one generated C loop each (:mod:`equipoise.codegen.fastmap`).  Compiled runs
     and loops are kept per ``functions`` object, by default
@@ -252,7 +258,9 @@ def simulate(system: System, x0, *, t_end: float, dt: float, method: str | Butch
         _, Y = run(xa0, tau_c, dt, t.size - 1, where=f"{tab.name} simulation", out=XA[:, 1:])
         sampled = _split_outputs(system, Y)
         stats.update(solver="explicit-rk", tableau=tab.name, order=tab.order, step=dt, steps=t.size - 1,
-                     compiled=run.compiled)
+                     compiled=run.compiled and not run.last_vm_steps)
+        if run.compiled and run.last_vm_steps:
+            stats["vm_steps"] = run.last_vm_steps  # run in the VM while the library was being built
     stats["wall_time_s"] = _time.perf_counter() - wall
     if not np.all(np.isfinite(XA)):
         bad = int(np.argmax(~np.all(np.isfinite(XA), axis=0)))
