@@ -176,6 +176,7 @@ def test_first_build_quick_table():
     col = _well_formed(t)
     assert [r[0] for r in t.rows] == ["N=2", "N=8"]
     for r in t.rows:
-        assert _positive(r[col["equipoise CPU [s]"]]) and _positive(r[col["MuJoCo wall [s]"]])
+        assert _positive(r[col["first result CPU [s]"]]) and _positive(r[col["MuJoCo wall [s]"]])
+        assert r[col["built CPU [s]"]] >= r[col["first result CPU [s]"]]
         if find_compiler() is not None:
             assert _positive(r[col["of it gcc [s]"]]) and _positive(r[col["library [kB]"]])

@@ -2,8 +2,9 @@
 
 What a user waits for before the first result on a new model: equipoise
 builds the SX expressions, generates C and runs gcc (the run and its output
-columns, one library, in two units compiled at once for long steps), then
-runs; MuJoCo parses and compiles its model, then rolls out.  Planar chains of
+columns, one library, in two units compiled at once for long steps; a long
+one in the background while the run starts in CasADi's VM), then runs;
+MuJoCo parses and compiles its model, then rolls out.  Planar chains of
 N = 8, 32, 128 uniform links, RK4, 1 s at dt = 1e-3.
 
 Each equipoise measurement is a fresh Python process with a fresh private
@@ -27,8 +28,8 @@ from equipoise.bench.common import BenchTable
 SIZES = (8, 32, 128)
 T_END, DT = 1.0, 1e-3
 GOALS_S = {32: 2.0, 128: 10.0}
-COLUMNS = ["chain", "equipoise CPU [s]", "of it gcc [s]", "equipoise wall [s]", "library [kB]",
-           "MuJoCo compile + rollout CPU [s]", "MuJoCo wall [s]", "goal", "met"]
+COLUMNS = ["chain", "first result CPU [s]", "first result wall [s]", "VM steps", "built CPU [s]", "of it gcc [s]",
+           "built wall [s]", "library [kB]", "MuJoCo compile + rollout CPU [s]", "MuJoCo wall [s]", "goal", "met"]
 
 _CHILD = r"""
 import json, os, resource, sys, time
@@ -44,17 +45,24 @@ c0, p0, w0 = children(), time.process_time(), time.perf_counter()
 system = assemble(planar_chain([1.0] * n, [1.0] * n, name=f"chain{n}"))
 x0 = np.zeros(system.nx)
 x0[:n] = 0.3
-simulate(system, x0, t_end=t_end, dt=dt, method="rk4")
+traj = simulate(system, x0, t_end=t_end, dt=dt, method="rk4")
 c1, p1, w1 = children(), time.process_time(), time.perf_counter()
+import threading
+for th in threading.enumerate():  # a library still being built in the background
+    if th is not threading.main_thread():
+        th.join()
+c2, p2, w2 = children(), time.process_time(), time.perf_counter()
 d = os.environ["EQUIPOISE_CACHE_DIR"]
 size = sum(os.path.getsize(os.path.join(d, f)) for f in os.listdir(d) if f.endswith(".so"))
-print(json.dumps({"cpu": p1 - p0 + c1 - c0, "gcc": c1 - c0, "wall": w1 - w0, "so_bytes": size}))
+print(json.dumps({"cpu": p1 - p0 + c1 - c0, "wall": w1 - w0, "vm_steps": traj.meta["solver"].get("vm_steps", 0),
+                  "built_cpu": p2 - p0 + c2 - c0, "gcc": c2 - c0, "built_wall": w2 - w0, "so_bytes": size}))
 """
 
 
 def first_simulate(n: int, *, t_end: float = T_END, dt: float = DT) -> dict:
-    """CPU (``cpu``, ``gcc``) and wall seconds of the first simulate of an ``n``-link chain in a fresh process
-    with an empty cache; ``so_bytes``: the library it built."""
+    """Seconds to the first simulate's result of an ``n``-link chain in a fresh process with an empty cache
+    (``cpu``, ``wall``, and ``vm_steps`` run in the VM) and until its library is built (``built_cpu``, ``gcc``,
+    ``built_wall``); ``so_bytes``: the library."""
     with tempfile.TemporaryDirectory(prefix="equipoise-first-build-") as tmp:
         cache = os.path.join(tmp, "kernels")
         env = {**os.environ, "EQUIPOISE_CACHE_DIR": cache}
@@ -93,10 +101,13 @@ def run(*, quick: bool = False) -> BenchTable:
         eq = first_simulate(n, t_end=t_end)
         mj_cpu, mj_wall = mujoco_first_rollout(n, t_end=t_end)
         goal = GOALS_S.get(n)
-        table.add(f"N={n}", eq["cpu"], eq["gcc"], eq["wall"], eq["so_bytes"] / 1e3, mj_cpu, mj_wall,
+        table.add(f"N={n}", eq["cpu"], eq["wall"], eq["vm_steps"], eq["built_cpu"], eq["gcc"], eq["built_wall"],
+                  eq["so_bytes"] / 1e3, mj_cpu, mj_wall,
                   f"< {goal:g} s" if goal else "—", ("yes" if eq["cpu"] < goal else "no") if goal else "—")
-    table.notes.append("equipoise: a fresh process and cache per chain; CPU = the process's own (SX, codegen, "
-                       "loading, the run) plus its compilers'; imports excluded; the goal is judged on CPU")
+    table.notes.append("equipoise: a fresh process and cache per chain, imports excluded; first result: until "
+                       "simulate returns (a long step's library builds in the background meanwhile while the run "
+                       "starts in the VM: VM steps); built: until that build has finished too; CPU = the "
+                       "process's own plus its compilers'; the goal is judged on the first result's CPU")
     table.notes.append("library [kB]: the compiled library (.so) the cache holds afterwards")
     table.notes.append(f"MuJoCo: MjModel.from_xml_string + the first rollout, in this process; load average "
                        f"{os.getloadavg()[0]:.1f} at the end")
