@@ -9,7 +9,9 @@ non-finite state and reports where, so a blow-up is never returned as a
 result.  Libraries are built and verified by :mod:`equipoise.codegen.cache`.
 
 Without a compiler, :func:`make_run` returns the same run through CasADi's
-``mapaccum`` (the VM): identical numbers, slower.
+``mapaccum`` (the VM): identical numbers, slower.  With ``background=True`` a
+long step's library is built in a thread while the runs go on in the VM, and
+they take the compiled loop once it is there.
 """
 
 from __future__ import annotations
