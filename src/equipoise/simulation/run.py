@@ -186,8 +186,9 @@ def simulate(system: System, x0, *, t_end: float, dt: float, method: str | Butch
     in the background while the run starts in the VM, which hands over to the
     compiled loop once it is built (``meta["solver"]["vm_steps"]`` counts the
     steps run before); ``compile=True`` waits for the compiler instead.  The output columns
-    (accelerations, wrenches) and the energy are evaluated over the whole grid
-    by one generated C loop each (:mod:`equipoise.codegen.fastmap`).  Compiled runs
+    (accelerations, wrenches) and the energy come from the run itself, as its
+    step's second output (with a constant input), or are evaluated over the
+    whole grid by one generated C loop each (:mod:`equipoise.codegen.fastmap`).  Compiled runs
     and loops are kept per ``functions`` object, by default
     :meth:`SystemFunctions.of(system) <SystemFunctions.of>` (shared by repeated
     calls on the same system), so a repeated call generates nothing.
