@@ -107,6 +107,20 @@ def test_a_run_too_large_for_memory_is_refused_with_the_figure(monkeypatch):
         simulate(c.system, c.x0, t_end=0.09, dt=1e-9, method="rk4")
 
 
+def test_a_small_run_does_not_read_the_memory_available(monkeypatch):
+    """/proc/meminfo is read only for requests that could matter (it cost a short simulate more than its steps)."""
+    def unavailable():
+        raise AssertionError("read the available memory for a small request")
+
+    monkeypatch.setattr(budget, "available_memory", unavailable)
+    budget.check_memory(budget.SMALL_REQUEST, "a small run", hint="-")
+    c = get_case("two-link-smd", "horizontal")
+    simulate(c.system, c.x0, t_end=0.01, dt=1e-3, method="rk4")
+    monkeypatch.setattr(budget, "available_memory", lambda: 0.0)
+    with pytest.raises(TooLargeError):
+        budget.check_memory(budget.SMALL_REQUEST + 1, "a larger run", hint="-")
+
+
 def test_predict_with_a_billion_nodes_exits_2_at_once(tmp_path):
     r = runner.invoke(app, ["predict", "two-link-smd", "--nodes", "1000000000", "--out", str(tmp_path / "p")])
     _ok_exit(r, 2)
