@@ -12,7 +12,9 @@ The cache
   created with mode 0700.  A directory that is not owned by the current user
   or that others can write to is refused (:class:`CacheSecurityError`).
 * A library's key is the SHA-256 of the generated C source, the compiler's
-  identity (path and ``--version``), the flags and the CasADi version.  Its
+  identity (path and ``--version``), the flags and the CasADi version.  The
+  flags are :func:`default_flags` unless the caller names them: ``-O1``, or
+  ``-Og`` for very long sources (same run speed, half the build time).  Its
   file is ``<key>.so``, beside ``<key>.json`` which records the key and the
   SHA-256 of the library's bytes.
 * A library is loaded only when the recorded key equals the requested key,
@@ -47,30 +49,17 @@ import hashlib
 import json
 import logging
 import os
-import shutil
 import stat
-import subprocess
 import tempfile
 import threading
-from dataclasses import dataclass
-from functools import lru_cache
 from pathlib import Path
 
 import casadi as ca
+# DEFAULT_FLAGS, Compiler and find_compiler are also this module's names (callers import them from here)
+from equipoise.codegen.compiler import DEFAULT_FLAGS, Compiler, _units, compile_units, default_flags, find_compiler
 from equipoise.errors import CacheSecurityError, CompilationError
 
 log = logging.getLogger("equipoise.codegen.cache")
-
-# -Bsymbolic: calls inside a library bind to its own symbols (glibc exports a legacy `step`)
-DEFAULT_FLAGS = ("-O2", "-fPIC", "-shared", "-fno-math-errno", "-Wl,-Bsymbolic")
-
-
-
-
-@dataclass(frozen=True)
-class Compiler:
-    path: str
-    version: str
 
 
 def cache_dir() -> Path:
@@ -120,26 +109,6 @@ def ensure_private_dir(path: Path) -> Path:
     return path
 
 
-@lru_cache(maxsize=4)
-def find_compiler(name: str | None = None) -> Compiler | None:
-    """The C compiler to use, or ``None`` when there is none."""
-    if os.environ.get("EQUIPOISE_COMPILE", "1").strip().lower() in ("0", "no", "false", "off"):
-        return None
-    chosen = None if name else os.environ.get("EQUIPOISE_CC", "").strip() or None
-    if chosen and not shutil.which(chosen):  # a compiler asked for by name is never silently replaced
-        raise CompilationError(f"EQUIPOISE_CC={chosen}: no such compiler (not found, or not executable)")
-    candidates = [name] if name else [chosen] if chosen else ["gcc", "cc"]
-    for c in candidates:
-        p = shutil.which(c) if c else None
-        if p:
-            try:
-                v = subprocess.run([p, "--version"], capture_output=True, text=True, timeout=30).stdout.splitlines()
-            except (OSError, subprocess.SubprocessError):
-                continue
-            return Compiler(p, v[0] if v else "unknown")
-    return None
-
-
 def _sha256_fd(fd: int) -> str:
     """SHA-256 of the whole file behind ``fd`` (read from offset 0; the offset is left unchanged)."""
     h = hashlib.sha256()
@@ -162,9 +131,12 @@ def generate_source(f: ca.Function) -> str:
         return Path(tmp, name).read_text()
 
 
-def cache_key(source: str, compiler: Compiler, flags) -> str:
+def cache_key(source, compiler: Compiler, flags) -> str:
     h = hashlib.sha256()
-    for part in (source, compiler.path, compiler.version, " ".join(flags), ca.__version__):
+    units = _units(source)
+    # one unit hashes as before; several as a count and each unit in turn
+    parts = units if len(units) == 1 else (f"{len(units)} units", *units)
+    for part in (*parts, compiler.path, compiler.version, " ".join(flags), ca.__version__):
         h.update(part.encode())
         h.update(b"\0")
     return h.hexdigest()
@@ -245,16 +217,12 @@ def _loaded(fd: int, digest: str, path: Path, loader):
     return loader(f"/proc/self/fd/./{fd}")
 
 
-def _build(source: str, *, label: str, flags, directory: Path, key: str, compiler: Compiler) -> tuple[int, str]:
+def _build(source, *, label: str, flags, directory: Path, key: str, compiler: Compiler) -> tuple[int, str]:
     """Compile ``source`` reproducibly, rename the library to ``<key>.so``, record it; return ``(fd, sha256)``."""
     final = directory / f"{key}.so"
     with tempfile.TemporaryDirectory(prefix=".build-", dir=directory) as tmp:
-        # a fixed file name compiled from inside the folder: no temporary name ends up in the library
-        Path(tmp, "kernel.c").write_text(source)
-        res = subprocess.run([compiler.path, *flags, "kernel.c", "-o", "kernel.so", "-lm"], cwd=tmp,
-                             capture_output=True, text=True)
-        if res.returncode != 0:
-            raise CompilationError(f"{compiler.path} failed on generated code for '{label}':\n{res.stderr[-4000:]}")
+        # fixed file names compiled from inside the folder: no temporary name ends up in the library
+        compile_units(_units(source), flags, tmp, compiler, label)
         built = Path(tmp, "kernel.so")
         os.chmod(built, 0o700)
         fd = os.open(built, os.O_RDONLY | _O_CLOEXEC)
@@ -276,6 +244,7 @@ def _build(source: str, *, label: str, flags, directory: Path, key: str, compile
 def _library_fd(source: str, *, label: str, flags, directory: Path | None,
                 compiler: Compiler) -> tuple[int, str, Path]:
     d = ensure_private_dir(directory or cache_dir())
+    flags = default_flags(source, flags)
     key = cache_key(source, compiler, flags)
     found = _open_verified(d, key)
     if found is None:
@@ -283,7 +252,7 @@ def _library_fd(source: str, *, label: str, flags, directory: Path | None,
     return (*found, d / f"{key}.so")
 
 
-def load_library(source: str, loader, *, label: str, flags=DEFAULT_FLAGS, directory: Path | None = None,
+def load_library(source: str, loader, *, label: str, flags=None, directory: Path | None = None,
                  compiler: Compiler):
     """Compile C ``source`` (or reuse a verified cached build) and return ``loader(name)``.
 
@@ -295,7 +264,7 @@ def load_library(source: str, loader, *, label: str, flags=DEFAULT_FLAGS, direct
     return _loaded(fd, digest, path, loader)
 
 
-def load_library_or_none(source: str, loader, *, label: str, flags=DEFAULT_FLAGS, directory: Path | None = None,
+def load_library_or_none(source: str, loader, *, label: str, flags=None, directory: Path | None = None,
                          compiler: Compiler):
     """:func:`load_library`, or ``None`` (logged once) when the cache cannot be created or written.
 
@@ -312,14 +281,14 @@ def load_library_or_none(source: str, loader, *, label: str, flags=DEFAULT_FLAGS
         return None
 
 
-def lookup_library(source: str, *, flags=DEFAULT_FLAGS, directory: Path | None = None,
+def lookup_library(source: str, *, flags=None, directory: Path | None = None,
                    compiler: Compiler) -> Path | None:
     """The verified cached library of ``source``, or ``None`` when it is not built (compiles nothing)."""
     d = ensure_private_dir(directory or cache_dir())
-    return _verified_path(d, cache_key(source, compiler, flags))
+    return _verified_path(d, cache_key(source, compiler, default_flags(source, flags)))
 
 
-def build_library(source: str, *, label: str, flags=DEFAULT_FLAGS, directory: Path | None = None,
+def build_library(source: str, *, label: str, flags=None, directory: Path | None = None,
                   compiler: Compiler) -> Path:
     """Compile C ``source`` into the private cache (or reuse a verified build); return the library's path.
 
@@ -331,7 +300,7 @@ def build_library(source: str, *, label: str, flags=DEFAULT_FLAGS, directory: Pa
     return path
 
 
-def prebuild(jobs, *, flags=DEFAULT_FLAGS, directory: Path | None = None, compiler: Compiler | None = None,
+def prebuild(jobs, *, flags=None, directory: Path | None = None, compiler: Compiler | None = None,
              threads: int | None = None) -> None:
     """Compile the C sources ``jobs`` (``(source, label)`` pairs) that the cache lacks, in parallel.
 
@@ -345,7 +314,8 @@ def prebuild(jobs, *, flags=DEFAULT_FLAGS, directory: Path | None = None, compil
     if cc is None:
         return
     d = ensure_private_dir(directory or cache_dir())
-    todo = [(src, label) for src, label in jobs if _verified_path(d, cache_key(src, cc, flags)) is None]
+    todo = [(src, label) for src, label in jobs
+            if _verified_path(d, cache_key(src, cc, default_flags(src, flags))) is None]
     if len(todo) < 2:  # nothing to overlap: the callers build it as usual
         return
     from concurrent.futures import ThreadPoolExecutor
@@ -356,7 +326,7 @@ def prebuild(jobs, *, flags=DEFAULT_FLAGS, directory: Path | None = None, compil
             fut.result()
 
 
-def compiled(f: ca.Function, *, flags=DEFAULT_FLAGS, directory: Path | None = None,
+def compiled(f: ca.Function, *, flags=None, directory: Path | None = None,
              compiler: Compiler | None = None) -> ca.Function:
     """``f`` compiled to C and loaded from the private cache; ``f`` itself without a compiler."""
     cc = compiler or find_compiler()

@@ -49,19 +49,32 @@ INLINE_MAX_INSTRUCTIONS = 2000
 
 
 def rk_step_function(ode: ca.Function, tableau: ButcherTableau = RK4, *, name: str = "step",
-                     inline: bool | None = None) -> ca.Function:
+                     inline: bool | None = None, outputs: ca.Function | None = None) -> ca.Function:
     """``step(x, u, h)``: one explicit RK step of ``ode(x, u)`` with ``u`` held.
 
     ``inline=None`` inlines the stages when ``ode`` is small (at most
     :data:`INLINE_MAX_INSTRUCTIONS` operations) and calls it once per stage
     otherwise; both give the same numbers.
+
+    ``outputs(x, u, xdot) -> y`` (an SX Function, one column) adds a second
+    output, ``y`` at the step's start, given the first stage's derivative
+    ``xdot = ode(x, u)``: ``step(x, u, h) -> (x_next, y)``.  An inlined step
+    merges the common subexpressions of the first stage and ``y`` (``outputs``
+    may then recompute what the stage computes, at no cost); a step that calls
+    ``ode`` passes it ``xdot`` and calls ``outputs`` once.  ``x_next`` is bit
+    for bit the step without outputs.
     """
     if inline is None:
         inline = ode.n_instructions() <= INLINE_MAX_INSTRUCTIONS
     sym = ca.SX.sym if inline else ca.MX.sym
     x, u, h = sym("x", ode.size1_in(0)), sym("u", ode.size1_in(1)), sym("h")
-    xn = explicit_rk(lambda i, xi: ode(xi, u), x, h, tableau)
-    return ca.Function(name, [x, u, h], [xn], ["x", "u", "h"], ["x_next"])
+    if outputs is None:
+        xn = explicit_rk(lambda i, xi: ode(xi, u), x, h, tableau)
+        return ca.Function(name, [x, u, h], [xn], ["x", "u", "h"], ["x_next"])
+    k0 = ode(x, u)
+    y = ca.densify(ca.vec(outputs(x, u, k0)))
+    xn = explicit_rk(lambda i, xi: k0 if i == 0 else ode(xi, u), x, h, tableau)
+    return ca.Function(name, [x, u, h], [xn, y], ["x", "u", "h"], ["x_next", "y"], {"cse": True} if inline else {})
 
 
 class FixedStepper:
