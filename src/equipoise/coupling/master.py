@@ -33,16 +33,17 @@ import casadi as ca
 import numpy as np
 
 from equipoise.system.assembly import System
-from equipoise.codegen.fastmap import make_map
+from equipoise.codegen.fast import FastFunction
 from equipoise.codegen.fastrun import make_run
 from equipoise.integrate.steppers import NonFiniteStateError
 from equipoise.system.monolithic import SystemFunctions
 from equipoise.dynamics.records import KIN_SIZE
 from equipoise.results.trajectory import Trajectory
 from equipoise.integrate.time_grid import time_grid
-from equipoise.simulation.run import _columns, trajectory_from_states
+from equipoise.simulation.run import trajectory_from_states
 from equipoise.coupling.ecco import hermite, output_grid, resolve_step_control, run_controlled
-from equipoise.coupling.errors import CouplingDivergedError, CouplingNotConvergedError, diagnose
+from equipoise.coupling.checks import ENERGY_BLOWUP, RESIDUAL_BLOWUP, _wrench_scale, check_run, fail
+from equipoise.coupling.errors import CouplingDivergedError, CouplingNotConvergedError
 from equipoise.coupling.interface import Partition, SubsystemMethod, subsystem_method, tau_nodes
 from equipoise.coupling.labels import resolve_scheme
 from equipoise.coupling.schemes import CouplingScheme
@@ -52,25 +53,21 @@ from equipoise.system.inputs import InputLaw, check_input, check_state, is_const
 from equipoise.simulation.run import add_torque_columns
 from equipoise.system.signals import PDController
 
-ENERGY_BLOWUP = 0.5       # |energy balance error| / energy scale of the run
-RESIDUAL_BLOWUP = 1000.0  # |interface residual| / wrench scale (see _wrench_scale)
-
-
 def initial_exchange(part: Partition, x0, tau, *, scheme: str = "initial exchange", max_iterations: int = 200,
                      rtol: float = 1e-13, p=None):
     """Consistent records ``(W0, K0)`` at ``t0``: the loop solved by Aitken-relaxed fixed-point iteration
     (``p``: the values of the partition's carried parameters, by default the system's own)."""
-    x_p, x_e = part.split(part.plant_state(x0, p))
+    zp = part.plant_state(x0, p)
+    exchange = _exchange(part)
+    tau = np.asarray(tau, float).reshape(part.m)
     W, omega, r_prev = np.zeros(part.nW), 0.5, None
     for _ in range(max_iterations):
-        K = np.asarray(part.primary.kin(x_p, tau, W), float).ravel()
-        Wn = np.concatenate([np.asarray(it.wrench(x, K[KIN_SIZE * i:KIN_SIZE * (i + 1)]), float).ravel()
-                             for i, (it, x) in enumerate(zip(part.items, x_e))])
+        Wn, K = exchange(zp, tau, W)
         r = Wn - W
         if not np.all(np.isfinite(r)):
             break
         if np.max(np.abs(r)) <= rtol * (1.0 + np.max(np.abs(Wn))):
-            return Wn, np.asarray(part.primary.kin(x_p, tau, Wn), float).ravel()
+            return Wn, exchange(zp, tau, Wn)[1]
         if r_prev is not None:
             dr = r - r_prev
             if dr @ dr > 0:
@@ -79,6 +76,21 @@ def initial_exchange(part: Partition, x0, tau, *, scheme: str = "initial exchang
     raise CouplingNotConvergedError.at_macro_step(
         scheme, 0, 0.0, f"the initial exchange did not converge in {max_iterations} Aitken iterations",
         "check the initial state and the equipment parameters")
+
+
+def _exchange(part: Partition):
+    """``(zp, tau, W) -> (W', K)``: one pass of the body's kinematics and the items' wrenches, one call of generated
+    C with bound buffers (the VM for an opaque item's callbacks)."""
+    def build():
+        S = part.sym
+        zp, tau, W = S.sym("zp", part.n_plant), S.sym("tau", part.m), S.sym("W", part.nW)
+        x_p, x_e = part.split(zp)
+        K = part.primary.kin(x_p, tau, W)
+        Wn = ca.vertcat(*[it.wrench(x, K[KIN_SIZE * i:KIN_SIZE * (i + 1)]) for i, (it, x) in enumerate(zip(part.items, x_e))])
+        return FastFunction(ca.Function("initial_exchange", [zp, tau, W], [Wn, K], {"cse": True}),
+                            compile=False if part.opaque else None)
+
+    return part.cached(("exchange",), build)
 
 
 @dataclass(frozen=True, eq=False)
@@ -95,93 +107,6 @@ class CosimResult:
     steps: Trajectory
 
 
-def _fail(cls, part, scheme, Z, n, t, tau, H, why: str, *, report: int | None = None):
-    """Raise ``cls`` for macro step ``n``, diagnosed at ``Z``'s first column and its last finite one before ``n``."""
-    good = [j for j in range(min(n, Z.shape[1] - 1), -1, -1) if np.all(np.isfinite(Z[:, j]))]
-    cols = [scheme.unpack(part, Z[:, j:j + 1]) for j in (0, good[0] if good else 0)]
-    cause, suggestion = diagnose(part, scheme, [c[0].ravel() for c in cols], cols[-1][1].ravel(),
-                                 cols[-1][2].ravel(), tau, H, convergence=cls is CouplingNotConvergedError)
-    raise cls.at_macro_step(scheme.label, n if report is None else report, t, f"{why}; likely cause: {cause}",
-                            suggestion)
-
-
-def _first(mask) -> int | None:
-    idx = np.flatnonzero(mask)
-    return int(idx[0]) if idx.size else None
-
-
-def _wrench_scale(part, W0, W_max) -> tuple[float, str]:
-    """The run's wrench scale and what sets it: the initial wrench, the items' weight (where gravity acts),
-    or the median over the steps of the largest exchanged component (so that a gravity-free run that
-    starts unloaded is not measured against zero; the median follows a blow-up only once it owns half the run)."""
-    weight = sum(b.inertial.mass for it in part.items for b in it.equipment.tree(it.gravity).bodies)
-    cands = [(float(np.max(np.abs(W0))), "the initial wrench"),
-             (weight * float(np.linalg.norm(part.system.primary.gravity)), "the equipment's weight"),
-             (float(np.median(W_max)) if np.size(W_max) else 0.0, "the median exchanged wrench")]
-    value, what = max(cands, key=lambda c: c[0])
-    return max(value, 1e-300), what
-
-
-def check_run(part, scheme, fns, t, Z, diag, tau, H, *, energy_of=None):
-    """Raise on divergence or non-convergence; else return ``(X, energy residual, energy dict)``.
-
-    ``energy_of(X) -> (T, V)`` replaces ``fns``' energy (a run whose parameters differ from the system's)."""
-    bad = _first(~np.all(np.isfinite(Z), axis=0) | ~np.all(np.isfinite(np.c_[np.zeros((2, 1)), diag]), axis=0))
-    if bad is not None:
-        _fail(CouplingDivergedError, part, scheme, Z, bad, t[bad], tau, H, "a state became non-finite")
-    zp, Wn, Kn = scheme.unpack(part, Z)
-    X = part.assembled_states(zp)
-    T, V = energy_of(X) if energy_of is not None else [v.ravel() for v in _columns(fns, "energy", X)[:2]]
-    w_diss, w_in = part.quadratures(zp)
-    extra = part.opaque_energy(zp, Kn) if part.opaque else 0.0
-    E = T + V + (0.0 if extra is None else extra)
-    res = E - E[0] + w_diss - w_in
-    scale = max(abs(E[0]), float(np.max(T)), float(np.max(np.abs(V - V[0]))), 1e-300)
-    r, (wscale, wwhat) = diag[0], _wrench_scale(part, Wn[:, 0], diag[1])
-    checks = [(np.abs(res) > ENERGY_BLOWUP * scale if extra is not None else np.zeros(res.shape, bool),
-               CouplingDivergedError,
-               lambda n: f"the energy balance error blew up ({res[n]:.3g} J against an energy scale of {scale:.3g} J)"),
-              (np.r_[False, r > RESIDUAL_BLOWUP * wscale], CouplingDivergedError,
-               lambda n: f"the interface residual blew up ({r[n - 1]:.3g} against a wrench scale of {wscale:.3g}, "
-                         f"{wwhat})")]
-    if scheme.tol is not None:
-        rtol, atol = scheme.tol
-        checks.append((np.r_[False, r > atol + rtol * diag[1]], CouplingNotConvergedError,
-                       lambda n: f"the final residual {r[n - 1]:.3g} misses the tolerance "
-                                 f"{atol + rtol * diag[1, n - 1]:.3g} after {scheme.passes} passes"))
-    hits = [(n, cls, why) for mask, cls, why in checks if (n := _first(mask)) is not None]
-    if hits:
-        n, cls, why = min(hits, key=lambda h: h[0])
-        _fail(cls, part, scheme, Z, n, t[n], tau, H, why(n))
-    energy = {"E0_J": float(E[0]), "E_end_J": float(E[-1]), "dissipated_J": float(w_diss[-1]),
-              "input_work_J": float(w_in[-1]), "max_abs_balance_error_J": float(np.max(np.abs(res))),
-              "max_rel_balance_error": float(np.max(np.abs(res)) / scale),
-              "balance_checked": extra is not None}  # False: an FMU item reports no energy
-    return X, res, energy
-
-
-def _outputs(part, scheme, Z, tau):
-    """Accelerations (nq × N) and the exchanged wrenches (6E × N) at the communication points."""
-    zp, Wn, Kn = scheme.unpack(part, Z)
-    sysm, m, N = part.system, part.m, Z.shape[1]
-    x_p, x_e = part.split(zp)
-    A = np.zeros((sysm.nq, N))
-    tau = np.asarray(tau, float)
-    Tau = np.broadcast_to(tau.reshape(m, 1), (m, N)) if tau.ndim == 1 else tau  # constant, or one per point
-    A[:m] = _map(part, "primary", lambda: part.primary.ode)(x_p, Tau, Wn)[0][m:]
-    for i, (e, it) in enumerate(zip(sysm.equipment, part.items)):
-        if e.nq:
-            xd = _map(part, ("item", i), lambda it=it: it.ode)(x_e[i], Kn[KIN_SIZE * i:KIN_SIZE * (i + 1)])[0]
-            A[sysm.equipment_slice(e.name)] = xd[e.nq:]
-    return A, Wn
-
-
-def _map(part: Partition, key, f):
-    """``f()`` on every column, as one generated C loop kept with the partition (the VM's ``map`` without a
-    compiler)."""
-    return part.cached(("map", key), lambda: make_map(f()))
-
-
 def _loop(part: Partition, scheme: CouplingScheme, compile: bool | None):
     """The regular macro steps as one :func:`~equipoise.codegen.fastrun.make_run` loop (``diag`` carried in the state)."""
     def build():
@@ -194,6 +119,37 @@ def _loop(part: Partition, scheme: CouplingScheme, compile: bool | None):
         return make_run(ext, compile=False if part.opaque else compile)  # callbacks: never compiled
 
     return part.cached((scheme.cache_key, "loop", compile), build)
+
+
+def run_packed(part: Partition, scheme: CouplingScheme, z, N: int, dt: float, *, block, tau_block, run, tau_run,
+               where: str):
+    """The packed states ``Z`` (nz × N+1, from ``z``) and diagnostics (2 × N) of ``N`` macro steps: the startup
+    ``block`` (its steps' inputs ``tau_block``), then ``run``, the compiled loop, over the rest (``tau_run``).
+
+    One Fortran-ordered array ``[Z; diag]`` is filled in place: the loop writes its columns straight into it.
+    Returns ``(ZD, unchecked)``: ``ZD = [Z; diag]`` (the first column's diagnostics zero), and how many leading
+    columns may be non-finite (the loop stops at the first)."""
+    n_b = min(scheme.degree, N)
+    unchecked = N + 1
+    ZD = np.empty((z.size + 2, N + 1), order="F")
+    ZD[:-2, 0], ZD[-2:, 0] = z, 0.0
+    if n_b:  # the first `degree` steps: one call
+        Zb, Db = block(z, tau_block, dt)
+        ZD[:-2, 1:n_b + 1], ZD[-2:, 1:n_b + 1] = np.asarray(Zb, float), np.asarray(Db, float)
+    if N > n_b:  # every other step: one call
+        def in_vm():
+            Zr, Dr = scheme.macro_step(part).mapaccum(N - n_b)(ZD[:-2, n_b], tau_run, dt)
+            ZD[:-2, n_b + 1:], ZD[-2:, n_b + 1:] = np.asarray(Zr, float), np.asarray(Dr, float)
+
+        if part.opaque:  # an FMU's callbacks: in the VM, once (an FMU's steps are never replayed)
+            in_vm()
+        else:
+            try:
+                run(ZD[:, n_b], tau_run, dt, N - n_b, where=where, out=ZD[:, n_b + 1:])
+                unchecked = n_b + 1
+            except NonFiniteStateError:  # the loop stops at a blow-up: rerun in the VM to diagnose it
+                in_vm()
+    return ZD, unchecked
 
 
 def _cosim_input(tau, system: System, *, t_end: float, dt: float) -> InputLaw:
@@ -267,45 +223,28 @@ def cosimulate(system: System, x0, *, t_end: float, dt: float, scheme: str | Cou
     n_run = N - n_b
     run = _loop(part, scheme, compile) if n_run else None
     wall = _time.perf_counter()
-    cols, diags = [z[:, None]], []
-    if block is not None:  # the first `degree` steps: one call
-        Zb, Db = block(z, (np.tile(Tau, (1, n_b)) if law.kind == "constant" else Tau[:, :n_b]).T.reshape(-1), dt)
-        cols.append(np.asarray(Zb, float))
-        diags.append(np.asarray(Db, float))
-    if run is not None:  # every other step: one call
-        z_start = cols[-1][:, -1]
-        tau_run = Tau[:, 0] if law.kind == "constant" else Tau[:, n_b:]
-        def in_vm():
-            return (np.asarray(a, float) for a in scheme.macro_step(part).mapaccum(n_run)(z_start, tau_run, dt))
-
-        if part.opaque:  # an FMU's callbacks: in the VM, once (an FMU's steps are never replayed)
-            Zr, Dr = in_vm()
-        else:
-            try:
-                ZD = run(np.r_[z_start, 0.0, 0.0], tau_run, dt, n_run, where=scheme.label)
-                Zr, Dr = ZD[:-2], ZD[-2:]
-            except NonFiniteStateError:  # the loop stops at a blow-up: rerun in the VM to diagnose it
-                Zr, Dr = in_vm()
-        cols.append(Zr)
-        diags.append(Dr)
+    tau_block = (np.tile(Tau, (1, n_b)) if law.kind == "constant" else Tau[:, :n_b]).T.reshape(-1)
+    ZD, unchecked = run_packed(part, scheme, z, N, dt, block=block, tau_block=tau_block, run=run,
+                               tau_run=Tau[:, 0] if law.kind == "constant" else Tau[:, n_b:], where=scheme.label)
     wall = _time.perf_counter() - wall
-    Z, diag = np.hstack(cols), np.hstack(diags)
     extra = {}
     if part.power:
-        ep, ee = part.coupling_energies(Z[:part.n_plant])
+        ep, ee = part.coupling_energies(ZD[:part.n_plant])
         extra = {"energy_residual": np.r_[0.0, np.diff(ep + ee)], "bond_energy_primary": np.r_[0.0, np.diff(ep)]}
-    return _result(system, part, scheme, fns, law, t, Z, diag, dt=dt, t_end=t_end, wall=wall,
-                   compiled=bool(run.compiled) if run is not None else False, extra_steps=extra)
+    return _result(system, part, scheme, fns, law, t, ZD, dt=dt, t_end=t_end, wall=wall,
+                   compiled=bool(run.compiled) if run is not None else False, extra_steps=extra, unchecked=unchecked)
 
 
-def _result(system, part, scheme, fns, law, t, Z, diag, *, dt, t_end, wall, compiled, extra_steps,
-            extra_solver=None, resample=None) -> CosimResult:
-    """The checked :class:`CosimResult` of packed states ``Z`` at communication points ``t``."""
+def _result(system, part, scheme, fns, law, t, ZD, *, dt, t_end, wall, compiled, extra_steps,
+            extra_solver=None, resample=None, unchecked=None) -> CosimResult:
+    """The checked :class:`CosimResult` of ``ZD = [Z; diag]`` (packed states over diagnostics, Fortran-ordered)
+    at communication points ``t``."""
     N, t_steps = t.size - 1, t
     tau_c = law.u_at(t[:1])[:, 0]
-    X, res, energy = check_run(part, scheme, fns, t, Z, diag, tau_c, dt)
     tau_t = law.u_at(t)  # the torques at the communication points
-    A, Wn = _outputs(part, scheme, Z, tau_c if law.kind == "constant" else tau_t)
+    X, res, energy, A = check_run(part, scheme, fns, t, ZD, tau_c, dt, unchecked=unchecked,
+                                  Tau=tau_c if law.kind == "constant" else tau_t)
+    Wn, diag = scheme.unpack(part, ZD[:-2])[1], ZD[-2:, 1:]
     solver = {"method": "cosim", "scheme": scheme.label, "order": scheme.order, "needs": list(scheme.needs),
               "passes_per_step": scheme.passes, "macro_step": dt, "macro_steps": N,
               "primary": {"tableau": part.primary_method.tableau.name, "substeps": part.primary_method.substeps},
@@ -359,6 +298,8 @@ def _cosimulate_controlled(system, x0, part, scheme, control, *, t_end, dt, tau,
     block = scheme.startup_block(part, n_b) if n_b else None
     t, Z, diag, steps, compiled, wall = run_controlled(scheme, part, control, z, np.tile(tau_c, 3), t_end=t_end,
                                                        dt=dt, block=block, compile=compile)
+    ZD = np.empty((Z.shape[0] + 2, Z.shape[1]), order="F")
+    ZD[:-2], ZD[-2:, 0], ZD[-2:, 1:] = Z, 0.0, diag
     H = steps["macro_step"][1:]
     ratio = steps["energy_residual_ratio"][1:]
     over = np.flatnonzero(ratio > 1.0)  # steps taken at dt_min (or before the controller could react) over tolerance
@@ -381,7 +322,7 @@ def _cosimulate_controlled(system, x0, part, scheme, control, *, t_end, dt, tau,
             Ai = np.vstack([np.interp(to, t, a) for a in A])
             Wi = np.vstack([np.interp(to, t, w) for w in Wn])
             return to, np.vstack([Q, V]), Ai, Wi, law.u_at(to)
-    return _result(system, part, scheme, fns, law, t, Z, diag, dt=dt, t_end=t_end, wall=wall, compiled=compiled,
+    return _result(system, part, scheme, fns, law, t, ZD, dt=dt, t_end=t_end, wall=wall, compiled=compiled,
                    extra_steps=steps, extra_solver=extra_solver, resample=resample)
 
 
@@ -430,7 +371,7 @@ class CosimMaster:
             zn, dg = self.scheme.macro_step(self.part)(self.z, tau_nodes(self.law.u_at, [self.t], self.H), self.H)
             zn, dg = np.asarray(zn, float).ravel(), np.asarray(dg, float).ravel()
         if not (np.all(np.isfinite(zn)) and np.all(np.isfinite(dg))):
-            _fail(CouplingDivergedError, self.part, self.scheme, np.c_[self.z, zn], 1, self.t + self.H, self.tau,
+            fail(CouplingDivergedError, self.part, self.scheme, np.c_[self.z, zn], 1, self.t + self.H, self.tau,
                   self.H, "a state became non-finite", report=self.n + 1)
         self.z, self.n, self.t, self.residual = zn, self.n + 1, self.t + self.H, float(dg[0])
         return self.x

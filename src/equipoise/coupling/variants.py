@@ -24,11 +24,11 @@ import numpy as np
 from equipoise.codegen.fastmap import make_map
 from equipoise.coupling.interface import Partition, SubsystemMethod, subsystem_method
 from equipoise.coupling.labels import resolve_scheme
-from equipoise.coupling.master import _loop, check_run, initial_exchange
+from equipoise.coupling.checks import check_run
+from equipoise.coupling.master import _loop, initial_exchange, run_packed
 from equipoise.coupling.schemes import CouplingScheme
 from equipoise.dynamics import kernel as K
 from equipoise.errors import EquipoiseError, InputError
-from equipoise.integrate.steppers import NonFiniteStateError
 from equipoise.integrate.tableau import ButcherTableau
 from equipoise.integrate.time_grid import time_grid
 from equipoise.simulation.batch import BatchResult, _variant_table, parameter_overrides
@@ -96,26 +96,16 @@ class CosimVariants:
             z[part.parameter_index] = p
             Tau = np.tile(tau_c, 3)
             n_b = min(scheme.degree, N)
-            # one Fortran-ordered block [z; diag] filled in place: the loop writes its columns straight into it
-            ZD = np.empty((z.size + 2, N + 1), order="F")
-            ZD[:-2, 0], ZD[-2:, 0] = z, 0.0
-            if n_b:
-                Zb, Db = scheme.startup_block(part, n_b)(z, np.tile(Tau, n_b), dt)
-                ZD[:-2, 1:n_b + 1], ZD[-2:, 1:n_b + 1] = np.asarray(Zb, float), np.asarray(Db, float)
-            if N > n_b:
-                try:
-                    self.loop(ZD[:, n_b], Tau, dt, N - n_b, where=f"{scheme.label}, {where}", out=ZD[:, n_b + 1:])
-                except NonFiniteStateError:  # the loop stops at a blow-up: rerun in the VM to diagnose it
-                    Zr, Dr = scheme.macro_step(part).mapaccum(N - n_b)(ZD[:-2, n_b], Tau, dt)
-                    ZD[:-2, n_b + 1:], ZD[-2:, n_b + 1:] = np.asarray(Zr, float), np.asarray(Dr, float)
-            Z, diag = ZD[:-2], ZD[-2:, 1:]
+            ZD, unchecked = run_packed(part, scheme, z, N, dt, block=scheme.startup_block(part, n_b) if n_b else None,
+                                 tau_block=np.tile(Tau, n_b), run=self.loop if N > n_b else None, tau_run=Tau,
+                                 where=f"{scheme.label}, {where}")
             energy = self._energy()
 
             def energy_of(X):
                 T, V = energy(X, np.repeat(p[:, None], X.shape[1], axis=1))
                 return np.asarray(T, float).ravel(), np.asarray(V, float).ravel()
 
-            X, _, _ = check_run(part, scheme, None, t, Z, diag, tau_c, dt, energy_of=energy_of)
+            X = check_run(part, scheme, None, t, ZD, tau_c, dt, energy_of=energy_of, unchecked=unchecked)[0]
         except EquipoiseError as exc:
             exc.add_note(f"in {where}: {', '.join(f'{n} = {v:g}' for n, v in zip(self.names, p))}")
             raise
