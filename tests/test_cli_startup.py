@@ -25,3 +25,24 @@ def test_cases_imports_no_heavy_library():
     assert res.returncode == 0, res.stderr
     assert "two-link-smd" in res.stdout
     assert res.stderr.strip().splitlines()[-1:] in ([], [""]), f"imported: {res.stderr.strip().splitlines()[-1]}"
+
+
+def test_simulate_renders_its_figures_in_children_and_imports_no_matplotlib(tmp_path):
+    """``simulate`` writes every figure (in the figures' worker) while the command's own process never imports
+    matplotlib or SciPy: their imports and the rendering overlap the run and the data files."""
+    out = tmp_path / "run"
+    probe = ("import runpy, sys\n"
+             f"sys.argv = ['equipoise', 'simulate', 'two-link-smd', '--t-end', '0.2', '--no-animation', "
+             f"'--out', {str(out)!r}]\n"
+             "try:\n    runpy.run_module('equipoise', run_name='__main__')\n"
+             "except SystemExit as exc:\n    assert not exc.code, exc.code\n"
+             "print(' '.join(sorted(m for m in ('matplotlib', 'scipy') if m in sys.modules)), file=sys.stderr)\n")
+    env = {**os.environ, "PYTHONPATH": str(SRC) + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    res = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, env=env, timeout=300)
+    assert res.returncode == 0, res.stderr
+    assert res.stderr.strip().splitlines()[-1:] in ([], [""]), f"imported: {res.stderr.strip().splitlines()[-1]}"
+    import json
+
+    listed = json.loads((out / "manifest.json").read_text())["files"]
+    for name in ("coordinates.png", "equipment_loads.png", "trajectory.csv", "report.html"):
+        assert name in listed and (out / name).stat().st_size > 0

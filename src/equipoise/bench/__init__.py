@@ -24,12 +24,14 @@ BENCHMARKS = {
     "humans": "equipoise.bench.humans",
     "prediction-scaling": "equipoise.bench.prediction_scaling",
     "sweep": "equipoise.bench.sweep",
+    "cli": "equipoise.bench.cli_process",
 }
 
 # the peer library each benchmark measures against: (module imported, what pip installs)
 PEERS = {
     "dynamics": [("pinocchio", "pin")],
     "rollout": [("mujoco", "mujoco")],
+    "cli": [("mujoco", "mujoco")],
 }
 
 INSTALL_HINT = "pip install -e '.[bench]'"

@@ -107,8 +107,6 @@ def run_cosim_simulate(target: Target, *, t_end, dt, scheme: str, degree, orderi
     """One co-simulation run: the monolithic run's files plus ``coupling.csv`` (per-step residual, energy; with
     ECCO the macro step too) and, when the energy residual is computed, ``energy_residual.png``."""
     from equipoise.coupling import SubsystemMethod, cosimulate
-    from equipoise.report.cosim_plots import plot_energy_residual
-    from equipoise.report.plots import save_figure
     from equipoise.report.rundir import write_run_files
     from equipoise.results.runfolder import run_folder
     from equipoise.cli.simulate_cmd import DEFAULT_DT
@@ -136,9 +134,12 @@ def run_cosim_simulate(target: Target, *, t_end, dt, scheme: str, degree, orderi
     traj = res.trajectory
     traj.meta["target"] = target.record()
 
-    def plots(where: Path) -> dict:
+    def plots(where: Path) -> dict:  # in the figures' child process (see report.rundir), with matplotlib
         if "energy_residual" not in res.steps:
             return {}
+        from equipoise.report.cosim_plots import plot_energy_residual
+        from equipoise.report.plots import save_figure
+
         return {"energy_residual_png": save_figure(plot_energy_residual(res.steps, title=f"{target.label}: "
                                                                         f"{sch.label}"), where / "energy_residual.png")}
 

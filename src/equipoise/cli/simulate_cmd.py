@@ -11,7 +11,7 @@ from rich.table import Table
 from rich.text import Text as RichText
 
 from equipoise.cases import INITIAL_ANGLES
-from equipoise.report.plots import plot_overlay
+from equipoise.report.children import warm_figures
 from equipoise.report.html import Image, Links, Section, Table as ReportTable, Text, write_report
 from equipoise.report.rundir import write_run, write_run_files
 from equipoise.results.runfolder import run_folder
@@ -61,6 +61,7 @@ def run_simulate(target: Target, *, t_end, dt, method: str, out: Path, console: 
     tols = {k: v for k, v in (("rtol", rtol), ("atol", atol)) if v is not None}
     t_end = target.t_end if t_end is None else t_end
     dt = (target.dt or DEFAULT_DT) if dt is None else dt
+    warm_figures()  # matplotlib imports in the figures' worker while this process simulates
     with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(), console=console,
                   transient=True) as prog:
         prog.add_task(f"simulating {target.label} ({method}, {t_end} s)", total=None)
@@ -106,6 +107,8 @@ def run_demo(*, out: Path, console: Console, animation: bool = True) -> list[Pat
 
 
 def _demo_runs(out: Path, table, rows, runs, reports, *, console: Console, animation: bool) -> Path:
+    from equipoise.report.plots import plot_overlay
+
     for variant in INITIAL_ANGLES:
         target = resolve("two-link-smd", variant)
         traj = simulate(target.system, target.x0, t_end=target.t_end, dt=DEFAULT_DT)

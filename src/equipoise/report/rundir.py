@@ -39,7 +39,7 @@ import numpy as np
 
 from equipoise.results.opensim import check_sto_labels
 from equipoise.results.opensim_states import write_states_sto
-from equipoise.report.plots import plot_coordinates, plot_torques, plot_wrenches, save_figure, torque_columns
+from equipoise.report.children import Pending, figures_job
 from equipoise.report.html import Image, KeyValues, Links, Section, Table, Text, write_report
 from equipoise.results.jsonable import write_json
 from equipoise.results.runfolder import RunFolderError, run_folder, verify_run_folder, write_manifest
@@ -85,34 +85,31 @@ def write_run_files(traj: Trajectory, out: Path, *, system=None, reference: Traj
     out = Path(out)
     check_sto_labels(traj.names)
     out.mkdir(parents=True, exist_ok=True)
-    files: dict[str, Path] = {
-        "trajectory": traj.to_csv(out / "trajectory.csv"),
-        "trajectory_h5": traj.save(out / "trajectory.h5"),
-        "trajectory_sto": traj.save(out / "trajectory.sto"),
-    }
-    coords = [c for c in traj.meta.get("coordinates", []) if c in traj]
-    if coords and all(c + "_dot" in traj for c in coords):
-        files["states_sto"] = write_states_sto(traj, out / "states.sto", coordinates=coords)
-    if coords:
-        files["coordinates_mot"] = traj.save(out / "coordinates.mot", columns=coords, in_degrees=True)
-    # the animation renders in a child process while this one writes the figures and the report
-    gif = (start_animation(system, traj, out / ANIMATION, reference=reference,
-                           title=title or traj.meta.get("target", {}).get("label"))
-           if system is not None and animation else None)
-    files["coordinates_png"] = save_figure(plot_coordinates(traj), out / "coordinates.png")
-    if any(n.endswith(".Fx") for n in traj.names):
-        files["wrenches_png"] = save_figure(plot_wrenches(traj), out / "equipment_loads.png")
-    if torque_columns(traj):
-        files["torques_png"] = save_figure(plot_torques({"equipoise": traj}), out / "joint_torques.png")
-    if plots is not None:
-        files.update(plots(out))
-    if system is not None and animation:
-        from equipoise.report.view3d import VIEW3D, write_view3d  # plotly loads only here
+    files: dict[str, Path] = {}
+    # the figures and the animation render in child processes (matplotlib is imported there, not here) while
+    # this one writes the data files and the 3D view; the summary, report and manifest follow all of them
+    children = []
+    try:
+        if system is not None and animation:
+            children.append(start_animation(system, traj, out / ANIMATION, reference=reference,
+                                            title=title or traj.meta.get("target", {}).get("label")))
+        figures = figures_job(run_figures, traj, out, plots)
+        children.append(figures)
+        files.update(_data_files(traj, out))
+        view3d = None
+        if system is not None and animation:
+            from equipoise.report.view3d import VIEW3D, write_view3d  # plotly loads only here
 
-        files["view3d"] = write_view3d(system, traj, out / VIEW3D, reference=reference,
-                                       title=title or traj.meta.get("target", {}).get("label"))
-    if gif is not None:
-        files["animation"] = gif()
+            view3d = write_view3d(system, traj, out / VIEW3D, reference=reference,
+                                  title=title or traj.meta.get("target", {}).get("label"))
+        files.update(figures.result())
+        if view3d is not None:
+            files["view3d"] = view3d
+            files["animation"] = children[0].result()
+    except BaseException:
+        for child in children:
+            child.cancel()
+        raise
     summary = {"status": traj.status, **traj.meta, "units": traj.units, "final_state": traj.final(),
                **dict(extra or {}), "files": sorted([p.name for p in files.values()] + ["summary.json", "report.html", "manifest.json"])}
     files["summary"] = write_json(out / "summary.json", summary)
@@ -123,54 +120,47 @@ def write_run_files(traj: Trajectory, out: Path, *, system=None, reference: Traj
     return files
 
 
+def _data_files(traj: Trajectory, out: Path) -> dict[str, Path]:
+    """The run's data files: CSV, HDF5, OpenSim storage and motion."""
+    files = {"trajectory": traj.to_csv(out / "trajectory.csv"), "trajectory_h5": traj.save(out / "trajectory.h5"),
+             "trajectory_sto": traj.save(out / "trajectory.sto")}
+    coords = [c for c in traj.meta.get("coordinates", []) if c in traj]
+    if coords and all(c + "_dot" in traj for c in coords):
+        files["states_sto"] = write_states_sto(traj, out / "states.sto", coordinates=coords)
+    if coords:
+        files["coordinates_mot"] = traj.save(out / "coordinates.mot", columns=coords, in_degrees=True)
+    return files
+
+
+def run_figures(traj: Trajectory, out: Path, plots=None) -> dict[str, Path]:
+    """The run's PNG figures (coordinates, equipment loads, joint torques) and those of ``plots(out)``."""
+    from equipoise.report.plots import plot_coordinates, plot_torques, plot_wrenches, save_figure, torque_columns
+
+    files = {"coordinates_png": save_figure(plot_coordinates(traj), out / "coordinates.png")}
+    if any(n.endswith(".Fx") for n in traj.names):
+        files["wrenches_png"] = save_figure(plot_wrenches(traj), out / "equipment_loads.png")
+    if torque_columns(traj):
+        files["torques_png"] = save_figure(plot_torques({"equipoise": traj}), out / "joint_torques.png")
+    if plots is not None:
+        files.update(plots(out))
+    return files
+
+
 def start_animation(system, traj: Trajectory, path: Path, **options):
-    """Start :func:`~equipoise.report.animation.animate` in a forked child; return ``wait() -> path``.
+    """Start :func:`~equipoise.report.animation.animate` in a forked child (:class:`~.children.Pending`); its
+    ``result()`` is the path.
 
     The GIF is the slowest file of a run, and needs nothing the other files
-    need, so it renders on another core meanwhile.  ``wait()`` re-raises the
-    child's error; without ``fork`` (not Linux or macOS), or if the child dies
+    need, so it renders on another core meanwhile; the child's error is raised
+    by ``result()``.  Without ``fork`` (not Linux or macOS), or if the child dies
     without a word, the animation is rendered in this process instead.
     """
-    import multiprocessing as mp
-
     def here() -> Path:
         from equipoise.report.animation import animate
 
         return animate(system, traj, path, **options)
 
-    if "fork" not in mp.get_all_start_methods():
-        return here
-    ctx = mp.get_context("fork")
-    recv, send = ctx.Pipe(duplex=False)
-
-    def child():
-        try:
-            here()
-            send.send(None)
-        except BaseException as exc:  # the parent raises it
-            try:
-                send.send(exc)
-            except Exception:  # an exception that does not pickle: its text
-                send.send(RuntimeError(f"{type(exc).__name__}: {exc}"))
-
-    proc = ctx.Process(target=child, name="equipoise-animation", daemon=True)
-    proc.start()
-    send.close()
-
-    def wait() -> Path:
-        try:
-            err = recv.recv()
-        except EOFError:  # the child died without a word: render here
-            proc.join()
-            return here()
-        finally:
-            recv.close()
-        proc.join()
-        if err is not None:
-            raise err
-        return path
-
-    return wait
+    return Pending(here, name="equipoise-animation")
 
 
 def run_title(traj: Trajectory) -> str:

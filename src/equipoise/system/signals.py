@@ -23,13 +23,19 @@ from typing import Callable, Sequence
 
 import casadi as ca
 import numpy as np
-from scipy.interpolate import PPoly, make_interp_spline
 
 from equipoise.errors import InputError, ResultFileError
 from equipoise.results.trajectory import Trajectory
 
 INTERPOLATIONS = ("cubic", "quadratic", "linear")
 RUN_TABLES = ("trajectory.csv", "solution.csv")  # what a run folder's samples are called (simulate, predict)
+
+
+def _scipy_interpolate():
+    """SciPy's interpolate module, imported when a signal is first interpolated (a constant input never is)."""
+    from scipy import interpolate
+
+    return interpolate
 
 
 @dataclass(frozen=True, eq=False)
@@ -110,8 +116,8 @@ class InputSignal:
     @cached_property
     def _spline(self):
         if self.degree != 2:
-            return make_interp_spline(self.time, self.values.T, k=self.degree)
-        return PPoly(self._parabolas, self.time[::2])
+            return _scipy_interpolate().make_interp_spline(self.time, self.values.T, k=self.degree)
+        return _scipy_interpolate().PPoly(self._parabolas, self.time[::2])
 
     @cached_property
     def _parabolas(self) -> np.ndarray:
@@ -267,7 +273,8 @@ def read_reference(source, coordinates: Sequence[str]) -> InputSignal:
     Q = np.vstack([tab[c] for c in coordinates])
     derived = [c for c in coordinates if f"{c}_dot" not in tab]
     if derived:
-        dQ = np.asarray(make_interp_spline(tab.time, Q.T, k=min(3, tab.time.size - 1)).derivative()(tab.time)).T
+        spline = _scipy_interpolate().make_interp_spline(tab.time, Q.T, k=min(3, tab.time.size - 1))
+        dQ = np.asarray(spline.derivative()(tab.time)).T
     V = np.vstack([tab[f"{c}_dot"] if f"{c}_dot" in tab else dQ[i] for i, c in enumerate(coordinates)])
     src = {"kind": "file", "file": where}
     if derived:

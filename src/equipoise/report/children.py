@@ -1,0 +1,190 @@
+"""Files of a run rendered in forked child processes, while the parent writes the others.
+
+The figures and the animation need matplotlib (about 0.6 s of CPU to import)
+and nothing the data files need: each renders in a child of its own,
+forked once the run is in memory (no pickling of the system or the run),
+so that the parent never imports matplotlib and the three proceed on
+different cores.  A child's return value (paths) comes back through a pipe;
+its error is raised in the parent, with its own type.
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+
+class Pending:
+    """``fn()`` running in a forked child: :meth:`result` waits for its value; :meth:`cancel` ends the child."""
+
+    def __init__(self, fn: Callable[[], object], *, name: str):
+        import multiprocessing as mp
+
+        self._fn, self._proc, self._recv = fn, None, None
+        if "fork" not in mp.get_all_start_methods():  # no fork (Windows): it runs here, in result()
+            return
+        ctx = mp.get_context("fork")
+        self._recv, send = ctx.Pipe(duplex=False)
+
+        def child():
+            try:
+                send.send((True, fn()))
+            except BaseException as exc:  # the parent raises it
+                try:
+                    send.send((False, exc))
+                except Exception:  # an exception that does not pickle: its text
+                    send.send((False, RuntimeError(f"{type(exc).__name__}: {exc}")))
+
+        self._proc = ctx.Process(target=child, name=name, daemon=True)
+        self._proc.start()
+        send.close()
+
+    def result(self):
+        """The child's value; its error raised here; without fork, or if the child died without a word, ``fn()``
+        here."""
+        if self._proc is None:
+            return self._fn()
+        try:
+            ok, value = self._recv.recv()
+        except EOFError:  # the child died without a word: render here
+            self._proc.join()
+            self._proc = None
+            return self._fn()
+        finally:
+            self._recv.close()
+        self._proc.join()
+        self._proc = None
+        if not ok:
+            raise value
+        return value
+
+    __call__ = result
+
+    def cancel(self) -> None:
+        """End the child (the parent failed: its files are discarded with the folder)."""
+        if self._proc is not None:
+            self._proc.kill()
+            self._proc.join()
+            self._recv.close()
+            self._proc = None
+
+
+class Warm:
+    """A forked worker started before it is needed, that imports ``modules`` meanwhile, then runs the jobs it is
+    sent (:meth:`submit`), one after the other.
+
+    A command that will write figures starts one before it simulates, so that
+    matplotlib's import overlaps the run.  A job is a picklable callable and
+    its arguments (they cross a pipe); anything else is not sent
+    (:meth:`submit` returns ``None``, and the caller forks at the point of use).
+    """
+
+    def __init__(self, modules: tuple[str, ...], *, name: str):
+        import multiprocessing as mp
+
+        self._proc = self._conn = None
+        self._lock_busy = False
+        if "fork" not in mp.get_all_start_methods():
+            return
+        ctx = mp.get_context("fork")
+        self._conn, theirs = ctx.Pipe(duplex=True)
+
+        def serve():
+            import importlib
+
+            for m in modules:
+                importlib.import_module(m)
+            while True:
+                try:
+                    job = theirs.recv()
+                except EOFError:  # the parent is done with us
+                    return
+                try:
+                    fn, args = job
+                    theirs.send((True, fn(*args)))
+                except BaseException as exc:
+                    try:
+                        theirs.send((False, exc))
+                    except Exception:
+                        theirs.send((False, RuntimeError(f"{type(exc).__name__}: {exc}")))
+
+        self._proc = ctx.Process(target=serve, name=name, daemon=True)
+        self._proc.start()
+        theirs.close()
+
+    def submit(self, fn, *args) -> "Pending | None":
+        """``fn(*args)`` in the worker: a :class:`Pending` whose ``result()`` waits for it; ``None`` when the
+        worker is gone or busy, or the job does not pickle."""
+        import pickle
+
+        if self._proc is None or self._lock_busy or not self._proc.is_alive():
+            return None
+        try:
+            payload = pickle.dumps((fn, args))
+        except Exception:
+            return None
+        self._conn.send_bytes(payload)
+        self._lock_busy = True
+        return _Submitted(self, fn, args)
+
+    def close(self) -> None:
+        if self._proc is not None:
+            self._conn.close()
+            self._proc.join(timeout=5)
+            if self._proc.is_alive():
+                self._proc.kill()
+                self._proc.join()
+            self._proc = None
+
+
+class _Submitted(Pending):
+    """A job sent to a :class:`Warm` worker."""
+
+    def __init__(self, warm: Warm, fn, args):
+        self._warm, self._fn, self._args = warm, fn, args
+        self._proc, self._recv = None, None
+
+    def result(self):
+        warm = self._warm
+        if warm is None:
+            raise RuntimeError("result() was already taken")
+        self._warm = None
+        try:
+            ok, value = warm._conn.recv()
+        except EOFError:  # the worker died without a word: run here
+            warm._proc.join()
+            warm._proc = None
+            return self._fn(*self._args)
+        finally:
+            warm._lock_busy = False
+        if not ok:
+            raise value
+        return value
+
+    __call__ = result
+
+    def cancel(self) -> None:
+        """End the worker (the parent failed; the job's files go with the folder)."""
+        if self._warm is not None and self._warm._proc is not None:
+            self._warm._proc.kill()
+            self._warm._proc.join()
+            self._warm._proc = None
+        self._warm = None
+
+
+_WARM: Warm | None = None
+
+
+def warm_figures() -> None:
+    """Start the process's figure worker now (matplotlib imports in it while this process simulates);
+    :func:`figures_job` uses it.  For commands that will write figures."""
+    global _WARM
+    if _WARM is None or _WARM._proc is None:
+        _WARM = Warm(("matplotlib", "matplotlib.figure", "matplotlib.backends.backend_agg",
+                      "equipoise.report.plots"), name="equipoise-figures")
+
+
+def figures_job(fn, *args) -> Pending:
+    """``fn(*args)`` (writing figures) in the warm worker when there is one free and the job pickles, else in a
+    child forked now."""
+    sent = _WARM.submit(fn, *args) if _WARM is not None else None
+    return sent if sent is not None else Pending(lambda: fn(*args), name="equipoise-figures")

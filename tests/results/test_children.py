@@ -1,0 +1,47 @@
+"""Files rendered in child processes: values and errors come back to the parent; a failed figure leaves no run."""
+
+import math
+
+import pytest
+
+from equipoise.report.children import Pending, Warm
+from equipoise.report.rundir import write_run
+
+from results_runs import short_run
+
+
+def _boom():
+    raise KeyError("from the child")
+
+
+def test_a_pending_child_returns_its_value_and_raises_its_error():
+    assert Pending(lambda: [1, 2], name="t").result() == [1, 2]
+    with pytest.raises(KeyError, match="from the child"):
+        Pending(_boom, name="t").result()
+
+
+def test_a_warm_worker_runs_picklable_jobs_in_turn_and_refuses_the_rest():
+    w = Warm(("json",), name="t")
+    try:
+        assert w.submit(math.sqrt, 16.0).result() == 4.0
+        bad = w.submit(_boom)
+        assert w.submit(math.sqrt, 1.0) is None  # busy: the caller forks instead
+        with pytest.raises(KeyError, match="from the child"):
+            bad.result()
+        assert w.submit(lambda: 1) is None  # a closure does not pickle
+        assert w.submit(math.floor, 2.5).result() == 2
+    finally:
+        w.close()
+
+
+def test_a_figure_that_fails_in_its_child_fails_the_run_and_leaves_no_folder(tmp_path, monkeypatch):
+    import equipoise.report.plots as plots
+
+    def broken(traj, **kw):
+        raise ValueError("no figure today")
+
+    monkeypatch.setattr(plots, "plot_coordinates", broken)
+    case, tr = short_run("two-link-smd", t_end=0.1)
+    with pytest.raises(ValueError, match="no figure today"):
+        write_run(tr, tmp_path / "run", system=case.system, animation=False)
+    assert not (tmp_path / "run").exists()
