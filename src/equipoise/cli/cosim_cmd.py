@@ -6,6 +6,8 @@ inside the commands.
 
 from __future__ import annotations
 
+import functools
+
 import math
 from enum import Enum
 from pathlib import Path
@@ -107,6 +109,7 @@ def run_cosim_simulate(target: Target, *, t_end, dt, scheme: str, degree, orderi
     """One co-simulation run: the monolithic run's files plus ``coupling.csv`` (per-step residual, energy; with
     ECCO the macro step too) and, when the energy residual is computed, ``energy_residual.png``."""
     from equipoise.coupling import SubsystemMethod, cosimulate
+    from equipoise.report.children import warm_figures
     from equipoise.report.rundir import write_run_files
     from equipoise.results.runfolder import run_folder
     from equipoise.cli.simulate_cmd import DEFAULT_DT
@@ -129,19 +132,14 @@ def run_cosim_simulate(target: Target, *, t_end, dt, scheme: str, degree, orderi
         H = control.bounds(dt)[1] if control is not None else dt
         _check_substeps(math.ceil(H / equipment_dt * (1 - 1e-12)))
     method = SubsystemMethod(dt=equipment_dt) if equipment_dt is not None else SubsystemMethod(substeps=substeps)
+    warm_figures()  # matplotlib imports in the figures' worker while this process co-simulates
     res = cosimulate(target.system, target.x0, t_end=t_end, dt=dt, scheme=sch, equipment=method,
                      tau=target.tau if tau is None else tau, step_control=control)
     traj = res.trajectory
     traj.meta["target"] = target.record()
 
-    def plots(where: Path) -> dict:  # in the figures' child process (see report.rundir), with matplotlib
-        if "energy_residual" not in res.steps:
-            return {}
-        from equipoise.report.cosim_plots import plot_energy_residual
-        from equipoise.report.plots import save_figure
-
-        return {"energy_residual_png": save_figure(plot_energy_residual(res.steps, title=f"{target.label}: "
-                                                                        f"{sch.label}"), where / "energy_residual.png")}
+    # picklable: it runs in the figures' worker (see report.rundir), where matplotlib is
+    plots = functools.partial(_energy_residual_png, res.steps, f"{target.label}: {sch.label}")
 
     with run_folder(out) as tmp:  # the run and its coupling.csv: one unit
         res.steps.to_csv(tmp / "coupling.csv")
@@ -165,6 +163,16 @@ def run_cosim_simulate(target: Target, *, t_end, dt, scheme: str, degree, orderi
                       "--dt-min, or grew before the residual caught up; tighten --dt-min or loosen --energy-rtol",
                       soft_wrap=True, highlight=False)
     return res
+
+
+def _energy_residual_png(steps, title: str, where: Path) -> dict:
+    """``energy_residual.png`` when the run computed the couplings' energy residual."""
+    if "energy_residual" not in steps:
+        return {}
+    from equipoise.report.cosim_plots import plot_energy_residual
+    from equipoise.report.plots import save_figure
+
+    return {"energy_residual_png": save_figure(plot_energy_residual(steps, title=title), where / "energy_residual.png")}
 
 
 def run_cosim_study(target: str, *, variants, schemes, dts, t_end, degree, ordering, substeps: int, out: Path,

@@ -96,6 +96,7 @@ def run_demo(*, out: Path, console: Console, animation: bool = True) -> list[Pat
                          no_wrap=col == "case")
     rows, runs, reports = [], {}, []
     preflight(None, out)
+    warm_figures()
     with run_folder(out) as tmp:  # the three runs and the overview: one unit
         overview = _demo_runs(tmp, table, rows, runs, reports, console=console, animation=animation)
     console.print(f"results: {out}/<case>/trajectory.csv, trajectory.h5, .sto, .mot, summary.json, *.png, "

@@ -89,7 +89,13 @@ def check_run(part, scheme, fns, t, ZD, tau, H, *, Tau=None, energy_of=None, unc
     E = T + V + (0.0 if extra is None else extra)
     res = E - E[0] + w_diss - w_in
     scale = max(abs(E[0]), float(np.max(T)), float(np.max(np.abs(V - V[0]))), 1e-300)
-    r, (wscale, wwhat) = diag[0], _wrench_scale(part, Wn[:, 0], diag[1])
+    r = diag[0]
+    # the wrench scale is the largest of three candidates; the median's (a sort) only matters when the residual
+    # exceeds the bound of the other two
+    W0_max, weight = float(np.max(np.abs(Wn[:, 0]))), _weight(part)
+    wscale, wwhat = ((W0_max, "the initial wrench") if W0_max >= weight else (weight, "the equipment's weight"))
+    if not np.all(r <= RESIDUAL_BLOWUP * wscale):
+        wscale, wwhat = _wrench_scale(part, Wn[:, 0], diag[1])
     # (mask, offset of its first entry, error, why): the energy has a value at every point, the residual per step
     checks = [(np.abs(res) > ENERGY_BLOWUP * scale if extra is not None else np.zeros(0, bool), 0,
                CouplingDivergedError,
