@@ -45,3 +45,25 @@ def test_a_figure_that_fails_in_its_child_fails_the_run_and_leaves_no_folder(tmp
     with pytest.raises(ValueError, match="no figure today"):
         write_run(tr, tmp_path / "run", system=case.system, animation=False)
     assert not (tmp_path / "run").exists()
+
+
+def test_warm_workers_render_the_run_with_the_same_bytes(tmp_path, monkeypatch):
+    """With the workers warmed (as the commands do before they simulate), the figures and the GIF come from them
+    (no child is forked at the point of use), and the GIF is the one animate() writes here."""
+    from equipoise.report import children
+    from equipoise.report.animation import animate
+
+    case, tr = short_run("two-link-smd", t_end=0.2)
+    children.warm_figures(system=case.system)
+    try:
+        def no_fork(self, *a, **k):
+            raise AssertionError("a child was forked at the point of use")
+
+        monkeypatch.setattr(children.Pending, "__init__", no_fork)
+        files = write_run(tr, tmp_path / "run", system=case.system, title="t")
+        monkeypatch.undo()
+        assert files["coordinates_png"].stat().st_size > 0
+        here = animate(case.system, tr, tmp_path / "here.gif", title="t")
+        assert files["animation"].read_bytes() == here.read_bytes()
+    finally:
+        children.close_warm()

@@ -103,7 +103,7 @@ def run(*, quick: bool = False) -> BenchTable:
         wall = statistics.median(walls)
         goal = GOALS["no-animation"] if "no-animation" in k else GOALS["everything"] if "everything" in k else None
         table.add(k, wall, min(walls), statistics.median(cpus), min(cpus), wall / peer,
-                  float("nan") if goal is None else goal, "—" if goal is None else ("yes" if wall < goal else "no"))
+                  "—" if goal is None else goal, "—" if goal is None else ("yes" if wall < goal else "no"))
     table.notes.append(f"{rounds} interleaved rounds after one untimed round; CPU = user + system of the process and "
                        f"the children it waited for (the figures and the animation render in child processes, so "
                        f"CPU can exceed wall); load average {load0[0]:.2f} before, {load1[0]:.2f} after, on "

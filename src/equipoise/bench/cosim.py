@@ -98,8 +98,8 @@ def run(*, quick: bool = False) -> BenchTable:
                        f"monolithic RK4 step): CPU-time medians of {repeats} rounds, each scheme's loop interleaved "
                        f"with the monolithic one (the first row: its own median); 'whole call' adds the start-up "
                        f"block, checks and output columns: CPU-time medians of {repeats} rounds interleaved with the "
-                       f"whole simulate(rk4) call of the same horizon (the ratios: as docs/cosimulation.md calls it, and with "
-                       f"partition= and functions= passed); load average {load0:.2f} before, "
+                       f"whole simulate(rk4) call of the same horizon (the ratios: as docs/cosimulation.md calls it, "
+                       f"and with partition= and functions= passed); load average {load0:.2f} before, "
                        f"{os.getloadavg()[0]:.2f} after")
     return table
 

@@ -132,7 +132,8 @@ def run_cosim_simulate(target: Target, *, t_end, dt, scheme: str, degree, orderi
         H = control.bounds(dt)[1] if control is not None else dt
         _check_substeps(math.ceil(H / equipment_dt * (1 - 1e-12)))
     method = SubsystemMethod(dt=equipment_dt) if equipment_dt is not None else SubsystemMethod(substeps=substeps)
-    warm_figures()  # matplotlib imports in the figures' worker while this process co-simulates
+    # matplotlib imports in the figures' (and the animation's) worker while this process co-simulates
+    warm_figures(system=target.system if animation else None)
     res = cosimulate(target.system, target.x0, t_end=t_end, dt=dt, scheme=sch, equipment=method,
                      tau=target.tau if tau is None else tau, step_control=control)
     traj = res.trajectory

@@ -61,7 +61,8 @@ def run_simulate(target: Target, *, t_end, dt, method: str, out: Path, console: 
     tols = {k: v for k, v in (("rtol", rtol), ("atol", atol)) if v is not None}
     t_end = target.t_end if t_end is None else t_end
     dt = (target.dt or DEFAULT_DT) if dt is None else dt
-    warm_figures()  # matplotlib imports in the figures' worker while this process simulates
+    # matplotlib imports in the figures' (and the animation's) worker while this process simulates
+    warm_figures(system=target.system if animation else None)
     with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(), console=console,
                   transient=True) as prog:
         prog.add_task(f"simulating {target.label} ({method}, {t_end} s)", total=None)

@@ -86,7 +86,8 @@ def _exchange(part: Partition):
         zp, tau, W = S.sym("zp", part.n_plant), S.sym("tau", part.m), S.sym("W", part.nW)
         x_p, x_e = part.split(zp)
         K = part.primary.kin(x_p, tau, W)
-        Wn = ca.vertcat(*[it.wrench(x, K[KIN_SIZE * i:KIN_SIZE * (i + 1)]) for i, (it, x) in enumerate(zip(part.items, x_e))])
+        Wn = ca.vertcat(*[it.wrench(x, K[KIN_SIZE * i:KIN_SIZE * (i + 1)])
+                          for i, (it, x) in enumerate(zip(part.items, x_e))])
         return FastFunction(ca.Function("initial_exchange", [zp, tau, W], [Wn, K], {"cse": True}),
                             compile=False if part.opaque else None)
 

@@ -78,11 +78,13 @@ class Warm:
     (:meth:`submit` returns ``None``, and the caller forks at the point of use).
     """
 
-    def __init__(self, modules: tuple[str, ...], *, name: str):
+    def __init__(self, modules: tuple[str, ...], *, name: str, context: dict | None = None):
         import multiprocessing as mp
 
         self._proc = self._conn = None
         self._lock_busy = False
+        # objects the jobs may use that do not pickle (a System): the child has them from the fork
+        self.context = dict(context or {})
         if "fork" not in mp.get_all_start_methods():
             return
         ctx = mp.get_context("fork")
@@ -91,6 +93,8 @@ class Warm:
         def serve():
             import importlib
 
+            global _CONTEXT
+            _CONTEXT = self.context
             for m in modules:
                 importlib.import_module(m)
             while True:
@@ -171,20 +175,63 @@ class _Submitted(Pending):
         self._warm = None
 
 
-_WARM: Warm | None = None
+_CONTEXT: dict = {}  # in a Warm worker: its context
+_WARM: dict[str, Warm] = {}
+_MATPLOTLIB = ("matplotlib", "matplotlib.figure", "matplotlib.backends.backend_agg", "equipoise.report.plots")
 
 
-def warm_figures() -> None:
-    """Start the process's figure worker now (matplotlib imports in it while this process simulates);
-    :func:`figures_job` uses it.  For commands that will write figures."""
-    global _WARM
-    if _WARM is None or _WARM._proc is None:
-        _WARM = Warm(("matplotlib", "matplotlib.figure", "matplotlib.backends.backend_agg",
-                      "equipoise.report.plots"), name="equipoise-figures")
+def context() -> dict:
+    """In a :class:`Warm` worker, the objects it was started with."""
+    return _CONTEXT
+
+
+def warm_figures(*, system=None) -> None:
+    """Start this process's figure worker now, and with ``system`` (the run's, to be animated) an animation worker:
+    matplotlib imports in them while this process simulates.  For commands that will write a run's files."""
+    if "figures" not in _WARM or _WARM["figures"]._proc is None:
+        _WARM["figures"] = Warm(_MATPLOTLIB, name="equipoise-figures")
+    if system is not None:
+        old = _WARM.get("animation")
+        if old is None or old._proc is None or old.context.get("system") is not system:
+            if old is not None:
+                old.close()
+            _WARM["animation"] = Warm((*_MATPLOTLIB, "equipoise.report.animation"), name="equipoise-animation",
+                                      context={"system": system})
 
 
 def figures_job(fn, *args) -> Pending:
     """``fn(*args)`` (writing figures) in the warm worker when there is one free and the job pickles, else in a
     child forked now."""
-    sent = _WARM.submit(fn, *args) if _WARM is not None else None
+    warm = _WARM.get("figures")
+    sent = warm.submit(fn, *args) if warm is not None else None
     return sent if sent is not None else Pending(lambda: fn(*args), name="equipoise-figures")
+
+
+def animation_job(system, traj, path, options: dict) -> Pending:
+    """:func:`~equipoise.report.animation.animate` of ``system`` in the animation worker started with this very
+    ``system``, else in a child forked now."""
+    warm = _WARM.get("animation")
+    sent = (warm.submit(_animate_in_worker, traj, path, options)
+            if warm is not None and warm.context.get("system") is system else None)
+    if sent is not None:
+        return sent
+
+    def here():
+        from equipoise.report.animation import animate
+
+        return animate(system, traj, path, **options)
+
+    return Pending(here, name="equipoise-animation")
+
+
+def _animate_in_worker(traj, path, options: dict):
+    from equipoise.report.animation import animate
+
+    return animate(context()["system"], traj, path, **options)
+
+
+def close_warm() -> None:
+    """End this process's warm workers (a long-lived process that is done writing runs)."""
+    for w in _WARM.values():
+        w.close()
+    _WARM.clear()

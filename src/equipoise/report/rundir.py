@@ -39,7 +39,7 @@ import numpy as np
 
 from equipoise.results.opensim import check_sto_labels
 from equipoise.results.opensim_states import write_states_sto
-from equipoise.report.children import Pending, figures_job
+from equipoise.report.children import animation_job, figures_job
 from equipoise.report.html import Image, KeyValues, Links, Section, Table, Text, write_report
 from equipoise.results.jsonable import write_json
 from equipoise.results.runfolder import RunFolderError, run_folder, verify_run_folder, write_manifest
@@ -155,12 +155,7 @@ def start_animation(system, traj: Trajectory, path: Path, **options):
     by ``result()``.  Without ``fork`` (not Linux or macOS), or if the child dies
     without a word, the animation is rendered in this process instead.
     """
-    def here() -> Path:
-        from equipoise.report.animation import animate
-
-        return animate(system, traj, path, **options)
-
-    return Pending(here, name="equipoise-animation")
+    return animation_job(system, traj, path, options)
 
 
 def run_title(traj: Trajectory) -> str:
