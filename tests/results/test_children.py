@@ -54,8 +54,7 @@ def test_warm_workers_render_the_run_with_the_same_bytes(tmp_path, monkeypatch):
     from equipoise.report.animation import animate
 
     case, tr = short_run("two-link-smd", t_end=0.2)
-    children.warm_figures(system=case.system)
-    try:
+    with children.warm_workers(system=case.system):
         def no_fork(self, *a, **k):
             raise AssertionError("a child was forked at the point of use")
 
@@ -65,5 +64,4 @@ def test_warm_workers_render_the_run_with_the_same_bytes(tmp_path, monkeypatch):
         assert files["coordinates_png"].stat().st_size > 0
         here = animate(case.system, tr, tmp_path / "here.gif", title="t")
         assert files["animation"].read_bytes() == here.read_bytes()
-    finally:
-        children.close_warm()
+    assert not children._WARM  # ended with the block

@@ -109,7 +109,7 @@ def run_cosim_simulate(target: Target, *, t_end, dt, scheme: str, degree, orderi
     """One co-simulation run: the monolithic run's files plus ``coupling.csv`` (per-step residual, energy; with
     ECCO the macro step too) and, when the energy residual is computed, ``energy_residual.png``."""
     from equipoise.coupling import SubsystemMethod, cosimulate
-    from equipoise.report.children import warm_figures
+    from equipoise.report.children import warm_workers
     from equipoise.report.rundir import write_run_files
     from equipoise.results.runfolder import run_folder
     from equipoise.cli.simulate_cmd import DEFAULT_DT
@@ -133,19 +133,17 @@ def run_cosim_simulate(target: Target, *, t_end, dt, scheme: str, degree, orderi
         _check_substeps(math.ceil(H / equipment_dt * (1 - 1e-12)))
     method = SubsystemMethod(dt=equipment_dt) if equipment_dt is not None else SubsystemMethod(substeps=substeps)
     # matplotlib imports in the figures' (and the animation's) worker while this process co-simulates
-    warm_figures(system=target.system if animation else None)
-    res = cosimulate(target.system, target.x0, t_end=t_end, dt=dt, scheme=sch, equipment=method,
-                     tau=target.tau if tau is None else tau, step_control=control)
-    traj = res.trajectory
-    traj.meta["target"] = target.record()
-
-    # picklable: it runs in the figures' worker (see report.rundir), where matplotlib is
-    plots = functools.partial(_energy_residual_png, res.steps, f"{target.label}: {sch.label}")
-
-    with run_folder(out) as tmp:  # the run and its coupling.csv: one unit
-        res.steps.to_csv(tmp / "coupling.csv")
-        files = write_run_files(traj, tmp, system=target.system, animation=animation,
-                                extra={"coupling_steps_csv": "coupling.csv"}, plots=plots)
+    with warm_workers(system=target.system if animation else None):
+        res = cosimulate(target.system, target.x0, t_end=t_end, dt=dt, scheme=sch, equipment=method,
+                         tau=target.tau if tau is None else tau, step_control=control)
+        traj = res.trajectory
+        traj.meta["target"] = target.record()
+        # picklable: it runs in the figures' worker (see report.rundir), where matplotlib is
+        plots = functools.partial(_energy_residual_png, res.steps, f"{target.label}: {sch.label}")
+        with run_folder(out) as tmp:  # the run and its coupling.csv: one unit
+            res.steps.to_csv(tmp / "coupling.csv")
+            files = write_run_files(traj, tmp, system=target.system, animation=animation,
+                                    extra={"coupling_steps_csv": "coupling.csv"}, plots=plots)
     files = {k: out / p.relative_to(tmp) for k, p in files.items()}
     c, e = traj.meta["coupling"], traj.meta["energy"]
     steps = f"H = {dt:g} s" if control is None else \

@@ -11,7 +11,7 @@ from rich.table import Table
 from rich.text import Text as RichText
 
 from equipoise.cases import INITIAL_ANGLES
-from equipoise.report.children import warm_figures
+from equipoise.report.children import warm_workers
 from equipoise.report.html import Image, Links, Section, Table as ReportTable, Text, write_report
 from equipoise.report.rundir import write_run, write_run_files
 from equipoise.results.runfolder import run_folder
@@ -62,17 +62,17 @@ def run_simulate(target: Target, *, t_end, dt, method: str, out: Path, console: 
     t_end = target.t_end if t_end is None else t_end
     dt = (target.dt or DEFAULT_DT) if dt is None else dt
     # matplotlib imports in the figures' (and the animation's) worker while this process simulates
-    warm_figures(system=target.system if animation else None)
-    with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(), console=console,
-                  transient=True) as prog:
-        prog.add_task(f"simulating {target.label} ({method}, {t_end} s)", total=None)
-        traj = simulate(target.system, target.x0, t_end=t_end, dt=dt, method=method, tau=tau, **tols)
-    traj.meta["target"] = target.record()
-    extra, line = None, None
-    if target.key_numbers is not None:  # the case's own summary (human-stand: posture and sway)
-        key, numbers, line = target.key_numbers(traj, target.system)
-        extra = {key: numbers}
-    files = write_run(traj, out, system=target.system, animation=animation, extra=extra)
+    with warm_workers(system=target.system if animation else None):
+        with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(), console=console,
+                      transient=True) as prog:
+            prog.add_task(f"simulating {target.label} ({method}, {t_end} s)", total=None)
+            traj = simulate(target.system, target.x0, t_end=t_end, dt=dt, method=method, tau=tau, **tols)
+        traj.meta["target"] = target.record()
+        extra, line = None, None
+        if target.key_numbers is not None:  # the case's own summary (human-stand: posture and sway)
+            key, numbers, line = target.key_numbers(traj, target.system)
+            extra = {key: numbers}
+        files = write_run(traj, out, system=target.system, animation=animation, extra=extra)
     e = traj.meta["energy"]
     console.print(f"[green]{target.label}[/green]: {len(traj)} samples, energy balance error "
                   f"{e['max_abs_balance_error_J']:.2e} J; wrote {files['trajectory'].parent}/")
@@ -97,8 +97,7 @@ def run_demo(*, out: Path, console: Console, animation: bool = True) -> list[Pat
                          no_wrap=col == "case")
     rows, runs, reports = [], {}, []
     preflight(None, out)
-    warm_figures()
-    with run_folder(out) as tmp:  # the three runs and the overview: one unit
+    with warm_workers(), run_folder(out) as tmp:  # the three runs and the overview: one unit
         overview = _demo_runs(tmp, table, rows, runs, reports, console=console, animation=animation)
     console.print(f"results: {out}/<case>/trajectory.csv, trajectory.h5, .sto, .mot, summary.json, *.png, "
                   f"{'animation.gif, ' if animation else ''}report.html")

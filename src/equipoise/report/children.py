@@ -10,6 +10,7 @@ its error is raised in the parent, with its own type.
 
 from __future__ import annotations
 
+from contextlib import contextmanager
 from typing import Callable
 
 
@@ -231,7 +232,17 @@ def _animate_in_worker(traj, path, options: dict):
 
 
 def close_warm() -> None:
-    """End this process's warm workers (a long-lived process that is done writing runs)."""
+    """End this process's warm workers."""
     for w in _WARM.values():
         w.close()
     _WARM.clear()
+
+
+@contextmanager
+def warm_workers(*, system=None):
+    """:func:`warm_figures` for the block, the workers ended after it (a later run, or a test, forks its own)."""
+    warm_figures(system=system)
+    try:
+        yield
+    finally:
+        close_warm()
