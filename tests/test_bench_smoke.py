@@ -159,3 +159,28 @@ def test_fastcall_quick_table():
     _well_formed(t)
     diff = t.columns.index("max rel. diff")
     assert len(t.rows) == 2 and all(r[diff] < 1e-12 for r in t.rows)
+
+
+def test_cli_bench_peer_runs_and_is_timed(tmp_path):
+    """The whole-process benchmark's peer (a fresh Python running MuJoCo on the exported MJCF) runs, saves its
+    3 s of states, and its time comes back from os.wait4 (no timing asserted)."""
+    import os
+    import sys
+
+    import numpy as np
+
+    pytest.importorskip("mujoco")
+    from equipoise.bench.cli_process import PEER, _timed
+    from equipoise.cases import get_case
+    from equipoise.export.mujoco import to_mjcf
+
+    case = get_case("two-link-smd")
+    xml = tmp_path / "m.xml"
+    xml.write_text(to_mjcf(case.system.model, timestep=1e-3, integrator="RK4"))
+    q0 = ",".join(repr(float(v)) for v in case.x0[:case.system.model.nq])
+    wall, cpu = _timed([sys.executable, "-c", PEER, str(xml), str(tmp_path / "s.npy"), q0], dict(os.environ))
+    assert wall > 0 and cpu > 0
+    states = np.load(tmp_path / "s.npy")
+    assert states.shape[:2] == (1, 3000) and np.all(np.isfinite(states))
+    with pytest.raises(RuntimeError, match="failed"):
+        _timed([sys.executable, "-c", "raise SystemExit(3)"], dict(os.environ))

@@ -52,20 +52,21 @@ np.save(sys.argv[2], states)
 
 def _timed(cmd, env) -> tuple[float, float]:
     """``(wall, CPU)`` seconds of one process run to its end (its output discarded; a failure raises)."""
-    t = time.perf_counter()
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    _, status, usage = os.wait4(proc.pid, 0)
-    wall = time.perf_counter() - t
-    proc.returncode = os.waitstatus_to_exitcode(status)
-    err = proc.stderr.read().decode(errors="replace")
-    proc.stderr.close()
-    if proc.returncode:
-        raise RuntimeError(f"{' '.join(map(str, cmd[:4]))}... failed ({proc.returncode}): {err.strip()[-500:]}")
+    with tempfile.TemporaryFile() as err:  # a file, not a pipe: a chatty child never blocks on it
+        t = time.perf_counter()
+        proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=err)
+        _, status, usage = os.wait4(proc.pid, 0)
+        wall = time.perf_counter() - t
+        proc.returncode = code = os.waitstatus_to_exitcode(status)
+        if code:
+            err.seek(0)
+            text = err.read().decode(errors="replace").strip()[-500:]
+            raise RuntimeError(f"{' '.join(map(str, cmd[:4]))}... failed ({code}): {text}")
     return wall, usage.ru_utime + usage.ru_stime
 
 
 def run(*, quick: bool = False) -> BenchTable:
-    from equipoise.export.mujoco import to_mjcf
+    from equipoise.export.mujoco import load, state_map, to_mjcf
 
     rounds = 1 if quick else ROUNDS
     case = get_case("two-link-smd")
@@ -73,7 +74,9 @@ def run(*, quick: bool = False) -> BenchTable:
         tmp = Path(tmp)
         xml = tmp / "two_link_smd.xml"
         xml.write_text(to_mjcf(case.system.model, timestep=1e-3, integrator="RK4"))
-        q0 = ",".join(repr(float(v)) for v in case.x0[:case.system.model.nq])
+        model = case.system.model
+        qpos, _ = state_map(model, load(model, timestep=1e-3)).to_mujoco(case.x0)  # the case's start, at rest
+        q0 = ",".join(repr(float(v)) for v in qpos)
         env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
         env["PYTHONPYCACHEPREFIX"] = str(tmp / "pycache")
         src = str(Path(__file__).resolve().parents[2])  # this checkout's equipoise, first on the path
