@@ -96,12 +96,15 @@ class Warm:
 
             global _CONTEXT
             _CONTEXT = self.context
+            self._conn.close()  # the parent's end, inherited
             for m in modules:
                 importlib.import_module(m)
             while True:
                 try:
                     job = theirs.recv()
-                except EOFError:  # the parent is done with us
+                except EOFError:  # the parent is gone
+                    return
+                if job is None:  # the parent is done with us (explicit: another child may hold our pipe too)
                     return
                 try:
                     fn, args = job
@@ -133,6 +136,10 @@ class Warm:
 
     def close(self) -> None:
         if self._proc is not None:
+            try:
+                self._conn.send(None)
+            except OSError:  # the worker is gone already
+                pass
             self._conn.close()
             self._proc.join(timeout=5)
             if self._proc.is_alive():
