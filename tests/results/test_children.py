@@ -65,3 +65,16 @@ def test_warm_workers_render_the_run_with_the_same_bytes(tmp_path, monkeypatch):
         here = animate(case.system, tr, tmp_path / "here.gif", title="t")
         assert files["animation"].read_bytes() == here.read_bytes()
     assert not children._WARM  # ended with the block
+
+
+def test_a_warm_worker_ends_when_asked_though_a_later_child_holds_its_pipe():
+    """A worker forked after another inherits the first one's pipe: the first must still stop on close (and exit
+    cleanly), not wait for an end of file that the second child's copy keeps away."""
+    first = Warm(("json",), name="t1")
+    second = Warm(("json",), name="t2")
+    try:
+        proc = first._proc
+        first.close()
+        assert proc.exitcode == 0
+    finally:
+        second.close()
