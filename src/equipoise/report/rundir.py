@@ -88,24 +88,23 @@ def write_run_files(traj: Trajectory, out: Path, *, system=None, reference: Traj
     files: dict[str, Path] = {}
     # the figures and the animation render in child processes (matplotlib is imported there, not here) while
     # this one writes the data files and the 3D view; the summary, report and manifest follow all of them
+    label = title or traj.meta.get("target", {}).get("label")
+    animated = system is not None and animation
     children = []
     try:
-        if system is not None and animation:
-            children.append(start_animation(system, traj, out / ANIMATION, reference=reference,
-                                            title=title or traj.meta.get("target", {}).get("label")))
+        gif = start_animation(system, traj, out / ANIMATION, reference=reference, title=label) if animated else None
+        children = [gif] if gif is not None else []
         figures = figures_job(run_figures, traj, out, plots)
         children.append(figures)
         files.update(_data_files(traj, out))
-        view3d = None
-        if system is not None and animation:
+        if animated:
             from equipoise.report.view3d import VIEW3D, write_view3d  # plotly loads only here
 
-            view3d = write_view3d(system, traj, out / VIEW3D, reference=reference,
-                                  title=title or traj.meta.get("target", {}).get("label"))
+            view3d = write_view3d(system, traj, out / VIEW3D, reference=reference, title=label)
         files.update(figures.result())
-        if view3d is not None:
+        if animated:
             files["view3d"] = view3d
-            files["animation"] = children[0].result()
+            files["animation"] = gif.result()
     except BaseException:
         for child in children:
             child.cancel()
