@@ -78,3 +78,14 @@ def test_a_warm_worker_ends_when_asked_though_a_later_child_holds_its_pipe():
         assert proc.exitcode == 0
     finally:
         second.close()
+
+
+def test_a_failing_block_ends_its_warm_workers_at_once():
+    """An error inside ``warm_workers`` (a bad input found while simulating) is not kept waiting for the workers."""
+    from equipoise.report import children
+
+    with pytest.raises(KeyError, match="bad input"):
+        with children.warm_workers():
+            proc = children._WARM["figures"]._proc
+            raise KeyError("bad input")
+    assert proc.exitcode is not None and not children._WARM

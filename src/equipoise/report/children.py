@@ -147,6 +147,14 @@ class Warm:
                 self._proc.join()
             self._proc = None
 
+    def kill(self) -> None:
+        """End the worker now, whatever it is doing."""
+        if self._proc is not None:
+            self._proc.kill()
+            self._proc.join()
+            self._conn.close()
+            self._proc = None
+
 
 class _Submitted(Pending):
     """A job sent to a :class:`Warm` worker."""
@@ -238,18 +246,21 @@ def _animate_in_worker(traj, path, options: dict):
     return animate(context()["system"], traj, path, **options)
 
 
-def close_warm() -> None:
-    """End this process's warm workers."""
+def close_warm(*, now: bool = False) -> None:
+    """End this process's warm workers (``now``: without waiting for what they are doing)."""
     for w in _WARM.values():
-        w.close()
+        w.kill() if now else w.close()
     _WARM.clear()
 
 
 @contextmanager
 def warm_workers(*, system=None):
-    """:func:`warm_figures` for the block, the workers ended after it (a later run, or a test, forks its own)."""
+    """:func:`warm_figures` for the block, the workers ended after it (a later run, or a test, forks its own);
+    if the block fails, at once (an error is not kept waiting for matplotlib's import)."""
     warm_figures(system=system)
     try:
         yield
-    finally:
-        close_warm()
+    except BaseException:
+        close_warm(now=True)
+        raise
+    close_warm()
