@@ -137,6 +137,19 @@ def test_both_strategies_are_reported():
     sols = predict_lift(pr, transcription=HermiteSimpson(8))
     assert set(sols.results) == {"squat", "stoop"}
     assert sols.best in sols.results and sols.summary()["best"] == sols.best
+    # one NLP, built once, solved from both starts: each result lists both
+    assert [s.label for s in sols.result.starts] == ["squat", "stoop"]
+    assert sols.results["squat"].build_time_s == sols.results["stoop"].build_time_s
+
+
+def test_backpack_lift_default_converges_in_few_iterations():
+    """The default solver (adaptive barrier) takes the stoop start with the pack to a minimum in well under the
+    125 iterations the monotone one needs, and the squat start's minimum stays the best (57016.6 at 20 intervals)."""
+    pr = box_lift_problem(lift_system(equipment="backpack"))
+    sols = predict_lift(pr)
+    its = {k: r.iterations for k, r in sols.results.items()}
+    assert its["stoop"] < 80 and its["squat"] < 40, its
+    assert sols.best == "squat" and abs(sols.result.objective - 57016.64) <= 1e-4 * 57016.64
 
 
 def test_ground_contact_refuses_a_body_not_on_its_feet():

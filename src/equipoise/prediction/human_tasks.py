@@ -57,6 +57,7 @@ from equipoise.prediction.contact import GroundContact
 from equipoise.prediction.objectives import Acceleration, Effort
 from equipoise.prediction.point_contact import PointContacts
 from equipoise.prediction.problem import PredictionProblem, StateTarget
+from equipoise.prediction.solve import SolverOptions
 
 HEIGHT_M, MASS_KG = 1.78, 75.0
 BOX_KG = 10.0
@@ -182,20 +183,18 @@ class LiftSolutions:
 
 
 def predict_lift(problem: PredictionProblem, *, strategies: Sequence[str] = ("squat", "stoop"),
-                 transcription=None, solver=None, on_iteration=None) -> LiftSolutions:
-    """Solve ``problem`` from each strategy's start (:func:`strategy_guess`); the lowest objective is best."""
-    from equipoise.errors import SolverFailedError
+                 transcription=None, solver=None, parallel: bool = True, on_iteration=None) -> LiftSolutions:
+    """Solve ``problem`` from each strategy's start (:func:`strategy_guess`); the lowest objective is best.
+
+    The NLP is built once and the starts solved side by side on the cores
+    (:func:`~equipoise.prediction.starts.solve_starts`; ``parallel=False``: one
+    after the other).  ``solver`` defaults to :data:`LIFT_SOLVER`."""
     from equipoise.prediction.collocation import HermiteSimpson
-    from equipoise.prediction.solve import predict
+    from equipoise.prediction.starts import solve_starts
 
     tr = transcription or HermiteSimpson(intervals=LIFT_INTERVALS)
-    results = {}
-    for s in strategies:
-        try:
-            results[s] = predict(problem, transcription=tr, guess=strategy_guess(problem, s), solver=solver,
-                                 on_iteration=on_iteration)
-        except SolverFailedError as exc:
-            results[s] = exc
+    results = solve_starts(problem, {s: strategy_guess(problem, s) for s in strategies}, transcription=tr,
+                           solver=solver or LIFT_SOLVER, parallel=parallel, on_iteration=on_iteration)
     ok = {k: r for k, r in results.items() if not isinstance(r, Exception)}
     if not ok:
         raise next(iter(results.values()))
@@ -203,6 +202,9 @@ def predict_lift(problem: PredictionProblem, *, strategies: Sequence[str] = ("sq
 
 
 LIFT_INTERVALS = 20
+# IPOPT's adaptive barrier update: from the stoop start with the backpack the monotone one takes ~125
+# iterations to the squat minimum, the adaptive one ~40 (and ~25 rather than ~37 from the squat start)
+LIFT_SOLVER = SolverOptions(ipopt={"mu_strategy": "adaptive"})
 
 
 def strategy_of(traj: Trajectory) -> str:

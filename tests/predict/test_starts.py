@@ -1,0 +1,109 @@
+"""Several starts of one NLP: forked side by side they give what one after another gives; errors surface typed;
+no child outlives the call."""
+
+from __future__ import annotations
+
+import os
+import signal
+
+import numpy as np
+import pytest
+
+from equipoise.errors import SolverFailedError
+from equipoise.prediction import starts as S
+from equipoise.prediction.collocation import HermiteSimpson
+from equipoise.prediction.human_tasks import (LIFT_SOLVER, box_lift_problem, lift_system, predict_lift,
+                                              strategy_guess)
+from equipoise.prediction.solve import SolverOptions
+
+needs_fork = pytest.mark.skipif(not S.can_fork() or not os.path.isdir("/proc"), reason="needs os.fork, two cores, /proc")
+
+
+def _children() -> set[int]:
+    """This process's children, running or not yet reaped (from /proc)."""
+    me, out = os.getpid(), set()
+    for d in os.listdir("/proc"):
+        if d.isdigit():
+            try:
+                with open(f"/proc/{d}/stat") as f:
+                    if int(f.read().rsplit(")", 1)[1].split()[1]) == me:
+                        out.add(int(d))
+            except (OSError, IndexError, ValueError):
+                pass
+    return out
+
+
+@pytest.fixture(autouse=True)
+def _no_children_left():
+    before = _children()
+    yield
+    assert _children() <= before
+
+
+@pytest.fixture(scope="module")
+def lift8():
+    pr = box_lift_problem(lift_system(equipment="none"))
+    return pr, {s: strategy_guess(pr, s) for s in ("squat", "stoop")}
+
+
+@needs_fork
+def test_forked_starts_equal_the_serial_ones(lift8):
+    pr, guesses = lift8
+    kw = dict(transcription=HermiteSimpson(8), solver=LIFT_SOLVER)
+    par = S.solve_starts(pr, guesses, parallel=True, **kw)
+    ser = S.solve_starts(pr, guesses, parallel=False, **kw)
+    for k in guesses:  # the same IPOPT from the same start, in another process: the same iterates
+        assert par[k].iterations == ser[k].iterations
+        assert np.max(np.abs(par[k].w - ser[k].w)) <= 1e-9 * np.max(np.abs(ser[k].w))
+    assert [s.label for s in par["squat"].starts] == ["squat", "stoop"]
+    assert sum(s.best for s in par["squat"].starts) == 1
+    assert par["squat"].minima[0].objective == min(r.objective for r in par.values())
+
+
+@needs_fork
+def test_a_failed_start_in_a_child_is_the_typed_error(lift8):
+    pr, guesses = lift8
+    kw = dict(transcription=HermiteSimpson(8), solver=SolverOptions(max_iter=2))
+    par = S.solve_starts(pr, guesses, parallel=True, **kw)
+    ser = S.solve_starts(pr, guesses, parallel=False, **kw)
+    for k in guesses:
+        assert isinstance(par[k], SolverFailedError) and par[k].return_status == ser[k].return_status
+        assert par[k].stats["iter_count"] == 2 and str(par[k]) == str(ser[k])
+    with pytest.raises(SolverFailedError, match="Maximum_Iterations"):
+        predict_lift(pr, transcription=HermiteSimpson(8), solver=SolverOptions(max_iter=2))
+
+
+@needs_fork
+def test_a_child_that_dies_or_errs_has_its_start_solved_here():
+    parent = os.getpid()
+
+    def solve(label):
+        if os.getpid() != parent:
+            if label == "killed":
+                os.kill(os.getpid(), signal.SIGKILL)
+            raise RuntimeError("only in the child")
+        return label.upper(), 0.0
+
+    assert S._forked(solve, ["here", "killed", "raises"]) == {"here": ("HERE", 0.0), "killed": ("KILLED", 0.0),
+                                                                "raises": ("RAISES", 0.0)}
+
+    def broken(label):
+        if os.getpid() == parent:
+            raise ValueError("a genuine error")
+        return label, 0.0
+
+    with pytest.raises(ValueError, match="genuine"):  # raised here, as without the fork
+        S._forked(broken, ["a", "b"])
+
+
+@needs_fork
+def test_an_interrupted_parent_kills_and_reaps_its_children():
+    parent = os.getpid()
+
+    def solve(label):
+        if os.getpid() != parent:
+            signal.pause()  # a child that would never finish
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        S._forked(solve, ["here", "stuck", "stuck too"])
