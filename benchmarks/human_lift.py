@@ -1,19 +1,32 @@
 """The box lift (sagittal human on its feet, 10 kg box, with and without a 15 kg sprung backpack): solve times.
 
 The public call ``predict_lift`` (squat and stoop starts, Hermite–Simpson 20,
-simultaneous coupling, structured exact derivatives) is timed against a peer
-measured in the same run, interleaved: the same NLP with CasADi's own
-automatic derivatives (``SolverOptions(structured=False)``), from the squat
-start alone (one solve; the public call makes two).  Times are CPU time of
-this process (``time.process_time``) and wall time, three rounds, the best
-kept; the load average is printed (the machine is shared).  The squat and
-stoop minima found are printed with their objectives.  Where the optional
-``opensim`` package is installed one could also solve the lift with Moco in a
-subprocess; it is not installed here, so that comparison is not made.
-Run: ``python benchmarks/human_lift.py``.
+simultaneous coupling, structured exact derivatives, the NLP built once, IPOPT's
+adaptive barrier, the stoop start in a forked child while this process solves
+the squat start) is timed against peers measured in the same run,
+interleaved:
+
+* ``serial``: the same call with ``parallel=False`` (one start after the other);
+* ``before``: what the call did before: ``predict`` from each start, one after
+  the other, each building its own NLP, with IPOPT's default (monotone) barrier.
+
+Times: wall, and CPU of this process plus its reaped children
+(``resource.getrusage``: the forked start's CPU counts), three rounds, the
+best kept; the load average is printed (the machine is shared: on a loaded
+machine two processes of one session share its CPU slice, so the wall time
+of the parallel call gains little there; CPU time is the comparable figure).
+Then the whole CLI process, ``equipoise predict human-lift``, once per
+equipment: wall and CPU (the run folder's figures are most of it).
+Where the optional ``opensim`` package is installed one could also solve the
+lift with Moco in a subprocess; it is not installed here, so that comparison
+is not made.  Run: ``python benchmarks/human_lift.py``.
 """
 
 import os
+import resource
+import subprocess
+import sys
+import tempfile
 import time
 
 from equipoise.prediction.collocation import HermiteSimpson
@@ -23,10 +36,21 @@ from equipoise.prediction.solve import SolverOptions, predict
 ROUNDS = 3
 
 
+def cpu() -> float:
+    own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
 def timed(fn):
-    c, w = time.process_time(), time.perf_counter()
+    c, w = cpu(), time.perf_counter()
     out = fn()
-    return out, time.process_time() - c, time.perf_counter() - w
+    return out, cpu() - c, time.perf_counter() - w
+
+
+def before(problem):
+    """The call as it was: a ``predict`` per start, each with its own NLP build, IPOPT's monotone barrier."""
+    return {s: predict(problem, transcription=HermiteSimpson(20), guess=strategy_guess(problem, s),
+                       solver=SolverOptions()) for s in ("squat", "stoop")}
 
 
 print(f"load average {os.getloadavg()[0]:.2f} (2 cores, shared)")
@@ -35,19 +59,34 @@ for equipment in ("none", "backpack"):
     nc = problem.system.nq
     print(f"\nequipment {equipment}: {problem.system.primary.nq} body DOF + {nc - problem.system.primary.nq} "
           f"equipment DOF, Hermite-Simpson 20")
-    best = {"public": (float("inf"),) * 2, "peer": (float("inf"),) * 2}
+    calls = {"predict_lift": lambda: predict_lift(problem),
+             "serial": lambda: predict_lift(problem, parallel=False),
+             "before": lambda: before(problem)}
+    best = {k: (float("inf"), float("inf")) for k in calls}
     for r in range(ROUNDS):
-        sols, c1, w1 = timed(lambda: predict_lift(problem, transcription=HermiteSimpson(20)))
-        peer, c2, w2 = timed(lambda: predict(problem, transcription=HermiteSimpson(20),
-                                             guess=strategy_guess(problem, "squat"),
-                                             solver=SolverOptions(structured=False)))
-        best["public"] = min(best["public"], (c1, w1))
-        best["peer"] = min(best["peer"], (c2, w2))
-        print(f"  round {r + 1}: predict_lift (2 starts) {c1:.2f} s CPU {w1:.2f} s wall | "
-              f"automatic derivatives (1 start) {c2:.2f} s CPU {w2:.2f} s wall")
+        line = []
+        for k, fn in calls.items():
+            out, c, w = timed(fn)
+            best[k] = (min(best[k][0], c), min(best[k][1], w))
+            line.append(f"{k} {c:.2f} s CPU {w:.2f} s wall")
+            if k == "predict_lift":
+                sols = out
+            elif k == "before":
+                old = out
+        print(f"  round {r + 1} (load {os.getloadavg()[0]:.1f}): " + " | ".join(line))
     for k, res in sols.results.items():
         print(f"  start {k}: objective {res.objective:.6g}, posture {strategy_of(res.trajectory)}, "
-              f"{res.iterations} iterations")
-    print(f"  peer objective {peer.objective:.6g}")
-    print(f"  best: predict_lift {best['public'][0]:.2f} s CPU; peer {best['peer'][0]:.2f} s CPU "
-          f"(goal: < 5 s per lift)")
+              f"{res.iterations} iterations (before: {old[k].objective:.6g}, {old[k].iterations} iterations)")
+    print(f"  kept: {sols.best}; best of {ROUNDS}: " + "; ".join(f"{k} {c:.2f} s CPU {w:.2f} s wall"
+                                                             for k, (c, w) in best.items()) + " (goal: < 5 s)")
+
+print("\nthe whole CLI process (import, solve, run folder with its figures):")
+with tempfile.TemporaryDirectory() as tmp:
+    for equipment in ("none", "backpack"):
+        cmd = [sys.executable, "-m", "equipoise", "predict", "human-lift", "--equipment", equipment,
+               "--out", os.path.join(tmp, equipment)]
+        c0, w0 = resource.getrusage(resource.RUSAGE_CHILDREN), time.perf_counter()
+        subprocess.run(cmd, check=True, capture_output=True)
+        c1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        print(f"  equipoise predict human-lift --equipment {equipment}: {time.perf_counter() - w0:.2f} s wall, "
+              f"{c1.ru_utime + c1.ru_stime - c0.ru_utime - c0.ru_stime:.2f} s CPU (load {os.getloadavg()[0]:.1f})")

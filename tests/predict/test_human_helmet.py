@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from equipoise.prediction.collocation import HermiteSimpson
-from equipoise.prediction.human_tasks import HELMET_AHEAD, HELMET_KG, TURN_RAD, head_turn_problem, helmet_system
+from equipoise.prediction.human_tasks import HELMET_AHEAD, HELMET_KG, NECK, TURN_RAD, head_turn_problem, helmet_system
 from equipoise.prediction.solve import predict
 
 
@@ -56,3 +56,102 @@ def test_a_still_helmet_loads_the_neck_with_its_weight_times_its_lever():
     g = 9.81
     # flexion is about -z: a load ahead of the joint (+x) pulls the head forward, a negative torque holds it
     assert abs(abs(torques["helmet"] - torques["none"]) - HELMET_KG * g * HELMET_AHEAD) < 1e-9
+
+
+# -- the same turn on example-robot-data's 36-DOF human.urdf ------------------------------------------------------
+
+def _urdf_or_skip():
+    from equipoise.scenario.importer import shipped_human_urdf
+
+    if shipped_human_urdf() is None:
+        pytest.skip("human.urdf needs the humans extra (example-robot-data)")
+
+
+@pytest.fixture(scope="module")
+def urdf_turn():
+    _urdf_or_skip()
+    pr = head_turn_problem(helmet_system(equipment="helmet-device", body="human-urdf"))
+    return pr, predict(pr, transcription=HermiteSimpson(6), explore=None)
+
+
+def test_urdf_head_turns_ninety_degrees_about_the_cervical_axis(urdf_turn):
+    pr, r = urdf_turn
+    tr = r.trajectory
+    assert pr.system.primary.nq == 36 and r.status == "success"
+    assert abs(tr["middle_cervical_Y"][-1] - TURN_RAD) < 1e-9 and abs(tr["middle_cervical_Y_dot"][-1]) < 1e-9
+    assert abs(tr["device.x_dot"][0]) < 1e-9 and abs(tr["device.x_ddot"][0]) < 1e-9
+    assert all(f"tau_{c}" in tr for c in NECK["human-urdf"])
+
+
+def test_urdf_neck_torques_match_pinocchio(urdf_turn):
+    """Pinocchio's rnea on the predicted motion of the 36-DOF body, helmet and sprung device: the predicted
+    torques (1e-6 relative), the device's rows its spring and damper forces."""
+    pin = pytest.importorskip("pinocchio")
+    from equipoise.export.pinocchio import to_pinocchio
+
+    pr, r = urdf_turn
+    system, tr = pr.system, r.trajectory
+    ex = to_pinocchio(system.model)
+    data = ex.model.createData()
+    dev = system.equipment[-1]
+    sl = system.equipment_slice(dev.name)
+    neck = [pr.coordinates.index(c) for c in NECK["human-urdf"]]
+    worst, scale, worst_neck = 0.0, 0.0, 0.0
+    for k in range(0, tr.time.size, 2):
+        q, v, a = (np.array([tr[c + s][k] for c in system.coordinate_names]) for s in ("", "_dot", "_ddot"))
+        tau = ex.v_from_pin(pin.rnea(ex.model, data, ex.q_to_pin(q), ex.v_to_pin(v), ex.v_to_pin(a)))
+        expected = np.r_[[tr[f"tau_{c}"][k] for c in pr.coordinates], -dev.k * q[sl] - dev.c * v[sl]]
+        worst, scale = max(worst, float(np.max(np.abs(tau - expected)))), max(scale, float(np.max(np.abs(tau))))
+        worst_neck = max(worst_neck, float(np.max(np.abs(tau[neck] - expected[neck]))))
+    assert worst <= 1e-6 * scale and worst_neck <= 1e-6 * scale
+
+
+def test_urdf_still_helmet_loads_the_neck_with_its_weight_times_its_lever():
+    """Standing still, the helmet adds m g x of flexion torque, x its centre's distance ahead of the cervical
+    joint: the head's own centre (1.5 cm behind the joint in human.urdf) plus 5 cm (1e-9)."""
+    import casadi as ca
+
+    from equipoise.dynamics import kernel as K
+
+    _urdf_or_skip()
+    torques = {}
+    for eq in ("none", "helmet"):
+        s = helmet_system(equipment=eq, body="human-urdf")
+        z = ca.DM.zeros(s.nq)
+        tau = np.asarray(K.inverse_dynamics(s.model, z, z, z)).ravel()
+        torques[eq] = tau[s.primary.coordinate_names.index("middle_cervical_Z")]
+    head = s.primary.bodies[s.primary.body_index("middle_head")].inertial
+    lever = float(head.com[0]) + HELMET_AHEAD
+    assert 0.02 < lever < 0.05  # the head's centre sits behind the joint: the helmet's lever is the shorter
+    assert abs(abs(torques["helmet"] - torques["none"]) - HELMET_KG * 9.81 * lever) < 1e-9
+
+
+def test_urdf_body_refuses_a_mass_and_a_body_it_does_not_know():
+    with pytest.raises(ValueError, match="de Leva body only"):
+        helmet_system(body="human-urdf", mass=60.0)
+    with pytest.raises(ValueError, match="body must be one of"):
+        helmet_system(body="robot")
+
+
+def test_cli_body_option_refusals(tmp_path):
+    """--body: one line, exit 2, nothing written, for a task without it, an unknown body, a mass on human.urdf."""
+    from typer.testing import CliRunner
+
+    from equipoise.cli import app
+
+    runner = CliRunner()
+    cases = [(["human-lift", "--body", "human-urdf"], "human-helmet only"),
+             (["human-helmet", "--body", "robot"], "--body: 'robot'"),
+             (["two-link-smd", "--body", "human-urdf"], "human tasks")]
+    if _has_urdf():
+        cases.append((["human-helmet", "--body", "human-urdf", "--mass", "60"], "de Leva body only"))
+    for args, msg in cases:
+        r = runner.invoke(app, ["predict", *args, "--out", str(tmp_path / "o")])
+        assert r.exit_code == 2 and msg in r.output, r.output
+    assert not (tmp_path / "o").exists()
+
+
+def _has_urdf() -> bool:
+    from equipoise.scenario.importer import shipped_human_urdf
+
+    return shipped_human_urdf() is not None

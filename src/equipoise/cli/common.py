@@ -162,7 +162,7 @@ def human_task_target(record: dict):
     task = record["human_task"]
     if task not in HUMAN_TASKS:
         raise UserError(f"the run names an unknown human task '{task}'")
-    kw = {k: record[k] for k in ("mass", "height") if record.get(k) is not None}
+    kw = {k: record[k] for k in ("mass", "height", "body") if record.get(k) is not None}
     if task == "human-step":
         from equipoise.prediction.walk_task import step_system as build
     else:

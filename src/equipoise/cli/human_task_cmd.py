@@ -8,7 +8,8 @@ writes the prediction's run folder with the ground reaction columns
 (``ground.Fx``, ``ground.Fy``, ``ground.Mz``, ``ground.cop_x``) and both
 strategies in ``summary.json`` (``strategies``).  ``predict human-helmet``
 (``--equipment none|helmet|helmet-device``, default ``helmet``) predicts the
-90° head turn on the 3D body and reports the peak neck torques (``neck_peak_Nm``).
+90° head turn on the 3D de Leva body (``--body human-urdf``: on example-robot-data's
+36-DOF ``human.urdf``) and reports the peak neck torques (``neck_peak_Nm``).
 ``predict human-step`` (``--equipment none|backpack``, default ``none``) predicts one
 periodic walking step at 1.2 m/s on the two-legged sagittal body
 (:mod:`equipoise.prediction.walk_task`), with the stance foot's contact forces
@@ -27,33 +28,35 @@ from rich.console import Console
 from equipoise.cli.common import EQUIPMENT, UserError, human_task_equipment, preflight
 
 
-def _task_system(task: str, build, *, equipment: str, mass: float | None, height: float | None, out: Path):
+def _task_system(task: str, build, *, equipment: str, mass: float | None, height: float | None, out: Path,
+                 body: str | None = None):
     """The task's body with its equipment, checked before any work: ``(system, record, label)``."""
-    kw = {k: v for k, v in (("mass", mass), ("height", height)) if v is not None}
+    kw = {k: v for k, v in (("mass", mass), ("height", height), ("body", body)) if v is not None}
     try:
         system = build(equipment=human_task_equipment(task, equipment), **kw)
     except ValueError as exc:
         raise UserError(str(exc)) from None
     preflight(None, out, system=system)
-    label = f"{task} ({equipment if equipment in EQUIPMENT[task] else 'equipment from ' + Path(equipment).name})"
+    what = equipment if equipment in EQUIPMENT[task] else "equipment from " + Path(equipment).name
+    label = f"{task} ({what}{', ' + body if body else ''})"
     record = {"label": label, "case": None, "variant": None, "human_task": task, "equipment": equipment, **kw}
     return system, record, label
 
 
 def run_human_task(task: str, *, equipment: str | None, mass: float | None, height: float | None,
-                   nodes: int | None, out: Path, console: Console) -> dict:
+                   nodes: int | None, out: Path, console: Console, body: str | None = None) -> dict:
     if task == "human-step":
         return run_human_step(equipment=equipment or "none", mass=mass, height=height, nodes=nodes, out=out,
                               console=console)
     if task == "human-helmet":
         return run_human_helmet(equipment=equipment or "helmet", mass=mass, height=height, nodes=nodes, out=out,
-                                console=console)
+                                console=console, body=body)
     return run_human_lift(equipment=equipment or "none", mass=mass, height=height, nodes=nodes, out=out,
                           console=console)
 
 
 def run_human_helmet(*, equipment: str, mass: float | None, height: float | None, nodes: int | None,
-                     out: Path, console: Console) -> dict:
+                     out: Path, console: Console, body: str | None = None) -> dict:
     from equipoise.prediction.collocation import HermiteSimpson
     from equipoise.prediction import human_tasks as H
     from equipoise.prediction.solve import predict
@@ -61,15 +64,19 @@ def run_human_helmet(*, equipment: str, mass: float | None, height: float | None
 
     if nodes is not None and nodes < 1:
         raise UserError(f"--intervals must be >= 1, got {nodes}")
+    if body is not None and body not in H.HELMET_BODIES:
+        raise UserError(f"--body: '{body}' is not {' or '.join(H.HELMET_BODIES)}")
     system, record, label = _task_system("human-helmet", H.helmet_system, equipment=equipment, mass=mass,
-                                         height=height, out=out)
+                                         height=height, out=out, body=body)
     problem = H.head_turn_problem(system)
-    console.print(f"[bold]{label}[/bold]: a 90° head turn in {H.TURN_S} s, 3D body rooted at the pelvis")
+    what = "human.urdf, 36 DOF, pelvis fixed" if body == "human-urdf" else "3D de Leva body rooted at the pelvis"
+    console.print(f"[bold]{label}[/bold]: a 90° head turn in {H.TURN_S} s, {what}")
     with console.status("solving"):
         result = predict(problem, transcription=HermiteSimpson(intervals=nodes or H.HELMET_INTERVALS), explore=None)
     traj = result.trajectory
-    neck = {c: float(abs(traj[f"tau_{c}"]).max()) for c in ("neck_flexion", "neck_bending", "neck_rotation")}
-    summary = {"problem": problem.name, **result.summary(), "equipment": equipment, "neck_peak_Nm": neck}
+    neck = {c: float(abs(traj[f"tau_{c}"]).max()) for c in H.NECK[H.body_kind(system)]}
+    summary = {"problem": problem.name, **result.summary(), "equipment": equipment, "body": body or "de-leva",
+               "neck_peak_Nm": neck}
     files = write_prediction(out, problem, result, target=record, title=label, summary=summary, animation=False)
     console.print(f"objective {result.objective:.6g}, {result.iterations} iterations, {result.wall_time_s:.2f} s; "
                   "peak neck torques " + ", ".join(f"{k} {v:.2f} N·m" for k, v in neck.items()))

@@ -137,7 +137,7 @@ class _Display:
 def run_predict(target_arg: str, *, case, task, transcription, nodes, control_points, coupling, relaxation,
                 exchange, omega, objective, track, starts, out: Path, console: Console, explore: bool = True,
                 track_mode: str = "angles", equipment: str | None = None, mass: float | None = None,
-                height: float | None = None) -> dict:
+                height: float | None = None, body: str | None = None) -> dict:
     from equipoise.cli.common import HUMAN_TASKS
     from equipoise.cli.human_task_cmd import run_human_task
     from equipoise.prediction import predict
@@ -156,10 +156,12 @@ def run_predict(target_arg: str, *, case, task, transcription, nodes, control_po
         if given:
             raise UserError(f"{target_arg} takes --equipment, --mass, --height and --intervals only, not "
                             f"{', '.join(given)}")
+        if body is not None and target_arg != "human-helmet":
+            raise UserError(f"--body applies to human-helmet only, not {target_arg}")
         return run_human_task(target_arg, equipment=equipment, mass=mass, height=height, nodes=nodes, out=out,
-                              console=console)
-    if equipment is not None or mass is not None or height is not None:
-        raise UserError("--equipment, --mass and --height apply to the human tasks (human-lift, human-helmet, human-step) only")
+                              console=console, body=body)
+    if equipment is not None or mass is not None or height is not None or body is not None:
+        raise UserError("--equipment, --mass, --height and --body apply to the human tasks (human-lift, human-helmet, human-step) only")
     for opt, v in (("--starts", starts), ("--intervals", nodes), ("--control-points", control_points)):
         if v is not None and v < 1:
             raise UserError(f"{opt} must be >= 1, got {v}")
@@ -301,6 +303,7 @@ def register(app, console: Console) -> None:
         equipment: Optional[str] = typer.Option(None, "--equipment", help="human-lift: none (default) or backpack; human-helmet: none, helmet (default) or helmet-device; human-step: none (default) or backpack; or a scenario YAML whose equipment goes on the body"),
         mass: Optional[float] = typer.Option(None, "--mass", help="human tasks: body mass in kg (default 75)"),
         height: Optional[float] = typer.Option(None, "--height", help="human tasks: stature in m (default 1.78)"),
+        body: Optional[str] = typer.Option(None, "--body", help="human-helmet: de-leva (default: the 3D de Leva body, of --mass and --height) or human-urdf (example-robot-data's 36-DOF human.urdf as shipped; the humans extra)"),
         out: Path = typer.Option(Path("out/predict"), "--out", help="output folder"),
     ) -> None:
         """Predict a motion by optimization; write trajectory.csv/.h5/.sto, states.sto, coordinates.mot, summary.json, plots,
@@ -309,7 +312,8 @@ def register(app, console: Console) -> None:
                                         control_points=control_points, coupling=coupling, relaxation=relaxation,
                                         exchange=exchange, omega=omega, objective=objective, track=track,
                                         starts=starts, explore=explore, out=out, console=console,
-                                        track_mode=track_mode, equipment=equipment, mass=mass, height=height))
+                                        track_mode=track_mode, equipment=equipment, mass=mass, height=height,
+                                        body=body))
 
     @app.command("predict-sweep")
     def predict_sweep_cmd(

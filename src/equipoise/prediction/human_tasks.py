@@ -235,41 +235,93 @@ HELMET_INTERVALS = 15
 TURN_ACCELERATION_WEIGHT = 1e-3  # (N·m)² per (rad/s²)²: the turn's torques are a few N·m, so a lighter touch
 
 
-def helmet_system(*, equipment="helmet", height: float = HEIGHT_M, mass: float = MASS_KG,
-                  sex: str = "male") -> System:
-    """The 3D de Leva body rooted at the pelvis with ``equipment``: ``none``, ``helmet`` (a
-    :class:`~equipoise.equipment.types.RigidPayload` of :data:`HELMET_KG` at ``head_top``, its centre
-    :data:`HELMET_AHEAD` in front of the head's centre of mass) or ``helmet-device`` (also a point mass on
-    a 3D spring-damper, :data:`DEVICE`, in front of the helmet), or a list of items."""
-    body = human(height=height, mass=mass, sex=sex, plane="3d", base="pelvis")
+HELMET_BODIES = ("de-leva", "human-urdf")
+# flexion, lateral bending, axial rotation: the de Leva body's neck, and human.urdf's cervical joints (its
+# frames are ISB's: x forward, y up, z to the right, so flexion is about z and rotation about y)
+NECK = {"de-leva": ("neck_flexion", "neck_bending", "neck_rotation"),
+        "human-urdf": ("middle_cervical_Z", "middle_cervical_X", "middle_cervical_Y")}
+HEAD = {"de-leva": ("head", "head_top"), "human-urdf": ("middle_head", "head_com")}  # the head's body, the helmet's site
+
+
+def helmet_body(body: str = "de-leva", *, height: float | None = None, mass: float | None = None,
+                sex: str | None = None):
+    """The head turn's body: ``de-leva`` (the 3D de Leva body rooted at the pelvis, of ``height`` m and
+    ``mass`` kg, default :data:`HEIGHT_M`, :data:`MASS_KG`, male) or ``human-urdf`` (example-robot-data's
+    ``human.urdf``, 36 revolute coordinates, 74.71 kg as shipped, its pelvis welded, Y up, with a site
+    ``head_com`` at the head's centre of mass; the ``humans`` extra)."""
+    if body == "de-leva":
+        return human(height=HEIGHT_M if height is None else height, mass=MASS_KG if mass is None else mass,
+                     sex=sex or "male", plane="3d", base="pelvis")
+    if body != "human-urdf":
+        raise ValueError(f"body must be one of {', '.join(HELMET_BODIES)}, got '{body}'")
+    given = [k for k, v in (("height", height), ("mass", mass), ("sex", sex)) if v is not None]
+    if given:
+        raise ValueError(f"height, mass and sex apply to the de Leva body only (given: {', '.join(given)}); "
+                         "human.urdf is used as shipped")
+    from equipoise.errors import PeerUnavailableError
+    from equipoise.scenario.importer import load_model, shipped_human_urdf
+
+    path = shipped_human_urdf()
+    if path is None:
+        raise PeerUnavailableError("human.urdf comes with example-robot-data: pip install 'equipoise[humans]'")
+    from dataclasses import replace
+
+    from equipoise.model.description import Site
+
+    model = load_model(path, gravity=(0.0, -9.81, 0.0))  # URDF has no gravity; the file is Y-up
+    head_body, site = HEAD["human-urdf"]
+    com = model.bodies[model.body_index(head_body)].inertial.com
+    return replace(model, sites=(*model.sites, Site(site, head_body, np.asarray(com, float))))
+
+
+def body_kind(system: System) -> str:
+    """``de-leva`` or ``human-urdf``: which of :data:`HELMET_BODIES` ``system``'s body is (by its neck)."""
+    names = set(system.primary.coordinate_names)
+    for kind, neck in NECK.items():
+        if set(neck) <= names:
+            return kind
+    raise ValueError(f"{system.primary.name}: no neck coordinates of {' or '.join(HELMET_BODIES)} "
+                     f"({', '.join(NECK['de-leva'])})")
+
+
+def helmet_system(*, equipment="helmet", body: str = "de-leva", height: float | None = None,
+                  mass: float | None = None, sex: str | None = None) -> System:
+    """:func:`helmet_body` with ``equipment``: ``none``, ``helmet`` (a
+    :class:`~equipoise.equipment.types.RigidPayload` of :data:`HELMET_KG` on the head, at ``head_top`` on
+    the de Leva body, its centre :data:`HELMET_AHEAD` in front of the head's centre of mass) or
+    ``helmet-device`` (also a point mass on a 3D spring-damper, :data:`DEVICE`, in front of the helmet), or a
+    list of items."""
+    model = helmet_body(body, height=height, mass=mass, sex=sex)
     if not isinstance(equipment, str):
-        return assemble(body, list(equipment))
+        return assemble(model, list(equipment))
     if equipment not in HELMET_EQUIPMENT:
         raise ValueError(f"equipment must be one of {', '.join(HELMET_EQUIPMENT)} or a list of items, "
                          f"got '{equipment}'")
-    site = body.site("head_top")
-    head = body.bodies[body.body_index("head")].inertial
+    head_body, site_name = HEAD[body]
+    site = model.site(site_name)
+    head = model.bodies[model.body_index(head_body)].inertial
     com_S = np.asarray(head.com, float) - np.asarray(site.p_BS, float) + [HELMET_AHEAD, 0.0, 0.0]
     items = []
     if equipment != "none":
-        items.append(RigidPayload("helmet", "head_top", mass=HELMET_KG, com=com_S))
+        items.append(RigidPayload("helmet", site_name, mass=HELMET_KG, com=com_S))
     if equipment == "helmet-device":
         d = DEVICE
-        items.append(PointMassSpring("device", "head_top", mass=d["mass"], k=d["k"],
+        items.append(PointMassSpring("device", site_name, mass=d["mass"], k=d["k"],
                                      c=backpack_damping(d["mass"], d["k"], d["zeta"]), dims=3,
                                      rest=com_S + [d["ahead"] - HELMET_AHEAD, 0.0, 0.0]))
-    return assemble(body, items)
+    return assemble(model, items)
 
 
 def head_turn_problem(system: System | None = None, *, horizon: float = TURN_S, angle: float = TURN_RAD,
                       name: str = "head turn") -> PredictionProblem:
     """Standing posture (every coordinate 0) to the head turned by ``angle`` about the neck's axis
-    (``neck_rotation``), in ``horizon`` s, at rest at both ends, at minimum effort with the
+    (``neck_rotation``; on ``human.urdf``, ``middle_cervical_Y``), in ``horizon`` s, at rest at both ends, at minimum effort with the
     acceleration regulariser of the lift; the equipment starts at rest (``equipment_initial="rest"``)."""
     system = system or helmet_system()
     names = system.primary.coordinate_names
     rest = {c: 0.0 for c in names}
-    final = {c: (angle if c == "neck_rotation" else 0.0) for c in names}
+    turn = NECK[body_kind(system)][2]
+    final = {c: (angle if c == turn else 0.0) for c in names}
     objectives = (Effort(), Acceleration(TURN_ACCELERATION_WEIGHT))
     return PredictionProblem(system, horizon, objectives, initial=StateTarget(0.0, dict(rest), rest),
                              final=StateTarget(horizon, final, rest), equipment_initial="rest", name=name)
