@@ -28,14 +28,16 @@ in the start posture the optimiser finds: ``equipment_initial="rest"``) or a
 list of :class:`~equipoise.equipment.base.Equipment` items.
 
 Helmet head turn (:func:`head_turn_problem`): the 3D body rooted at the
-pelvis (:func:`helmet_system`) turns its head by 90° (``neck_rotation``) in
+pelvis (:func:`helmet_system`; ``body="human-urdf"``: example-robot-data's
+36-DOF ``human.urdf``, its neck ``middle_cervical_*``) turns its head by 90° (``neck_rotation``) in
 0.6 s, from standing at rest to rest, with no helmet, a 1.5 kg helmet whose
 centre of mass sits 5 cm in front of the head's (a rigid payload at
 ``head_top``), or that helmet with a 0.3 kg device on a 3D spring mount.
 
 Two strategies are local minima of the lift: *squat* (knees bent, trunk
 upright) and *stoop* (knees straight, trunk bent).  :func:`strategy_guess`
-gives a start for each; :func:`predict_lift` solves from both and reports both.
+gives a start for each; :func:`predict_lift` solves from both (one NLP, the
+starts side by side: :mod:`equipoise.prediction.starts`) and reports both.
 """
 
 from __future__ import annotations
