@@ -253,3 +253,22 @@ def test_equipment_from_a_scenario_file_is_the_builtin_backpack():
     q = ca.DM(np.linspace(-0.3, 0.4, a.nq))
     assert np.allclose(np.asarray(K.inverse_dynamics(a.model, q, z, z)), np.asarray(K.inverse_dynamics(b.model, q, z, z)),
                        rtol=1e-12, atol=1e-12)
+
+
+def test_predict_human_lift_cli_reports_both_starts(tmp_path):
+    """``equipoise predict human-lift`` (both starts side by side) writes each start's outcome and the kept one."""
+    import json
+
+    from typer.testing import CliRunner
+
+    from equipoise.cli import app
+
+    out = tmp_path / "lift"
+    r = CliRunner().invoke(app, ["predict", "human-lift", "--intervals", "6", "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    s = json.loads((out / "summary.json").read_text())
+    assert set(s["strategies"]) == {"squat", "stoop"} and s["kept_start"] in s["strategies"]
+    assert all(v["status"] == "success" for v in s["strategies"].values())
+    kept = s["strategies"][s["kept_start"]]["objective"]
+    assert kept == min(v["objective"] for v in s["strategies"].values()) == s["objective"]
+    assert [m["starts"] for m in s["local_minima"]] and s["local_minima"][0]["objective"] == kept
