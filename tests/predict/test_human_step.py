@@ -134,6 +134,65 @@ def test_mean_vertical_ground_reaction_is_the_weight(which, request):
     assert abs(w @ Fy / pr.horizon - weight) <= 1.5e-2 * weight
 
 
+def _replay(pr, r, *, force_scale=1.0):
+    """Simulate the predicted torques and contact forces (CVODES, 1e-12) from each node to the next; return, per
+    interval, the mass-weighted RMS distance (m) between the replayed and the predicted centres of mass of every
+    body, and the worst error of the pelvis's translation (m).  The controls are the transcription's (quadratic
+    through node, midpoint and node); the heel and toe forces push, in world axes, on the simulated body."""
+    from equipoise.dynamics.records import Wrench
+    from equipoise.prediction.collocation import HermiteSimpson
+    from equipoise.prediction.coupling import Simultaneous
+    from equipoise.prediction.formulation import Formulation
+
+    system, model = pr.system, pr.system.model
+    form = Formulation(pr, HermiteSimpson(N, interpolate_controls=True), Simultaneous())
+    ts, h = form.grid.times, form.grid.h
+    q, v, _, u = form.grid.unpack(r.w).at(ts)
+    n, m = system.nq, system.primary.nq
+    x, t, U = ca.SX.sym("x", 2 * n), ca.SX.sym("t"), ca.SX.sym("U", u.shape[0], 3)
+    s = t / h
+    uu = (2 * s - 1) * (s - 1) * U[:, 0] + 4 * s * (1 - s) * U[:, 1] + s * (2 * s - 1) * U[:, 2]
+    wr = {site: Wrench(ca.vertcat(uu[m + 2 * k], uu[m + 2 * k + 1], 0), ca.SX.zeros(3))
+          for k, site in enumerate(pr.contacts.sites)}
+    acc = K.forward_dynamics(model, x[:n], x[n:], ca.vertcat(uu[:m], ca.SX.zeros(n - m)), wrenches=wr)
+    step = ca.integrator("step", "cvodes", {"x": x, "t": t, "p": ca.vec(U), "ode": ca.vertcat(x[n:], acc)}, 0.0, h,
+                         {"abstol": 1e-12, "reltol": 1e-12})
+    qs = ca.SX.sym("q", n)
+    fk = K.forward_kinematics(model, qs)
+    coms = ca.Function("coms", [qs], [ca.horzcat(*[fk.p_WB[i] + ca.mtimes(fk.R_WB[i], ca.DM(b.inertial.com))
+                                                   for i, b in enumerate(model.bodies)])])
+    mass = np.array([b.inertial.mass for b in model.bodies])
+    pelvis = [system.coordinate_names.index(c) for c in ("pelvis_tx", "pelvis_ty")]
+    rms, pel = [], []
+    for k in range(N):
+        Uk = u[:, 2 * k:2 * k + 3].copy()
+        Uk[m:] *= force_scale
+        xf = np.asarray(step(x0=np.r_[q[:, 2 * k], v[:, 2 * k]], p=Uk.ravel(order="F"))["xf"]).ravel()
+        d = np.asarray(coms(xf[:n])) - np.asarray(coms(q[:, 2 * k + 2]))
+        rms.append(float(np.sqrt(np.sum(mass * np.sum(d ** 2, axis=0)) / mass.sum())))
+        pel.append(float(np.max(np.abs(xf[pelvis] - q[pelvis, 2 * k + 2]))))
+    return np.array(rms), np.array(pel)
+
+
+@pytest.mark.parametrize("which", ["pack", "bare"])
+def test_replay_reproduces_the_step_within_the_transcription_error(which, request):
+    """The predicted torques and contact forces, simulated forward interval by interval (open loop the body
+    standing on prescribed forces is unstable, so from each node to the next), move the body's mass where the
+    prediction has it: the mass-weighted RMS error of the bodies' centres of mass stays within 1 cm and the
+    pelvis within 3 mm per interval.  That is Hermite-Simpson's error on this coarse grid, measured on the bare
+    step by the same replay: 3.4 cm at 6 intervals, 2.4 cm at 8, 4.7 mm at 10, 3.8 mm at 12 (each grid reaches
+    its own local minimum, so the fall is not a clean power of h); the pack's step at 10: 7.7 mm (pelvis
+    1.1 mm).  Per
+    coordinate the light distal joints and the stance ankle (a foot held only by prescribed forces) drift
+    most: a 1 % change of the contact forces doubles the ankle's error.  The replay sees the forces: scaled by
+    1.05 or 0.95 they move the body's mass at least twice as far."""
+    pr, r = request.getfixturevalue(which)
+    rms, pel = _replay(pr, r)
+    assert rms.max() <= 1e-2 and pel.max() <= 3e-3, (rms, pel)
+    for scale in (1.05, 0.95):
+        assert _replay(pr, r, force_scale=scale)[0].max() >= 2.0 * rms.max()
+
+
 def test_step_input_errors():
     with pytest.raises(ValueError, match="equipment"):
         W.step_system(equipment="sledge")
