@@ -65,7 +65,8 @@ def solve_starts(problem: PredictionProblem, guesses: Mapping[str, Trajectory], 
 
     labels = list(guesses)
     if parallel and len(labels) > 1 and on_iteration is None and can_fork():
-        outcomes = _forked(solve, labels)
+        # while the children solve, build what the results need (Functions cached on the formulation)
+        outcomes = _forked(solve, labels, meanwhile=lambda: (form.objective_terms, form.wrench_function))
     else:
         outcomes = {label: solve(label) for label in labels}
     return _results(form, outcomes, build_s, transcription)
@@ -119,8 +120,9 @@ def _read_all(fd: int) -> bytes:
         chunks.append(b)
 
 
-def _forked(solve, labels: list[str]) -> dict:
-    """``labels[1:]`` in forked children, ``labels[0]`` here; ``{label: (RawSolution or error, wall)}``."""
+def _forked(solve, labels: list[str], meanwhile: Callable | None = None) -> dict:
+    """``labels[1:]`` in forked children, ``labels[0]`` here, then ``meanwhile()`` here before waiting for the
+    children; ``{label: (RawSolution or error, wall)}``."""
     import sys
 
     for stream in (sys.stdout, sys.stderr):
@@ -142,6 +144,8 @@ def _forked(solve, labels: list[str]) -> dict:
             os.close(w)
             children[label] = (pid, r)
         outcomes = {labels[0]: solve(labels[0])}
+        if meanwhile is not None:
+            meanwhile()
         for label, (pid, r) in list(children.items()):
             try:
                 data = _read_all(r)
