@@ -155,3 +155,14 @@ def _has_urdf() -> bool:
     from equipoise.scenario.importer import shipped_human_urdf
 
     return shipped_human_urdf() is not None
+
+
+def test_a_urdf_helmet_folder_rebuilds_the_36_dof_body_with_its_helmet():
+    """A run folder's record names the body: ``animate`` and ``compare`` rebuild human.urdf, not the de Leva body."""
+    from equipoise.cli.common import resolve_record
+
+    _urdf_or_skip()
+    t = resolve_record({"label": "x", "case": None, "variant": None, "human_task": "human-helmet",
+                        "equipment": "helmet", "body": "human-urdf"})
+    assert t.system.primary.nq == 36 and [e.name for e in t.system.equipment] == ["helmet"]
+    assert "middle_cervical_Y" in t.system.primary.coordinate_names
