@@ -15,11 +15,14 @@ solves (IPOPT, silent) and pickles its answer: it takes no lock that another
 thread of this process could hold at the fork (the BLAS worker pools that
 NumPy starts re-create themselves in a child).  The starts run one after
 another where ``os.fork`` does not exist, where this process may use one core
-only, or where an ``on_iteration`` callback is given (it must run here).  A child sends its solution back through a pipe; a child that
-dies, or fails with anything but IPOPT's own failure, has its start solved
-again here, so an error surfaces exactly as it would without the fork.
-Children die with this process (``PR_SET_PDEATHSIG`` on Linux) and are
-killed and reaped if this process is interrupted: none is left behind.
+only, or where an ``on_iteration`` callback is given (it must run here).  A
+child sends its solution back through a pipe; a child that dies, or fails
+with anything but IPOPT's own failure, has its start solved again here, so an
+error surfaces exactly as it would without the fork.  Children die with this
+process (``PR_SET_PDEATHSIG`` on Linux) and are killed and reaped if this
+process is interrupted: none is left behind.  IPOPT is deterministic, so a
+start's solution is the same either way; only the wall time changes (on a
+machine whose cores are busy, little: the processes share their CPU slice).
 """
 
 from __future__ import annotations
