@@ -137,6 +137,19 @@ def test_both_strategies_are_reported():
     sols = predict_lift(pr, transcription=HermiteSimpson(8))
     assert set(sols.results) == {"squat", "stoop"}
     assert sols.best in sols.results and sols.summary()["best"] == sols.best
+    # one NLP, built once, solved from both starts: each result lists both
+    assert [s.label for s in sols.result.starts] == ["squat", "stoop"]
+    assert sols.results["squat"].build_time_s == sols.results["stoop"].build_time_s
+
+
+def test_backpack_lift_default_converges_in_few_iterations():
+    """The default solver (adaptive barrier) takes the stoop start with the pack to a minimum in well under the
+    125 iterations the monotone one needs, and the squat start's minimum stays the best (57016.6 at 20 intervals)."""
+    pr = box_lift_problem(lift_system(equipment="backpack"))
+    sols = predict_lift(pr)
+    its = {k: r.iterations for k, r in sols.results.items()}
+    assert its["stoop"] < 80 and its["squat"] < 40, its
+    assert sols.best == "squat" and abs(sols.result.objective - 57016.64) <= 1e-4 * 57016.64
 
 
 def test_ground_contact_refuses_a_body_not_on_its_feet():
@@ -240,3 +253,22 @@ def test_equipment_from_a_scenario_file_is_the_builtin_backpack():
     q = ca.DM(np.linspace(-0.3, 0.4, a.nq))
     assert np.allclose(np.asarray(K.inverse_dynamics(a.model, q, z, z)), np.asarray(K.inverse_dynamics(b.model, q, z, z)),
                        rtol=1e-12, atol=1e-12)
+
+
+def test_predict_human_lift_cli_reports_both_starts(tmp_path):
+    """``equipoise predict human-lift`` (both starts side by side) writes each start's outcome and the kept one."""
+    import json
+
+    from typer.testing import CliRunner
+
+    from equipoise.cli import app
+
+    out = tmp_path / "lift"
+    r = CliRunner().invoke(app, ["predict", "human-lift", "--intervals", "6", "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    s = json.loads((out / "summary.json").read_text())
+    assert set(s["strategies"]) == {"squat", "stoop"} and s["kept_start"] in s["strategies"]
+    assert all(v["status"] == "success" for v in s["strategies"].values())
+    kept = s["strategies"][s["kept_start"]]["objective"]
+    assert kept == min(v["objective"] for v in s["strategies"].values()) == s["objective"]
+    assert [m["starts"] for m in s["local_minima"]] and s["local_minima"][0]["objective"] == kept

@@ -33,14 +33,16 @@ in the start posture the optimiser finds: ``equipment_initial="rest"``) or a
 list of :class:`~equipoise.equipment.base.Equipment` items.
 
 Helmet head turn (:func:`head_turn_problem`): the 3D body rooted at the
-pelvis (:func:`helmet_system`) turns its head by 90° (``neck_rotation``) in
+pelvis (:func:`helmet_system`; ``body="human-urdf"``: example-robot-data's
+36-DOF ``human.urdf``, its neck ``middle_cervical_*``) turns its head by 90° (``neck_rotation``) in
 0.6 s, from standing at rest to rest, with no helmet, a 1.5 kg helmet whose
 centre of mass sits 5 cm in front of the head's (a rigid payload at
 ``head_top``), or that helmet with a 0.3 kg device on a 3D spring mount.
 
 Two strategies are local minima of the lift: *squat* (knees bent, trunk
 upright) and *stoop* (knees straight, trunk bent).  :func:`strategy_guess`
-gives a start for each; :func:`predict_lift` solves from both and reports both.
+gives a start for each; :func:`predict_lift` solves from both (one NLP, the
+starts side by side: :mod:`equipoise.prediction.starts`) and reports both.
 """
 
 from __future__ import annotations
@@ -62,6 +64,7 @@ from equipoise.prediction.contact import GroundContact
 from equipoise.prediction.objectives import Acceleration, Effort
 from equipoise.prediction.point_contact import PointContacts
 from equipoise.prediction.problem import PredictionProblem, StateTarget
+from equipoise.prediction.solve import SolverOptions
 
 HEIGHT_M, MASS_KG = 1.78, 75.0
 BOX_KG = 10.0
@@ -186,20 +189,18 @@ class LiftSolutions:
 
 
 def predict_lift(problem: PredictionProblem, *, strategies: Sequence[str] = ("squat", "stoop"),
-                 transcription=None, solver=None, on_iteration=None) -> LiftSolutions:
-    """Solve ``problem`` from each strategy's start (:func:`strategy_guess`); the lowest objective is best."""
-    from equipoise.errors import SolverFailedError
+                 transcription=None, solver=None, parallel: bool = True, on_iteration=None) -> LiftSolutions:
+    """Solve ``problem`` from each strategy's start (:func:`strategy_guess`); the lowest objective is best.
+
+    The NLP is built once and the starts solved side by side on the cores
+    (:func:`~equipoise.prediction.starts.solve_starts`; ``parallel=False``: one
+    after the other).  ``solver`` defaults to :data:`LIFT_SOLVER`."""
     from equipoise.prediction.collocation import HermiteSimpson
-    from equipoise.prediction.solve import predict
+    from equipoise.prediction.starts import solve_starts
 
     tr = transcription or HermiteSimpson(intervals=LIFT_INTERVALS)
-    results = {}
-    for s in strategies:
-        try:
-            results[s] = predict(problem, transcription=tr, guess=strategy_guess(problem, s), solver=solver,
-                                 on_iteration=on_iteration)
-        except SolverFailedError as exc:
-            results[s] = exc
+    results = solve_starts(problem, {s: strategy_guess(problem, s) for s in strategies}, transcription=tr,
+                           solver=solver or LIFT_SOLVER, parallel=parallel, on_iteration=on_iteration)
     ok = {k: r for k, r in results.items() if not isinstance(r, Exception)}
     if not ok:
         raise next(iter(results.values()))
@@ -207,6 +208,9 @@ def predict_lift(problem: PredictionProblem, *, strategies: Sequence[str] = ("sq
 
 
 LIFT_INTERVALS = 20
+# IPOPT's adaptive barrier update: from the stoop start with the backpack the monotone one takes ~125
+# iterations to the squat minimum, the adaptive one ~40 (and ~25 rather than ~37 from the squat start)
+LIFT_SOLVER = SolverOptions(ipopt={"mu_strategy": "adaptive"})
 
 
 def strategy_of(traj: Trajectory) -> str:
@@ -237,41 +241,93 @@ HELMET_INTERVALS = 15
 TURN_ACCELERATION_WEIGHT = 1e-3  # (N·m)² per (rad/s²)²: the turn's torques are a few N·m, so a lighter touch
 
 
-def helmet_system(*, equipment="helmet", height: float = HEIGHT_M, mass: float = MASS_KG,
-                  sex: str = "male") -> System:
-    """The 3D de Leva body rooted at the pelvis with ``equipment``: ``none``, ``helmet`` (a
-    :class:`~equipoise.equipment.types.RigidPayload` of :data:`HELMET_KG` at ``head_top``, its centre
-    :data:`HELMET_AHEAD` in front of the head's centre of mass) or ``helmet-device`` (also a point mass on
-    a 3D spring-damper, :data:`DEVICE`, in front of the helmet), or a list of items."""
-    body = human(height=height, mass=mass, sex=sex, plane="3d", base="pelvis")
+HELMET_BODIES = ("de-leva", "human-urdf")
+# flexion, lateral bending, axial rotation: the de Leva body's neck, and human.urdf's cervical joints (its
+# frames are ISB's: x forward, y up, z to the right, so flexion is about z and rotation about y)
+NECK = {"de-leva": ("neck_flexion", "neck_bending", "neck_rotation"),
+        "human-urdf": ("middle_cervical_Z", "middle_cervical_X", "middle_cervical_Y")}
+HEAD = {"de-leva": ("head", "head_top"), "human-urdf": ("middle_head", "head_com")}  # the head's body, the helmet's site
+
+
+def helmet_body(body: str = "de-leva", *, height: float | None = None, mass: float | None = None,
+                sex: str | None = None):
+    """The head turn's body: ``de-leva`` (the 3D de Leva body rooted at the pelvis, of ``height`` m and
+    ``mass`` kg, default :data:`HEIGHT_M`, :data:`MASS_KG`, male) or ``human-urdf`` (example-robot-data's
+    ``human.urdf``, 36 revolute coordinates, 74.71 kg as shipped, its pelvis welded, Y up, with a site
+    ``head_com`` at the head's centre of mass; the ``humans`` extra)."""
+    if body == "de-leva":
+        return human(height=HEIGHT_M if height is None else height, mass=MASS_KG if mass is None else mass,
+                     sex=sex or "male", plane="3d", base="pelvis")
+    if body != "human-urdf":
+        raise ValueError(f"body must be one of {', '.join(HELMET_BODIES)}, got '{body}'")
+    given = [k for k, v in (("height", height), ("mass", mass), ("sex", sex)) if v is not None]
+    if given:
+        raise ValueError(f"height, mass and sex apply to the de Leva body only (given: {', '.join(given)}); "
+                         "human.urdf is used as shipped")
+    from equipoise.errors import PeerUnavailableError
+    from equipoise.scenario.importer import load_model, shipped_human_urdf
+
+    path = shipped_human_urdf()
+    if path is None:
+        raise PeerUnavailableError("human.urdf comes with example-robot-data: pip install 'equipoise[humans]'")
+    from dataclasses import replace
+
+    from equipoise.model.description import Site
+
+    model = load_model(path, gravity=(0.0, -9.81, 0.0))  # URDF has no gravity; the file is Y-up
+    head_body, site = HEAD["human-urdf"]
+    com = model.bodies[model.body_index(head_body)].inertial.com
+    return replace(model, sites=(*model.sites, Site(site, head_body, np.asarray(com, float))))
+
+
+def body_kind(system: System) -> str:
+    """``de-leva`` or ``human-urdf``: which of :data:`HELMET_BODIES` ``system``'s body is (by its neck)."""
+    names = set(system.primary.coordinate_names)
+    for kind, neck in NECK.items():
+        if set(neck) <= names:
+            return kind
+    raise ValueError(f"{system.primary.name}: no neck coordinates of {' or '.join(HELMET_BODIES)} "
+                     f"({', '.join(NECK['de-leva'])})")
+
+
+def helmet_system(*, equipment="helmet", body: str = "de-leva", height: float | None = None,
+                  mass: float | None = None, sex: str | None = None) -> System:
+    """:func:`helmet_body` with ``equipment``: ``none``, ``helmet`` (a
+    :class:`~equipoise.equipment.types.RigidPayload` of :data:`HELMET_KG` on the head, at ``head_top`` on
+    the de Leva body, its centre :data:`HELMET_AHEAD` in front of the head's centre of mass) or
+    ``helmet-device`` (also a point mass on a 3D spring-damper, :data:`DEVICE`, in front of the helmet), or a
+    list of items."""
+    model = helmet_body(body, height=height, mass=mass, sex=sex)
     if not isinstance(equipment, str):
-        return assemble(body, list(equipment))
+        return assemble(model, list(equipment))
     if equipment not in HELMET_EQUIPMENT:
         raise ValueError(f"equipment must be one of {', '.join(HELMET_EQUIPMENT)} or a list of items, "
                          f"got '{equipment}'")
-    site = body.site("head_top")
-    head = body.bodies[body.body_index("head")].inertial
+    head_body, site_name = HEAD[body]
+    site = model.site(site_name)
+    head = model.bodies[model.body_index(head_body)].inertial
     com_S = np.asarray(head.com, float) - np.asarray(site.p_BS, float) + [HELMET_AHEAD, 0.0, 0.0]
     items = []
     if equipment != "none":
-        items.append(RigidPayload("helmet", "head_top", mass=HELMET_KG, com=com_S))
+        items.append(RigidPayload("helmet", site_name, mass=HELMET_KG, com=com_S))
     if equipment == "helmet-device":
         d = DEVICE
-        items.append(PointMassSpring("device", "head_top", mass=d["mass"], k=d["k"],
+        items.append(PointMassSpring("device", site_name, mass=d["mass"], k=d["k"],
                                      c=backpack_damping(d["mass"], d["k"], d["zeta"]), dims=3,
                                      rest=com_S + [d["ahead"] - HELMET_AHEAD, 0.0, 0.0]))
-    return assemble(body, items)
+    return assemble(model, items)
 
 
 def head_turn_problem(system: System | None = None, *, horizon: float = TURN_S, angle: float = TURN_RAD,
                       name: str = "head turn") -> PredictionProblem:
     """Standing posture (every coordinate 0) to the head turned by ``angle`` about the neck's axis
-    (``neck_rotation``), in ``horizon`` s, at rest at both ends, at minimum effort with the
+    (``neck_rotation``; on ``human.urdf``, ``middle_cervical_Y``), in ``horizon`` s, at rest at both ends, at minimum effort with the
     acceleration regulariser of the lift; the equipment starts at rest (``equipment_initial="rest"``)."""
     system = system or helmet_system()
     names = system.primary.coordinate_names
     rest = {c: 0.0 for c in names}
-    final = {c: (angle if c == "neck_rotation" else 0.0) for c in names}
+    turn = NECK[body_kind(system)][2]
+    final = {c: (angle if c == turn else 0.0) for c in names}
     objectives = (Effort(), Acceleration(TURN_ACCELERATION_WEIGHT))
     return PredictionProblem(system, horizon, objectives, initial=StateTarget(0.0, dict(rest), rest),
                              final=StateTarget(horizon, final, rest), equipment_initial="rest", name=name)
