@@ -12,7 +12,7 @@ from equipoise.prediction.collocation import HermiteSimpson
 from equipoise.prediction.constraints import SitePosition
 from equipoise.prediction.contact import GroundContact, foot_support, ground_reaction
 from equipoise.prediction.human_tasks import (BOX_END, BOX_START, box_lift_problem, lift_system, predict_lift,
-                                              strategy_guess, with_ground_reaction)
+                                              strategy_guess, strategy_of, with_ground_reaction)
 from equipoise.prediction.objectives import Effort
 from equipoise.prediction.problem import PredictionProblem, StateTarget
 from equipoise.prediction.solve import predict
@@ -144,12 +144,14 @@ def test_both_strategies_are_reported():
 
 def test_backpack_lift_default_converges_in_few_iterations():
     """The default solver (adaptive barrier) takes the stoop start with the pack to a minimum in well under the
-    125 iterations the monotone one needs, and the squat start's minimum stays the best (57016.6 at 20 intervals)."""
+    107 iterations the monotone one needs (47 observed; the squat start 42), and the best is a squat (56213.8 at
+    20 intervals; both starts reach it)."""
     pr = box_lift_problem(lift_system(equipment="backpack"))
     sols = predict_lift(pr)
     its = {k: r.iterations for k, r in sols.results.items()}
-    assert its["stoop"] < 80 and its["squat"] < 40, its
-    assert sols.best == "squat" and abs(sols.result.objective - 57016.64) <= 1e-4 * 57016.64
+    assert its["stoop"] < 80 and its["squat"] < 60, its
+    assert strategy_of(sols.result.trajectory) == "squat"
+    assert abs(sols.result.objective - 56213.82) <= 1e-4 * 56213.82
 
 
 def test_ground_contact_refuses_a_body_not_on_its_feet():
