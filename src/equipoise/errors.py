@@ -159,9 +159,16 @@ class SolverFailedError(PredictionError):
     def __init__(self, return_status: str, stats: dict, *, where: str = "NLP", solver: str = "IPOPT"):
         self.return_status = str(return_status)
         self.stats = dict(stats)
-        self.solver = str(solver)
+        self.solver, self.where = str(solver), str(where)
         it = stats.get("iter_count", "?")
         super().__init__(f"{where}: {self.solver} ended with '{self.return_status}' after {it} iterations")
+
+    def __reduce__(self):  # picklable (a start solved in a worker process reports its failure)
+        return (_rebuilt, (type(self), self.return_status, self.stats, self.where, self.solver), self.__dict__)
+
+
+def _rebuilt(cls, return_status, stats, where, solver):
+    return cls(return_status, stats, where=where, solver=solver)
 
 
 class SensitivityError(PredictionError):

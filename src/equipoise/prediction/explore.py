@@ -34,6 +34,7 @@ from equipoise.prediction.collocation import HermiteSimpson
 from equipoise.prediction.coupling import Simultaneous
 from equipoise.prediction.formulation import Formulation
 from equipoise.prediction.guess import with_torques, interpolated_guess
+from equipoise.prediction.parallel import run_all
 from equipoise.prediction.transcription import GuessFunction, Interpolant
 
 
@@ -186,10 +187,12 @@ class Explored:
                 for i, (sol, _) in enumerate(keep[: int(exploration.refine)])]
 
 
-def explore(problem, exploration: Exploration, make_solver) -> Explored:
+def explore(problem, exploration: Exploration, make_solver, *, workers: int | None = None) -> Explored:
     """Solve ``problem`` on the coarse grid from every start of the module docstring.
 
     ``make_solver(form) -> NLPSolver``; failed starts are kept in the report.
+    The starts run side by side on up to ``workers`` processes
+    (:func:`~equipoise.prediction.parallel.run_all`; ``None``: every core).
     """
     t_start = time.perf_counter()
     tr = HermiteSimpson(intervals=int(exploration.intervals))
@@ -197,26 +200,32 @@ def explore(problem, exploration: Exploration, make_solver) -> Explored:
     base = interpolated_guess(coarse)
     starts: list[tuple[str, GuessFunction]] = [("interpolated", base)]
     starts += [(label, fold_guess(coarse, base, c)) for label, c in fold_patterns(coarse, exploration.fold)]
-    report = []
     free = equipment_free(problem) if exploration.equipment_free else None
-    if free is not None:
-        ff = Formulation(free, tr, Simultaneous())
-        t0 = time.perf_counter()
-        try:
-            sol = make_solver(ff).solve(ff.grid.pack(interpolated_guess(ff)), ff.parameters())
-            starts.append(("equipment-free", interpolant_guess(coarse, ff.grid.unpack(sol.w), ff.sizes.nc)))
-        except (SolverFailedError, CouplingError) as exc:
-            report.append(("equipment-free (body alone)", exc, time.perf_counter() - t0))
-    solver = make_solver(coarse)
+    ff = Formulation(free, tr, Simultaneous()) if free is not None else None
+    free_solver = make_solver(ff) if ff is not None else None
+    solver = make_solver(coarse)  # both built here, before any worker is forked
     p = coarse.parameters()
-    solved = []
-    for label, g in starts:
-        t0 = time.perf_counter()
+
+    def coarse_job(g):
+        return lambda: solver.solve(coarse.grid.pack(g), p)
+
+    def free_job():  # the body alone, then the coarse problem from its solution
+        sol = free_solver.solve(ff.grid.pack(interpolated_guess(ff)), ff.parameters())
+        g = interpolant_guess(coarse, ff.grid.unpack(sol.w), ff.sizes.nc)
         try:
-            sol = solver.solve(coarse.grid.pack(g), p)
+            return "solved", coarse_job(g)()
         except (SolverFailedError, CouplingError) as exc:
-            report.append((label, exc, time.perf_counter() - t0))
-            continue
-        report.append((label, sol, time.perf_counter() - t0))
-        solved.append((label, sol))
+            return "solved", exc
+
+    jobs = ([free_job] if ff is not None else []) + [coarse_job(g) for _, g in starts]
+    done = run_all(jobs, workers)  # the two-solve job first: it is the longest
+    labels = [label for label, _ in starts]
+    if ff is not None:
+        (out, wall), done = done[0], done[1:]
+        if isinstance(out, Exception):  # reported first, as it failed before any coarse start
+            labels, done = ["equipment-free (body alone)"] + labels, [(out, wall)] + done
+        else:
+            labels, done = labels + ["equipment-free"], done + [(out[1], wall)]
+    report = [(label, out, wall) for label, (out, wall) in zip(labels, done)]
+    solved = [(label, out) for label, out, _ in report if not isinstance(out, Exception)]
     return Explored(coarse, report, distinct(coarse, solved), time.perf_counter() - t_start)

@@ -34,8 +34,9 @@ from equipoise.prediction.explore import explore as explore_coarse
 from equipoise.prediction.formulation import Formulation
 from equipoise.prediction.guess import interpolated_guess, perturbed_guess, trajectory_guess
 from equipoise.prediction.output import solution_trajectory
+from equipoise.prediction.parallel import run_all
 from equipoise.prediction.problem import PredictionProblem
-from equipoise.prediction.result import CouplingError, PredictionResult, SolverFailedError, StartReport
+from equipoise.prediction.result import PredictionResult, SolverFailedError, StartReport
 from equipoise.prediction.staggered import EquipmentResimulation, run_staggered
 from equipoise.prediction.transcription import Transcription
 
@@ -87,6 +88,13 @@ class SolverOptions:
     FATROP's own (``tol``, ``max_iter`` and ``print_level`` are passed to
     both); FATROP starts from the primal guess alone (no multipliers) and
     ``on_iteration`` is not called.
+
+    ``workers``: how many processes solve independent starts side by side
+    (the coarse exploration's, the refined minima, the perturbed starts;
+    :mod:`.parallel`): ``None`` (the default) uses every core this process
+    may use, ``1`` solves them one after the other here.  The answer is the
+    same either way (IPOPT is deterministic); a ``predict`` with
+    ``on_iteration`` or staggered coupling solves its own grid's starts here.
     """
 
     tol: float = 1e-10
@@ -97,10 +105,14 @@ class SolverOptions:
     compiled: bool = False
     ipopt: Mapping[str, object] = field(default_factory=dict)
     solver: str = "ipopt"
+    workers: int | None = None
 
     def __post_init__(self):
         if self.solver not in ("ipopt", "fatrop"):
             raise InputError(f"solver must be 'ipopt' or 'fatrop', got '{self.solver}'")
+        w = self.workers
+        if w is not None and (isinstance(w, bool) or not isinstance(w, (int, np.integer)) or w < 1):
+            raise InputError(f"workers must be None or a positive integer, got {w!r}")
 
     def fatrop_options(self) -> dict:
         return {"tol": self.tol, "max_iter": self.max_iter, "print_level": self.print_level, **dict(self.ipopt)}
@@ -341,7 +353,7 @@ def predict(problem: PredictionProblem, *, transcription: Transcription | None =
     if explore is not None and guess is None and isinstance(coupling, Simultaneous):
         if isinstance(transcription, HermiteSimpson) and transcription.intervals <= explore.intervals:
             explore = replace(explore, intervals=transcription.intervals)  # explore on the user's grid itself
-        explored = explore_coarse(problem, explore, make_solver)
+        explored = explore_coarse(problem, explore, make_solver, workers=options.workers)
     # on the user's own grid the exploration's solutions are final: nothing to refine
     same_grid = explored is not None and explored.coarse.transcription == transcription
     t_build = time.perf_counter()
@@ -367,17 +379,23 @@ def predict(problem: PredictionProblem, *, transcription: Transcription | None =
     rng = np.random.default_rng(seed)
     candidates += [(f"perturbed {s}", perturbed_guess(form, base, rng, perturbation)) for s in range(1, int(starts))]
     n_total = len(candidates) + len(reports)
-    for s, (label, g) in enumerate(candidates, start=len(reports)):
+
+    def job(s, g):
         w0 = w_warm if (s == 0 and w_warm is not None) else form.grid.pack(g)
-        t0 = time.perf_counter()
-        try:
-            oc = _solve_once(form, nlp_solver, w0, warm if s == 0 else None, on_coupling)
-        except (SolverFailedError, CouplingError) as exc:
-            if n_total == 1:
-                raise
-            status = exc.return_status if isinstance(exc, SolverFailedError) else type(exc).__name__
-            reports.append(StartReport(s, "failed", status, float("nan"), 0, time.perf_counter() - t0, label=label))
-            errors.append(exc)
+        return lambda: _solve_once(form, nlp_solver, w0, warm if s == 0 else None, on_coupling)
+
+    first = len(reports)
+    jobs = [job(s, g) for s, (_, g) in enumerate(candidates, start=first)]
+    if n_total == 1:  # a lone start's failure is the call's
+        done = [(jobs[0](), 0.0)]
+    else:  # an iteration callback or the staggered iteration needs this process
+        here = on_iteration is not None or not (isinstance(coupling, Simultaneous) or not problem.system.equipment)
+        done = run_all(jobs, 1 if here else options.workers)
+    for s, ((label, _), (oc, wall_s)) in enumerate(zip(candidates, done), start=first):
+        if isinstance(oc, Exception):
+            status = oc.return_status if isinstance(oc, SolverFailedError) else type(oc).__name__
+            reports.append(StartReport(s, "failed", status, float("nan"), 0, wall_s, label=label))
+            errors.append(oc)
             continue
         reports.append(StartReport(s, SUCCESS[oc.sol.return_status], oc.sol.return_status, oc.sol.objective,
                                    oc.nlp_iterations, oc.wall_time_s, label=label))

@@ -1,0 +1,70 @@
+"""Independent starts of a prediction solved side by side, one forked process per core.
+
+The starts of a prediction (the coarse exploration's guesses, the refined
+minima, the perturbed starts) share nothing but the NLP, which the parent
+builds once.  :func:`run_all` forks worker processes *after* that build, so
+each inherits the solvers as they are (nothing is pickled but the answers:
+:class:`~equipoise.prediction.solve.RawSolution` objects or the errors) and
+solves whole starts, in the order given, on the cores this process may use.
+
+IPOPT is deterministic, so a start gives bit for bit the same solution in a
+worker as in the parent; only the wall time changes.  Where ``fork`` is not
+available (Windows) or a single job or worker is asked for, the jobs run
+here, one after the other.  The CPU time the workers spend is theirs, not
+the parent's: ``time.process_time`` in the parent does not count it;
+``resource.getrusage(RUSAGE_CHILDREN)`` does once they have ended (every
+call here ends its workers before returning).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from typing import Callable, Sequence
+
+from equipoise.errors import CouplingError, SolverFailedError
+
+EXPECTED = (SolverFailedError, CouplingError)
+_JOBS: Sequence[Callable] = ()  # the jobs of the running call, inherited by its forked workers
+
+
+def cores() -> int:
+    """How many cores this process may run on."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def _run(i: int):
+    """One job, timed: ``(result or expected error, wall time s)``."""
+    t0 = time.perf_counter()
+    try:
+        out = _JOBS[i]()
+    except EXPECTED as exc:
+        out = exc
+    return out, time.perf_counter() - t0
+
+
+def run_all(jobs: Sequence[Callable], workers: int | None = None) -> list[tuple[object, float]]:
+    """``[(result or SolverFailedError/CouplingError, wall time s)]`` of every job, in order.
+
+    ``workers``: how many processes at most (``None``: every core this
+    process may use); the jobs are taken one at a time by whichever worker
+    is free.  Any other exception of a job propagates.
+    """
+    global _JOBS
+    import multiprocessing as mp
+
+    n = min(len(jobs), cores() if workers is None else int(workers))
+    _JOBS = jobs
+    try:
+        if n <= 1 or "fork" not in mp.get_all_start_methods():
+            return [_run(i) for i in range(len(jobs))]
+        with mp.get_context("fork").Pool(n) as pool:
+            out = pool.map(_run, range(len(jobs)), chunksize=1)
+            pool.close()
+            pool.join()
+        return out
+    finally:
+        _JOBS = ()
