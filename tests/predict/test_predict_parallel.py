@@ -59,3 +59,15 @@ def test_a_failed_start_in_a_worker_is_its_error():
 def test_workers_must_be_a_positive_integer(workers):
     with pytest.raises(InputError, match="workers"):
         SolverOptions(workers=workers)
+
+
+def test_default_workers_leave_busy_cores_alone(monkeypatch):
+    from equipoise.prediction import parallel
+
+    monkeypatch.setattr(parallel, "cores", lambda: 2)
+    monkeypatch.setattr(parallel, "others_running", lambda: 0.0)
+    assert parallel.idle_cores() == 2
+    monkeypatch.setattr(parallel, "others_running", lambda: 5.0)
+    assert parallel.idle_cores() == 1
+    out = run_all([os.getpid, os.getpid], None)  # busy: solved here
+    assert [pid for pid, _ in out] == [os.getpid()] * 2

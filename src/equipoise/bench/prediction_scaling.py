@@ -21,9 +21,13 @@ then the peer, for each N, so both see the same load):
   quadrature, the same bounds, IPOPT + MUMPS at the same tolerance, from a
   linear interpolation of the boundary states; CasADi differentiates it.
 
-Each row gives CPU time (``time.process_time``) and wall time of the whole
-call (build + solve), IPOPT iterations (summed over every start) and the
-objective; the last column is the best objective any row found for that N.
+Each row gives CPU time and wall time of the whole call (build + solve),
+IPOPT iterations (summed over every start) and the objective; the last column
+is the best objective any row found for that N.  ``predict`` solves its
+independent starts in forked workers, one per core
+(:mod:`equipoise.prediction.parallel`), so its CPU time is this process's
+(``time.process_time``) plus its ended workers'
+(``resource.getrusage(RUSAGE_CHILDREN)``).
 One run per row (these are seconds to minutes each), so the figures carry
 the machine's load, which is printed.  A note per N gives the cost of one
 iteration: CPU time of the first 40 iterations from the interpolated guess,
@@ -94,10 +98,18 @@ def opti_chain(problem, intervals: int = INTERVALS, tol: float = TOL):
         return float(opti.debug.value(J)), int(st.get("iter_count", 0)), st.get("return_status", "failed")
 
 
+def _cpu() -> float:
+    """CPU seconds of this process and of its ended child processes (``predict``'s workers)."""
+    import resource
+
+    ch = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return time.process_time() + ch.ru_utime + ch.ru_stime
+
+
 def _timed(fn):
-    c, w = time.process_time(), time.perf_counter()
+    c, w = _cpu(), time.perf_counter()
     out = fn()
-    return time.process_time() - c, time.perf_counter() - w, out
+    return _cpu() - c, time.perf_counter() - w, out
 
 
 def per_iteration_ms(problem, iterations: int = PER_ITERATION) -> dict[str, float]:

@@ -5,7 +5,8 @@ minima, the perturbed starts) share nothing but the NLP, which the parent
 builds once.  :func:`run_all` forks worker processes *after* that build, so
 each inherits the solvers as they are (nothing is pickled but the answers:
 :class:`~equipoise.prediction.solve.RawSolution` objects or the errors) and
-solves whole starts, in the order given, on the cores this process may use.
+solves whole starts, in the order given, on the cores this process may use
+that other processes leave idle.
 
 IPOPT is deterministic, so a start gives bit for bit the same solution in a
 worker as in the parent; only the wall time changes.  Where ``fork`` is not
@@ -36,6 +37,36 @@ def cores() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+def others_running() -> float:
+    """How many other processes want a core: the lesser of the 1-minute load average and the
+    running count now (``/proc/loadavg``), each less this process.
+
+    The average lags (it still counts workers that ended a minute ago), the
+    count is a snapshot (it counts a process that runs for a moment); each
+    corrects the other's error on the side that matters here.
+    """
+    seen = []
+    try:
+        seen.append(os.getloadavg()[0] - 1.0)
+    except (AttributeError, OSError):
+        pass
+    try:
+        with open("/proc/loadavg") as fh:
+            seen.append(float(fh.read().split()[3].split("/")[0]) - 1.0)
+    except (OSError, IndexError, ValueError):
+        pass
+    return max(0.0, min(seen)) if seen else 0.0
+
+
+def idle_cores() -> int:
+    """The cores other processes leave idle (at least 1).
+
+    On a machine already busy a second worker gets no core of its own: it
+    would add the cost of forking and change no wall time.
+    """
+    return max(1, min(cores(), int(round(cores() - others_running()))))
+
+
 def _run(i: int):
     """One job, timed: ``(result or expected error, wall time s)``."""
     t0 = time.perf_counter()
@@ -49,14 +80,14 @@ def _run(i: int):
 def run_all(jobs: Sequence[Callable], workers: int | None = None) -> list[tuple[object, float]]:
     """``[(result or SolverFailedError/CouplingError, wall time s)]`` of every job, in order.
 
-    ``workers``: how many processes at most (``None``: every core this
-    process may use); the jobs are taken one at a time by whichever worker
+    ``workers``: how many processes at most (``None``: the idle cores,
+    :func:`idle_cores`); the jobs are taken one at a time by whichever worker
     is free.  Any other exception of a job propagates.
     """
     global _JOBS
     import multiprocessing as mp
 
-    n = min(len(jobs), cores() if workers is None else int(workers))
+    n = min(len(jobs), idle_cores() if workers is None else int(workers))
     _JOBS = jobs
     try:
         if n <= 1 or "fork" not in mp.get_all_start_methods():

@@ -91,8 +91,9 @@ class SolverOptions:
 
     ``workers``: how many processes solve independent starts side by side
     (the coarse exploration's, the refined minima, the perturbed starts;
-    :mod:`.parallel`): ``None`` (the default) uses every core this process
-    may use, ``1`` solves them one after the other here.  The answer is the
+    :mod:`.parallel`): ``None`` (the default) uses the cores this process
+    may use that other processes leave idle (none on a busy machine: then
+    they are solved here), ``1`` solves them one after the other here.  The answer is the
     same either way (IPOPT is deterministic); a ``predict`` with
     ``on_iteration`` or staggered coupling solves its own grid's starts here.
     """
