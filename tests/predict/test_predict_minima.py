@@ -53,3 +53,20 @@ def test_explore_none_is_the_single_interpolated_start(problem):
     res = predict(problem, transcription=HermiteSimpson(100), explore=None)
     assert res.exploration is None and [s.label for s in res.starts] == ["interpolated"]
     assert res.objective == pytest.approx(171.19, abs=0.01)  # the worse basin: why exploring is the default
+
+
+def test_coarse_minima_within_half_of_the_best_are_refined(problem):
+    """The coarse ranking does not survive refinement (8 links: the second coarse minimum, 27 % above
+    the best, refines to the better fine minimum), so the defaults refine the two best within 50 %."""
+    from types import SimpleNamespace
+
+    from equipoise.prediction.coupling import Simultaneous
+    from equipoise.prediction.explore import Exploration, Explored
+    from equipoise.prediction.formulation import Formulation
+
+    coarse = Formulation(problem, HermiteSimpson(10), Simultaneous())
+    w = np.zeros(coarse.grid.nw)
+    minima = [(SimpleNamespace(objective=j, w=w), [str(j)]) for j in (1.0, 1.4, 1.6)]
+    found = Explored(coarse, [], minima, 0.0).guesses(Formulation(problem, HermiteSimpson(20), Simultaneous()),
+                                                      Exploration())
+    assert [label for label, _ in found] == ["refined coarse minimum 1", "refined coarse minimum 2"]

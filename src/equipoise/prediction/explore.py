@@ -47,7 +47,8 @@ class Exploration:
     ones are not folded); ``refine``: at most how many distinct coarse
     minima are solved on the user's grid, those whose objective lies within
     ``refine_within`` (relative) of the best coarse one, since the ranking
-    of nearly equal minima can change with the grid; ``equipment_free``:
+    can change with the grid (8-link chain: the coarse minimum 27 % above the
+    best refines to the better fine one); ``equipment_free``:
     also start from the body-alone solution; ``max_iter``: IPOPT's iteration limit for each coarse
     start (a start that needs more is dropped: it would cost more than the solve it serves).
     """
@@ -55,7 +56,7 @@ class Exploration:
     intervals: int = 30
     fold: float = 2.0
     refine: int = 2
-    refine_within: float = 0.25
+    refine_within: float = 0.5
     equipment_free: bool = True
     max_iter: int = 300
 
