@@ -71,3 +71,15 @@ def test_default_workers_leave_busy_cores_alone(monkeypatch):
     assert parallel.idle_cores() == 1
     out = run_all([os.getpid, os.getpid], None)  # busy: solved here
     assert [pid for pid, _ in out] == [os.getpid()] * 2
+
+
+def _pids_in_daemon(_):
+    return [pid for pid, _ in run_all([os.getpid, os.getpid], 2)], os.getpid()
+
+
+def test_a_pool_worker_solves_its_starts_itself():
+    import multiprocessing as mp
+
+    with mp.get_context("fork").Pool(1) as pool:
+        pids, worker = pool.map(_pids_in_daemon, [0])[0]
+    assert pids == [worker, worker]

@@ -10,8 +10,8 @@ that other processes leave idle.
 
 IPOPT is deterministic, so a start gives bit for bit the same solution in a
 worker as in the parent; only the wall time changes.  Where ``fork`` is not
-available (Windows) or a single job or worker is asked for, the jobs run
-here, one after the other.  The CPU time the workers spend is theirs, not
+available (Windows), a single job or worker is asked for, or this process
+is itself a pool's daemonic worker, the jobs run here, one after the other.  The CPU time the workers spend is theirs, not
 the parent's: ``time.process_time`` in the parent does not count it;
 ``resource.getrusage(RUSAGE_CHILDREN)`` does once they have ended (every
 call here ends its workers before returning).
@@ -90,7 +90,8 @@ def run_all(jobs: Sequence[Callable], workers: int | None = None) -> list[tuple[
     n = min(len(jobs), idle_cores() if workers is None else int(workers))
     _JOBS = jobs
     try:
-        if n <= 1 or "fork" not in mp.get_all_start_methods():
+        # a daemonic process (a multiprocessing.Pool's worker) may not have children
+        if n <= 1 or "fork" not in mp.get_all_start_methods() or mp.current_process().daemon:
             return [_run(i) for i in range(len(jobs))]
         with mp.get_context("fork").Pool(n) as pool:
             out = pool.map(_run, range(len(jobs)), chunksize=1)
