@@ -387,7 +387,7 @@ def predict(problem: PredictionProblem, *, transcription: Transcription | None =
 
     first = len(reports)
     jobs = [job(s, g) for s, (_, g) in enumerate(candidates, start=first)]
-    if n_total == 1:  # a lone start's failure is the call's
+    if n_total == 1 and jobs:  # a lone start's failure is the call's
         done = [(jobs[0](), 0.0)]
     else:  # an iteration callback or the staggered iteration needs this process
         here = on_iteration is not None or not (isinstance(coupling, Simultaneous) or not problem.system.equipment)
