@@ -193,7 +193,7 @@ def explore(problem, exploration: Exploration, make_solver, *, workers: int | No
 
     ``make_solver(form) -> NLPSolver``; failed starts are kept in the report.
     The starts run side by side on up to ``workers`` processes
-    (:func:`~equipoise.prediction.parallel.run_all`; ``None``: every core).
+    (:func:`~equipoise.prediction.parallel.run_all`; ``None``: the idle cores).
     """
     t_start = time.perf_counter()
     tr = HermiteSimpson(intervals=int(exploration.intervals))

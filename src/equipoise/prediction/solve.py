@@ -335,7 +335,9 @@ def predict(problem: PredictionProblem, *, transcription: Transcription | None =
     ``result.exploration``.  ``on_iteration(k, objective, violation)`` is
     called at each IPOPT iteration, ``on_coupling(k, residual, omega,
     solution)`` at each staggered iteration.  ``output_times`` defaults to
-    the grid's fine grid.
+    the grid's fine grid.  Independent starts are solved side by side in
+    forked workers on idle cores (``SolverOptions.workers``), with the
+    answer of one process.
     """
     if int(starts) != starts or starts < 1:
         raise ValueError(f"starts must be a positive integer, got {starts}")
