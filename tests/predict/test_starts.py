@@ -12,11 +12,13 @@ import pytest
 from equipoise.errors import SolverFailedError
 from equipoise.prediction import starts as S
 from equipoise.prediction.collocation import HermiteSimpson
+from equipoise.prediction.parallel import cores, run_all
 from equipoise.prediction.human_tasks import (LIFT_SOLVER, box_lift_problem, lift_system, predict_lift,
                                               strategy_guess)
 from equipoise.prediction.solve import SolverOptions
 
-needs_fork = pytest.mark.skipif(not S.can_fork() or not os.path.isdir("/proc"), reason="needs os.fork, two cores, /proc")
+needs_fork = pytest.mark.skipif(not hasattr(os, "fork") or cores() < 2 or not os.path.isdir("/proc"),
+                                reason="needs os.fork, two cores, /proc")
 
 
 def _children() -> set[int]:
@@ -46,8 +48,16 @@ def lift8():
     return pr, {s: strategy_guess(pr, s) for s in ("squat", "stoop")}
 
 
+@pytest.fixture
+def idle(monkeypatch):
+    """Both cores idle, as a busy test machine's are not: the starts then really run in workers."""
+    from equipoise.prediction import parallel
+
+    monkeypatch.setattr(parallel, "idle_cores", lambda: 2)
+
+
 @needs_fork
-def test_forked_starts_equal_the_serial_ones(lift8):
+def test_forked_starts_equal_the_serial_ones(lift8, idle):
     pr, guesses = lift8
     kw = dict(transcription=HermiteSimpson(8), solver=LIFT_SOLVER)
     par = S.solve_starts(pr, guesses, parallel=True, **kw)
@@ -61,7 +71,7 @@ def test_forked_starts_equal_the_serial_ones(lift8):
 
 
 @needs_fork
-def test_a_failed_start_in_a_child_is_the_typed_error(lift8):
+def test_a_failed_start_in_a_child_is_the_typed_error(lift8, idle):
     pr, guesses = lift8
     kw = dict(transcription=HermiteSimpson(8), solver=SolverOptions(max_iter=2))
     par = S.solve_starts(pr, guesses, parallel=True, **kw)
@@ -74,36 +84,37 @@ def test_a_failed_start_in_a_child_is_the_typed_error(lift8):
 
 
 @needs_fork
-def test_a_child_that_dies_or_errs_has_its_start_solved_here():
+def test_a_worker_that_dies_has_its_job_run_here_and_errors_surface_typed():
     parent = os.getpid()
 
-    def solve(label):
+    def killed():
         if os.getpid() != parent:
-            if label == "killed":
-                os.kill(os.getpid(), signal.SIGKILL)
-            raise RuntimeError("only in the child")
-        return label.upper(), 0.0
+            os.kill(os.getpid(), signal.SIGKILL)
+        return "KILLED"
 
-    assert S._forked(solve, ["here", "killed", "raises"]) == {"here": ("HERE", 0.0), "killed": ("KILLED", 0.0),
-                                                                "raises": ("RAISES", 0.0)}
+    out = run_all([lambda: "A", killed, lambda: "C"], 2)
+    assert [v for v, _ in out] == ["A", "KILLED", "C"]
 
-    def broken(label):
-        if os.getpid() == parent:
-            raise ValueError("a genuine error")
-        return label, 0.0
+    def broken():
+        raise ValueError("a genuine error")
 
-    with pytest.raises(ValueError, match="genuine"):  # raised here, as without the fork
-        S._forked(broken, ["a", "b"])
+    with pytest.raises(ValueError, match="genuine"):  # raised here, as without the workers
+        run_all([lambda: 1, broken], 2)
 
 
 @needs_fork
-def test_an_interrupted_parent_kills_and_reaps_its_children():
-    parent = os.getpid()
+def test_an_interrupted_parent_kills_and_reaps_its_workers():
+    def stuck():
+        signal.pause()  # a worker that would never finish
 
-    def solve(label):
-        if os.getpid() != parent:
-            signal.pause()  # a child that would never finish
+    def interrupt(signum, frame):
         raise KeyboardInterrupt
 
-    with pytest.raises(KeyboardInterrupt):
-        S._forked(solve, ["here", "stuck", "stuck too"])
+    old = signal.signal(signal.SIGALRM, interrupt)
+    try:
+        signal.setitimer(signal.ITIMER_REAL, 0.5)
+        with pytest.raises(KeyboardInterrupt):
+            run_all([stuck, stuck], 2)
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, old)

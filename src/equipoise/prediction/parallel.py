@@ -9,7 +9,8 @@ solves whole starts, in the order given, on the cores this process may use
 that other processes leave idle.
 
 IPOPT is deterministic, so a start gives bit for bit the same solution in a
-worker as in the parent; only the wall time changes.  Where ``fork`` is not
+worker as in the parent; only the wall time changes.  A worker that dies has
+its job run again in the parent; an interrupted parent kills its workers.  Where ``fork`` is not
 available (Windows), a single job or worker is asked for, or this process
 is itself a pool's daemonic worker, the jobs run here, one after the other.  The CPU time the workers spend is theirs, not
 the parent's: ``time.process_time`` in the parent does not count it;
@@ -27,6 +28,7 @@ from equipoise.errors import CouplingError, SolverFailedError
 
 EXPECTED = (SolverFailedError, CouplingError)
 _JOBS: Sequence[Callable] = ()  # the jobs of the running call, inherited by its forked workers
+_WORKER = False  # True in a worker of run_all's pool
 
 
 def cores() -> int:
@@ -77,26 +79,51 @@ def _run(i: int):
     return out, time.perf_counter() - t0
 
 
+def _in_worker() -> None:
+    global _WORKER
+    _WORKER = True
+
+
 def run_all(jobs: Sequence[Callable], workers: int | None = None) -> list[tuple[object, float]]:
     """``[(result or SolverFailedError/CouplingError, wall time s)]`` of every job, in order.
 
     ``workers``: how many processes at most (``None``: the idle cores,
     :func:`idle_cores`); the jobs are taken one at a time by whichever worker
-    is free.  Any other exception of a job propagates.
+    is free.  Any other exception of a job propagates.  A job whose worker
+    dies (killed, out of memory) is run again here, where its error, if any,
+    surfaces as it would without the workers; if this process is interrupted
+    its workers are killed and reaped, so none outlives the call.
     """
     global _JOBS
     import multiprocessing as mp
+    import sys
 
     n = min(len(jobs), idle_cores() if workers is None else int(workers))
     _JOBS = jobs
     try:
-        # a daemonic process (a multiprocessing.Pool's worker) may not have children
-        if n <= 1 or "fork" not in mp.get_all_start_methods() or mp.current_process().daemon:
+        # a pool's worker (ours, or a daemonic multiprocessing one) solves its own jobs
+        if n <= 1 or _WORKER or "fork" not in mp.get_all_start_methods() or mp.current_process().daemon:
             return [_run(i) for i in range(len(jobs))]
-        with mp.get_context("fork").Pool(n) as pool:
-            out = pool.map(_run, range(len(jobs)), chunksize=1)
-            pool.close()
-            pool.join()
-        return out
+        from concurrent.futures import ProcessPoolExecutor
+        from concurrent.futures.process import BrokenProcessPool
+
+        for stream in (sys.stdout, sys.stderr):  # a forked child must not flush the parent's buffers again
+            stream.flush()
+        out: list = [None] * len(jobs)
+        pool = ProcessPoolExecutor(n, mp_context=mp.get_context("fork"), initializer=_in_worker)
+        try:
+            futures = [pool.submit(_run, i) for i in range(len(jobs))]
+            for i, f in enumerate(futures):
+                try:
+                    out[i] = f.result()
+                except BrokenProcessPool:  # a worker died: this job (and any left) runs here below
+                    pass
+        except BaseException:
+            for proc in list(getattr(pool, "_processes", {}).values()):
+                proc.kill()
+            raise
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
+        return [o if o is not None else _run(i) for i, o in enumerate(out)]
     finally:
         _JOBS = ()
