@@ -83,3 +83,15 @@ def test_a_pool_worker_solves_its_starts_itself():
     with mp.get_context("fork").Pool(1) as pool:
         pids, worker = pool.map(_pids_in_daemon, [0])[0]
     assert pids == [worker, worker]
+
+
+def test_an_iteration_callback_runs_in_this_process_only(monkeypatch):
+    """Exploring on the user's own grid (30 intervals or fewer) with a callback: every start runs here, where
+    the callback (the CLI's progress display) lives."""
+    from equipoise.prediction import parallel
+
+    monkeypatch.setattr(parallel, "idle_cores", lambda: 2)
+    pids = set()
+    predict(lift_problem(), transcription=HermiteSimpson(10), solver=SolverOptions(workers=2),
+            on_iteration=lambda *a: pids.add(os.getpid()))
+    assert pids == {os.getpid()}

@@ -118,3 +118,36 @@ def test_an_interrupted_parent_kills_and_reaps_its_workers():
     finally:
         signal.setitimer(signal.ITIMER_REAL, 0)
         signal.signal(signal.SIGALRM, old)
+
+
+@needs_fork
+def test_workers_die_with_a_terminated_parent(tmp_path):
+    """SIGTERM runs no clean-up in the parent: the workers must still not outlive it."""
+    import subprocess
+    import sys
+    import time
+
+    code = f"""
+import os, time
+from equipoise.prediction.parallel import run_all
+def job():
+    open(os.path.join({str(tmp_path)!r}, str(os.getpid())), "w").close()
+    time.sleep(60)
+run_all([job, job], 2)
+"""
+    proc = subprocess.Popen([sys.executable, "-c", code])
+    try:
+        deadline = time.monotonic() + 60
+        while len(list(tmp_path.iterdir())) < 2 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        pids = [int(p.name) for p in tmp_path.iterdir()]
+        assert len(pids) == 2
+        proc.terminate()
+        proc.wait(timeout=30)
+        deadline = time.monotonic() + 5
+        while any(os.path.exists(f"/proc/{p}") for p in pids) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not any(os.path.exists(f"/proc/{p}") for p in pids)
+    finally:
+        proc.kill()
+        proc.wait()

@@ -10,7 +10,8 @@ that other processes leave idle.
 
 IPOPT is deterministic, so a start gives bit for bit the same solution in a
 worker as in the parent; only the wall time changes.  A worker that dies has
-its job run again in the parent; an interrupted parent kills its workers.  Where ``fork`` is not
+its job run again in the parent; an interrupted parent kills its workers, and
+workers die with a parent that is killed (``PR_SET_PDEATHSIG`` on Linux).  Where ``fork`` is not
 available (Windows), a single job or worker is asked for, or this process
 is itself a pool's daemonic worker, the jobs run here, one after the other.  The CPU time the workers spend is theirs, not
 the parent's: ``time.process_time`` in the parent does not count it;
@@ -79,9 +80,20 @@ def _run(i: int):
     return out, time.perf_counter() - t0
 
 
-def _in_worker() -> None:
+def _in_worker(parent: int) -> None:
+    """A worker's set-up: it solves its own jobs, and dies with its parent, however that ends (a SIGTERM or
+    SIGKILL runs no clean-up in the parent)."""
     global _WORKER
     _WORKER = True
+    try:
+        import ctypes
+        import signal
+
+        ctypes.CDLL(None).prctl(1, int(signal.SIGKILL))  # PR_SET_PDEATHSIG (Linux)
+    except (OSError, AttributeError):
+        pass
+    if os.getppid() != parent:  # the parent died before the line above took effect
+        os._exit(1)
 
 
 def run_all(jobs: Sequence[Callable], workers: int | None = None) -> list[tuple[object, float]]:
@@ -110,7 +122,8 @@ def run_all(jobs: Sequence[Callable], workers: int | None = None) -> list[tuple[
         for stream in (sys.stdout, sys.stderr):  # a forked child must not flush the parent's buffers again
             stream.flush()
         out: list = [None] * len(jobs)
-        pool = ProcessPoolExecutor(n, mp_context=mp.get_context("fork"), initializer=_in_worker)
+        pool = ProcessPoolExecutor(n, mp_context=mp.get_context("fork"), initializer=_in_worker,
+                                   initargs=(os.getpid(),))
         try:
             futures = [pool.submit(_run, i) for i in range(len(jobs))]
             for i, f in enumerate(futures):

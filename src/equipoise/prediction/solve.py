@@ -356,7 +356,9 @@ def predict(problem: PredictionProblem, *, transcription: Transcription | None =
     if explore is not None and guess is None and isinstance(coupling, Simultaneous):
         if isinstance(transcription, HermiteSimpson) and transcription.intervals <= explore.intervals:
             explore = replace(explore, intervals=transcription.intervals)  # explore on the user's grid itself
-        explored = explore_coarse(problem, explore, make_solver, workers=options.workers)
+        on_own_grid = isinstance(transcription, HermiteSimpson) and transcription.intervals == explore.intervals
+        here = on_iteration is not None and on_own_grid  # the callback runs in this process, never a worker
+        explored = explore_coarse(problem, explore, make_solver, workers=1 if here else options.workers)
     # on the user's own grid the exploration's solutions are final: nothing to refine
     same_grid = explored is not None and explored.coarse.transcription == transcription
     t_build = time.perf_counter()
