@@ -19,6 +19,17 @@ from __future__ import annotations
 class EquipoiseError(Exception):
     """Base class of every error equipoise raises on purpose."""
 
+    def __reduce__(self):
+        # picklable whatever the subclass's __init__ takes (an error raised in a worker process reaches the
+        # caller as itself): rebuilt without __init__, from its message and attributes
+        return (_restored, (type(self), self.args), self.__dict__)
+
+
+def _restored(cls, args):
+    err = cls.__new__(cls)
+    err.args = args
+    return err
+
 
 # --- the input is wrong ---------------------------------------------------------------------------------
 
@@ -167,12 +178,6 @@ class SolverFailedError(PredictionError):
         it = stats.get("iter_count", "?")
         super().__init__(f"{where}: {self.solver} ended with '{self.return_status}' after {it} iterations")
 
-    def __reduce__(self):  # picklable (a start solved in a worker process reports its failure)
-        return (_rebuilt, (type(self), self.return_status, self.stats, self.where, self.solver), self.__dict__)
-
-
-def _rebuilt(cls, return_status, stats, where, solver):
-    return cls(return_status, stats, where=where, solver=solver)
 
 
 class SensitivityError(PredictionError):
