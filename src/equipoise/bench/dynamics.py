@@ -6,7 +6,7 @@ compiled loops over the same many random inputs, so the ratio is about the
 algorithms, not Python:
 
 * equipoise: CasADi-generated C of the kernel's ``forward_dynamics`` (its
-  recursive O(N) ABA) and ``inverse_dynamics`` (RNEA), gcc ``-O2``, called in
+  recursive O(N) ABA) and ``inverse_dynamics`` (RNEA), gcc at its default flags (``-O1``), called in
   a generated C loop (:mod:`equipoise.codegen.fastmap`);
 * Pinocchio: ``aba``/``rnea`` in a C++ loop compiled against the ``pin``
   wheel's headers at ``-O3`` (:mod:`equipoise.bench.pinocchio_loop`), with
@@ -34,6 +34,7 @@ import numpy as np
 
 from equipoise.cases import get_case
 from equipoise.codegen.cache import find_compiler, generate_source
+from equipoise.codegen.compiler import DEFAULT_FLAGS
 from equipoise.dynamics import kernel as K
 from equipoise.codegen.fastmap import make_map
 from equipoise.model.builders import planar_chain
@@ -205,7 +206,7 @@ def _peer(build_peer: bool):
         t0 = time.perf_counter()
         loop = pinocchio_loop.build()
         how = "cached build" if was_cached else f"built now in {time.perf_counter() - t0:.0f} s (cached for later runs)"
-        return loop, (f"Pinocchio C++ loop: {how}, g++ -O3; equipoise: gcc -O2; "
+        return loop, (f"Pinocchio C++ loop: {how}, g++ -O3; equipoise: gcc " + DEFAULT_FLAGS[0] + " (-Og past 250 kB of C); "
                       "build [s] = codegen + gcc, or a cache hit")
     except pinocchio_loop.PinocchioBuildUnavailable as exc:
         return None, f"Pinocchio C++ loop: unavailable ({exc})"

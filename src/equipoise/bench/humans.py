@@ -5,7 +5,7 @@ links, imported by :func:`~equipoise.scenario.importer.load_model`; when the
 ``humans`` extra is installed), the 3D de Leva human on a floating base (32
 coordinates) carrying a 15 kg backpack on 3D springs at ``back`` (35), and the
 sagittal one with a 2D backpack (10).  The measurement is benchmark 1's
-(:mod:`equipoise.bench.dynamics`): generated C (gcc -O2) in a generated loop
+(:mod:`equipoise.bench.dynamics`): generated C (gcc -O1, the default flags) in a generated loop
 against Pinocchio's ``aba``/``rnea`` in a C++ loop (-O3) over the same random
 inputs, CPU-time medians of interleaved rounds, with the generated instruction
 count, C size and build time (codegen + gcc, or a kernel-cache hit).

@@ -171,7 +171,7 @@ def register(app, console: Console) -> None:
         back, the equipment, and what B costs over A (costs.csv, comparison.json, report/*.png, report.html in
         --out)."""
         def run():
-            from equipoise.errors import IncompatibleRunsError
+            from equipoise.errors import IncompatibleRunsError, PeerUnavailableError
             from equipoise.report.compare_runs import compare_runs, write_comparison
 
             for d in (dir_a, dir_b):
@@ -190,7 +190,7 @@ def register(app, console: Console) -> None:
 
                 try:
                     systems = tuple(run_system(d, tr)[0] for d, tr in ((dir_a, c.a), (dir_b, c.b)))
-                except UserError as exc:
+                except (UserError, PeerUnavailableError) as exc:  # a body that cannot be rebuilt here
                     raise UserError(f"{exc}; --no-view3d compares the runs without the 3D view") from None
             try:
                 write_comparison(c, out, systems=systems)
