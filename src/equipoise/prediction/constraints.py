@@ -29,6 +29,7 @@ import casadi as ca
 import numpy as np
 
 from equipoise.dynamics import kernel as K
+from equipoise.errors import InputError
 from equipoise.system.assembly import System
 
 
@@ -80,7 +81,8 @@ class PathConstraint(ABC):
 
 
 def sample_mask(constraint: PathConstraint, times: np.ndarray) -> np.ndarray:
-    """Which samples the constraint applies at (raises ``ValueError`` naming a time that is not a sample)."""
+    """Which samples the constraint applies at (raises :class:`~equipoise.errors.InputError`, a ``ValueError``,
+    naming a time that is not a sample)."""
     times = np.asarray(times, float)
     if constraint.times is None:
         return np.ones(times.size, bool)
@@ -88,7 +90,7 @@ def sample_mask(constraint: PathConstraint, times: np.ndarray) -> np.ndarray:
     for t in constraint.times:
         hit = np.abs(times - t) <= 1e-9 * max(1.0, abs(t))
         if not hit.any():
-            raise ValueError(f"constraint {constraint.label}: t = {t} s is not a sample time of the grid; "
+            raise InputError(f"constraint {constraint.label}: t = {t} s is not a sample time of the grid; "
                              f"choose a node time (such as 0 or the horizon)")
         mask |= hit
     return mask

@@ -93,13 +93,25 @@ class Effort(Objective):
 
 @dataclass(frozen=True)
 class Acceleration(Objective):
-    """``Σ∫ a_i² dt`` over the body's coordinates (rad²/s³ or m²/s³): a regulariser."""
+    """``Σ∫ a_i² dt`` over the body's coordinates (rad²/s³ or m²/s³), or only the named ``coordinates``
+    (a floating base's, say): a regulariser."""
 
     weight: float = 1e-3
     label: str = field(default="acceleration")
+    coordinates: tuple = ()  # empty: every body coordinate
+
+    def __post_init__(self):
+        object.__setattr__(self, "coordinates", tuple(self.coordinates))
 
     def integrand(self, s: PointSymbols, p: ca.SX) -> ca.SX:
-        return ca.sumsqr(s.a)
+        if not self.coordinates:
+            return ca.sumsqr(s.a)
+        return ca.sumsqr(ca.vertcat(*[s.a[s.names.index(c)] for c in self.coordinates]))
+
+    def problems(self, names, torque_limits, horizon) -> list[str]:
+        out = super().problems(names, torque_limits, horizon)
+        return out + [f"objectives.{self.label}.coordinates: no body coordinate '{c}'"
+                      for c in self.coordinates if c not in names]
 
 
 @dataclass(frozen=True, eq=False)

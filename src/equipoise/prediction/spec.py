@@ -63,7 +63,6 @@ from equipoise.prediction.mocap import MotionFileError, read_motion
 from equipoise.prediction.constraints import CoordinateRange, SiteAhead, SiteHeight, SitePosition, StillAt
 from equipoise.prediction.contact import GroundContact
 from equipoise.prediction.objectives import Acceleration, Effort, Objective, Tracking
-from equipoise.prediction.walk_task import CoordinateAcceleration
 from equipoise.prediction.point_contact import PointContacts
 from equipoise.prediction.problem import (EquipmentState, InvalidProblemError, Periodic, PredictionProblem, StateTarget,
                                           equipment_state_from)
@@ -283,11 +282,8 @@ def build(doc: PredictionDocument, *, base: Path = Path("."), source: str = "pre
             objectives.append(Effort(o.weight, o.normalized))
             continue
         if isinstance(o, AccelerationSpec):
-            if o.coordinates is None:
-                objectives.append(Acceleration(o.weight))
-            else:
-                objectives.append(CoordinateAcceleration(o.weight, coordinates=tuple(o.coordinates),
-                                                         label=f"acceleration[{i}]"))
+            objectives.append(Acceleration(o.weight) if o.coordinates is None else
+                              Acceleration(o.weight, label=f"acceleration[{i}]", coordinates=tuple(o.coordinates)))
             continue
         try:
             data = read_motion(base / o.file)

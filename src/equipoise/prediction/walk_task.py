@@ -42,8 +42,6 @@ at mid-step.  :func:`predict_step` solves it.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import casadi as ca
 import numpy as np
 
@@ -54,7 +52,7 @@ from equipoise.model.human import human
 from equipoise.results.trajectory import Trajectory
 from equipoise.system.assembly import System, assemble
 from equipoise.prediction.constraints import CoordinateRange, PathConstraint, PathContext
-from equipoise.prediction.objectives import Acceleration, Effort, PointSymbols
+from equipoise.prediction.objectives import Acceleration, Effort
 from equipoise.prediction.point_contact import PointContacts
 from equipoise.prediction.problem import Periodic, PredictionProblem
 
@@ -75,22 +73,6 @@ JOINT_LIMITS = {  # rad: anatomical ranges (flexion positive; the ankle's is dor
     **{f"{j}_{s}": lim for s in "rl" for j, lim in (("hip", (-0.6, 1.2)), ("knee", (0.0, 1.6)),
                                                      ("ankle", (-0.6, 0.6)))}}
 EQUIPMENT = ("none", "backpack")
-
-
-@dataclass(frozen=True)
-class CoordinateAcceleration(Acceleration):
-    """``Σ∫ a_i² dt`` over the named body ``coordinates`` only."""
-
-    coordinates: tuple = ()
-    label: str = field(default="base acceleration")
-
-    def integrand(self, s: PointSymbols, p) -> ca.SX:
-        return ca.sumsqr(ca.vertcat(*[s.a[s.names.index(c)] for c in self.coordinates]))
-
-    def problems(self, names, torque_limits, horizon) -> list[str]:
-        out = super().problems(names, torque_limits, horizon)
-        return out + [f"objectives.{self.label}.coordinates: no body coordinate '{c}'"
-                      for c in self.coordinates if c not in names]
 
 
 def step_system(*, equipment="none", height: float = HEIGHT_M, mass: float = MASS_KG, sex: str = "male",
@@ -156,7 +138,7 @@ def step_problem(system: System | None = None, *, speed: float = SPEED_M_S, dura
     return PredictionProblem(
         system, duration,
         (Effort(), Acceleration(ACCELERATION_WEIGHT),
-         CoordinateAcceleration(BASE_ACCELERATION_WEIGHT, coordinates=BASE)), joint_limits=limits,
+         Acceleration(BASE_ACCELERATION_WEIGHT, label="base acceleration", coordinates=BASE)), joint_limits=limits,
         equipment_initial="free", path_constraints=constraints, name=name,
         contacts=PointContacts(("heel_r", "toe_r"), unactuated=BASE, friction=friction),
         periodic=Periodic(mirror_map(), {"pelvis_tx": speed * duration}))
