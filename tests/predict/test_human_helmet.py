@@ -166,3 +166,19 @@ def test_a_urdf_helmet_folder_rebuilds_the_36_dof_body_with_its_helmet():
                         "equipment": "helmet", "body": "human-urdf"})
     assert t.system.primary.nq == 36 and [e.name for e in t.system.equipment] == ["helmet"]
     assert "middle_cervical_Y" in t.system.primary.coordinate_names
+
+
+def test_problem_file_is_the_builtin_head_turn():
+    """examples/predictions/human_helmet.yaml builds the same NLP as head_turn_problem with the helmet: from
+    the same interpolated start, the same minimum (1e-8)."""
+    from pathlib import Path
+
+    from equipoise.prediction.spec import load_prediction
+
+    root = Path(__file__).resolve().parents[2]
+    spec = load_prediction(root / "examples" / "predictions" / "human_helmet.yaml")
+    built = head_turn_problem(helmet_system(equipment="helmet"))
+    a = predict(spec.problem, transcription=HermiteSimpson(6), explore=None)
+    b = predict(built, transcription=HermiteSimpson(6), explore=None)
+    assert a.status == b.status == "success"
+    assert abs(a.objective - b.objective) <= 1e-8 * b.objective
