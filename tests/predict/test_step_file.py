@@ -42,7 +42,9 @@ def _variant(tmp_path, edit):
 
 
 @pytest.mark.parametrize("edit, message", [
-    (lambda d: d["constraints"]["periodic"].update(swap=[["hip_r", "hip_x"]]), "periodic.swap"),
+    (lambda d: d["constraints"]["periodic"].update(swap=[["hip_r", "hip_x"]]),
+     r"1 problem in prediction problem:\n  - constraints.periodic.swap\[0\]: no coordinate 'hip_x'$"),
+    (lambda d: d["constraints"]["periodic"].update(shift={"pelvis_tz": 0.5}), "constraints.periodic.shift.pelvis_tz"),
     (lambda d: d["constraints"]["contacts"].update(sites=["heel_r", "nowhere"]), "nowhere"),
     (lambda d: d["constraints"]["site_heights"][2].update(times=[0.9]), "outside the horizon"),
     (lambda d: d["transcription"].update(kind="trapezoidal"), "interpolate_controls"),

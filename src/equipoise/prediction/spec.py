@@ -321,6 +321,12 @@ def build(doc: PredictionDocument, *, base: Path = Path("."), source: str = "pre
         tuple(c.contacts.sites), unactuated=tuple(c.contacts.unactuated), friction=c.contacts.friction)
     periodic = None
     if c.periodic is not None:
+        have = set(system.coordinate_names)
+        bad = [f"constraints.periodic.swap[{i}]: no coordinate '{x}'" for i, pair in enumerate(c.periodic.swap)
+               for x in pair if x not in have]
+        bad += [f"constraints.periodic.shift.{k}: no coordinate '{k}'" for k in c.periodic.shift if k not in have]
+        if bad:  # named here once, as the file says it
+            raise InvalidProblemError(bad, source=source)
         swap = {}
         for a, b in c.periodic.swap:
             swap[a], swap[b] = b, a
