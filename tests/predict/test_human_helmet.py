@@ -22,22 +22,32 @@ def test_head_turns_ninety_degrees_and_stops(turn):
     assert abs(tr["device.x_dot"][0]) < 1e-9 and abs(tr["device.x_ddot"][0]) < 1e-9  # the device starts at rest
 
 
-def test_neck_torques_match_pinocchio(turn):
+def _rnea_against_prediction(pr, r, rows=()):
+    """Pinocchio's rnea on the predicted motion of body, helmet and sprung device against the predicted torques
+    (the device's rows: its spring and damper forces), every other sample: the worst difference overall and
+    in ``rows``, and the largest torque."""
     pin = pytest.importorskip("pinocchio")
     from equipoise.export.pinocchio import to_pinocchio
 
-    pr, r = turn
     system, tr = pr.system, r.trajectory
     ex = to_pinocchio(system.model)
     data = ex.model.createData()
     dev = system.equipment[-1]
     sl = system.equipment_slice(dev.name)
-    worst, scale = 0.0, 0.0
+    rows = list(rows)
+    worst, scale, worst_rows = 0.0, 0.0, 0.0
     for k in range(0, tr.time.size, 2):
         q, v, a = (np.array([tr[c + s][k] for c in system.coordinate_names]) for s in ("", "_dot", "_ddot"))
         tau = ex.v_from_pin(pin.rnea(ex.model, data, ex.q_to_pin(q), ex.v_to_pin(v), ex.v_to_pin(a)))
         expected = np.r_[[tr[f"tau_{c}"][k] for c in pr.coordinates], -dev.k * q[sl] - dev.c * v[sl]]
         worst, scale = max(worst, float(np.max(np.abs(tau - expected)))), max(scale, float(np.max(np.abs(tau))))
+        if rows:
+            worst_rows = max(worst_rows, float(np.max(np.abs(tau[rows] - expected[rows]))))
+    return worst, worst_rows, scale
+
+
+def test_neck_torques_match_pinocchio(turn):
+    worst, _, scale = _rnea_against_prediction(*turn)
     assert worst <= 1e-6 * scale
 
 
@@ -86,23 +96,9 @@ def test_urdf_head_turns_ninety_degrees_about_the_cervical_axis(urdf_turn):
 def test_urdf_neck_torques_match_pinocchio(urdf_turn):
     """Pinocchio's rnea on the predicted motion of the 36-DOF body, helmet and sprung device: the predicted
     torques (1e-6 relative), the device's rows its spring and damper forces."""
-    pin = pytest.importorskip("pinocchio")
-    from equipoise.export.pinocchio import to_pinocchio
-
     pr, r = urdf_turn
-    system, tr = pr.system, r.trajectory
-    ex = to_pinocchio(system.model)
-    data = ex.model.createData()
-    dev = system.equipment[-1]
-    sl = system.equipment_slice(dev.name)
     neck = [pr.coordinates.index(c) for c in NECK["human-urdf"]]
-    worst, scale, worst_neck = 0.0, 0.0, 0.0
-    for k in range(0, tr.time.size, 2):
-        q, v, a = (np.array([tr[c + s][k] for c in system.coordinate_names]) for s in ("", "_dot", "_ddot"))
-        tau = ex.v_from_pin(pin.rnea(ex.model, data, ex.q_to_pin(q), ex.v_to_pin(v), ex.v_to_pin(a)))
-        expected = np.r_[[tr[f"tau_{c}"][k] for c in pr.coordinates], -dev.k * q[sl] - dev.c * v[sl]]
-        worst, scale = max(worst, float(np.max(np.abs(tau - expected)))), max(scale, float(np.max(np.abs(tau))))
-        worst_neck = max(worst_neck, float(np.max(np.abs(tau[neck] - expected[neck]))))
+    worst, worst_neck, scale = _rnea_against_prediction(pr, r, neck)
     assert worst <= 1e-6 * scale and worst_neck <= 1e-6 * scale
 
 
